@@ -1,0 +1,444 @@
+//! `DensityPass`: a compute shader that writes the cloud density into a 3D texture.
+//!
+//! Each voxel is computed independently (the report's section 2.1): a 2D coverage map from
+//! simplex fBm (or a user weather map), the report's height factor `(1 - |h|)^alpha` over the
+//! layer of a cloud type (stratus .. cumulonimbus, Schneider 2015), a 3D base shape from simplex
+//! fBm blended with inverted Worley fBm, a coverage-threshold remap, and higher-frequency
+//! detail fBm displaced by curl noise and subtracted. See `shaders/density.wgsl`.
+//!
+//! The texture is `rgba16float` (density in the red channel) so that it can be both written
+//! as a storage texture and sampled with filtering on any WebGPU device without extra features.
+
+use crate::error::{Error, Result};
+use crate::gpu::catch;
+use crate::preset::{DensityParams, Domain};
+use std::path::Path;
+
+/// Texture format of the density volume (density in `r`).
+pub const DENSITY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+const WORKGROUP: u32 = 4;
+
+/// Creation options of a [`DensityPass`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DensityDescriptor {
+    /// Volume size in voxels (x, y, z). Each side must be in `1..=max_texture_dimension_3d`.
+    pub size: [u32; 3],
+}
+
+impl Default for DensityDescriptor {
+    fn default() -> Self {
+        Self { size: [128, 128, 128] }
+    }
+}
+
+/// Uniforms of the density shader. Twin of `DensityUniforms` in `shaders/density.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct DensityUniforms {
+    /// Domain lower corner, meters (xyz).
+    pub domain_min: [f32; 4],
+    /// Domain size, meters (xyz).
+    pub domain_size: [f32; 4],
+    /// Per-octave noise offset (xyz).
+    pub octave_offset: [f32; 4],
+    /// Noise offset derived from the seed (xyz).
+    pub seed_offset: [f32; 4],
+    /// Wind translation in noise units (xyz).
+    pub wind_offset: [f32; 4],
+    /// Volume size in voxels (xyz).
+    pub size: [u32; 4],
+    /// Base fBm octaves.
+    pub octaves: u32,
+    /// Detail fBm octaves.
+    pub detail_octaves: u32,
+    /// 1 when a weather map replaces the noise coverage.
+    pub use_weather_map: u32,
+    /// The seed, for the Worley hash.
+    pub seed: u32,
+    /// See [`DensityParams::frequency`].
+    pub frequency: f32,
+    /// See [`DensityParams::gain`].
+    pub gain: f32,
+    /// See [`DensityParams::lacunarity`].
+    pub lacunarity: f32,
+    /// See [`DensityParams::coverage`].
+    pub coverage: f32,
+    /// See [`DensityParams::coverage_frequency`].
+    pub coverage_frequency: f32,
+    /// See [`DensityParams::alpha`].
+    pub alpha: f32,
+    /// See [`DensityParams::detail_frequency`].
+    pub detail_frequency: f32,
+    /// See [`DensityParams::detail_strength`].
+    pub detail_strength: f32,
+    /// See [`DensityParams::density_max`].
+    pub density_max: f32,
+    /// See [`DensityParams::worley_mix`].
+    pub worley_mix: f32,
+    /// See [`DensityParams::worley_frequency`].
+    pub worley_frequency: f32,
+    /// See [`DensityParams::curl_strength`].
+    pub curl_strength: f32,
+    /// See [`DensityParams::curl_frequency`].
+    pub curl_frequency: f32,
+    /// See [`DensityParams::cloud_type`].
+    pub cloud_type: f32,
+    /// Padding to the WGSL struct size.
+    pub _pad: [f32; 2],
+}
+
+/// Maps a seed to a noise-space offset in [0, 256)^3 (SplitMix64 mixing).
+fn seed_offset(seed: u32) -> [f32; 3] {
+    let mut state = seed as u64 ^ 0x9E37_79B9_7F4A_7C15;
+    let mut next = || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        // 16 bits of integer part and 8 of fraction keep f32 noise coordinates exact enough.
+        ((z >> 40) as f32) / 65536.0
+    };
+    [next(), next(), next()]
+}
+
+impl DensityUniforms {
+    /// Packs the parameters for the shader.
+    pub fn new(params: &DensityParams, domain: &Domain, size: [u32; 3], use_weather_map: bool) -> Self {
+        let o = seed_offset(params.seed);
+        let s = domain.size();
+        Self {
+            domain_min: [domain.min[0], domain.min[1], domain.min[2], 0.0],
+            domain_size: [s[0], s[1], s[2], 0.0],
+            octave_offset: [params.octave_offset[0], params.octave_offset[1], params.octave_offset[2], 0.0],
+            seed_offset: [o[0], o[1], o[2], 0.0],
+            wind_offset: [params.wind_offset[0], params.wind_offset[1], params.wind_offset[2], 0.0],
+            size: [size[0], size[1], size[2], 0],
+            octaves: params.octaves,
+            detail_octaves: params.detail_octaves,
+            use_weather_map: use_weather_map as u32,
+            seed: params.seed,
+            frequency: params.frequency,
+            gain: params.gain,
+            lacunarity: params.lacunarity,
+            coverage: params.coverage,
+            coverage_frequency: params.coverage_frequency,
+            alpha: params.alpha,
+            detail_frequency: params.detail_frequency,
+            detail_strength: params.detail_strength,
+            density_max: params.density_max,
+            worley_mix: params.worley_mix,
+            worley_frequency: params.worley_frequency,
+            curl_strength: params.curl_strength,
+            curl_frequency: params.curl_frequency,
+            cloud_type: params.cloud_type,
+            _pad: [0.0; 2],
+        }
+    }
+}
+
+/// Generates the cloud density volume on the GPU.
+///
+/// ```no_run
+/// # fn demo(device: &wgpu::Device, queue: &wgpu::Queue) -> cloudscape::Result<()> {
+/// use cloudscape::{DensityDescriptor, DensityPass, Preset};
+/// let preset = Preset::default();
+/// let density = DensityPass::new(device, &DensityDescriptor { size: [128, 64, 128] })?;
+/// density.prepare(queue, &preset.density, &preset.domain)?;
+/// let mut encoder = device.create_command_encoder(&Default::default());
+/// density.record(&mut encoder);
+/// queue.submit([encoder.finish()]);
+/// // density.view() is the 3D texture to hand to CloudPass.
+/// # Ok(()) }
+/// ```
+pub struct DensityPass {
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+    uniforms: wgpu::Buffer,
+    sampler: wgpu::Sampler,
+    default_weather: wgpu::TextureView,
+    weather: Option<wgpu::TextureView>,
+    texture: wgpu::Texture,
+    view: wgpu::TextureView,
+    bind_group: wgpu::BindGroup,
+    size: [u32; 3],
+}
+
+impl DensityPass {
+    /// Creates the pipeline and a volume of `desc.size` voxels.
+    ///
+    /// Fails with [`Error::VolumeTooLarge`] when a side exceeds the device's
+    /// `max_texture_dimension_3d`, and [`Error::InvalidParameter`] for a zero side.
+    pub fn new(device: &wgpu::Device, desc: &DensityDescriptor) -> Result<Self> {
+        check_volume(device, desc.size)?;
+        catch(device, "creating the density pass", || {
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("cloudscape density shader"),
+                source: wgpu::ShaderSource::Wgsl(crate::shaders::density_module().into()),
+            });
+            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("cloudscape density bind group layout"),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<DensityUniforms>() as u64),
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 1,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::StorageTexture {
+                            access: wgpu::StorageTextureAccess::WriteOnly,
+                            format: DENSITY_FORMAT,
+                            view_dimension: wgpu::TextureViewDimension::D3,
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 2,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                            view_dimension: wgpu::TextureViewDimension::D2,
+                            multisampled: false,
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 3,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                        count: None,
+                    },
+                ],
+            });
+            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("cloudscape density pipeline layout"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("cloudscape density pipeline"),
+                layout: Some(&pipeline_layout),
+                module: &module,
+                entry_point: Some("cs_main"),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+            let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("cloudscape density uniforms"),
+                size: std::mem::size_of::<DensityUniforms>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+                label: Some("cloudscape weather sampler"),
+                mag_filter: wgpu::FilterMode::Linear,
+                min_filter: wgpu::FilterMode::Linear,
+                ..Default::default()
+            });
+            let default_weather = device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some("cloudscape default weather map"),
+                    size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: wgpu::TextureFormat::Rgba8Unorm,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default());
+            let (texture, view) = create_volume(device, desc.size);
+            let bind_group = create_bind_group(device, &layout, &uniforms, &view, &default_weather, &sampler);
+            Self {
+                pipeline,
+                layout,
+                uniforms,
+                sampler,
+                default_weather,
+                weather: None,
+                texture,
+                view,
+                bind_group,
+                size: desc.size,
+            }
+        })
+    }
+
+    /// Replaces the volume with one of `size` voxels (the contents are undefined until the
+    /// next [`record`](Self::record)). Rebind [`view`](Self::view) in the CloudPass afterwards.
+    pub fn resize(&mut self, device: &wgpu::Device, size: [u32; 3]) -> Result<()> {
+        check_volume(device, size)?;
+        if size == self.size {
+            return Ok(());
+        }
+        let (texture, view) = catch(device, "resizing the density volume", || create_volume(device, size))?;
+        self.texture = texture;
+        self.view = view;
+        self.size = size;
+        self.rebind(device);
+        Ok(())
+    }
+
+    /// Uses a 2D weather map (red = coverage, green = cloud type) in place of the noise
+    /// coverage and `cloud_type`, or goes back to the noise with `None`. The view must be a
+    /// filterable float 2D texture (e.g. `rgba8unorm`).
+    pub fn set_weather_map(&mut self, device: &wgpu::Device, weather: Option<&wgpu::TextureView>) -> Result<()> {
+        self.weather = weather.cloned();
+        catch(device, "binding the weather map", || self.rebind(device))
+    }
+
+    fn rebind(&mut self, device: &wgpu::Device) {
+        let weather = self.weather.as_ref().unwrap_or(&self.default_weather);
+        self.bind_group = create_bind_group(device, &self.layout, &self.uniforms, &self.view, weather, &self.sampler);
+    }
+
+    /// Validates the parameters and uploads them for the next [`record`](Self::record).
+    pub fn prepare(&self, queue: &wgpu::Queue, params: &DensityParams, domain: &Domain) -> Result<()> {
+        params.validate()?;
+        domain.validate()?;
+        let uniforms = DensityUniforms::new(params, domain, self.size, self.weather.is_some());
+        queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&uniforms));
+        Ok(())
+    }
+
+    /// Records the generation of the whole volume into `encoder`.
+    pub fn record(&self, encoder: &mut wgpu::CommandEncoder) {
+        self.record_timed(encoder, None);
+    }
+
+    /// Like [`record`](Self::record), writing GPU timestamps at the start and end of the pass.
+    pub fn record_timed(&self, encoder: &mut wgpu::CommandEncoder, timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>) {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("cloudscape density pass"),
+            timestamp_writes: timestamps,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &self.bind_group, &[]);
+        pass.dispatch_workgroups(
+            self.size[0].div_ceil(WORKGROUP),
+            self.size[1].div_ceil(WORKGROUP),
+            self.size[2].div_ceil(WORKGROUP),
+        );
+    }
+
+    /// The density volume (`rgba16float`, density in `r`).
+    pub fn texture(&self) -> &wgpu::Texture {
+        &self.texture
+    }
+
+    /// A 3D view of the density volume, for [`CloudPass`](crate::CloudPass).
+    pub fn view(&self) -> &wgpu::TextureView {
+        &self.view
+    }
+
+    /// Volume size in voxels.
+    pub fn size(&self) -> [u32; 3] {
+        self.size
+    }
+}
+
+fn check_volume(device: &wgpu::Device, size: [u32; 3]) -> Result<()> {
+    let max = device.limits().max_texture_dimension_3d;
+    if size.contains(&0) {
+        return Err(Error::InvalidParameter {
+            field: "quality.volume_size".into(),
+            value: format!("{size:?}"),
+            expected: format!("each side in 1..={max}"),
+        });
+    }
+    if size.iter().any(|&s| s > max) {
+        return Err(Error::VolumeTooLarge { requested: size, max });
+    }
+    Ok(())
+}
+
+fn create_volume(device: &wgpu::Device, size: [u32; 3]) -> (wgpu::Texture, wgpu::TextureView) {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("cloudscape density volume"),
+        size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: size[2] },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D3,
+        format: DENSITY_FORMAT,
+        usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&wgpu::TextureViewDescriptor {
+        label: Some("cloudscape density volume view"),
+        ..Default::default()
+    });
+    (texture, view)
+}
+
+fn create_bind_group(
+    device: &wgpu::Device,
+    layout: &wgpu::BindGroupLayout,
+    uniforms: &wgpu::Buffer,
+    volume: &wgpu::TextureView,
+    weather: &wgpu::TextureView,
+    sampler: &wgpu::Sampler,
+) -> wgpu::BindGroup {
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("cloudscape density bind group"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(volume) },
+            wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(weather) },
+            wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::Sampler(sampler) },
+        ],
+    })
+}
+
+/// Loads a weather map PNG (red = coverage, green = cloud type) into an `rgba8unorm` texture
+/// for [`DensityPass::set_weather_map`].
+pub fn load_weather_map(device: &wgpu::Device, queue: &wgpu::Queue, path: &Path) -> Result<wgpu::Texture> {
+    let image = image::open(path)
+        .map_err(|e| Error::Image { path: path.to_path_buf(), message: e.to_string() })?
+        .to_rgba8();
+    weather_map_from_rgba8(device, queue, image.width(), image.height(), image.as_raw())
+}
+
+/// Uploads RGBA8 texels (red = coverage, green = cloud type) as a weather map texture.
+pub fn weather_map_from_rgba8(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    width: u32,
+    height: u32,
+    rgba: &[u8],
+) -> Result<wgpu::Texture> {
+    crate::gpu::check_target_size(device, width, height)?;
+    if rgba.len() != width as usize * height as usize * 4 {
+        return Err(Error::IncompatibleTexture {
+            name: "weather map",
+            reason: format!("{} bytes for {width}x{height} RGBA8 texels", rgba.len()),
+        });
+    }
+    catch(device, "uploading the weather map", || {
+        let size = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("cloudscape weather map"),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        queue.write_texture(
+            texture.as_image_copy(),
+            rgba,
+            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(width * 4), rows_per_image: Some(height) },
+            size,
+        );
+        texture
+    })
+}

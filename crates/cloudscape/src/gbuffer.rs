@@ -1,0 +1,503 @@
+//! `GBufferPass`: rasterizes solid meshes into albedo, normal and depth targets.
+//!
+//! The report's deferred pipeline (section 2.2) renders solids with ordinary rasterization and
+//! leaves lighting to the cloud pass. Following its improvement 4.1, the G-buffer stores depth
+//! instead of world positions; the cloud pass reconstructs positions from it. Targets:
+//! albedo `rgba8unorm-srgb` (linear in shaders), world normal `rgba16float`, depth `depth32float`
+//! (cleared to 1.0, standard depth: near = 0). See `shaders/gbuffer.wgsl`.
+//!
+//! Meshes are plain vertex arrays ([`Mesh`]), so any loader (glTF, procedural terrain, an app's
+//! own geometry) can feed the pass; built-in primitives cover a ground plane, boxes and spheres.
+
+use crate::error::{Error, Result};
+use crate::gpu::{catch, check_target_size};
+use glam::{Mat4, Vec3};
+
+/// Albedo target format.
+pub const ALBEDO_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// Normal target format.
+pub const NORMAL_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+/// Depth target format.
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+/// Triangle mesh in memory: positions and normals per vertex, three indices per triangle.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Mesh {
+    /// Name used in error messages.
+    pub name: String,
+    /// Vertex positions, meters, in the mesh's own space.
+    pub positions: Vec<[f32; 3]>,
+    /// Unit normals, one per position.
+    pub normals: Vec<[f32; 3]>,
+    /// Triangle list indices into `positions`.
+    pub indices: Vec<u32>,
+}
+
+impl Mesh {
+    /// Checks attribute counts, index ranges and finiteness.
+    pub fn validate(&self) -> Result<()> {
+        let fail = |reason: String| Err(Error::InvalidMesh { name: self.name.clone(), reason });
+        if self.positions.is_empty() || self.indices.is_empty() {
+            return fail("no vertices or no indices".into());
+        }
+        if self.normals.len() != self.positions.len() {
+            return fail(format!("{} normals for {} positions", self.normals.len(), self.positions.len()));
+        }
+        if self.indices.len() % 3 != 0 {
+            return fail(format!("{} indices is not a multiple of 3", self.indices.len()));
+        }
+        if let Some(i) = self.indices.iter().find(|&&i| i as usize >= self.positions.len()) {
+            return fail(format!("index {i} out of range for {} vertices", self.positions.len()));
+        }
+        if self.positions.iter().chain(&self.normals).flatten().any(|v| !v.is_finite()) {
+            return fail("non-finite position or normal".into());
+        }
+        Ok(())
+    }
+
+    /// A horizontal square of side `size` centred on the origin, facing +Y.
+    pub fn plane(size: f32) -> Self {
+        let h = size * 0.5;
+        Self {
+            name: "plane".into(),
+            positions: vec![[-h, 0.0, -h], [h, 0.0, -h], [h, 0.0, h], [-h, 0.0, h]],
+            normals: vec![[0.0, 1.0, 0.0]; 4],
+            indices: vec![0, 2, 1, 0, 3, 2],
+        }
+    }
+
+    /// An axis-aligned box centred on the origin, with flat faces.
+    pub fn cuboid(half_extents: [f32; 3]) -> Self {
+        let e = Vec3::from(half_extents);
+        let mut mesh = Self { name: "box".into(), ..Default::default() };
+        for axis in 0..3 {
+            for sign in [-1.0f32, 1.0] {
+                let mut n = Vec3::ZERO;
+                n[axis] = sign;
+                // A tangent u with v = n x u, so that (u, v, n) is right-handed.
+                let u = match axis {
+                    0 => Vec3::new(0.0, 0.0, -sign),
+                    1 => Vec3::new(1.0, 0.0, 0.0),
+                    _ => Vec3::new(sign, 0.0, 0.0),
+                };
+                let v = n.cross(u);
+                let base = mesh.positions.len() as u32;
+                for (a, b) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                    let p = (n + u * a + v * b) * e;
+                    mesh.positions.push(p.into());
+                    mesh.normals.push(n.into());
+                }
+                mesh.indices.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
+            }
+        }
+        mesh
+    }
+
+    /// A UV sphere centred on the origin.
+    pub fn uv_sphere(radius: f32, segments: u32, rings: u32) -> Self {
+        let segments = segments.max(3);
+        let rings = rings.max(2);
+        let mut mesh = Self { name: "sphere".into(), ..Default::default() };
+        for r in 0..=rings {
+            let theta = std::f32::consts::PI * r as f32 / rings as f32;
+            for s in 0..=segments {
+                let phi = std::f32::consts::TAU * s as f32 / segments as f32;
+                let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+                mesh.positions.push((n * radius).into());
+                mesh.normals.push(n.into());
+            }
+        }
+        let stride = segments + 1;
+        for r in 0..rings {
+            for s in 0..segments {
+                let a = r * stride + s;
+                let b = a + stride;
+                mesh.indices.extend([a, a + 1, b, a + 1, b + 1, b]);
+            }
+        }
+        mesh
+    }
+}
+
+/// Handle of a mesh uploaded with [`GBufferPass::add_mesh`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct MeshId(usize);
+
+/// One placement of a mesh in the scene.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshInstance {
+    /// The mesh.
+    pub mesh: MeshId,
+    /// Model-to-world transform.
+    pub transform: Mat4,
+    /// Linear albedo.
+    pub albedo: [f32; 3],
+}
+
+/// Creation options of a [`GBufferPass`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GBufferDescriptor {
+    /// Target width in pixels.
+    pub width: u32,
+    /// Target height in pixels.
+    pub height: u32,
+}
+
+/// Camera uniforms of the G-buffer shader. Twin of `CameraUniforms` in `shaders/gbuffer.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct CameraUniforms {
+    /// Projection times view.
+    pub view_proj: [[f32; 4]; 4],
+}
+
+/// Per-instance uniforms. Twin of `InstanceUniforms` in `shaders/gbuffer.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct InstanceUniforms {
+    /// Model-to-world transform.
+    pub model: [[f32; 4]; 4],
+    /// Inverse transpose of `model`.
+    pub normal_matrix: [[f32; 4]; 4],
+    /// Linear albedo (rgb).
+    pub albedo: [f32; 4],
+}
+
+struct GpuMesh {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    index_count: u32,
+}
+
+struct Targets {
+    albedo: wgpu::Texture,
+    normal: wgpu::Texture,
+    depth: wgpu::Texture,
+    albedo_view: wgpu::TextureView,
+    normal_view: wgpu::TextureView,
+    depth_view: wgpu::TextureView,
+}
+
+/// Rasterizes meshes into the G-buffer.
+pub struct GBufferPass {
+    pipeline: wgpu::RenderPipeline,
+    instance_layout: wgpu::BindGroupLayout,
+    camera_buffer: wgpu::Buffer,
+    camera_bind_group: wgpu::BindGroup,
+    meshes: Vec<GpuMesh>,
+    instances: Vec<MeshInstance>,
+    instance_buffer: Option<(wgpu::Buffer, wgpu::BindGroup)>,
+    instance_stride: u64,
+    targets: Targets,
+    width: u32,
+    height: u32,
+}
+
+impl GBufferPass {
+    /// Creates the pipeline and targets of `desc.width` x `desc.height`.
+    pub fn new(device: &wgpu::Device, desc: &GBufferDescriptor) -> Result<Self> {
+        check_target_size(device, desc.width, desc.height)?;
+        catch(device, "creating the G-buffer pass", || {
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("cloudscape gbuffer shader"),
+                source: wgpu::ShaderSource::Wgsl(crate::shaders::gbuffer_module().into()),
+            });
+            let uniform_entry = |dynamic: bool, size: usize| wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: dynamic,
+                    min_binding_size: wgpu::BufferSize::new(size as u64),
+                },
+                count: None,
+            };
+            let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("cloudscape gbuffer camera layout"),
+                entries: &[uniform_entry(false, std::mem::size_of::<CameraUniforms>())],
+            });
+            let instance_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("cloudscape gbuffer instance layout"),
+                entries: &[uniform_entry(true, std::mem::size_of::<InstanceUniforms>())],
+            });
+            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("cloudscape gbuffer pipeline layout"),
+                bind_group_layouts: &[Some(&camera_layout), Some(&instance_layout)],
+                immediate_size: 0,
+            });
+            let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("cloudscape gbuffer pipeline"),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: 24,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology: wgpu::PrimitiveTopology::TriangleList,
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(ALBEDO_FORMAT.into()), Some(NORMAL_FORMAT.into())],
+                }),
+                multiview_mask: None,
+                cache: None,
+            });
+            let camera_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("cloudscape gbuffer camera"),
+                size: std::mem::size_of::<CameraUniforms>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let camera_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("cloudscape gbuffer camera bind group"),
+                layout: &camera_layout,
+                entries: &[wgpu::BindGroupEntry { binding: 0, resource: camera_buffer.as_entire_binding() }],
+            });
+            let align = device.limits().min_uniform_buffer_offset_alignment as u64;
+            let instance_stride = (std::mem::size_of::<InstanceUniforms>() as u64).div_ceil(align) * align;
+            Self {
+                pipeline,
+                instance_layout,
+                camera_buffer,
+                camera_bind_group,
+                meshes: Vec::new(),
+                instances: Vec::new(),
+                instance_buffer: None,
+                instance_stride,
+                targets: create_targets(device, desc.width, desc.height),
+                width: desc.width,
+                height: desc.height,
+            }
+        })
+    }
+
+    /// Recreates the targets at a new size. Rebind them in the CloudPass afterwards.
+    pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> Result<()> {
+        check_target_size(device, width, height)?;
+        if (width, height) != (self.width, self.height) {
+            self.targets = catch(device, "resizing the G-buffer", || create_targets(device, width, height))?;
+            self.width = width;
+            self.height = height;
+        }
+        Ok(())
+    }
+
+    /// Uploads a mesh; place it with [`set_instances`](Self::set_instances).
+    pub fn add_mesh(&mut self, device: &wgpu::Device, mesh: &Mesh) -> Result<MeshId> {
+        mesh.validate()?;
+        let vertices: Vec<f32> = mesh
+            .positions
+            .iter()
+            .zip(&mesh.normals)
+            .flat_map(|(p, n)| [p[0], p[1], p[2], n[0], n[1], n[2]])
+            .collect();
+        let gpu = catch(device, "uploading a mesh", || {
+            use wgpu::util::DeviceExt;
+            GpuMesh {
+                vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("cloudscape mesh vertices"),
+                    contents: bytemuck::cast_slice(&vertices),
+                    usage: wgpu::BufferUsages::VERTEX,
+                }),
+                indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("cloudscape mesh indices"),
+                    contents: bytemuck::cast_slice(&mesh.indices),
+                    usage: wgpu::BufferUsages::INDEX,
+                }),
+                index_count: mesh.indices.len() as u32,
+            }
+        })?;
+        self.meshes.push(gpu);
+        Ok(MeshId(self.meshes.len() - 1))
+    }
+
+    /// Removes every mesh and instance.
+    pub fn clear(&mut self) {
+        self.meshes.clear();
+        self.instances.clear();
+        self.instance_buffer = None;
+    }
+
+    /// Sets what is drawn: each instance places an uploaded mesh with a transform and albedo.
+    pub fn set_instances(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, instances: &[MeshInstance]) -> Result<()> {
+        for (i, inst) in instances.iter().enumerate() {
+            if inst.mesh.0 >= self.meshes.len() {
+                return Err(Error::InvalidParameter {
+                    field: format!("instances[{i}].mesh"),
+                    value: format!("{}", inst.mesh.0),
+                    expected: format!("a mesh id below {}", self.meshes.len()),
+                });
+            }
+            if !inst.transform.is_finite() || inst.albedo.iter().any(|a| !a.is_finite()) {
+                return Err(Error::InvalidParameter {
+                    field: format!("instances[{i}]"),
+                    value: "non-finite transform or albedo".into(),
+                    expected: "finite values".into(),
+                });
+            }
+        }
+        self.instances = instances.to_vec();
+        if instances.is_empty() {
+            self.instance_buffer = None;
+            return Ok(());
+        }
+        let stride = self.instance_stride as usize;
+        let mut bytes = vec![0u8; stride * instances.len()];
+        for (i, inst) in instances.iter().enumerate() {
+            let u = InstanceUniforms {
+                model: inst.transform.to_cols_array_2d(),
+                normal_matrix: inst.transform.inverse().transpose().to_cols_array_2d(),
+                albedo: [inst.albedo[0], inst.albedo[1], inst.albedo[2], 1.0],
+            };
+            bytes[i * stride..i * stride + std::mem::size_of::<InstanceUniforms>()].copy_from_slice(bytemuck::bytes_of(&u));
+        }
+        let layout = &self.instance_layout;
+        self.instance_buffer = Some(catch(device, "uploading instances", || {
+            let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("cloudscape gbuffer instances"),
+                size: bytes.len() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            queue.write_buffer(&buffer, 0, &bytes);
+            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("cloudscape gbuffer instance bind group"),
+                layout,
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: &buffer,
+                        offset: 0,
+                        size: wgpu::BufferSize::new(std::mem::size_of::<InstanceUniforms>() as u64),
+                    }),
+                }],
+            });
+            (buffer, bind_group)
+        })?);
+        Ok(())
+    }
+
+    /// Uploads the camera for the next [`record`](Self::record).
+    pub fn prepare(&self, queue: &wgpu::Queue, view: Mat4, proj: Mat4) -> Result<()> {
+        let view_proj = proj * view;
+        if !view_proj.is_finite() {
+            return Err(Error::InvalidParameter {
+                field: "camera".into(),
+                value: "non-finite view or projection matrix".into(),
+                expected: "finite matrices".into(),
+            });
+        }
+        let u = CameraUniforms { view_proj: view_proj.to_cols_array_2d() };
+        queue.write_buffer(&self.camera_buffer, 0, bytemuck::bytes_of(&u));
+        Ok(())
+    }
+
+    /// Clears the targets and draws every instance into them.
+    pub fn record(&self, encoder: &mut wgpu::CommandEncoder) {
+        self.record_timed(encoder, None);
+    }
+
+    /// Like [`record`](Self::record), writing GPU timestamps at the start and end of the pass.
+    pub fn record_timed(&self, encoder: &mut wgpu::CommandEncoder, timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>) {
+        let clear = |view| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store },
+            })
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("cloudscape gbuffer pass"),
+            color_attachments: &[clear(&self.targets.albedo_view), clear(&self.targets.normal_view)],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &self.targets.depth_view,
+                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: timestamps,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        let Some((_, bind_group)) = &self.instance_buffer else {
+            return;
+        };
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &self.camera_bind_group, &[]);
+        for (i, inst) in self.instances.iter().enumerate() {
+            let mesh = &self.meshes[inst.mesh.0];
+            pass.set_bind_group(1, bind_group, &[(i as u64 * self.instance_stride) as u32]);
+            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+        }
+    }
+
+    /// Albedo target (linear albedo, sRGB-encoded storage).
+    pub fn albedo(&self) -> &wgpu::Texture {
+        &self.targets.albedo
+    }
+    /// World-space normal target.
+    pub fn normal(&self) -> &wgpu::Texture {
+        &self.targets.normal
+    }
+    /// Depth target (`depth32float`, 1.0 where nothing was drawn).
+    pub fn depth(&self) -> &wgpu::Texture {
+        &self.targets.depth
+    }
+    /// View of the albedo target.
+    pub fn albedo_view(&self) -> &wgpu::TextureView {
+        &self.targets.albedo_view
+    }
+    /// View of the normal target.
+    pub fn normal_view(&self) -> &wgpu::TextureView {
+        &self.targets.normal_view
+    }
+    /// View of the depth target.
+    pub fn depth_view(&self) -> &wgpu::TextureView {
+        &self.targets.depth_view
+    }
+    /// Target size in pixels.
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+}
+
+fn create_targets(device: &wgpu::Device, width: u32, height: u32) -> Targets {
+    let make = |label, format| {
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&Default::default());
+        (texture, view)
+    };
+    let (albedo, albedo_view) = make("cloudscape gbuffer albedo", ALBEDO_FORMAT);
+    let (normal, normal_view) = make("cloudscape gbuffer normal", NORMAL_FORMAT);
+    let (depth, depth_view) = make("cloudscape gbuffer depth", DEPTH_FORMAT);
+    Targets { albedo, normal, depth, albedo_view, normal_view, depth_view }
+}

@@ -1,0 +1,234 @@
+//! Small GPU helpers: capturing wgpu errors as [`Error`]s, reading textures back, and a
+//! headless device for tools, tests and examples.
+//!
+//! Passes never own the device: an embedding app passes its own. [`HeadlessGpu`] is only a
+//! convenience for programs that have none (the still renderer, the tests).
+
+use crate::error::{Error, Result};
+use std::future::Future;
+use std::sync::{Arc, Mutex};
+use std::task::{Context, Poll, Waker};
+
+/// Drives a future to completion on this thread. wgpu's native futures (error scopes,
+/// adapter requests) resolve without an executor, so a busy poll is enough.
+pub fn block_on<F: Future>(future: F) -> F::Output {
+    let mut future = std::pin::pin!(future);
+    let mut cx = Context::from_waker(Waker::noop());
+    loop {
+        if let Poll::Ready(v) = future.as_mut().poll(&mut cx) {
+            return v;
+        }
+        std::thread::yield_now();
+    }
+}
+
+/// Runs `f` inside a validation and an out-of-memory error scope and turns a captured error
+/// into [`Error::Wgpu`], so that bad input never reaches wgpu's uncaptured-error handler
+/// (which panics by default).
+pub fn catch<T>(device: &wgpu::Device, context: &str, f: impl FnOnce() -> T) -> Result<T> {
+    let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let value = f();
+    let validation_error = block_on(validation.pop());
+    let oom_error = block_on(oom.pop());
+    match validation_error.or(oom_error) {
+        None => Ok(value),
+        Some(e) => Err(Error::Wgpu {
+            context: context.to_string(),
+            message: e.to_string(),
+        }),
+    }
+}
+
+/// Checks a 2D target size against the device limits.
+pub fn check_target_size(device: &wgpu::Device, width: u32, height: u32) -> Result<()> {
+    let max = device.limits().max_texture_dimension_2d;
+    if width == 0 || height == 0 || width > max || height > max {
+        return Err(Error::InvalidSize { width, height, max });
+    }
+    Ok(())
+}
+
+/// A device and queue of its own, for programs without a host app.
+pub struct HeadlessGpu {
+    /// The adapter in use.
+    pub adapter: wgpu::Adapter,
+    /// The device; passes borrow it.
+    pub device: wgpu::Device,
+    /// The queue.
+    pub queue: wgpu::Queue,
+    /// Uncaptured wgpu errors, collected instead of panicking.
+    pub uncaptured: Arc<Mutex<Vec<String>>>,
+}
+
+impl HeadlessGpu {
+    /// Picks an adapter and creates a device with timestamp queries when supported.
+    ///
+    /// `WGPU_BACKEND` (e.g. `vulkan`) restricts the backends, and `WGPU_ADAPTER_NAME`
+    /// (e.g. `llvmpipe`) picks an adapter by a substring of its name; when no adapter of that
+    /// name exists, any adapter is used and a warning is printed. With no adapter at all, the
+    /// error says how to install lavapipe.
+    pub fn new() -> Result<Self> {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let mut adapters = block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+        if adapters.is_empty() {
+            // WGPU_BACKEND may have excluded the only driver present: try every backend.
+            let all = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
+            adapters = block_on(all.enumerate_adapters(wgpu::Backends::all()));
+            if !adapters.is_empty() {
+                log::warn!("no adapter on the backends in WGPU_BACKEND; using any backend");
+            }
+        }
+        if adapters.is_empty() {
+            return Err(Error::NoAdapter("wgpu enumerated no adapter on any backend".into()));
+        }
+        let wanted = std::env::var("WGPU_ADAPTER_NAME").ok().map(|s| s.to_lowercase());
+        let position = match &wanted {
+            Some(name) => {
+                let found = adapters
+                    .iter()
+                    .position(|a| a.get_info().name.to_lowercase().contains(name));
+                if found.is_none() {
+                    eprintln!(
+                        "warning: no adapter named like WGPU_ADAPTER_NAME={name:?}; falling back to {}",
+                        adapters[0].get_info().name
+                    );
+                }
+                found.unwrap_or(0)
+            }
+            None => adapters
+                .iter()
+                .position(|a| a.get_info().device_type != wgpu::DeviceType::Cpu)
+                .unwrap_or(0),
+        };
+        let adapter = adapters.swap_remove(position);
+        Self::from_adapter(adapter)
+    }
+
+    /// Creates the device on a chosen adapter.
+    pub fn from_adapter(adapter: wgpu::Adapter) -> Result<Self> {
+        let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        let (device, queue) = block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("cloudscape headless device"),
+            required_features: features,
+            required_limits: adapter.limits(),
+            ..Default::default()
+        }))
+        .map_err(|e| Error::RequestDevice(e.to_string()))?;
+        let uncaptured = Arc::new(Mutex::new(Vec::new()));
+        let sink = uncaptured.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            eprintln!("cloudscape: uncaptured wgpu error: {e}");
+            if let Ok(mut v) = sink.lock() {
+                v.push(e.to_string());
+            }
+        }));
+        Ok(Self {
+            adapter,
+            device,
+            queue,
+            uncaptured,
+        })
+    }
+
+    /// A one-line description of the adapter, e.g. `llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)`.
+    pub fn adapter_description(&self) -> String {
+        let info = self.adapter.get_info();
+        format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type)
+    }
+}
+
+/// Copies a 2D texture's first mip into memory, with rows packed tightly.
+/// Supports formats with a fixed block size of one texel (e.g. rgba8, rgba16float, r32float).
+pub fn read_texture(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> Result<Vec<u8>> {
+    let size = texture.size();
+    let format = texture.format();
+    let texel = format
+        .block_copy_size(None)
+        .ok_or_else(|| Error::Readback(format!("format {format:?} cannot be copied")))?;
+    let row = size.width * texel;
+    let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let layers = size.depth_or_array_layers;
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("cloudscape readback"),
+        size: padded as u64 * size.height as u64 * layers as u64,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("cloudscape readback"),
+    });
+    encoder.copy_texture_to_buffer(
+        texture.as_image_copy(),
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded),
+                rows_per_image: Some(size.height),
+            },
+        },
+        size,
+    );
+    queue.submit([encoder.finish()]);
+    let (tx, rx) = std::sync::mpsc::channel();
+    buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| Error::Readback(e.to_string()))?;
+    rx.recv()
+        .map_err(|e| Error::Readback(e.to_string()))?
+        .map_err(|e| Error::Readback(e.to_string()))?;
+    let data = buffer
+        .get_mapped_range(..)
+        .map_err(|e| Error::Readback(format!("{e:?}")))?;
+    let mut out = Vec::with_capacity((row * size.height * layers) as usize);
+    for chunk in data.chunks(padded as usize) {
+        out.extend_from_slice(&chunk[..row as usize]);
+    }
+    drop(data);
+    buffer.unmap();
+    Ok(out)
+}
+
+/// Reads an `rgba16float` texture back as linear RGBA `f32` values, row by row from the top.
+pub fn read_rgba16f(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> Result<Vec<[f32; 4]>> {
+    if texture.format() != wgpu::TextureFormat::Rgba16Float {
+        return Err(Error::Readback(format!("expected rgba16float, got {:?}", texture.format())));
+    }
+    let bytes = read_texture(device, queue, texture)?;
+    let halves: &[u16] = bytemuck::cast_slice(&bytes);
+    Ok(halves
+        .chunks_exact(4)
+        .map(|c| [f16_to_f32(c[0]), f16_to_f32(c[1]), f16_to_f32(c[2]), f16_to_f32(c[3])])
+        .collect())
+}
+
+/// Converts an IEEE 754 half-precision float to `f32`.
+pub fn f16_to_f32(h: u16) -> f32 {
+    let sign = ((h >> 15) & 1) as u32;
+    let exp = ((h >> 10) & 0x1f) as u32;
+    let frac = (h & 0x3ff) as u32;
+    let bits = if exp == 0 {
+        if frac == 0 {
+            sign << 31
+        } else {
+            // Subnormal: renormalize.
+            let mut e = 127 - 15 + 1;
+            let mut f = frac;
+            while f & 0x400 == 0 {
+                f <<= 1;
+                e -= 1;
+            }
+            (sign << 31) | ((e as u32) << 23) | ((f & 0x3ff) << 13)
+        }
+    } else if exp == 0x1f {
+        (sign << 31) | (0xff << 23) | (frac << 13)
+    } else {
+        (sign << 31) | ((exp + 127 - 15) << 23) | (frac << 13)
+    };
+    f32::from_bits(bits)
+}

@@ -1,0 +1,360 @@
+//! `Renderer`: the three passes and the tonemap wired together for a [`Preset`], with GPU
+//! timings. The still renderer, the tests and the editor use it; an embedding app can use it
+//! too, or drive the passes one by one (see `examples/embed.rs`).
+
+use crate::cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, DebugView};
+use crate::density::{load_weather_map, DensityDescriptor, DensityPass};
+use crate::error::Result;
+use crate::gbuffer::{GBufferDescriptor, GBufferPass, Mesh, MeshInstance};
+use crate::gpu::{catch, read_rgba16f, read_texture};
+use crate::image_io::LinearImage;
+use crate::preset::{Preset, SceneParams, Shape};
+use crate::tonemap::{TonemapDescriptor, TonemapPass};
+use glam::{Mat4, Vec3};
+
+/// Format of the renderer's display output.
+pub const LDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+
+/// Creation options of a [`Renderer`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RendererDescriptor {
+    /// Output width in pixels.
+    pub width: u32,
+    /// Output height in pixels.
+    pub height: u32,
+}
+
+/// GPU time per pass of one frame (from timestamp queries; `None` when the device has no
+/// `TIMESTAMP_QUERY`, or when the pass did not run) and the CPU wall time.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameTimings {
+    /// Density generation (only on frames that regenerate the volume).
+    pub density_ms: Option<f64>,
+    /// G-buffer rasterization.
+    pub gbuffer_ms: Option<f64>,
+    /// Cloud ray march and composition.
+    pub clouds_ms: Option<f64>,
+    /// Tonemap.
+    pub tonemap_ms: Option<f64>,
+    /// Wall time of `render`, from recording to the GPU finishing.
+    pub cpu_ms: f64,
+}
+
+struct Timer {
+    queries: wgpu::QuerySet,
+    resolve: wgpu::Buffer,
+    readback: wgpu::Buffer,
+    period_ns: f64,
+}
+
+const QUERY_COUNT: u32 = 8;
+
+/// The full frame: DensityPass -> GBufferPass -> CloudPass -> TonemapPass.
+pub struct Renderer {
+    density: DensityPass,
+    gbuffer: GBufferPass,
+    clouds: CloudPass,
+    tonemap: TonemapPass,
+    ldr: wgpu::Texture,
+    ldr_view: wgpu::TextureView,
+    preset: Preset,
+    density_dirty: bool,
+    debug_view: DebugView,
+    timer: Option<Timer>,
+    _weather: Option<wgpu::Texture>,
+}
+
+impl Renderer {
+    /// Creates every pass for `preset` (validated first) at the given output size.
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, preset: &Preset, desc: &RendererDescriptor) -> Result<Self> {
+        preset.validate()?;
+        let density = DensityPass::new(device, &DensityDescriptor { size: preset.quality.volume_size })?;
+        let gbuffer = GBufferPass::new(device, &GBufferDescriptor { width: desc.width, height: desc.height })?;
+        let clouds = CloudPass::new(device, &CloudDescriptor { width: desc.width, height: desc.height })?;
+        let tonemap = TonemapPass::new(device, &TonemapDescriptor { target_format: LDR_FORMAT })?;
+        let (ldr, ldr_view) = create_ldr(device, desc.width, desc.height)?;
+        let timer = device.features().contains(wgpu::Features::TIMESTAMP_QUERY).then(|| create_timer(device, queue));
+        let mut renderer = Self {
+            density,
+            gbuffer,
+            clouds,
+            tonemap,
+            ldr,
+            ldr_view,
+            preset: preset.clone(),
+            density_dirty: true,
+            debug_view: DebugView::Final,
+            timer,
+            _weather: None,
+        };
+        renderer.load_weather(device, queue)?;
+        renderer.build_scene(device, queue)?;
+        renderer.rebind(device)?;
+        Ok(renderer)
+    }
+
+    fn load_weather(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<()> {
+        let weather = match &self.preset.density.weather_map {
+            Some(path) => Some(load_weather_map(device, queue, path)?),
+            None => None,
+        };
+        let view = weather.as_ref().map(|t| t.create_view(&Default::default()));
+        self.density.set_weather_map(device, view.as_ref())?;
+        self._weather = weather;
+        Ok(())
+    }
+
+    fn build_scene(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<()> {
+        let (meshes, instances) = scene_meshes(&self.preset.scene);
+        self.gbuffer.clear();
+        let mut placed = Vec::with_capacity(instances.len());
+        for (mesh, (transform, albedo)) in meshes.iter().zip(instances) {
+            let id = self.gbuffer.add_mesh(device, mesh)?;
+            placed.push(MeshInstance { mesh: id, transform, albedo });
+        }
+        self.gbuffer.set_instances(device, queue, &placed)
+    }
+
+    fn rebind(&mut self, device: &wgpu::Device) -> Result<()> {
+        self.clouds.bind(device, self.density.view(), CloudSurface::GBuffer(&self.gbuffer))?;
+        self.tonemap.bind(device, self.clouds.output_view())
+    }
+
+    /// Switches to a new preset (validated first). The volume is regenerated on the next
+    /// frame only when density, domain or volume size changed; the scene is rebuilt only when
+    /// it changed. On error the current preset stays in place.
+    pub fn set_preset(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, preset: &Preset) -> Result<()> {
+        preset.validate()?;
+        let old = std::mem::replace(&mut self.preset, preset.clone());
+        let result = (|| {
+            if old.quality.volume_size != preset.quality.volume_size {
+                self.density.resize(device, preset.quality.volume_size)?;
+                self.rebind(device)?;
+                self.density_dirty = true;
+            }
+            if old.density.weather_map != preset.density.weather_map {
+                self.load_weather(device, queue)?;
+            }
+            if old.density != preset.density || old.domain != preset.domain {
+                self.density_dirty = true;
+            }
+            if old.scene != preset.scene {
+                self.build_scene(device, queue)?;
+            }
+            Ok(())
+        })();
+        if result.is_err() {
+            self.preset = old;
+            self.density_dirty = true;
+        }
+        result
+    }
+
+    /// The preset in use.
+    pub fn preset(&self) -> &Preset {
+        &self.preset
+    }
+
+    /// Chooses what the cloud pass outputs.
+    pub fn set_debug_view(&mut self, view: DebugView) {
+        self.debug_view = view;
+    }
+
+    /// Forces the density volume to be regenerated on the next frame.
+    pub fn invalidate_density(&mut self) {
+        self.density_dirty = true;
+    }
+
+    /// Resizes every target. A 0x0 size is an error and leaves the renderer as it was.
+    pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> Result<()> {
+        crate::gpu::check_target_size(device, width, height)?;
+        self.gbuffer.resize(device, width, height)?;
+        self.clouds.resize(device, width, height)?;
+        let (ldr, view) = create_ldr(device, width, height)?;
+        self.ldr = ldr;
+        self.ldr_view = view;
+        self.rebind(device)
+    }
+
+    /// Renders one frame and waits for the GPU; returns the timings.
+    pub fn render(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<FrameTimings> {
+        let start = std::time::Instant::now();
+        let (width, height) = self.clouds.size();
+        let mut params = CloudParams::from_preset(&self.preset, width as f32 / height as f32);
+        params.debug_view = self.debug_view;
+        let regenerate = self.density_dirty;
+        if regenerate {
+            self.density.prepare(queue, &self.preset.density, &self.preset.domain)?;
+        }
+        self.gbuffer.prepare(queue, params.view, params.proj)?;
+        self.clouds.prepare(queue, &params)?;
+        self.tonemap.prepare(queue, self.preset.output.exposure)?;
+
+        let timer = self.timer.as_ref();
+        let ts = |i: u32| {
+            timer.map(|t| wgpu::RenderPassTimestampWrites {
+                query_set: &t.queries,
+                beginning_of_pass_write_index: Some(2 * i),
+                end_of_pass_write_index: Some(2 * i + 1),
+            })
+        };
+        catch(device, "rendering a frame", || -> Result<()> {
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("cloudscape frame"),
+            });
+            if regenerate {
+                let writes = timer.map(|t| wgpu::ComputePassTimestampWrites {
+                    query_set: &t.queries,
+                    beginning_of_pass_write_index: Some(0),
+                    end_of_pass_write_index: Some(1),
+                });
+                self.density.record_timed(&mut encoder, writes);
+            }
+            self.gbuffer.record_timed(&mut encoder, ts(1));
+            self.clouds.record_timed(&mut encoder, ts(2))?;
+            self.tonemap.record_timed(&mut encoder, &self.ldr_view, ts(3));
+            if let Some(t) = timer {
+                encoder.resolve_query_set(&t.queries, 0..QUERY_COUNT, &t.resolve, 0);
+                encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.readback, 0, QUERY_COUNT as u64 * 8);
+            }
+            queue.submit([encoder.finish()]);
+            Ok(())
+        })??;
+        self.density_dirty = false;
+        let mut timings = FrameTimings::default();
+        if let Some(t) = timer {
+            let ticks = read_buffer_u64(device, &t.readback)?;
+            let ms = |i: usize| {
+                let (a, b) = (ticks[2 * i], ticks[2 * i + 1]);
+                (b > a).then(|| (b - a) as f64 * t.period_ns / 1.0e6)
+            };
+            timings.density_ms = if regenerate { ms(0) } else { None };
+            timings.gbuffer_ms = ms(1);
+            timings.clouds_ms = ms(2);
+            timings.tonemap_ms = ms(3);
+        } else {
+            device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|e| crate::Error::Readback(e.to_string()))?;
+        }
+        timings.cpu_ms = start.elapsed().as_secs_f64() * 1.0e3;
+        Ok(timings)
+    }
+
+    /// The linear HDR image of the last frame.
+    pub fn read_hdr(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<LinearImage> {
+        let (width, height) = self.clouds.size();
+        let pixels = read_rgba16f(device, queue, self.clouds.output())?;
+        Ok(LinearImage { width, height, pixels })
+    }
+
+    /// The tonemapped sRGB image of the last frame, RGBA8.
+    pub fn read_ldr(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<u8>> {
+        read_texture(device, queue, &self.ldr)
+    }
+
+    /// The density volume's raw texels (`rgba16float`, x fastest, then y, then z).
+    pub fn read_density(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<u8>> {
+        read_texture(device, queue, self.density.texture())
+    }
+
+    /// The density pass.
+    pub fn density_pass(&self) -> &DensityPass {
+        &self.density
+    }
+    /// The G-buffer pass.
+    pub fn gbuffer_pass(&self) -> &GBufferPass {
+        &self.gbuffer
+    }
+    /// The cloud pass.
+    pub fn cloud_pass(&self) -> &CloudPass {
+        &self.clouds
+    }
+    /// The tonemapped output (`rgba8unorm-srgb`).
+    pub fn ldr_texture(&self) -> &wgpu::Texture {
+        &self.ldr
+    }
+    /// Output size in pixels.
+    pub fn size(&self) -> (u32, u32) {
+        self.clouds.size()
+    }
+}
+
+/// The meshes of the built-in scene and, for each, its transform and albedo.
+pub fn scene_meshes(scene: &SceneParams) -> (Vec<Mesh>, Vec<(Mat4, [f32; 3])>) {
+    let mut meshes = Vec::new();
+    let mut instances = Vec::new();
+    if scene.ground {
+        meshes.push(Mesh::plane(scene.ground_size));
+        instances.push((Mat4::from_translation(Vec3::new(0.0, scene.ground_height, 0.0)), scene.ground_albedo));
+    }
+    for p in &scene.primitives {
+        meshes.push(match &p.shape {
+            Shape::Box { half_extents } => Mesh::cuboid(*half_extents),
+            Shape::Sphere { radius } => Mesh::uv_sphere(*radius, 32, 16),
+        });
+        instances.push((Mat4::from_translation(p.position.into()), p.albedo));
+    }
+    (meshes, instances)
+}
+
+fn create_ldr(device: &wgpu::Device, width: u32, height: u32) -> Result<(wgpu::Texture, wgpu::TextureView)> {
+    crate::gpu::check_target_size(device, width, height)?;
+    catch(device, "creating the display target", || {
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("cloudscape ldr output"),
+            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: LDR_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&Default::default());
+        (texture, view)
+    })
+}
+
+fn create_timer(device: &wgpu::Device, queue: &wgpu::Queue) -> Timer {
+    let size = QUERY_COUNT as u64 * 8;
+    Timer {
+        queries: device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("cloudscape timestamps"),
+            ty: wgpu::QueryType::Timestamp,
+            count: QUERY_COUNT,
+        }),
+        resolve: device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cloudscape timestamp resolve"),
+            size,
+            usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        }),
+        readback: device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cloudscape timestamp readback"),
+            size,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        }),
+        period_ns: queue.get_timestamp_period() as f64,
+    }
+}
+
+fn read_buffer_u64(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u64>> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| crate::Error::Readback(e.to_string()))?;
+    rx.recv()
+        .map_err(|e| crate::Error::Readback(e.to_string()))?
+        .map_err(|e| crate::Error::Readback(e.to_string()))?;
+    let values = {
+        let data = buffer.get_mapped_range(..).map_err(|e| crate::Error::Readback(format!("{e:?}")))?;
+        bytemuck::cast_slice::<u8, u64>(&data).to_vec()
+    };
+    buffer.unmap();
+    Ok(values)
+}

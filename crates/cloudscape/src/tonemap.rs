@@ -1,0 +1,205 @@
+//! `TonemapPass`: maps the linear HDR output to display colors.
+//!
+//! `ACES(exposure * radiance)` with Krzysztof Narkowicz's fit of the ACES filmic curve (2015),
+//! then the sRGB transfer function (IEC 61966-2-1): by the hardware for `*-srgb` targets, in
+//! the shader otherwise. [`tonemap_pixel`] is the same curve on the CPU; the reference tests
+//! compare images through it, so a test never depends on the GPU tonemap. See
+//! `shaders/tonemap.wgsl`.
+
+use crate::error::{check_f32, Result};
+use crate::gpu::catch;
+
+/// Creation options of a [`TonemapPass`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TonemapDescriptor {
+    /// Format of the targets the pass will draw into (e.g. the swapchain format).
+    pub target_format: wgpu::TextureFormat,
+}
+
+/// Uniforms of the tonemap shader. Twin of `TonemapUniforms` in `shaders/tonemap.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct TonemapUniforms {
+    /// Linear exposure multiplier.
+    pub exposure: f32,
+    /// 1 when the shader must apply the sRGB curve itself (non-sRGB target).
+    pub encode_srgb: u32,
+    /// Padding.
+    pub _pad: [u32; 2],
+}
+
+/// Draws a tonemapped copy of an HDR texture into a target.
+pub struct TonemapPass {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+    uniforms: wgpu::Buffer,
+    bind_group: Option<wgpu::BindGroup>,
+    encode_srgb: bool,
+}
+
+impl TonemapPass {
+    /// Creates the pipeline for targets of `desc.target_format`.
+    pub fn new(device: &wgpu::Device, desc: &TonemapDescriptor) -> Result<Self> {
+        catch(device, "creating the tonemap pass", || {
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("cloudscape tonemap shader"),
+                source: wgpu::ShaderSource::Wgsl(crate::shaders::tonemap_module().into()),
+            });
+            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("cloudscape tonemap bind group layout"),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: wgpu::ShaderStages::FRAGMENT,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 1,
+                        visibility: wgpu::ShaderStages::FRAGMENT,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                            view_dimension: wgpu::TextureViewDimension::D2,
+                            multisampled: false,
+                        },
+                        count: None,
+                    },
+                ],
+            });
+            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("cloudscape tonemap pipeline layout"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("cloudscape tonemap pipeline"),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                primitive: Default::default(),
+                depth_stencil: None,
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(desc.target_format.into())],
+                }),
+                multiview_mask: None,
+                cache: None,
+            });
+            let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("cloudscape tonemap uniforms"),
+                size: std::mem::size_of::<TonemapUniforms>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            Self {
+                pipeline,
+                layout,
+                uniforms,
+                bind_group: None,
+                encode_srgb: !desc.target_format.is_srgb(),
+            }
+        })
+    }
+
+    /// Binds the HDR texture to read (e.g. [`CloudPass::output_view`](crate::CloudPass::output_view)).
+    /// Call again when that texture is recreated (after a resize).
+    pub fn bind(&mut self, device: &wgpu::Device, hdr: &wgpu::TextureView) -> Result<()> {
+        let group = catch(device, "binding the tonemap input", || {
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("cloudscape tonemap bind group"),
+                layout: &self.layout,
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: self.uniforms.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(hdr) },
+                ],
+            })
+        })?;
+        self.bind_group = Some(group);
+        Ok(())
+    }
+
+    /// Uploads the exposure.
+    pub fn prepare(&self, queue: &wgpu::Queue, exposure: f32) -> Result<()> {
+        check_f32("output.exposure", exposure, 0.0, 1.0e4)?;
+        let u = TonemapUniforms { exposure, encode_srgb: self.encode_srgb as u32, _pad: [0; 2] };
+        queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
+        Ok(())
+    }
+
+    /// Records the tonemap into `target` (same size as the bound HDR texture).
+    pub fn record(&self, encoder: &mut wgpu::CommandEncoder, target: &wgpu::TextureView) {
+        self.record_timed(encoder, target, None);
+    }
+
+    /// Like [`record`](Self::record), writing GPU timestamps at the start and end of the pass.
+    pub fn record_timed(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>,
+    ) {
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("cloudscape tonemap pass"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: timestamps,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        if let Some(group) = &self.bind_group {
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+    }
+}
+
+/// Narkowicz's ACES fit, per channel, clamped to [0, 1].
+pub fn aces_narkowicz(x: f32) -> f32 {
+    ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0)
+}
+
+/// The sRGB transfer function (linear -> encoded), for values in [0, 1].
+pub fn srgb_encode(c: f32) -> f32 {
+    if c <= 0.003_130_8 {
+        c * 12.92
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// The display mapping of the renderer on the CPU: exposure, ACES fit, sRGB, 8 bits.
+/// NaN and negative radiance map to black.
+pub fn tonemap_pixel(rgb: [f32; 3], exposure: f32) -> [u8; 3] {
+    rgb.map(|c| {
+        let c = if c.is_finite() { c.max(0.0) } else { 0.0 };
+        (srgb_encode(aces_narkowicz(c * exposure)) * 255.0 + 0.5) as u8
+    })
+}
+
+/// Tonemaps a whole linear RGBA image to RGBA8 (alpha 255).
+pub fn tonemap_image(pixels: &[[f32; 4]], exposure: f32) -> Vec<u8> {
+    pixels
+        .iter()
+        .flat_map(|p| {
+            let [r, g, b] = tonemap_pixel([p[0], p[1], p[2]], exposure);
+            [r, g, b, 255]
+        })
+        .collect()
+}

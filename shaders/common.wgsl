@@ -1,0 +1,65 @@
+// Cloudscape common math, shared by every pass.
+//
+// Ray / axis-aligned box intersection (the slab method, Kay & Kajiya 1986), integer hashing
+// (PCG3D, Jarzynski & Olano, "Hash Functions for GPU Rendering", JCGT 2020), the
+// Henyey-Greenstein phase function (Henyey & Greenstein 1941) and small remapping helpers.
+// WGSL has no #include: the Rust side prepends this file to each pass's source.
+
+const PI: f32 = 3.14159265358979;
+const INF: f32 = 1.0e30;
+
+// Maps `v` from [lo, hi] to [new_lo, new_hi] (not clamped).
+fn remap(v: f32, lo: f32, hi: f32, new_lo: f32, new_hi: f32) -> f32 {
+    return new_lo + (v - lo) / (hi - lo) * (new_hi - new_lo);
+}
+
+// Entry and exit distances of the ray `ro + t * rd` through the box [bmin, bmax].
+// The ray misses when x > y. Distances may be negative (box behind the origin).
+fn ray_box(ro: vec3<f32>, rd: vec3<f32>, bmin: vec3<f32>, bmax: vec3<f32>) -> vec2<f32> {
+    // Avoid a division by zero on axis-aligned rays: a tiny component gives a huge
+    // but finite slab distance with the right sign.
+    let safe = select(rd, vec3<f32>(1.0e-8), abs(rd) < vec3<f32>(1.0e-8));
+    let inv = 1.0 / safe;
+    let t0 = (bmin - ro) * inv;
+    let t1 = (bmax - ro) * inv;
+    let tmin = min(t0, t1);
+    let tmax = max(t0, t1);
+    let enter = max(max(tmin.x, tmin.y), tmin.z);
+    let exit = min(min(tmax.x, tmax.y), tmax.z);
+    return vec2<f32>(enter, exit);
+}
+
+// PCG3D integer hash: three well-mixed 32-bit outputs from three inputs.
+fn pcg3d(v_in: vec3<u32>) -> vec3<u32> {
+    var v = v_in * 1664525u + 1013904223u;
+    v.x += v.y * v.z;
+    v.y += v.z * v.x;
+    v.z += v.x * v.y;
+    v = v ^ (v >> vec3<u32>(16u));
+    v.x += v.y * v.z;
+    v.y += v.z * v.x;
+    v.z += v.x * v.y;
+    return v;
+}
+
+// Three uniform floats in [0, 1) from an integer lattice point and a seed.
+fn hash33(cell: vec3<i32>, seed: u32) -> vec3<f32> {
+    let h = pcg3d(bitcast<vec3<u32>>(cell) + vec3<u32>(seed, seed * 7919u, seed * 104729u));
+    return vec3<f32>(h >> vec3<u32>(8u)) * (1.0 / 16777216.0);
+}
+
+// Henyey-Greenstein phase function, normalized over the sphere (integrates to 1).
+// `cos_theta` is the cosine between the direction of propagation and the direction toward
+// the light's origin reversed, i.e. dot(view ray, direction toward the light): g > 0 favours
+// forward scattering, which brightens the view toward the light.
+fn henyey_greenstein(cos_theta: f32, g: f32) -> f32 {
+    let g2 = g * g;
+    let denom = max(1.0 + g2 - 2.0 * g * cos_theta, 1.0e-6);
+    return (1.0 - g2) / (4.0 * PI * denom * sqrt(denom));
+}
+
+// Fullscreen triangle: three vertices cover the viewport; no vertex buffer needed.
+fn fullscreen_position(vertex_index: u32) -> vec4<f32> {
+    let uv = vec2<f32>(f32((vertex_index << 1u) & 2u), f32(vertex_index & 2u));
+    return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
+}

@@ -1,0 +1,127 @@
+// Cloudscape DensityPass: writes cloud density into a W x H x D 3D texture, one invocation per
+// voxel, each voxel computed independently (the report's section 2.1).
+//
+// density = density_max * max(remap(base, 1 - s, 1, 0, 1) - detail_strength * detail, 0)
+//   s      = coverage(x, z) * profile(h)^alpha
+//   base   = mix(simplex fBm, inverted Worley fBm, worley_mix)          (3D, low frequency)
+//   detail = simplex fBm at detail_frequency, its lookup displaced by curl noise (3D, high frequency)
+//   profile: the report's 1 - |h| height factor, with h in [-1, 1] measured over the vertical
+//            layer of the cloud type (stratus .. cumulonimbus, blended by `cloud_type`).
+// The coverage-threshold remap and the cloud-type height gradients follow Schneider,
+// "The Real-time Volumetric Cloudscapes of Horizon Zero Dawn" (SIGGRAPH 2015).
+// Noise coordinates: the domain's larger horizontal side spans 1 unit, so frequencies count
+// features across the domain whatever its size in meters.
+// Requires common.wgsl and noise.wgsl.
+
+// Twin of `DensityUniforms` in crates/cloudscape/src/density.rs.
+struct DensityUniforms {
+    domain_min: vec4<f32>,
+    domain_size: vec4<f32>,
+    octave_offset: vec4<f32>,
+    seed_offset: vec4<f32>,
+    wind_offset: vec4<f32>,
+    size: vec4<u32>,
+    octaves: u32,
+    detail_octaves: u32,
+    use_weather_map: u32,
+    seed: u32,
+    frequency: f32,
+    gain: f32,
+    lacunarity: f32,
+    coverage: f32,
+    coverage_frequency: f32,
+    alpha: f32,
+    detail_frequency: f32,
+    detail_strength: f32,
+    density_max: f32,
+    worley_mix: f32,
+    worley_frequency: f32,
+    curl_strength: f32,
+    curl_frequency: f32,
+    cloud_type: f32,
+    _pad0: f32,
+    _pad1: f32,
+}
+
+@group(0) @binding(0) var<uniform> u: DensityUniforms;
+@group(0) @binding(1) var density_out: texture_storage_3d<rgba16float, write>;
+// Weather map: r = coverage in [0, 1], g = cloud type in [0, 1] (0 stratus .. 1 cumulonimbus).
+@group(0) @binding(2) var weather_map: texture_2d<f32>;
+@group(0) @binding(3) var weather_sampler: sampler;
+
+// Vertical layer of a cloud type, as fractions of the domain height:
+// (bottom, height of maximum density, top).
+fn cloud_layer(cloud_type: f32) -> vec3<f32> {
+    let stratus = vec3<f32>(0.0, 0.08, 0.22);
+    let stratocumulus = vec3<f32>(0.0, 0.18, 0.45);
+    let cumulus = vec3<f32>(0.0, 0.3, 0.8);
+    let cumulonimbus = vec3<f32>(0.0, 0.4, 1.0);
+    let t = clamp(cloud_type, 0.0, 3.0);
+    if t < 1.0 {
+        return mix(stratus, stratocumulus, t);
+    } else if t < 2.0 {
+        return mix(stratocumulus, cumulus, t - 1.0);
+    }
+    return mix(cumulus, cumulonimbus, t - 2.0);
+}
+
+// The report's height factor 1 - |h|, h in [-1, 1] over the cloud type's layer (0 at its peak).
+fn height_factor(v: f32, cloud_type: f32) -> f32 {
+    let layer = cloud_layer(cloud_type);
+    var h: f32;
+    if v < layer.y {
+        h = (v - layer.y) / max(layer.y - layer.x, 1.0e-4);
+    } else {
+        h = (v - layer.y) / max(layer.z - layer.y, 1.0e-4);
+    }
+    return max(1.0 - abs(h), 0.0);
+}
+
+@compute @workgroup_size(4, 4, 4)
+fn cs_main(@builtin(global_invocation_id) id: vec3<u32>) {
+    if any(id >= u.size.xyz) {
+        return;
+    }
+    // Voxel centre in [0, 1]^3 over the domain.
+    let uvw = (vec3<f32>(id) + 0.5) / vec3<f32>(u.size.xyz);
+    let scale = max(u.domain_size.x, u.domain_size.z);
+    let q = uvw * u.domain_size.xyz / scale + u.wind_offset.xyz + u.seed_offset.xyz;
+
+    var coverage: f32;
+    var cloud_type = u.cloud_type;
+    if u.use_weather_map != 0u {
+        let w = textureSampleLevel(weather_map, weather_sampler, uvw.xz, 0.0);
+        coverage = saturate(w.r);
+        cloud_type = saturate(w.g) * 3.0;
+    } else {
+        // 2D coverage map: simplex fBm sampled on a horizontal plane.
+        let c = fbm01(vec3<f32>(q.x, 0.0, q.z) * u.coverage_frequency, min(u.octaves, 4u),
+            u.gain, u.lacunarity, u.octave_offset.xyz);
+        // `coverage` is the fraction of the sky the map lets clouds into.
+        coverage = saturate(remap(c, 1.0 - u.coverage, 1.0, 0.0, 1.0));
+    }
+
+    let s = coverage * pow(height_factor(uvw.y, cloud_type), u.alpha);
+    var density = 0.0;
+    if s > 1.0e-4 {
+        var base = 0.0;
+        if u.worley_mix < 1.0 {
+            base = fbm01(q * u.frequency, u.octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
+        }
+        if u.worley_mix > 0.0 {
+            base = mix(base, worley_fbm01(q * u.worley_frequency, u.seed), u.worley_mix);
+        }
+        // Coverage threshold: the base noise shows through where it exceeds 1 - s.
+        var d = saturate(remap(base, 1.0 - s, 1.0, 0.0, 1.0));
+        if d > 0.0 && u.detail_strength > 0.0 {
+            var dq = q * u.detail_frequency;
+            if u.curl_strength > 0.0 {
+                dq += curl3(q * u.curl_frequency) * u.curl_strength;
+            }
+            let detail = fbm01(dq, u.detail_octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
+            d = max(d - u.detail_strength * detail, 0.0);
+        }
+        density = d * u.density_max;
+    }
+    textureStore(density_out, vec3<i32>(id), vec4<f32>(density, 0.0, 0.0, 1.0));
+}
