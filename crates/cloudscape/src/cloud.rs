@@ -183,7 +183,13 @@ pub struct CloudUniforms {
 
 impl CloudUniforms {
     /// Packs the parameters for the shader; validates them first.
-    pub fn new(params: &CloudParams, width: u32, height: u32, surface_mode: u32, background_depth: f32) -> Result<Self> {
+    pub fn new(
+        params: &CloudParams,
+        width: u32,
+        height: u32,
+        surface_mode: u32,
+        background_depth: f32,
+    ) -> Result<Self> {
         params.domain.validate()?;
         params.lighting.validate()?;
         params.sky.validate()?;
@@ -209,7 +215,12 @@ impl CloudUniforms {
         let mut lights = [GpuLight::default(); MAX_LIGHTS];
         for (i, light) in params.lights.iter().enumerate() {
             light.validate(i)?;
-            let r = [light.color[0] * light.intensity, light.color[1] * light.intensity, light.color[2] * light.intensity, 0.0];
+            let r = [
+                light.color[0] * light.intensity,
+                light.color[1] * light.intensity,
+                light.color[2] * light.intensity,
+                0.0,
+            ];
             let vector = match light.kind {
                 LightKind::Directional { direction } => {
                     let d = normalize(direction).unwrap_or([0.0, 1.0, 0.0]);
@@ -404,7 +415,12 @@ impl CloudPass {
 
     /// Binds the density volume and the surface the clouds composite over. The surface must
     /// have the pass's size.
-    pub fn bind(&mut self, device: &wgpu::Device, density: &wgpu::TextureView, surface: CloudSurface<'_>) -> Result<()> {
+    pub fn bind(
+        &mut self,
+        device: &wgpu::Device,
+        density: &wgpu::TextureView,
+        surface: CloudSurface<'_>,
+    ) -> Result<()> {
         let (color, normal, depth, mode, background) = match surface {
             CloudSurface::GBuffer(g) => {
                 if g.size() != (self.width, self.height) {
@@ -491,7 +507,11 @@ impl CloudPass {
     }
 
     /// Like [`record`](Self::record), writing GPU timestamps at the start and end of the pass.
-    pub fn record_timed(&self, encoder: &mut wgpu::CommandEncoder, timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>) -> Result<()> {
+    pub fn record_timed(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>,
+    ) -> Result<()> {
         let bind_group = self.bind_group.as_ref().ok_or_else(|| Error::IncompatibleTexture {
             name: "cloud pass inputs",
             reason: "nothing bound: call CloudPass::bind after new and resize".into(),
@@ -539,7 +559,9 @@ fn create_output(device: &wgpu::Device, width: u32, height: u32) -> Output {
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
         format: HDR_FORMAT,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC,
         view_formats: &[],
     });
     let view = texture.create_view(&Default::default());

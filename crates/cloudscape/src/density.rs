@@ -314,7 +314,11 @@ impl DensityPass {
     }
 
     /// Like [`record`](Self::record), writing GPU timestamps at the start and end of the pass.
-    pub fn record_timed(&self, encoder: &mut wgpu::CommandEncoder, timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>) {
+    pub fn record_timed(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>,
+    ) {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("cloudscape density pass"),
             timestamp_writes: timestamps,
@@ -367,7 +371,9 @@ fn create_volume(device: &wgpu::Device, size: [u32; 3]) -> (wgpu::Texture, wgpu:
         sample_count: 1,
         dimension: wgpu::TextureDimension::D3,
         format: DENSITY_FORMAT,
-        usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+        usage: wgpu::TextureUsages::STORAGE_BINDING
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC,
         view_formats: &[],
     });
     let view = texture.create_view(&wgpu::TextureViewDescriptor {
@@ -400,9 +406,8 @@ fn create_bind_group(
 /// Loads a weather map PNG (red = coverage, green = cloud type) into an `rgba8unorm` texture
 /// for [`DensityPass::set_weather_map`].
 pub fn load_weather_map(device: &wgpu::Device, queue: &wgpu::Queue, path: &Path) -> Result<wgpu::Texture> {
-    let image = image::open(path)
-        .map_err(|e| Error::Image { path: path.to_path_buf(), message: e.to_string() })?
-        .to_rgba8();
+    let image =
+        image::open(path).map_err(|e| Error::Image { path: path.to_path_buf(), message: e.to_string() })?.to_rgba8();
     weather_map_from_rgba8(device, queue, image.width(), image.height(), image.as_raw())
 }
 

@@ -20,7 +20,9 @@ pub enum Error {
         expected: String,
     },
     /// A requested 3D volume exceeds what the device allows.
-    #[error("volume size {requested:?} exceeds the device limit of {max} texels per dimension (max_texture_dimension_3d)")]
+    #[error(
+        "volume size {requested:?} exceeds the device limit of {max} texels per dimension (max_texture_dimension_3d)"
+    )]
     VolumeTooLarge {
         /// The requested size.
         requested: [u32; 3],

@@ -303,12 +303,8 @@ impl GBufferPass {
     /// Uploads a mesh; place it with [`set_instances`](Self::set_instances).
     pub fn add_mesh(&mut self, device: &wgpu::Device, mesh: &Mesh) -> Result<MeshId> {
         mesh.validate()?;
-        let vertices: Vec<f32> = mesh
-            .positions
-            .iter()
-            .zip(&mesh.normals)
-            .flat_map(|(p, n)| [p[0], p[1], p[2], n[0], n[1], n[2]])
-            .collect();
+        let vertices: Vec<f32> =
+            mesh.positions.iter().zip(&mesh.normals).flat_map(|(p, n)| [p[0], p[1], p[2], n[0], n[1], n[2]]).collect();
         let gpu = catch(device, "uploading a mesh", || {
             use wgpu::util::DeviceExt;
             GpuMesh {
@@ -337,7 +333,12 @@ impl GBufferPass {
     }
 
     /// Sets what is drawn: each instance places an uploaded mesh with a transform and albedo.
-    pub fn set_instances(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, instances: &[MeshInstance]) -> Result<()> {
+    pub fn set_instances(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        instances: &[MeshInstance],
+    ) -> Result<()> {
         for (i, inst) in instances.iter().enumerate() {
             if inst.mesh.0 >= self.meshes.len() {
                 return Err(Error::InvalidParameter {
@@ -367,7 +368,8 @@ impl GBufferPass {
                 normal_matrix: inst.transform.inverse().transpose().to_cols_array_2d(),
                 albedo: [inst.albedo[0], inst.albedo[1], inst.albedo[2], 1.0],
             };
-            bytes[i * stride..i * stride + std::mem::size_of::<InstanceUniforms>()].copy_from_slice(bytemuck::bytes_of(&u));
+            bytes[i * stride..i * stride + std::mem::size_of::<InstanceUniforms>()]
+                .copy_from_slice(bytemuck::bytes_of(&u));
         }
         let layout = &self.instance_layout;
         self.instance_buffer = Some(catch(device, "uploading instances", || {
@@ -416,13 +418,20 @@ impl GBufferPass {
     }
 
     /// Like [`record`](Self::record), writing GPU timestamps at the start and end of the pass.
-    pub fn record_timed(&self, encoder: &mut wgpu::CommandEncoder, timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>) {
+    pub fn record_timed(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>,
+    ) {
         let clear = |view| {
             Some(wgpu::RenderPassColorAttachment {
                 view,
                 depth_slice: None,
                 resolve_target: None,
-                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store },
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
             })
         };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -490,7 +499,9 @@ fn create_targets(device: &wgpu::Device, width: u32, height: u32) -> Targets {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
         let view = texture.create_view(&Default::default());

@@ -33,10 +33,7 @@ pub fn catch<T>(device: &wgpu::Device, context: &str, f: impl FnOnce() -> T) -> 
     let oom_error = block_on(oom.pop());
     match validation_error.or(oom_error) {
         None => Ok(value),
-        Some(e) => Err(Error::Wgpu {
-            context: context.to_string(),
-            message: e.to_string(),
-        }),
+        Some(e) => Err(Error::Wgpu { context: context.to_string(), message: e.to_string() }),
     }
 }
 
@@ -69,8 +66,7 @@ impl HeadlessGpu {
     /// name exists, any adapter is used and a warning is printed. With no adapter at all, the
     /// error says how to install lavapipe.
     pub fn new() -> Result<Self> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let mut adapters = block_on(instance.enumerate_adapters(wgpu::Backends::all()));
         if adapters.is_empty() {
             // WGPU_BACKEND may have excluded the only driver present: try every backend.
@@ -86,9 +82,7 @@ impl HeadlessGpu {
         let wanted = std::env::var("WGPU_ADAPTER_NAME").ok().map(|s| s.to_lowercase());
         let position = match &wanted {
             Some(name) => {
-                let found = adapters
-                    .iter()
-                    .position(|a| a.get_info().name.to_lowercase().contains(name));
+                let found = adapters.iter().position(|a| a.get_info().name.to_lowercase().contains(name));
                 if found.is_none() {
                     eprintln!(
                         "warning: no adapter named like WGPU_ADAPTER_NAME={name:?}; falling back to {}",
@@ -97,10 +91,7 @@ impl HeadlessGpu {
                 }
                 found.unwrap_or(0)
             }
-            None => adapters
-                .iter()
-                .position(|a| a.get_info().device_type != wgpu::DeviceType::Cpu)
-                .unwrap_or(0),
+            None => adapters.iter().position(|a| a.get_info().device_type != wgpu::DeviceType::Cpu).unwrap_or(0),
         };
         let adapter = adapters.swap_remove(position);
         Self::from_adapter(adapter)
@@ -124,12 +115,7 @@ impl HeadlessGpu {
                 v.push(e.to_string());
             }
         }));
-        Ok(Self {
-            adapter,
-            device,
-            queue,
-            uncaptured,
-        })
+        Ok(Self { adapter, device, queue, uncaptured })
     }
 
     /// A one-line description of the adapter, e.g. `llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)`.
@@ -144,9 +130,8 @@ impl HeadlessGpu {
 pub fn read_texture(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::Texture) -> Result<Vec<u8>> {
     let size = texture.size();
     let format = texture.format();
-    let texel = format
-        .block_copy_size(None)
-        .ok_or_else(|| Error::Readback(format!("format {format:?} cannot be copied")))?;
+    let texel =
+        format.block_copy_size(None).ok_or_else(|| Error::Readback(format!("format {format:?} cannot be copied")))?;
     let row = size.width * texel;
     let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
     let layers = size.depth_or_array_layers;
@@ -156,9 +141,8 @@ pub fn read_texture(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::
         usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         mapped_at_creation: false,
     });
-    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-        label: Some("cloudscape readback"),
-    });
+    let mut encoder =
+        device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cloudscape readback") });
     encoder.copy_texture_to_buffer(
         texture.as_image_copy(),
         wgpu::TexelCopyBufferInfo {
@@ -176,15 +160,9 @@ pub fn read_texture(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::
     buffer.map_async(wgpu::MapMode::Read, .., move |r| {
         let _ = tx.send(r);
     });
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| Error::Readback(e.to_string()))?;
-    rx.recv()
-        .map_err(|e| Error::Readback(e.to_string()))?
-        .map_err(|e| Error::Readback(e.to_string()))?;
-    let data = buffer
-        .get_mapped_range(..)
-        .map_err(|e| Error::Readback(format!("{e:?}")))?;
+    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::Readback(e.to_string()))?;
+    rx.recv().map_err(|e| Error::Readback(e.to_string()))?.map_err(|e| Error::Readback(e.to_string()))?;
+    let data = buffer.get_mapped_range(..).map_err(|e| Error::Readback(format!("{e:?}")))?;
     let mut out = Vec::with_capacity((row * size.height * layers) as usize);
     for chunk in data.chunks(padded as usize) {
         out.extend_from_slice(&chunk[..row as usize]);

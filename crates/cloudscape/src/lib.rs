@@ -57,8 +57,8 @@ pub use gbuffer::{GBufferDescriptor, GBufferPass, Mesh, MeshId, MeshInstance};
 pub use gpu::HeadlessGpu;
 pub use image_io::LinearImage;
 pub use preset::{
-    CameraParams, DensityParams, Domain, Light, LightKind, LightingParams, OutputParams, Preset, Primitive, QualityParams,
-    SceneParams, Shape, SkyParams, MAX_LIGHTS, PRESET_VERSION,
+    CameraParams, DensityParams, Domain, Light, LightKind, LightingParams, OutputParams, Preset, Primitive,
+    QualityParams, SceneParams, Shape, SkyParams, MAX_LIGHTS, PRESET_VERSION,
 };
 pub use renderer::{FrameTimings, Renderer, RendererDescriptor, LDR_FORMAT};
 pub use tonemap::{TonemapDescriptor, TonemapPass};

@@ -273,9 +273,7 @@ impl Default for Preset {
             density: DensityParams::default(),
             lighting: LightingParams::default(),
             lights: vec![Light {
-                kind: LightKind::Directional {
-                    direction: [-0.35, 0.5, 0.75],
-                },
+                kind: LightKind::Directional { direction: [-0.35, 0.5, 0.75] },
                 color: [1.0, 0.93, 0.82],
                 intensity: 14.0,
             }],
@@ -290,10 +288,7 @@ impl Default for Preset {
 
 impl Default for Domain {
     fn default() -> Self {
-        Self {
-            min: [-1500.0, 600.0, -1500.0],
-            max: [1500.0, 1600.0, 1500.0],
-        }
+        Self { min: [-1500.0, 600.0, -1500.0], max: [1500.0, 1600.0, 1500.0] }
     }
 }
 
@@ -455,20 +450,12 @@ impl LightingParams {
 impl Light {
     /// A directional light (the sun); `direction` points toward it.
     pub fn directional(direction: [f32; 3], color: [f32; 3], intensity: f32) -> Self {
-        Self {
-            kind: LightKind::Directional { direction },
-            color,
-            intensity,
-        }
+        Self { kind: LightKind::Directional { direction }, color, intensity }
     }
 
     /// A point light at `position`.
     pub fn point(position: [f32; 3], color: [f32; 3], intensity: f32) -> Self {
-        Self {
-            kind: LightKind::Point { position },
-            color,
-            intensity,
-        }
+        Self { kind: LightKind::Point { position }, color, intensity }
     }
 
     /// Rejects NaN, negative colors and zero directions; `index` names the light.
@@ -546,11 +533,8 @@ impl CameraParams {
         check_f32("camera.fov_y_degrees", self.fov_y_degrees, 1.0, 170.0)?;
         check_f32("camera.near", self.near, 1.0e-4, 1.0e6)?;
         check_f32("camera.far", self.far, self.near * 1.001, 1.0e9)?;
-        let forward = [
-            self.target[0] - self.position[0],
-            self.target[1] - self.position[1],
-            self.target[2] - self.position[2],
-        ];
+        let forward =
+            [self.target[0] - self.position[0], self.target[1] - self.position[1], self.target[2] - self.position[2]];
         let dir = normalize(forward).ok_or_else(|| Error::InvalidParameter {
             field: "camera.target".into(),
             value: format!("{:?}", self.target),
@@ -590,9 +574,7 @@ impl SceneParams {
                 Shape::Box { half_extents } => {
                     check_vec3(&format!("scene.primitives[{i}].half_extents"), *half_extents, 1.0e-3, BIG)?
                 }
-                Shape::Sphere { radius } => {
-                    check_f32(&format!("scene.primitives[{i}].radius"), *radius, 1.0e-3, BIG)?
-                }
+                Shape::Sphere { radius } => check_f32(&format!("scene.primitives[{i}].radius"), *radius, 1.0e-3, BIG)?,
             }
         }
         Ok(())
@@ -603,10 +585,7 @@ impl Preset {
     /// Checks every field; the error names the first bad field and its valid range.
     pub fn validate(&self) -> Result<()> {
         if self.version != PRESET_VERSION {
-            return Err(Error::UnsupportedPresetVersion {
-                found: self.version,
-                supported: PRESET_VERSION,
-            });
+            return Err(Error::UnsupportedPresetVersion { found: self.version, supported: PRESET_VERSION });
         }
         self.domain.validate()?;
         self.density.validate()?;
@@ -635,10 +614,8 @@ impl Preset {
     }
 
     fn parse(text: &str, path: Option<&Path>) -> Result<Self> {
-        let preset: Preset = ron::from_str(text).map_err(|e| Error::PresetParse {
-            path: path.map(Path::to_path_buf),
-            message: e.to_string(),
-        })?;
+        let preset: Preset = ron::from_str(text)
+            .map_err(|e| Error::PresetParse { path: path.map(Path::to_path_buf), message: e.to_string() })?;
         preset.validate()?;
         Ok(preset)
     }
@@ -646,10 +623,7 @@ impl Preset {
     /// Reads, parses and validates a preset file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
         Self::parse(&text, Some(path))
     }
 
@@ -664,9 +638,6 @@ impl Preset {
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
         self.validate()?;
         let path = path.as_ref();
-        std::fs::write(path, self.to_ron()).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })
+        std::fs::write(path, self.to_ron()).map_err(|source| Error::Io { path: path.to_path_buf(), source })
     }
 }

@@ -199,9 +199,8 @@ impl Renderer {
             })
         };
         catch(device, "rendering a frame", || -> Result<()> {
-            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("cloudscape frame"),
-            });
+            let mut encoder =
+                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cloudscape frame") });
             if regenerate {
                 let writes = timer.map(|t| wgpu::ComputePassTimestampWrites {
                     query_set: &t.queries,
@@ -233,9 +232,7 @@ impl Renderer {
             timings.clouds_ms = ms(2);
             timings.tonemap_ms = ms(3);
         } else {
-            device
-                .poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| crate::Error::Readback(e.to_string()))?;
+            device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
         }
         timings.cpu_ms = start.elapsed().as_secs_f64() * 1.0e3;
         Ok(timings)
@@ -308,7 +305,9 @@ fn create_ldr(device: &wgpu::Device, width: u32, height: u32) -> Result<(wgpu::T
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: LDR_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
         let view = texture.create_view(&Default::default());
@@ -345,12 +344,8 @@ fn read_buffer_u64(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u
     buffer.map_async(wgpu::MapMode::Read, .., move |r| {
         let _ = tx.send(r);
     });
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| crate::Error::Readback(e.to_string()))?;
-    rx.recv()
-        .map_err(|e| crate::Error::Readback(e.to_string()))?
-        .map_err(|e| crate::Error::Readback(e.to_string()))?;
+    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
+    rx.recv().map_err(|e| crate::Error::Readback(e.to_string()))?.map_err(|e| crate::Error::Readback(e.to_string()))?;
     let values = {
         let data = buffer.get_mapped_range(..).map_err(|e| crate::Error::Readback(format!("{e:?}")))?;
         bytemuck::cast_slice::<u8, u64>(&data).to_vec()

@@ -102,13 +102,7 @@ impl TonemapPass {
                 usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
-            Self {
-                pipeline,
-                layout,
-                uniforms,
-                bind_group: None,
-                encode_srgb: !desc.target_format.is_srgb(),
-            }
+            Self { pipeline, layout, uniforms, bind_group: None, encode_srgb: !desc.target_format.is_srgb() }
         })
     }
 

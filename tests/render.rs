@@ -1,0 +1,234 @@
+//! GPU tests on lavapipe: reference renders and the physics of the renderer.
+//!
+//! Tolerances: on the same lavapipe build the renders are deterministic (no jitter, fixed
+//! seeds), so the references match to float rounding. The tolerances (FLIP mean 0.01, relative
+//! RMSE 2%) leave room for another LLVM or Mesa version rounding transcendental functions and
+//! half-float storage differently, and are far below what a real change to the look gives
+//! (a 10% change of `light_absorption` moves FLIP by several hundredths).
+
+use cloudscape::{DebugView, Error, Light, LinearImage, Preset, Renderer, RendererDescriptor};
+use cloudscape_suite::{check_reference, gpu, mean_luminance, render, test_preset, Tolerance};
+
+const TOL: Tolerance = Tolerance { flip_mean: 0.01, rel_rmse: 0.02 };
+
+/// Cloud pixels: where the density view shows an opacity above `threshold`.
+fn cloud_mask(preset: &Preset, threshold: f32) -> Vec<bool> {
+    render(preset, DebugView::Density).pixels.iter().map(|p| p[0] > threshold).collect()
+}
+
+fn masked_luminance(img: &LinearImage, mask: &[bool]) -> f32 {
+    let (mut sum, mut n) = (0.0, 0);
+    for (p, &m) in img.pixels.iter().zip(mask) {
+        if m {
+            sum += 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2];
+            n += 1;
+        }
+    }
+    assert!(n > 20, "only {n} cloud pixels in the mask");
+    sum / n as f32
+}
+
+fn multi_light_preset() -> Preset {
+    let mut p = test_preset();
+    p.lights = vec![
+        Light::directional([0.8, 0.35, -0.2], [0.35, 0.55, 1.0], 6.0),
+        Light::point([-300.0, 1000.0, -600.0], [1.0, 0.45, 0.1], 1.5e6),
+        Light::point([500.0, 800.0, -900.0], [0.9, 0.1, 0.6], 1.0e6),
+    ];
+    p.sky.zenith = [0.02, 0.03, 0.06];
+    p.sky.horizon = [0.05, 0.05, 0.08];
+    p
+}
+
+fn shadow_preset() -> Preset {
+    let mut p = test_preset();
+    // Looking down at the ground from below the cloud layer, the sun high.
+    p.camera.position = [0.0, 450.0, -700.0];
+    p.camera.target = [0.0, 0.0, 0.0];
+    p.lights = vec![Light::directional([0.2, 1.0, 0.3], [1.0, 0.95, 0.9], 14.0)];
+    p
+}
+
+#[test]
+fn reference_default_scene() {
+    check_reference("default_scene", &render(&test_preset(), DebugView::Final), TOL);
+}
+
+#[test]
+fn reference_density_only() {
+    check_reference("density_only", &render(&test_preset(), DebugView::Density), TOL);
+}
+
+#[test]
+fn reference_multi_light_colored() {
+    check_reference("multi_light_colored", &render(&multi_light_preset(), DebugView::Final), TOL);
+}
+
+#[test]
+fn reference_shadow_on_ground() {
+    check_reference("shadow_on_ground", &render(&shadow_preset(), DebugView::Final), TOL);
+}
+
+#[test]
+fn raising_light_absorption_darkens_the_lit_cloud() {
+    let mut p = test_preset();
+    let mask = cloud_mask(&p, 0.5);
+    p.lighting.light_absorption = 0.01;
+    let light = masked_luminance(&render(&p, DebugView::Final), &mask);
+    p.lighting.light_absorption = 0.1;
+    let dark = masked_luminance(&render(&p, DebugView::Final), &mask);
+    assert!(dark < 0.8 * light, "light_absorption 0.1 gives {dark}, 0.01 gives {light}");
+}
+
+#[test]
+fn forward_scattering_brightens_the_view_toward_the_sun() {
+    // Only sunlight: black sky (so no ambient), no sun disk, no ground.
+    let mut p = test_preset();
+    p.sky.zenith = [0.0; 3];
+    p.sky.horizon = [0.0; 3];
+    p.sky.below_horizon = [0.0; 3];
+    p.sky.sun_disk_degrees = 0.0;
+    p.scene.ground = false;
+    p.lights = vec![Light::directional([0.0, 0.25, 1.0], [1.0, 1.0, 1.0], 10.0)];
+    let view = |p: &mut Preset, toward: bool| {
+        let z = if toward { -2600.0 } else { 2600.0 };
+        p.camera.position = [0.0, 1000.0, z];
+        p.camera.target = [0.0, 1000.0, 0.0];
+    };
+    let ratio = |p: &mut Preset, g: f32| {
+        p.lighting.forward_scattering = g;
+        view(p, true);
+        let toward = masked_luminance(&render(p, DebugView::Final), &cloud_mask(p, 0.3));
+        view(p, false);
+        let away = masked_luminance(&render(p, DebugView::Final), &cloud_mask(p, 0.3));
+        toward / away
+    };
+    let isotropic = ratio(&mut p, 0.0);
+    let forward = ratio(&mut p, 0.8);
+    assert!(forward > 2.0 * isotropic, "toward/away ratio: g=0.8 gives {forward}, g=0 gives {isotropic}");
+}
+
+#[test]
+fn ground_under_a_cloud_is_darker_than_open_ground() {
+    // A weather map puts clouds over x < 0 only; the sun is straight overhead.
+    let (w, h) = (64u32, 64u32);
+    let mut rgba = Vec::new();
+    for _y in 0..h {
+        for x in 0..w {
+            let covered = x < w / 2;
+            rgba.extend([if covered { 255 } else { 0 }, 170, 0, 255]);
+        }
+    }
+    let path = std::env::temp_dir().join(format!("cloudscape-weather-{}.png", std::process::id()));
+    cloudscape::image_io::write_png(&path, w, h, &rgba).unwrap();
+    let mut p = test_preset();
+    p.density.weather_map = Some(path.clone());
+    p.lights = vec![Light::directional([0.0, 1.0, 0.0], [1.0, 1.0, 1.0], 14.0)];
+    // Below the clouds, looking down at the ground along +z: screen right is world -x.
+    p.camera.position = [0.0, 400.0, -300.0];
+    p.camera.target = [0.0, 0.0, 0.0];
+    let img = render(&p, DebugView::Final);
+    std::fs::remove_file(&path).ok();
+    let (wi, hi) = (img.width, img.height);
+    let open = mean_luminance(&img, 0, hi / 2, wi / 2 - 10, hi);
+    let under = mean_luminance(&img, wi / 2 + 10, hi / 2, wi, hi);
+    assert!(under < 0.6 * open, "ground under the cloud {under}, in the open {open}");
+}
+
+fn density_bytes(seed: u32) -> Vec<u8> {
+    let mut p = test_preset();
+    p.density.seed = seed;
+    let gpu = gpu();
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor { width: 16, height: 16 }).unwrap();
+    r.render(&gpu.device, &gpu.queue).unwrap();
+    r.read_density(&gpu.device, &gpu.queue).unwrap()
+}
+
+#[test]
+fn the_same_seed_gives_the_same_volume() {
+    let a = density_bytes(1);
+    let b = density_bytes(1);
+    let c = density_bytes(2);
+    assert!(a == b, "two volumes of seed 1 differ");
+    assert!(a != c, "seeds 1 and 2 give the same volume");
+    // The volume is not empty (else the comparison above means little).
+    let halves: &[u16] = bytemuck::cast_slice(&a);
+    assert!(halves.chunks(4).filter(|t| cloudscape::gpu::f16_to_f32(t[0]) > 0.05).count() > 100);
+}
+
+#[test]
+fn zero_density_renders_exactly_the_sky_and_ground() {
+    let mut p = test_preset();
+    p.density.density_max = 0.0;
+    let empty = render(&p, DebugView::Final);
+    assert!(render(&p, DebugView::Density).pixels.iter().all(|px| px[0] == 0.0));
+    // The same scene with the cloud box moved far away: nothing in it can touch the image.
+    let mut far = test_preset();
+    far.domain.min = [1.0e6, 1.0e6, 1.0e6];
+    far.domain.max = [1.001e6, 1.001e6, 1.001e6];
+    let no_clouds = render(&far, DebugView::Final);
+    assert!(empty.pixels == no_clouds.pixels, "zero density changed the image");
+    // And a real cloud does change it.
+    assert!(render(&test_preset(), DebugView::Final).pixels != no_clouds.pixels);
+}
+
+#[test]
+fn bad_input_gives_clear_errors_not_panics() {
+    let gpu = gpu();
+    let device = &gpu.device;
+    let max3d = device.limits().max_texture_dimension_3d;
+    let err =
+        cloudscape::DensityPass::new(device, &cloudscape::DensityDescriptor { size: [max3d + 1, 8, 8] }).err().unwrap();
+    assert!(matches!(err, Error::VolumeTooLarge { .. }), "{err}");
+    assert!(err.to_string().contains("max_texture_dimension_3d"));
+    let err = cloudscape::DensityPass::new(device, &cloudscape::DensityDescriptor { size: [0, 8, 8] }).err().unwrap();
+    assert!(matches!(err, Error::InvalidParameter { .. }), "{err}");
+
+    let p = test_preset();
+    let mut r = Renderer::new(device, &gpu.queue, &p, &RendererDescriptor { width: 32, height: 16 }).unwrap();
+    let err = r.resize(device, 0, 0).unwrap_err();
+    assert!(matches!(err, Error::InvalidSize { width: 0, height: 0, .. }), "{err}");
+    let err = Renderer::new(device, &gpu.queue, &p, &RendererDescriptor { width: 0, height: 0 }).err().unwrap();
+    assert!(matches!(err, Error::InvalidSize { .. }), "{err}");
+
+    let mut bad = p.clone();
+    bad.lighting.forward_scattering = f32::NAN;
+    let err = r.set_preset(device, &gpu.queue, &bad).unwrap_err();
+    assert!(err.to_string().contains("lighting.forward_scattering"), "{err}");
+    // The renderer still works with its previous preset.
+    r.render(device, &gpu.queue).unwrap();
+
+    let mut missing = p.clone();
+    missing.density.weather_map = Some("/nonexistent/weather.png".into());
+    let err = r.set_preset(device, &gpu.queue, &missing).unwrap_err();
+    assert!(err.to_string().contains("/nonexistent/weather.png"), "{err}");
+
+    // Host textures of the wrong size or kind.
+    let mut clouds =
+        cloudscape::CloudPass::new(device, &cloudscape::CloudDescriptor { width: 32, height: 16 }).unwrap();
+    let tex = |w, h, format| {
+        device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("test host texture"),
+            size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        })
+    };
+    let color = tex(32, 16, wgpu::TextureFormat::Rgba16Float);
+    let small_depth = tex(16, 16, wgpu::TextureFormat::Depth32Float);
+    let density = r.density_pass().view().clone();
+    let host = |depth| cloudscape::CloudSurface::Host { color: &color, depth, background_depth: 1.0 };
+    let err = clouds.bind(device, &density, host(&small_depth)).unwrap_err();
+    assert!(matches!(err, Error::IncompatibleTexture { name: "host depth", .. }), "{err}");
+    let err = clouds.bind(device, &density, host(&color)).unwrap_err();
+    assert!(err.to_string().contains("not a depth format"), "{err}");
+    // Recording before anything is bound is an error too.
+    let mut encoder = device.create_command_encoder(&Default::default());
+    assert!(clouds.record(&mut encoder).is_err());
+
+    assert!(gpu.uncaptured.lock().unwrap().is_empty(), "uncaptured wgpu errors: {:?}", gpu.uncaptured.lock().unwrap());
+}
