@@ -110,15 +110,16 @@ fn run(args: Args) -> Result<(), String> {
     println!("adapter: {}", gpu.adapter_description());
     let desc = RendererDescriptor { width: args.width, height: args.height };
     let mut renderer = Renderer::new(&gpu.device, &gpu.queue, &preset, &desc).map_err(|e| e.to_string())?;
+    let density_ms = renderer.regenerate_density(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
     let t = renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
     let fmt = |v: Option<f64>| v.map_or("n/a (no timestamp queries)".to_string(), |ms| format!("{ms:.2} ms"));
     let v = preset.quality.volume_size;
     println!("size: {}x{}, volume {}x{}x{}", args.width, args.height, v[0], v[1], v[2]);
-    println!("density  : {}", fmt(t.density_ms));
+    println!("density  : {density_ms:.2} ms (CPU wall time, submit to finish)");
     println!("gbuffer  : {}", fmt(t.gbuffer_ms));
     println!("clouds   : {}", fmt(t.clouds_ms));
     println!("tonemap  : {}", fmt(t.tonemap_ms));
-    println!("frame cpu: {:.2} ms", t.cpu_ms);
+    println!("frame cpu: {:.2} ms (G-buffer, clouds and tonemap, submit to finish)", t.cpu_ms);
     for out in outputs {
         let is_exr = out.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("exr"));
         if is_exr {

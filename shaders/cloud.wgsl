@@ -77,7 +77,9 @@ const DEBUG_STEPS: u32 = 3u;
 // G-buffer mode: linear albedo. Host mode: the host's linear color.
 @group(0) @binding(3) var color_tex: texture_2d<f32>;
 @group(0) @binding(4) var normal_tex: texture_2d<f32>;
-@group(0) @binding(5) var depth_tex: texture_depth_2d;
+// Depth, bound as an unfilterable float texture (WebGPU allows it for depth formats), which
+// every backend can load from, the GL one included.
+@group(0) @binding(5) var depth_tex: texture_2d<f32>;
 
 @vertex
 fn vs_main(@builtin(vertex_index) vi: u32) -> @builtin(position) vec4<f32> {
@@ -237,7 +239,7 @@ fn fs_main(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
     let ro = u.camera_pos.xyz;
     let rd = normalize(unproject(ndc, 0.5) - ro);
 
-    let depth = textureLoad(depth_tex, pix, 0);
+    let depth = textureLoad(depth_tex, pix, 0).r;
     let background = depth == u.background_depth;
     var t_surface = INF;
     var surface_pos = vec3<f32>(0.0);

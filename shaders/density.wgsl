@@ -48,6 +48,10 @@ struct DensityUniforms {
 // Weather map: r = coverage in [0, 1], g = cloud type in [0, 1] (0 stratus .. 1 cumulonimbus).
 @group(0) @binding(2) var weather_map: texture_2d<f32>;
 @group(0) @binding(3) var weather_sampler: sampler;
+// Fallback output for wgpu's GL backend, which binds only the first slice of a 3D storage
+// texture: texels packed as rgba16float (two u32 each), rows of `size.w` u32, copied into
+// the volume afterwards.
+@group(0) @binding(4) var<storage, read_write> density_buffer: array<u32>;
 
 // Vertical layer of a cloud type, as fractions of the domain height:
 // (bottom, height of maximum density, top).
@@ -77,11 +81,7 @@ fn height_factor(v: f32, cloud_type: f32) -> f32 {
     return max(1.0 - abs(h), 0.0);
 }
 
-@compute @workgroup_size(4, 4, 4)
-fn cs_main(@builtin(global_invocation_id) id: vec3<u32>) {
-    if any(id >= u.size.xyz) {
-        return;
-    }
+fn voxel_density(id: vec3<u32>) -> f32 {
     // Voxel centre in [0, 1]^3 over the domain.
     let uvw = (vec3<f32>(id) + 0.5) / vec3<f32>(u.size.xyz);
     let scale = max(u.domain_size.x, u.domain_size.z);
@@ -123,5 +123,44 @@ fn cs_main(@builtin(global_invocation_id) id: vec3<u32>) {
         }
         density = d * u.density_max;
     }
-    textureStore(density_out, vec3<i32>(id), vec4<f32>(density, 0.0, 0.0, 1.0));
+    return density;
+}
+
+@compute @workgroup_size(4, 4, 4)
+fn cs_main(@builtin(global_invocation_id) id: vec3<u32>) {
+    if any(id >= u.size.xyz) {
+        return;
+    }
+    textureStore(density_out, vec3<i32>(id), vec4<f32>(voxel_density(id), 0.0, 0.0, 1.0));
+}
+
+@compute @workgroup_size(4, 4, 4)
+fn cs_main_buffer(@builtin(global_invocation_id) id: vec3<u32>) {
+    if any(id >= u.size.xyz) {
+        return;
+    }
+    let i = (id.z * u.size.y + id.y) * u.size.w + id.x * 2u;
+    density_buffer[i] = f16_bits(voxel_density(id)); // r = density, g = 0
+    density_buffer[i + 1u] = 0x3c000000u; // b = 0, a = 1.0
+}
+
+// IEEE half-precision bits of a float, rounded to nearest even; values below the normal range
+// flush to zero. (pack2x16float would need a float16 capability that not every device has.)
+fn f16_bits(x: f32) -> u32 {
+    let b = bitcast<u32>(x);
+    let sign = (b >> 16u) & 0x8000u;
+    let e = i32((b >> 23u) & 0xffu) - 127 + 15;
+    let m = b & 0x7fffffu;
+    if e <= 0 {
+        return sign;
+    }
+    if e >= 31 {
+        return sign | 0x7c00u;
+    }
+    var h = sign | (u32(e) << 10u) | (m >> 13u);
+    let rest = m & 0x1fffu;
+    if rest > 0x1000u || (rest == 0x1000u && (h & 1u) == 1u) {
+        h += 1u;
+    }
+    return h;
 }

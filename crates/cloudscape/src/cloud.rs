@@ -332,7 +332,7 @@ impl CloudPass {
                     },
                     tex(3, unfilterable, wgpu::TextureViewDimension::D2),
                     tex(4, unfilterable, wgpu::TextureViewDimension::D2),
-                    tex(5, wgpu::TextureSampleType::Depth, wgpu::TextureViewDimension::D2),
+                    tex(5, unfilterable, wgpu::TextureViewDimension::D2),
                 ],
             });
             let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {

@@ -45,7 +45,7 @@ pub struct DensityUniforms {
     pub seed_offset: [f32; 4],
     /// Wind translation in noise units (xyz).
     pub wind_offset: [f32; 4],
-    /// Volume size in voxels (xyz).
+    /// Volume size in voxels (xyz); w: row stride of the GL fallback buffer, in u32 words.
     pub size: [u32; 4],
     /// Base fBm octaves.
     pub octaves: u32,
@@ -87,6 +87,11 @@ pub struct DensityUniforms {
     pub _pad: [f32; 2],
 }
 
+/// Bytes per row of the GL fallback buffer: 8 bytes per texel, padded for buffer-to-texture copies.
+fn padded_row_bytes(width: u32) -> u32 {
+    (width * 8).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
+}
+
 /// Maps a seed to a noise-space offset in [0, 256)^3 (SplitMix64 mixing).
 fn seed_offset(seed: u32) -> [f32; 3] {
     let mut state = seed as u64 ^ 0x9E37_79B9_7F4A_7C15;
@@ -105,6 +110,7 @@ fn seed_offset(seed: u32) -> [f32; 3] {
 impl DensityUniforms {
     /// Packs the parameters for the shader.
     pub fn new(params: &DensityParams, domain: &Domain, size: [u32; 3], use_weather_map: bool) -> Self {
+        let row_words = padded_row_bytes(size[0]) / 4;
         let o = seed_offset(params.seed);
         let s = domain.size();
         Self {
@@ -113,7 +119,7 @@ impl DensityUniforms {
             octave_offset: [params.octave_offset[0], params.octave_offset[1], params.octave_offset[2], 0.0],
             seed_offset: [o[0], o[1], o[2], 0.0],
             wind_offset: [params.wind_offset[0], params.wind_offset[1], params.wind_offset[2], 0.0],
-            size: [size[0], size[1], size[2], 0],
+            size: [size[0], size[1], size[2], row_words],
             octaves: params.octaves,
             detail_octaves: params.detail_octaves,
             use_weather_map: use_weather_map as u32,
@@ -160,6 +166,8 @@ pub struct DensityPass {
     weather: Option<wgpu::TextureView>,
     texture: wgpu::Texture,
     view: wgpu::TextureView,
+    /// GL backend only: the buffer the shader writes, copied into `texture` (see density.wgsl).
+    staging: Option<wgpu::Buffer>,
     bind_group: wgpu::BindGroup,
     size: [u32; 3],
 }
@@ -171,6 +179,8 @@ impl DensityPass {
     /// `max_texture_dimension_3d`, and [`Error::InvalidParameter`] for a zero side.
     pub fn new(device: &wgpu::Device, desc: &DensityDescriptor) -> Result<Self> {
         check_volume(device, desc.size)?;
+        // wgpu's GL backend binds only the first slice of a 3D storage texture.
+        let use_buffer = device.adapter_info().backend == wgpu::Backend::Gl;
         catch(device, "creating the density pass", || {
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("cloudscape density shader"),
@@ -189,15 +199,28 @@ impl DensityPass {
                         },
                         count: None,
                     },
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 1,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::StorageTexture {
-                            access: wgpu::StorageTextureAccess::WriteOnly,
-                            format: DENSITY_FORMAT,
-                            view_dimension: wgpu::TextureViewDimension::D3,
-                        },
-                        count: None,
+                    if use_buffer {
+                        wgpu::BindGroupLayoutEntry {
+                            binding: 4,
+                            visibility: wgpu::ShaderStages::COMPUTE,
+                            ty: wgpu::BindingType::Buffer {
+                                ty: wgpu::BufferBindingType::Storage { read_only: false },
+                                has_dynamic_offset: false,
+                                min_binding_size: None,
+                            },
+                            count: None,
+                        }
+                    } else {
+                        wgpu::BindGroupLayoutEntry {
+                            binding: 1,
+                            visibility: wgpu::ShaderStages::COMPUTE,
+                            ty: wgpu::BindingType::StorageTexture {
+                                access: wgpu::StorageTextureAccess::WriteOnly,
+                                format: DENSITY_FORMAT,
+                                view_dimension: wgpu::TextureViewDimension::D3,
+                            },
+                            count: None,
+                        }
                     },
                     wgpu::BindGroupLayoutEntry {
                         binding: 2,
@@ -226,7 +249,7 @@ impl DensityPass {
                 label: Some("cloudscape density pipeline"),
                 layout: Some(&pipeline_layout),
                 module: &module,
-                entry_point: Some("cs_main"),
+                entry_point: Some(if use_buffer { "cs_main_buffer" } else { "cs_main" }),
                 compilation_options: Default::default(),
                 cache: None,
             });
@@ -255,7 +278,9 @@ impl DensityPass {
                 })
                 .create_view(&Default::default());
             let (texture, view) = create_volume(device, desc.size);
-            let bind_group = create_bind_group(device, &layout, &uniforms, &view, &default_weather, &sampler);
+            let staging = use_buffer.then(|| create_staging(device, desc.size));
+            let bind_group =
+                create_bind_group(device, &layout, &uniforms, &view, staging.as_ref(), &default_weather, &sampler);
             Self {
                 pipeline,
                 layout,
@@ -265,6 +290,7 @@ impl DensityPass {
                 weather: None,
                 texture,
                 view,
+                staging,
                 bind_group,
                 size: desc.size,
             }
@@ -278,9 +304,14 @@ impl DensityPass {
         if size == self.size {
             return Ok(());
         }
-        let (texture, view) = catch(device, "resizing the density volume", || create_volume(device, size))?;
+        let use_buffer = self.staging.is_some();
+        let (texture, view, staging) = catch(device, "resizing the density volume", || {
+            let (texture, view) = create_volume(device, size);
+            (texture, view, use_buffer.then(|| create_staging(device, size)))
+        })?;
         self.texture = texture;
         self.view = view;
+        self.staging = staging;
         self.size = size;
         self.rebind(device);
         Ok(())
@@ -296,7 +327,15 @@ impl DensityPass {
 
     fn rebind(&mut self, device: &wgpu::Device) {
         let weather = self.weather.as_ref().unwrap_or(&self.default_weather);
-        self.bind_group = create_bind_group(device, &self.layout, &self.uniforms, &self.view, weather, &self.sampler);
+        self.bind_group = create_bind_group(
+            device,
+            &self.layout,
+            &self.uniforms,
+            &self.view,
+            self.staging.as_ref(),
+            weather,
+            &self.sampler,
+        );
     }
 
     /// Validates the parameters and uploads them for the next [`record`](Self::record).
@@ -319,17 +358,33 @@ impl DensityPass {
         encoder: &mut wgpu::CommandEncoder,
         timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>,
     ) {
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("cloudscape density pass"),
-            timestamp_writes: timestamps,
-        });
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, &self.bind_group, &[]);
-        pass.dispatch_workgroups(
-            self.size[0].div_ceil(WORKGROUP),
-            self.size[1].div_ceil(WORKGROUP),
-            self.size[2].div_ceil(WORKGROUP),
-        );
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("cloudscape density pass"),
+                timestamp_writes: timestamps,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &self.bind_group, &[]);
+            pass.dispatch_workgroups(
+                self.size[0].div_ceil(WORKGROUP),
+                self.size[1].div_ceil(WORKGROUP),
+                self.size[2].div_ceil(WORKGROUP),
+            );
+        }
+        if let Some(staging) = &self.staging {
+            encoder.copy_buffer_to_texture(
+                wgpu::TexelCopyBufferInfo {
+                    buffer: staging,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(padded_row_bytes(self.size[0])),
+                        rows_per_image: Some(self.size[1]),
+                    },
+                },
+                self.texture.as_image_copy(),
+                wgpu::Extent3d { width: self.size[0], height: self.size[1], depth_or_array_layers: self.size[2] },
+            );
+        }
     }
 
     /// The density volume (`rgba16float`, density in `r`).
@@ -373,7 +428,8 @@ fn create_volume(device: &wgpu::Device, size: [u32; 3]) -> (wgpu::Texture, wgpu:
         format: DENSITY_FORMAT,
         usage: wgpu::TextureUsages::STORAGE_BINDING
             | wgpu::TextureUsages::TEXTURE_BINDING
-            | wgpu::TextureUsages::COPY_SRC,
+            | wgpu::TextureUsages::COPY_SRC
+            | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
     let view = texture.create_view(&wgpu::TextureViewDescriptor {
@@ -383,20 +439,34 @@ fn create_volume(device: &wgpu::Device, size: [u32; 3]) -> (wgpu::Texture, wgpu:
     (texture, view)
 }
 
+fn create_staging(device: &wgpu::Device, size: [u32; 3]) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("cloudscape density staging (GL)"),
+        size: padded_row_bytes(size[0]) as u64 * size[1] as u64 * size[2] as u64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    })
+}
+
 fn create_bind_group(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
     uniforms: &wgpu::Buffer,
     volume: &wgpu::TextureView,
+    staging: Option<&wgpu::Buffer>,
     weather: &wgpu::TextureView,
     sampler: &wgpu::Sampler,
 ) -> wgpu::BindGroup {
+    let output = match staging {
+        Some(buffer) => wgpu::BindGroupEntry { binding: 4, resource: buffer.as_entire_binding() },
+        None => wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(volume) },
+    };
     device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("cloudscape density bind group"),
         layout,
         entries: &[
             wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(volume) },
+            output,
             wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(weather) },
             wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::Sampler(sampler) },
         ],

@@ -22,16 +22,18 @@ pub fn block_on<F: Future>(future: F) -> F::Output {
     }
 }
 
-/// Runs `f` inside a validation and an out-of-memory error scope and turns a captured error
-/// into [`Error::Wgpu`], so that bad input never reaches wgpu's uncaptured-error handler
-/// (which panics by default).
+/// Runs `f` inside validation, out-of-memory and internal error scopes and turns a captured
+/// error into [`Error::Wgpu`], so that bad input never reaches wgpu's uncaptured-error handler
+/// (which panics by default). Internal errors include shaders a backend cannot translate.
 pub fn catch<T>(device: &wgpu::Device, context: &str, f: impl FnOnce() -> T) -> Result<T> {
+    let internal = device.push_error_scope(wgpu::ErrorFilter::Internal);
     let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
     let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let value = f();
     let validation_error = block_on(validation.pop());
     let oom_error = block_on(oom.pop());
-    match validation_error.or(oom_error) {
+    let internal_error = block_on(internal.pop());
+    match validation_error.or(oom_error).or(internal_error) {
         None => Ok(value),
         Some(e) => Err(Error::Wgpu { context: context.to_string(), message: e.to_string() }),
     }

@@ -165,6 +165,24 @@ impl Renderer {
         self.density_dirty = true;
     }
 
+    /// Regenerates the density volume now, in a submission of its own, and waits for it.
+    /// Returns the wall time from submit to completion in milliseconds: a measure that does not
+    /// depend on timestamp queries (lavapipe writes a compute pass's end timestamp before its
+    /// dispatch finishes, so its density timestamps read near zero).
+    pub fn regenerate_density(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<f64> {
+        self.density.prepare(queue, &self.preset.density, &self.preset.domain)?;
+        let start = std::time::Instant::now();
+        catch(device, "generating the density volume", || {
+            let mut encoder =
+                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cloudscape density") });
+            self.density.record(&mut encoder);
+            queue.submit([encoder.finish()]);
+        })?;
+        device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
+        self.density_dirty = false;
+        Ok(start.elapsed().as_secs_f64() * 1.0e3)
+    }
+
     /// Resizes every target. A 0x0 size is an error and leaves the renderer as it was.
     pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> Result<()> {
         crate::gpu::check_target_size(device, width, height)?;
