@@ -3,8 +3,8 @@
 //! Tolerances: on the same lavapipe build the renders are deterministic (no jitter, fixed
 //! seeds), so the references match to float rounding. The tolerances (FLIP mean 0.01, relative
 //! RMSE 2%) leave room for another LLVM or Mesa version rounding transcendental functions and
-//! half-float storage differently, and are far below what a real change to the look gives
-//! (a 10% change of `light_absorption` moves FLIP by several hundredths).
+//! half-float storage differently, yet catch a real change of the look: raising
+//! `light_absorption` by 20% gives a FLIP mean of about 0.02 (checked by the last test below).
 
 use cloudscape::{DebugView, Error, Light, LinearImage, Preset, Renderer, RendererDescriptor};
 use cloudscape_suite::{check_reference, gpu, mean_luminance, render, test_preset, Tolerance};
@@ -231,4 +231,16 @@ fn bad_input_gives_clear_errors_not_panics() {
     assert!(clouds.record(&mut encoder).is_err());
 
     assert!(gpu.uncaptured.lock().unwrap().is_empty(), "uncaptured wgpu errors: {:?}", gpu.uncaptured.lock().unwrap());
+}
+
+#[test]
+fn the_reference_tolerance_catches_a_small_change_of_the_look() {
+    // A 20% change of one lighting parameter must fail a reference comparison at TOL.
+    let base = render(&test_preset(), DebugView::Final);
+    let mut p = test_preset();
+    p.lighting.light_absorption *= 1.2;
+    let changed = render(&p, DebugView::Final);
+    let (diff, _) = cloudscape_suite::difference(&changed, &base);
+    eprintln!("light_absorption x1.2: FLIP {:.4}, relative RMSE {:.4}", diff.flip_mean, diff.rel_rmse);
+    assert!(diff.flip_mean > TOL.flip_mean || diff.rel_rmse > TOL.rel_rmse, "{diff:?} is within {TOL:?}");
 }
