@@ -18,7 +18,8 @@ fn gl_backend_generates_the_same_volume() {
         backends: wgpu::Backends::GL,
         ..wgpu::InstanceDescriptor::new_without_display_handle()
     });
-    let Some(adapter) = cloudscape::gpu::block_on(instance.enumerate_adapters(wgpu::Backends::GL)).into_iter().next() else {
+    let Some(adapter) = cloudscape::gpu::block_on(instance.enumerate_adapters(wgpu::Backends::GL)).into_iter().next()
+    else {
         eprintln!("skipped: no GL adapter on this machine");
         return;
     };

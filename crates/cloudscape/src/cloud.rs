@@ -14,7 +14,10 @@
 
 use crate::error::{Error, Result};
 use crate::gbuffer::GBufferPass;
-use crate::gpu::{catch, check_target_size};
+use crate::gpu::{
+    catch, check_target_size, draw_fullscreen, fullscreen_pipeline, linear_sampler, placeholder_view, render_target,
+    uniform_buffer,
+};
 use crate::preset::{normalize, Domain, LightKind, LightingParams, Preset, QualityParams, SkyParams, MAX_LIGHTS};
 use glam::Mat4;
 
@@ -335,56 +338,10 @@ impl CloudPass {
                     tex(5, unfilterable, wgpu::TextureViewDimension::D2),
                 ],
             });
-            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("cloudscape cloud pipeline layout"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
-            let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("cloudscape cloud pipeline"),
-                layout: Some(&pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                primitive: Default::default(),
-                depth_stencil: None,
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs_main"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(HDR_FORMAT.into())],
-                }),
-                multiview_mask: None,
-                cache: None,
-            });
-            let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("cloudscape cloud uniforms"),
-                size: std::mem::size_of::<CloudUniforms>() as u64,
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
-            let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-                label: Some("cloudscape density sampler"),
-                mag_filter: wgpu::FilterMode::Linear,
-                min_filter: wgpu::FilterMode::Linear,
-                ..Default::default()
-            });
-            let dummy_normal = device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some("cloudscape dummy normal"),
-                    size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: wgpu::TextureFormat::Rgba8Unorm,
-                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                    view_formats: &[],
-                })
-                .create_view(&Default::default());
+            let pipeline = fullscreen_pipeline(device, "cloudscape cloud pipeline", &module, &layout, HDR_FORMAT);
+            let uniforms = uniform_buffer(device, "cloudscape cloud uniforms", std::mem::size_of::<CloudUniforms>());
+            let sampler = linear_sampler(device, "cloudscape density sampler");
+            let dummy_normal = placeholder_view(device, "cloudscape dummy normal");
             Self {
                 pipeline,
                 layout,
@@ -516,22 +473,14 @@ impl CloudPass {
             name: "cloud pass inputs",
             reason: "nothing bound: call CloudPass::bind after new and resize".into(),
         })?;
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("cloudscape cloud pass"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &self.output.view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: timestamps,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, bind_group, &[]);
-        pass.draw(0..3, 0..1);
+        draw_fullscreen(
+            encoder,
+            "cloudscape cloud pass",
+            &self.output.view,
+            &self.pipeline,
+            Some(bind_group),
+            timestamps,
+        );
         Ok(())
     }
 
@@ -552,18 +501,6 @@ impl CloudPass {
 }
 
 fn create_output(device: &wgpu::Device, width: u32, height: u32) -> Output {
-    let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("cloudscape cloud hdr output"),
-        size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: HDR_FORMAT,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-            | wgpu::TextureUsages::TEXTURE_BINDING
-            | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
-    });
-    let view = texture.create_view(&Default::default());
+    let (texture, view) = render_target(device, "cloudscape cloud hdr output", width, height, HDR_FORMAT);
     Output { texture, view }
 }

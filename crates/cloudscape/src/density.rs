@@ -10,7 +10,7 @@
 //! as a storage texture and sampled with filtering on any WebGPU device without extra features.
 
 use crate::error::{Error, Result};
-use crate::gpu::catch;
+use crate::gpu::{catch, linear_sampler, placeholder_view, uniform_buffer};
 use crate::preset::{DensityParams, Domain};
 use std::path::Path;
 
@@ -253,30 +253,10 @@ impl DensityPass {
                 compilation_options: Default::default(),
                 cache: None,
             });
-            let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("cloudscape density uniforms"),
-                size: std::mem::size_of::<DensityUniforms>() as u64,
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
-            let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-                label: Some("cloudscape weather sampler"),
-                mag_filter: wgpu::FilterMode::Linear,
-                min_filter: wgpu::FilterMode::Linear,
-                ..Default::default()
-            });
-            let default_weather = device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some("cloudscape default weather map"),
-                    size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: wgpu::TextureFormat::Rgba8Unorm,
-                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                    view_formats: &[],
-                })
-                .create_view(&Default::default());
+            let uniforms =
+                uniform_buffer(device, "cloudscape density uniforms", std::mem::size_of::<DensityUniforms>());
+            let sampler = linear_sampler(device, "cloudscape weather sampler");
+            let default_weather = placeholder_view(device, "cloudscape default weather map");
             let (texture, view) = create_volume(device, desc.size);
             let staging = use_buffer.then(|| create_staging(device, desc.size));
             let bind_group =

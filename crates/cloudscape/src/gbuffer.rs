@@ -10,7 +10,7 @@
 //! own geometry) can feed the pass; built-in primitives cover a ground plane, boxes and spheres.
 
 use crate::error::{Error, Result};
-use crate::gpu::{catch, check_target_size};
+use crate::gpu::{catch, check_target_size, render_target, uniform_buffer};
 use glam::{Mat4, Vec3};
 
 /// Albedo target format.
@@ -260,12 +260,8 @@ impl GBufferPass {
                 multiview_mask: None,
                 cache: None,
             });
-            let camera_buffer = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("cloudscape gbuffer camera"),
-                size: std::mem::size_of::<CameraUniforms>() as u64,
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
+            let camera_buffer =
+                uniform_buffer(device, "cloudscape gbuffer camera", std::mem::size_of::<CameraUniforms>());
             let camera_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("cloudscape gbuffer camera bind group"),
                 layout: &camera_layout,
@@ -491,22 +487,7 @@ impl GBufferPass {
 }
 
 fn create_targets(device: &wgpu::Device, width: u32, height: u32) -> Targets {
-    let make = |label, format| {
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(label),
-            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
-        let view = texture.create_view(&Default::default());
-        (texture, view)
-    };
+    let make = |label, format| render_target(device, label, width, height, format);
     let (albedo, albedo_view) = make("cloudscape gbuffer albedo", ALBEDO_FORMAT);
     let (normal, normal_view) = make("cloudscape gbuffer normal", NORMAL_FORMAT);
     let (depth, depth_view) = make("cloudscape gbuffer depth", DEPTH_FORMAT);

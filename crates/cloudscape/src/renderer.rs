@@ -6,7 +6,7 @@ use crate::cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, DebugV
 use crate::density::{load_weather_map, DensityDescriptor, DensityPass};
 use crate::error::Result;
 use crate::gbuffer::{GBufferDescriptor, GBufferPass, Mesh, MeshInstance};
-use crate::gpu::{catch, read_rgba16f, read_texture};
+use crate::gpu::{catch, read_rgba16f, read_texture, render_target};
 use crate::image_io::LinearImage;
 use crate::preset::{Preset, SceneParams, Shape};
 use crate::tonemap::{TonemapDescriptor, TonemapPass};
@@ -316,20 +316,7 @@ pub fn scene_meshes(scene: &SceneParams) -> (Vec<Mesh>, Vec<(Mat4, [f32; 3])>) {
 fn create_ldr(device: &wgpu::Device, width: u32, height: u32) -> Result<(wgpu::Texture, wgpu::TextureView)> {
     crate::gpu::check_target_size(device, width, height)?;
     catch(device, "creating the display target", || {
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("cloudscape ldr output"),
-            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: LDR_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
-        let view = texture.create_view(&Default::default());
-        (texture, view)
+        render_target(device, "cloudscape ldr output", width, height, LDR_FORMAT)
     })
 }
 
@@ -358,16 +345,5 @@ fn create_timer(device: &wgpu::Device, queue: &wgpu::Queue) -> Timer {
 }
 
 fn read_buffer_u64(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u64>> {
-    let (tx, rx) = std::sync::mpsc::channel();
-    buffer.map_async(wgpu::MapMode::Read, .., move |r| {
-        let _ = tx.send(r);
-    });
-    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
-    rx.recv().map_err(|e| crate::Error::Readback(e.to_string()))?.map_err(|e| crate::Error::Readback(e.to_string()))?;
-    let values = {
-        let data = buffer.get_mapped_range(..).map_err(|e| crate::Error::Readback(format!("{e:?}")))?;
-        bytemuck::cast_slice::<u8, u64>(&data).to_vec()
-    };
-    buffer.unmap();
-    Ok(values)
+    Ok(bytemuck::pod_collect_to_vec(&crate::gpu::map_read(device, buffer)?))
 }

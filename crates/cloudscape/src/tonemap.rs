@@ -7,7 +7,7 @@
 //! `shaders/tonemap.wgsl`.
 
 use crate::error::{check_f32, Result};
-use crate::gpu::catch;
+use crate::gpu::{catch, draw_fullscreen, fullscreen_pipeline, uniform_buffer};
 
 /// Creation options of a [`TonemapPass`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -70,38 +70,10 @@ impl TonemapPass {
                     },
                 ],
             });
-            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("cloudscape tonemap pipeline layout"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
-            let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("cloudscape tonemap pipeline"),
-                layout: Some(&pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                primitive: Default::default(),
-                depth_stencil: None,
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs_main"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(desc.target_format.into())],
-                }),
-                multiview_mask: None,
-                cache: None,
-            });
-            let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("cloudscape tonemap uniforms"),
-                size: std::mem::size_of::<TonemapUniforms>() as u64,
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
+            let pipeline =
+                fullscreen_pipeline(device, "cloudscape tonemap pipeline", &module, &layout, desc.target_format);
+            let uniforms =
+                uniform_buffer(device, "cloudscape tonemap uniforms", std::mem::size_of::<TonemapUniforms>());
             Self { pipeline, layout, uniforms, bind_group: None, encode_srgb: !desc.target_format.is_srgb() }
         })
     }
@@ -143,24 +115,14 @@ impl TonemapPass {
         target: &wgpu::TextureView,
         timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>,
     ) {
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("cloudscape tonemap pass"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: target,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: timestamps,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        if let Some(group) = &self.bind_group {
-            pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, group, &[]);
-            pass.draw(0..3, 0..1);
-        }
+        draw_fullscreen(
+            encoder,
+            "cloudscape tonemap pass",
+            target,
+            &self.pipeline,
+            self.bind_group.as_ref(),
+            timestamps,
+        );
     }
 }
 
