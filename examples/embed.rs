@@ -123,7 +123,12 @@ pub fn render_embedded(
     let density = DensityPass::new(device, &DensityDescriptor { size: [96, 64, 96] })?;
     density.prepare(queue, &preset.density, &preset.domain)?;
     let mut clouds = CloudPass::new(device, &CloudDescriptor { width, height })?;
-    clouds.bind(device, density.view(), CloudSurface::Host { color: &color, depth: &depth, background_depth: 1.0 })?;
+    clouds.bind(
+        device,
+        density.view(),
+        CloudSurface::Host { color: &color, depth: &depth, background_depth: 1.0 },
+        None,
+    )?;
     let mut params = CloudParams::from_preset(&preset, width as f32 / height as f32);
     (params.view, params.proj) = (view, proj); // the host's camera
     params.host_shadow = 1.0; // clouds shadow the host's geometry too

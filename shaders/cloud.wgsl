@@ -32,6 +32,8 @@ struct GpuLight {
 // Twin of `CloudUniforms` in crates/cloudscape/src/cloud.rs.
 struct CloudUniforms {
     inv_view_proj: mat4x4<f32>,
+    // World to the sun's shadow-map clip space (see ShadowPass).
+    shadow_view_proj: mat4x4<f32>,
     camera_pos: vec4<f32>,
     domain_min: vec4<f32>,
     domain_max: vec4<f32>,
@@ -48,7 +50,8 @@ struct CloudUniforms {
     debug_view: u32,
     energy_conserving: u32,
     draw_sky: u32,
-    _pad0: u32,
+    // Index of the light that has the shadow map, or NO_SHADOW.
+    shadow_light: u32,
     cloud_absorption: f32,
     light_absorption: f32,
     forward_scattering: f32,
@@ -59,9 +62,12 @@ struct CloudUniforms {
     sun_disk_intensity: f32,
     host_shadow: f32,
     transmittance_cutoff: f32,
+    // Size of one shadow-map texel in uv units.
+    shadow_texel: f32,
     _pad1: f32,
-    _pad2: f32,
 }
+
+const NO_SHADOW: u32 = 0xffffffffu;
 
 const SURFACE_GBUFFER: u32 = 0u;
 const SURFACE_HOST: u32 = 1u;
@@ -80,6 +86,8 @@ const DEBUG_STEPS: u32 = 3u;
 // Depth, bound as an unfilterable float texture (WebGPU allows it for depth formats), which
 // every backend can load from, the GL one included.
 @group(0) @binding(5) var depth_tex: texture_2d<f32>;
+@group(0) @binding(6) var shadow_map: texture_depth_2d;
+@group(0) @binding(7) var shadow_sampler: sampler_comparison;
 
 @vertex
 fn vs_main(@builtin(vertex_index) vi: u32) -> @builtin(position) vec4<f32> {
@@ -143,6 +151,30 @@ fn light_optical_depth(p: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32 {
     return sum * dt;
 }
 
+// Fraction of light `i` that solids let through to p (1 = lit), from the shadow map, with
+// `taps` x `taps` percentage-closer filtering on top of the hardware's 2x2.
+fn solid_visibility(i: u32, p: vec3<f32>, taps: i32) -> f32 {
+    if i != u.shadow_light {
+        return 1.0;
+    }
+    let c = u.shadow_view_proj * vec4<f32>(p, 1.0);
+    let ndc = c.xyz / c.w;
+    let uv = vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
+    if any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0)) || ndc.z < 0.0 {
+        return 1.0;
+    }
+    let z = min(ndc.z, 1.0) - 1.0e-4;
+    var sum = 0.0;
+    let half = f32(taps - 1) * 0.5;
+    for (var y = 0; y < taps; y++) {
+        for (var x = 0; x < taps; x++) {
+            let o = (vec2<f32>(f32(x), f32(y)) - half) * u.shadow_texel;
+            sum += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + o, z);
+        }
+    }
+    return sum / f32(taps * taps);
+}
+
 fn sky_radiance(rd: vec3<f32>) -> vec3<f32> {
     var c: vec3<f32>;
     if rd.y >= 0.0 {
@@ -167,7 +199,8 @@ fn shade_surface(p: vec3<f32>, n: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
         let ndl = dot(n, l.dir);
         if ndl > 0.0 {
             let od = light_optical_depth(p, l.dir, l.max_dist);
-            c += albedo / PI * l.radiance * ndl * exp(-od * u.light_absorption);
+            let solid = solid_visibility(i, p + n * 0.05, 3);
+            c += albedo / PI * l.radiance * ndl * exp(-od * u.light_absorption) * solid;
         }
     }
     return c;
@@ -208,7 +241,9 @@ fn march_clouds(ro: vec3<f32>, rd: vec3<f32>, t_max: f32, pix: vec2<f32>) -> Mar
                 let l = light_at(k, p);
                 let od = light_optical_depth(p, l.dir, l.max_dist);
                 let phase = henyey_greenstein(dot(rd, l.dir), u.forward_scattering);
-                source += l.radiance * exp(-od * u.light_absorption) * phase;
+                // Solids cut the light shafts.
+                let solid = solid_visibility(k, p, 1);
+                source += l.radiance * exp(-od * u.light_absorption) * phase * solid;
             }
             let step_t = exp(-sigma * dt);
             if u.energy_conserving != 0u {
@@ -264,7 +299,7 @@ fn fs_main(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
         if !background && u.host_shadow > 0.0 && u.light_count > 0u {
             let l = light_at(0u, surface_pos);
             let od = light_optical_depth(surface_pos, l.dir, l.max_dist);
-            surface *= mix(1.0, exp(-od * u.light_absorption), u.host_shadow);
+            surface *= mix(1.0, exp(-od * u.light_absorption) * solid_visibility(0u, surface_pos, 3), u.host_shadow);
         }
     } else if background {
         if u.draw_sky != 0u {

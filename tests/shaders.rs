@@ -145,6 +145,13 @@ fn uniform_structs_match_their_wgsl_twins() {
     let gbuffer = validate("gbuffer", &shaders::gbuffer_module());
     check_layout!(gbuffer, cloudscape::gbuffer::CameraUniforms, "CameraUniforms", [view_proj]);
     check_layout!(gbuffer, cloudscape::gbuffer::InstanceUniforms, "InstanceUniforms", [model, normal_matrix, albedo]);
+    let terrain = validate("terrain", &shaders::terrain_module());
+    check_layout!(
+        terrain,
+        cloudscape::terrain::TerrainUniforms,
+        "TerrainUniforms",
+        [seed_offset, resolution, octaves, size, amplitude, frequency, base_height,]
+    );
     let tonemap = validate("tonemap", &shaders::tonemap_module());
     check_layout!(tonemap, cloudscape::tonemap::TonemapUniforms, "TonemapUniforms", [exposure, encode_srgb]);
 }

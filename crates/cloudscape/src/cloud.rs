@@ -90,6 +90,19 @@ pub struct CloudParams {
     pub draw_sky: bool,
     /// Host mode: how much the cloud shadow of the first light darkens the host's color (0..1).
     pub host_shadow: f32,
+    /// The solids' shadow map of one light, when a [`ShadowPass`](crate::ShadowPass) is bound.
+    pub shadow: Option<ShadowParams>,
+}
+
+/// Which light the bound shadow map belongs to, and its projection.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadowParams {
+    /// Index into [`CloudParams::lights`].
+    pub light: usize,
+    /// World to shadow clip ([`ShadowPass::light_view_proj`](crate::ShadowPass::light_view_proj)).
+    pub view_proj: Mat4,
+    /// Side of the map in texels.
+    pub resolution: u32,
 }
 
 impl CloudParams {
@@ -106,6 +119,7 @@ impl CloudParams {
             debug_view: DebugView::Final,
             draw_sky: true,
             host_shadow: 0.0,
+            shadow: None,
         }
     }
 }
@@ -126,6 +140,8 @@ pub struct GpuLight {
 pub struct CloudUniforms {
     /// Inverse of projection times view.
     pub inv_view_proj: [[f32; 4]; 4],
+    /// World to shadow-map clip space.
+    pub shadow_view_proj: [[f32; 4]; 4],
     /// Camera position, meters.
     pub camera_pos: [f32; 4],
     /// Domain lower corner.
@@ -158,8 +174,8 @@ pub struct CloudUniforms {
     pub energy_conserving: u32,
     /// 1 = sky gradient behind the clouds.
     pub draw_sky: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// Index of the light with the shadow map, or `u32::MAX`.
+    pub shadow_light: u32,
     /// Extinction of view rays per meter at density 1.
     pub cloud_absorption: f32,
     /// Extinction of light rays per meter at density 1.
@@ -180,8 +196,10 @@ pub struct CloudUniforms {
     pub host_shadow: f32,
     /// Early termination threshold.
     pub transmittance_cutoff: f32,
+    /// One shadow-map texel in uv units.
+    pub shadow_texel: f32,
     /// Padding.
-    pub _pad1: [f32; 2],
+    pub _pad1: f32,
 }
 
 impl CloudUniforms {
@@ -237,6 +255,7 @@ impl CloudUniforms {
         let q = &params.quality;
         Ok(Self {
             inv_view_proj: inv_view_proj.to_cols_array_2d(),
+            shadow_view_proj: params.shadow.map_or(Mat4::IDENTITY, |s| s.view_proj).to_cols_array_2d(),
             camera_pos: [camera.x, camera.y, camera.z, 1.0],
             domain_min: v4(params.domain.min),
             domain_max: v4(params.domain.max),
@@ -253,7 +272,10 @@ impl CloudUniforms {
             debug_view: params.debug_view as u32,
             energy_conserving: params.lighting.energy_conserving as u32,
             draw_sky: params.draw_sky as u32,
-            _pad0: 0,
+            shadow_light: match params.shadow {
+                Some(s) if s.light < params.lights.len() && s.view_proj.is_finite() => s.light as u32,
+                _ => u32::MAX,
+            },
             cloud_absorption: params.lighting.cloud_absorption,
             light_absorption: params.lighting.light_absorption,
             forward_scattering: params.lighting.forward_scattering,
@@ -268,7 +290,8 @@ impl CloudUniforms {
             sun_disk_intensity: params.sky.sun_disk_intensity,
             host_shadow: params.host_shadow,
             transmittance_cutoff: q.transmittance_cutoff,
-            _pad1: [0.0; 2],
+            shadow_texel: params.shadow.map_or(0.0, |s| 1.0 / s.resolution.max(1) as f32),
+            _pad1: 0.0,
         })
     }
 }
@@ -289,6 +312,8 @@ pub struct CloudPass {
     uniforms: wgpu::Buffer,
     sampler: wgpu::Sampler,
     dummy_normal: wgpu::TextureView,
+    no_shadow: wgpu::TextureView,
+    shadow_sampler: wgpu::Sampler,
     bind_group: Option<wgpu::BindGroup>,
     surface_mode: u32,
     background_depth: f32,
@@ -336,18 +361,46 @@ impl CloudPass {
                     tex(3, unfilterable, wgpu::TextureViewDimension::D2),
                     tex(4, unfilterable, wgpu::TextureViewDimension::D2),
                     tex(5, unfilterable, wgpu::TextureViewDimension::D2),
+                    tex(6, wgpu::TextureSampleType::Depth, wgpu::TextureViewDimension::D2),
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 7,
+                        visibility: wgpu::ShaderStages::FRAGMENT,
+                        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                        count: None,
+                    },
                 ],
             });
             let pipeline = fullscreen_pipeline(device, "cloudscape cloud pipeline", &module, &layout, HDR_FORMAT);
             let uniforms = uniform_buffer(device, "cloudscape cloud uniforms", std::mem::size_of::<CloudUniforms>());
             let sampler = linear_sampler(device, "cloudscape density sampler");
             let dummy_normal = placeholder_view(device, "cloudscape dummy normal");
+            let no_shadow = device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some("cloudscape no shadow map"),
+                    size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: crate::gbuffer::DEPTH_FORMAT,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default());
+            let shadow_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+                label: Some("cloudscape shadow sampler"),
+                mag_filter: wgpu::FilterMode::Linear,
+                min_filter: wgpu::FilterMode::Linear,
+                compare: Some(wgpu::CompareFunction::LessEqual),
+                ..Default::default()
+            });
             Self {
                 pipeline,
                 layout,
                 uniforms,
                 sampler,
                 dummy_normal,
+                no_shadow,
+                shadow_sampler,
                 bind_group: None,
                 surface_mode: 0,
                 background_depth: 1.0,
@@ -370,14 +423,16 @@ impl CloudPass {
         Ok(())
     }
 
-    /// Binds the density volume and the surface the clouds composite over. The surface must
-    /// have the pass's size.
+    /// Binds the density volume, the surface the clouds composite over (of the pass's size),
+    /// and optionally the sun's shadow map of the solids (then set [`CloudParams::shadow`]).
     pub fn bind(
         &mut self,
         device: &wgpu::Device,
         density: &wgpu::TextureView,
         surface: CloudSurface<'_>,
+        shadow: Option<&crate::ShadowPass>,
     ) -> Result<()> {
+        let shadow_view = shadow.map_or(&self.no_shadow, |s| s.view());
         let (color, normal, depth, mode, background) = match surface {
             CloudSurface::GBuffer(g) => {
                 if g.size() != (self.width, self.height) {
@@ -417,6 +472,8 @@ impl CloudPass {
                     wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&color) },
                     wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&normal) },
                     wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::TextureView(&depth) },
+                    wgpu::BindGroupEntry { binding: 6, resource: wgpu::BindingResource::TextureView(shadow_view) },
+                    wgpu::BindGroupEntry { binding: 7, resource: wgpu::BindingResource::Sampler(&self.shadow_sampler) },
                 ],
             })
         })?;

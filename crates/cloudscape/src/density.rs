@@ -93,7 +93,7 @@ fn padded_row_bytes(width: u32) -> u32 {
 }
 
 /// Maps a seed to a noise-space offset in [0, 256)^3 (SplitMix64 mixing).
-fn seed_offset(seed: u32) -> [f32; 3] {
+pub(crate) fn seed_offset(seed: u32) -> [f32; 3] {
     let mut state = seed as u64 ^ 0x9E37_79B9_7F4A_7C15;
     let mut next = || {
         state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);

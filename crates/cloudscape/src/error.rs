@@ -55,6 +55,14 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+    /// A glTF file could not be loaded.
+    #[error("glTF {}: {message}", path.display())]
+    Gltf {
+        /// The file (or the name given to in-memory bytes).
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
     /// A preset file could not be parsed.
     #[error("malformed preset{}: {message}", path.as_ref().map(|p| format!(" {}", p.display())).unwrap_or_default())]
     PresetParse {

@@ -20,6 +20,32 @@ pub const NORMAL_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 /// Depth target format.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
+/// An RGBA8 image whose color channels are sRGB-encoded (as glTF base color textures are).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TextureImage {
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// `width * height * 4` bytes, rows from the top.
+    pub rgba8: Vec<u8>,
+}
+
+/// Surface properties of a mesh.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    /// Linear base color factor (glTF `baseColorFactor`); alpha is ignored.
+    pub base_color: [f32; 4],
+    /// Base color texture, multiplied by `base_color`, looked up with the mesh's `uvs`.
+    pub base_color_texture: Option<std::sync::Arc<TextureImage>>,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Self { base_color: [1.0; 4], base_color_texture: None }
+    }
+}
+
 /// Triangle mesh in memory: positions and normals per vertex, three indices per triangle.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Mesh {
@@ -29,8 +55,12 @@ pub struct Mesh {
     pub positions: Vec<[f32; 3]>,
     /// Unit normals, one per position.
     pub normals: Vec<[f32; 3]>,
+    /// Texture coordinates, one per position, or empty.
+    pub uvs: Vec<[f32; 2]>,
     /// Triangle list indices into `positions`.
     pub indices: Vec<u32>,
+    /// Base color.
+    pub material: Material,
 }
 
 impl Mesh {
@@ -42,6 +72,14 @@ impl Mesh {
         }
         if self.normals.len() != self.positions.len() {
             return fail(format!("{} normals for {} positions", self.normals.len(), self.positions.len()));
+        }
+        if !self.uvs.is_empty() && self.uvs.len() != self.positions.len() {
+            return fail(format!("{} texture coordinates for {} positions", self.uvs.len(), self.positions.len()));
+        }
+        if let Some(t) = &self.material.base_color_texture {
+            if t.width == 0 || t.height == 0 || t.rgba8.len() != t.width as usize * t.height as usize * 4 {
+                return fail(format!("base color texture of {}x{} has {} bytes", t.width, t.height, t.rgba8.len()));
+            }
         }
         if self.indices.len() % 3 != 0 {
             return fail(format!("{} indices is not a multiple of 3", self.indices.len()));
@@ -55,6 +93,34 @@ impl Mesh {
         Ok(())
     }
 
+    /// Replaces the normals by face normals (each triangle gets its own three vertices), for
+    /// meshes that come without normals.
+    pub fn compute_flat_normals(&mut self) {
+        let mut positions = Vec::with_capacity(self.indices.len());
+        let mut normals = Vec::with_capacity(self.indices.len());
+        let mut uvs = Vec::new();
+        for tri in self.indices.chunks_exact(3) {
+            let p: Vec<Vec3> = tri.iter().map(|&i| Vec3::from(self.positions[i as usize])).collect();
+            let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or(Vec3::Y);
+            for (k, &i) in tri.iter().enumerate() {
+                positions.push(p[k].into());
+                normals.push(n.into());
+                if !self.uvs.is_empty() {
+                    uvs.push(self.uvs[i as usize]);
+                }
+            }
+        }
+        self.indices = (0..positions.len() as u32).collect();
+        self.positions = positions;
+        self.normals = normals;
+        self.uvs = uvs;
+    }
+
+    /// Axis-aligned bounds of the positions, in the mesh's own space.
+    pub fn bounds(&self) -> Bounds {
+        Bounds::from_points(self.positions.iter().map(|&p| Vec3::from(p)))
+    }
+
     /// A horizontal square of side `size` centred on the origin, facing +Y.
     pub fn plane(size: f32) -> Self {
         let h = size * 0.5;
@@ -62,7 +128,9 @@ impl Mesh {
             name: "plane".into(),
             positions: vec![[-h, 0.0, -h], [h, 0.0, -h], [h, 0.0, h], [-h, 0.0, h]],
             normals: vec![[0.0, 1.0, 0.0]; 4],
+            uvs: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
             indices: vec![0, 2, 1, 0, 3, 2],
+            ..Default::default()
         }
     }
 
@@ -119,6 +187,50 @@ impl Mesh {
     }
 }
 
+/// An axis-aligned box, meters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds {
+    /// Lower corner.
+    pub min: Vec3,
+    /// Upper corner.
+    pub max: Vec3,
+}
+
+impl Bounds {
+    /// The empty box (min > max), the identity of [`union`](Self::union).
+    pub const EMPTY: Self = Self { min: Vec3::splat(f32::INFINITY), max: Vec3::splat(f32::NEG_INFINITY) };
+
+    /// The smallest box holding the points.
+    pub fn from_points(points: impl IntoIterator<Item = Vec3>) -> Self {
+        points.into_iter().fold(Self::EMPTY, |b, p| Self { min: b.min.min(p), max: b.max.max(p) })
+    }
+
+    /// True when the box holds no point.
+    pub fn is_empty(&self) -> bool {
+        self.min.cmpgt(self.max).any()
+    }
+
+    /// The smallest box holding both.
+    pub fn union(self, other: Self) -> Self {
+        Self { min: self.min.min(other.min), max: self.max.max(other.max) }
+    }
+
+    /// The box around the eight transformed corners.
+    pub fn transformed(&self, m: Mat4) -> Self {
+        if self.is_empty() {
+            return *self;
+        }
+        Self::from_points((0..8).map(|i| {
+            let c = Vec3::new(
+                if i & 1 == 0 { self.min.x } else { self.max.x },
+                if i & 2 == 0 { self.min.y } else { self.max.y },
+                if i & 4 == 0 { self.min.z } else { self.max.z },
+            );
+            m.transform_point3(c)
+        }))
+    }
+}
+
 /// Handle of a mesh uploaded with [`GBufferPass::add_mesh`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct MeshId(usize);
@@ -130,8 +242,11 @@ pub struct MeshInstance {
     pub mesh: MeshId,
     /// Model-to-world transform.
     pub transform: Mat4,
-    /// Linear albedo.
+    /// Linear albedo tint, multiplied by the mesh's material.
     pub albedo: [f32; 3],
+    /// Whether the instance casts a shadow from the sun (the shadow map is fitted around the
+    /// casters; a huge ground plane should not be one).
+    pub casts_shadow: bool,
 }
 
 /// Creation options of a [`GBufferPass`].
@@ -163,10 +278,17 @@ pub struct InstanceUniforms {
     pub albedo: [f32; 4],
 }
 
+/// Bytes per vertex: position, normal, uv (8 floats). GPU meshes handed to
+/// [`GBufferPass::add_gpu_mesh`] use this layout.
+pub const VERTEX_STRIDE: u64 = 32;
+
 struct GpuMesh {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
+    base_color: [f32; 4],
+    material: wgpu::BindGroup,
+    bounds: Bounds,
 }
 
 struct Targets {
@@ -181,7 +303,11 @@ struct Targets {
 /// Rasterizes meshes into the G-buffer.
 pub struct GBufferPass {
     pipeline: wgpu::RenderPipeline,
+    camera_layout: wgpu::BindGroupLayout,
     instance_layout: wgpu::BindGroupLayout,
+    material_layout: wgpu::BindGroupLayout,
+    material_sampler: wgpu::Sampler,
+    white: wgpu::TextureView,
     camera_buffer: wgpu::Buffer,
     camera_bind_group: wgpu::BindGroup,
     meshes: Vec<GpuMesh>,
@@ -195,7 +321,7 @@ pub struct GBufferPass {
 
 impl GBufferPass {
     /// Creates the pipeline and targets of `desc.width` x `desc.height`.
-    pub fn new(device: &wgpu::Device, desc: &GBufferDescriptor) -> Result<Self> {
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, desc: &GBufferDescriptor) -> Result<Self> {
         check_target_size(device, desc.width, desc.height)?;
         catch(device, "creating the G-buffer pass", || {
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -220,9 +346,30 @@ impl GBufferPass {
                 label: Some("cloudscape gbuffer instance layout"),
                 entries: &[uniform_entry(true, std::mem::size_of::<InstanceUniforms>())],
             });
+            let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("cloudscape gbuffer material layout"),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: wgpu::ShaderStages::FRAGMENT,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                            view_dimension: wgpu::TextureViewDimension::D2,
+                            multisampled: false,
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 1,
+                        visibility: wgpu::ShaderStages::FRAGMENT,
+                        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                        count: None,
+                    },
+                ],
+            });
             let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some("cloudscape gbuffer pipeline layout"),
-                bind_group_layouts: &[Some(&camera_layout), Some(&instance_layout)],
+                bind_group_layouts: &[Some(&camera_layout), Some(&instance_layout), Some(&material_layout)],
                 immediate_size: 0,
             });
             let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -232,11 +379,7 @@ impl GBufferPass {
                     module: &module,
                     entry_point: Some("vs_main"),
                     compilation_options: Default::default(),
-                    buffers: &[Some(wgpu::VertexBufferLayout {
-                        array_stride: 24,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
-                    })],
+                    buffers: &[Some(vertex_layout())],
                 },
                 primitive: wgpu::PrimitiveState {
                     topology: wgpu::PrimitiveTopology::TriangleList,
@@ -269,9 +412,27 @@ impl GBufferPass {
             });
             let align = device.limits().min_uniform_buffer_offset_alignment as u64;
             let instance_stride = (std::mem::size_of::<InstanceUniforms>() as u64).div_ceil(align) * align;
+            let material_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+                label: Some("cloudscape material sampler"),
+                address_mode_u: wgpu::AddressMode::Repeat,
+                address_mode_v: wgpu::AddressMode::Repeat,
+                mag_filter: wgpu::FilterMode::Linear,
+                min_filter: wgpu::FilterMode::Linear,
+                ..Default::default()
+            });
+            let white = upload_texture(
+                device,
+                queue,
+                &TextureImage { width: 1, height: 1, rgba8: vec![255; 4] },
+                "cloudscape white texture",
+            );
             Self {
                 pipeline,
+                camera_layout,
                 instance_layout,
+                material_layout,
+                material_sampler,
+                white,
                 camera_buffer,
                 camera_bind_group,
                 meshes: Vec::new(),
@@ -296,28 +457,95 @@ impl GBufferPass {
         Ok(())
     }
 
-    /// Uploads a mesh; place it with [`set_instances`](Self::set_instances).
-    pub fn add_mesh(&mut self, device: &wgpu::Device, mesh: &Mesh) -> Result<MeshId> {
+    /// Uploads a mesh and its material; place it with [`set_instances`](Self::set_instances).
+    pub fn add_mesh(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, mesh: &Mesh) -> Result<MeshId> {
         mesh.validate()?;
-        let vertices: Vec<f32> =
-            mesh.positions.iter().zip(&mesh.normals).flat_map(|(p, n)| [p[0], p[1], p[2], n[0], n[1], n[2]]).collect();
-        let gpu = catch(device, "uploading a mesh", || {
+        let vertices: Vec<f32> = (0..mesh.positions.len())
+            .flat_map(|i| {
+                let (p, n) = (mesh.positions[i], mesh.normals[i]);
+                let uv = mesh.uvs.get(i).copied().unwrap_or([0.0, 0.0]);
+                [p[0], p[1], p[2], n[0], n[1], n[2], uv[0], uv[1]]
+            })
+            .collect();
+        let (vertices, indices) = catch(device, "uploading a mesh", || {
             use wgpu::util::DeviceExt;
-            GpuMesh {
-                vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            (
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some("cloudscape mesh vertices"),
                     contents: bytemuck::cast_slice(&vertices),
                     usage: wgpu::BufferUsages::VERTEX,
                 }),
-                indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some("cloudscape mesh indices"),
                     contents: bytemuck::cast_slice(&mesh.indices),
                     usage: wgpu::BufferUsages::INDEX,
                 }),
-                index_count: mesh.indices.len() as u32,
-            }
+            )
         })?;
-        self.meshes.push(gpu);
+        self.add_gpu_mesh(device, queue, vertices, indices, mesh.indices.len() as u32, mesh.bounds(), &mesh.material)
+    }
+
+    /// Registers a mesh that already lives on the GPU (e.g. generated by a compute shader, as
+    /// the terrain is): `vertices` holds [`VERTEX_STRIDE`]-byte vertices (position, normal, uv as
+    /// f32) and needs `VERTEX` usage; `indices` holds `index_count` u32 triangle-list indices and
+    /// needs `INDEX` usage. `bounds` (mesh space) fits the sun's shadow map.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_gpu_mesh(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        vertices: wgpu::Buffer,
+        indices: wgpu::Buffer,
+        index_count: u32,
+        bounds: Bounds,
+        material: &Material,
+    ) -> Result<MeshId> {
+        if !vertices.usage().contains(wgpu::BufferUsages::VERTEX)
+            || !indices.usage().contains(wgpu::BufferUsages::INDEX)
+        {
+            return Err(Error::InvalidMesh {
+                name: "gpu mesh".into(),
+                reason: "the vertex buffer needs VERTEX usage and the index buffer INDEX usage".into(),
+            });
+        }
+        if index_count as u64 * 4 > indices.size() || index_count % 3 != 0 {
+            return Err(Error::InvalidMesh {
+                name: "gpu mesh".into(),
+                reason: format!("{index_count} indices in a {}-byte index buffer", indices.size()),
+            });
+        }
+        if material.base_color.iter().any(|c| !c.is_finite()) {
+            return Err(Error::InvalidMesh { name: "gpu mesh".into(), reason: "non-finite base color".into() });
+        }
+        let material_group = catch(device, "uploading a material", || {
+            let uploaded;
+            let view = match &material.base_color_texture {
+                Some(image) => {
+                    uploaded = upload_texture(device, queue, image, "cloudscape base color texture");
+                    &uploaded
+                }
+                None => &self.white,
+            };
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("cloudscape material bind group"),
+                layout: &self.material_layout,
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(view) },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::Sampler(&self.material_sampler),
+                    },
+                ],
+            })
+        })?;
+        self.meshes.push(GpuMesh {
+            vertices,
+            indices,
+            index_count,
+            base_color: material.base_color,
+            material: material_group,
+            bounds,
+        });
         Ok(MeshId(self.meshes.len() - 1))
     }
 
@@ -362,7 +590,10 @@ impl GBufferPass {
             let u = InstanceUniforms {
                 model: inst.transform.to_cols_array_2d(),
                 normal_matrix: inst.transform.inverse().transpose().to_cols_array_2d(),
-                albedo: [inst.albedo[0], inst.albedo[1], inst.albedo[2], 1.0],
+                albedo: {
+                    let c = self.meshes[inst.mesh.0].base_color;
+                    [inst.albedo[0] * c[0], inst.albedo[1] * c[1], inst.albedo[2] * c[2], 1.0]
+                },
             };
             bytes[i * stride..i * stride + std::mem::size_of::<InstanceUniforms>()]
                 .copy_from_slice(bytemuck::bytes_of(&u));
@@ -442,18 +673,40 @@ impl GBufferPass {
             occlusion_query_set: None,
             multiview_mask: None,
         });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &self.camera_bind_group, &[]);
+        self.draw_instances(&mut pass, true);
+    }
+
+    /// Draws every instance (vertex buffers, group 1 and, with `materials`, group 2) into a
+    /// pass whose pipeline and group 0 are set; the shadow pass shares it.
+    pub(crate) fn draw_instances(&self, pass: &mut wgpu::RenderPass<'_>, materials: bool) {
         let Some((_, bind_group)) = &self.instance_buffer else {
             return;
         };
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, &self.camera_bind_group, &[]);
         for (i, inst) in self.instances.iter().enumerate() {
             let mesh = &self.meshes[inst.mesh.0];
             pass.set_bind_group(1, bind_group, &[(i as u64 * self.instance_stride) as u32]);
+            if materials {
+                pass.set_bind_group(2, &mesh.material, &[]);
+            }
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
             pass.draw_indexed(0..mesh.index_count, 0, 0..1);
         }
+    }
+
+    /// World bounds of the instances that cast shadows (empty when none do).
+    pub fn caster_bounds(&self) -> Bounds {
+        self.instances
+            .iter()
+            .filter(|i| i.casts_shadow)
+            .fold(Bounds::EMPTY, |b, i| b.union(self.meshes[i.mesh.0].bounds.transformed(i.transform)))
+    }
+
+    /// The layouts of groups 0 (camera) and 1 (instance), for passes that reuse the vertex stage.
+    pub(crate) fn vertex_layouts(&self) -> (&wgpu::BindGroupLayout, &wgpu::BindGroupLayout) {
+        (&self.camera_layout, &self.instance_layout)
     }
 
     /// Albedo target (linear albedo, sRGB-encoded storage).
@@ -484,6 +737,42 @@ impl GBufferPass {
     pub fn size(&self) -> (u32, u32) {
         (self.width, self.height)
     }
+}
+
+/// The vertex buffer layout of every G-buffer mesh: position, normal, uv.
+pub(crate) fn vertex_layout() -> wgpu::VertexBufferLayout<'static> {
+    const ATTRIBUTES: [wgpu::VertexAttribute; 3] =
+        wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2];
+    wgpu::VertexBufferLayout {
+        array_stride: VERTEX_STRIDE,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &ATTRIBUTES,
+    }
+}
+
+fn upload_texture(device: &wgpu::Device, queue: &wgpu::Queue, image: &TextureImage, label: &str) -> wgpu::TextureView {
+    let size = wgpu::Extent3d { width: image.width, height: image.height, depth_or_array_layers: 1 };
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8UnormSrgb,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    queue.write_texture(
+        texture.as_image_copy(),
+        &image.rgba8,
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(image.width * 4),
+            rows_per_image: Some(image.height),
+        },
+        size,
+    );
+    texture.create_view(&Default::default())
 }
 
 fn create_targets(device: &wgpu::Device, width: u32, height: u32) -> Targets {

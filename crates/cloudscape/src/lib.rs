@@ -10,6 +10,9 @@
 //!   applies Beer's law and a Henyey-Greenstein phase, and composites over the G-buffer (or
 //!   the host's own color and depth) and the sky, into a linear HDR target.
 //! - [`TonemapPass`] — maps the HDR output to an sRGB display target.
+//! - [`ShadowPass`] — the sun's shadow map of the solids (shadows on solids, cut light shafts).
+//! - [`TerrainPass`] — a compute shader that generates a heightfield terrain mesh.
+//! - [`load_gltf`] — glTF models as meshes for the G-buffer.
 //!
 //! [`Renderer`] wires them together for a [`Preset`]. The host owns the `Device` and `Queue`;
 //! every pass follows the same shape: `new(device, &Descriptor)`, `resize`, `prepare(queue,
@@ -45,20 +48,26 @@ pub mod error;
 pub mod gbuffer;
 pub mod gpu;
 pub mod image_io;
+pub mod model;
 pub mod preset;
 pub mod renderer;
 pub mod shaders;
+pub mod shadow;
+pub mod terrain;
 pub mod tonemap;
 
-pub use cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, DebugView, HDR_FORMAT};
+pub use cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, DebugView, ShadowParams, HDR_FORMAT};
 pub use density::{DensityDescriptor, DensityPass, DENSITY_FORMAT};
 pub use error::{Error, Result};
-pub use gbuffer::{GBufferDescriptor, GBufferPass, Mesh, MeshId, MeshInstance};
+pub use gbuffer::{Bounds, GBufferDescriptor, GBufferPass, Material, Mesh, MeshId, MeshInstance, TextureImage};
 pub use gpu::HeadlessGpu;
 pub use image_io::LinearImage;
+pub use model::{load_gltf, load_gltf_bytes, Model, ModelPart};
 pub use preset::{
     CameraParams, DensityParams, Domain, Light, LightKind, LightingParams, OutputParams, Preset, Primitive,
     QualityParams, SceneParams, Shape, SkyParams, MAX_LIGHTS, PRESET_VERSION,
 };
 pub use renderer::{FrameTimings, Renderer, RendererDescriptor, LDR_FORMAT};
+pub use shadow::{ShadowDescriptor, ShadowPass};
+pub use terrain::{TerrainDescriptor, TerrainParams, TerrainPass};
 pub use tonemap::{TonemapDescriptor, TonemapPass};

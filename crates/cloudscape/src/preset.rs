@@ -190,6 +190,8 @@ pub struct QualityParams {
     pub jitter: f32,
     /// The view march stops once the transmittance falls below this.
     pub transmittance_cutoff: f32,
+    /// Side of the sun's shadow map of the solids in texels (0 turns solid shadows off).
+    pub shadow_map_resolution: u32,
 }
 
 /// The viewpoint.
@@ -222,6 +224,44 @@ pub struct SceneParams {
     pub ground_albedo: [f32; 3],
     /// Boxes and spheres standing in the scene.
     pub primitives: Vec<Primitive>,
+    /// glTF models (`.gltf` or `.glb`), each with its own transform.
+    pub models: Vec<ModelParams>,
+    /// A procedural heightfield terrain generated on the GPU, or none.
+    pub terrain: Option<crate::terrain::TerrainParams>,
+}
+
+/// A glTF model placed in the scene: `translation * rotation * scale` applied to the file's
+/// own node transforms.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelParams {
+    /// The `.gltf` or `.glb` file (relative paths are relative to the working directory).
+    pub path: PathBuf,
+    /// Position, meters.
+    #[serde(default)]
+    pub translation: [f32; 3],
+    /// Rotation about X, Y and Z in degrees, applied in the order Y, X, Z.
+    #[serde(default)]
+    pub rotation_degrees: [f32; 3],
+    /// Scale on each axis (positive).
+    #[serde(default = "ones")]
+    pub scale: [f32; 3],
+}
+
+fn ones() -> [f32; 3] {
+    [1.0, 1.0, 1.0]
+}
+
+impl ModelParams {
+    /// The model-to-world transform.
+    pub fn transform(&self) -> glam::Mat4 {
+        let [x, y, z] = self.rotation_degrees.map(f32::to_radians);
+        glam::Mat4::from_scale_rotation_translation(
+            self.scale.into(),
+            glam::Quat::from_euler(glam::EulerRot::YXZ, y, x, z),
+            self.translation.into(),
+        )
+    }
 }
 
 /// A box or a sphere.
@@ -352,6 +392,7 @@ impl Default for QualityParams {
             light_march_distance: 800.0,
             jitter: 1.0,
             transmittance_cutoff: 0.01,
+            shadow_map_resolution: 2048,
         }
     }
 }
@@ -376,6 +417,8 @@ impl Default for SceneParams {
             ground_size: 40000.0,
             ground_albedo: [0.1, 0.13, 0.07],
             primitives: Vec::new(),
+            models: Vec::new(),
+            terrain: None,
         }
     }
 }
@@ -521,6 +564,7 @@ impl QualityParams {
         check_f32("quality.light_march_distance", self.light_march_distance, 1.0, 1.0e6)?;
         check_f32("quality.jitter", self.jitter, 0.0, 1.0)?;
         check_f32("quality.transmittance_cutoff", self.transmittance_cutoff, 0.0, 1.0)?;
+        check_u32("quality.shadow_map_resolution", self.shadow_map_resolution, 0, 8192)?;
         Ok(())
     }
 }

@@ -2,13 +2,15 @@
 //! timings. The still renderer, the tests and the editor use it; an embedding app can use it
 //! too, or drive the passes one by one (see `examples/embed.rs`).
 
-use crate::cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, DebugView};
+use crate::cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, DebugView, ShadowParams};
 use crate::density::{load_weather_map, DensityDescriptor, DensityPass};
 use crate::error::Result;
-use crate::gbuffer::{GBufferDescriptor, GBufferPass, Mesh, MeshInstance};
+use crate::gbuffer::{GBufferDescriptor, GBufferPass, Material, Mesh, MeshInstance};
 use crate::gpu::{catch, read_rgba16f, read_texture, render_target};
 use crate::image_io::LinearImage;
-use crate::preset::{Preset, SceneParams, Shape};
+use crate::preset::{LightKind, Preset, SceneParams, Shape};
+use crate::shadow::{ShadowDescriptor, ShadowPass};
+use crate::terrain::{TerrainDescriptor, TerrainPass};
 use crate::tonemap::{TonemapDescriptor, TonemapPass};
 use glam::{Mat4, Vec3};
 
@@ -32,6 +34,8 @@ pub struct FrameTimings {
     pub density_ms: Option<f64>,
     /// G-buffer rasterization.
     pub gbuffer_ms: Option<f64>,
+    /// The sun's shadow map of the solids.
+    pub shadow_ms: Option<f64>,
     /// Cloud ray march and composition.
     pub clouds_ms: Option<f64>,
     /// Tonemap.
@@ -47,12 +51,14 @@ struct Timer {
     period_ns: f64,
 }
 
-const QUERY_COUNT: u32 = 8;
+const QUERY_COUNT: u32 = 10;
 
 /// The full frame: DensityPass -> GBufferPass -> CloudPass -> TonemapPass.
 pub struct Renderer {
     density: DensityPass,
     gbuffer: GBufferPass,
+    shadow: Option<ShadowPass>,
+    terrain: Option<TerrainPass>,
     clouds: CloudPass,
     tonemap: TonemapPass,
     ldr: wgpu::Texture,
@@ -69,7 +75,11 @@ impl Renderer {
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, preset: &Preset, desc: &RendererDescriptor) -> Result<Self> {
         preset.validate()?;
         let density = DensityPass::new(device, &DensityDescriptor { size: preset.quality.volume_size })?;
-        let gbuffer = GBufferPass::new(device, &GBufferDescriptor { width: desc.width, height: desc.height })?;
+        let gbuffer = GBufferPass::new(device, queue, &GBufferDescriptor { width: desc.width, height: desc.height })?;
+        let shadow = match preset.quality.shadow_map_resolution {
+            0 => None,
+            resolution => Some(ShadowPass::new(device, &gbuffer, &ShadowDescriptor { resolution })?),
+        };
         let clouds = CloudPass::new(device, &CloudDescriptor { width: desc.width, height: desc.height })?;
         let tonemap = TonemapPass::new(device, &TonemapDescriptor { target_format: LDR_FORMAT })?;
         let (ldr, ldr_view) = create_ldr(device, desc.width, desc.height)?;
@@ -77,6 +87,8 @@ impl Renderer {
         let mut renderer = Self {
             density,
             gbuffer,
+            shadow,
+            terrain: None,
             clouds,
             tonemap,
             ldr,
@@ -105,18 +117,59 @@ impl Renderer {
     }
 
     fn build_scene(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<()> {
-        let (meshes, instances) = scene_meshes(&self.preset.scene);
+        let scene = &self.preset.scene;
         self.gbuffer.clear();
-        let mut placed = Vec::with_capacity(instances.len());
-        for (mesh, (transform, albedo)) in meshes.iter().zip(instances) {
-            let id = self.gbuffer.add_mesh(device, mesh)?;
-            placed.push(MeshInstance { mesh: id, transform, albedo });
+        let mut placed = Vec::new();
+        let (meshes, instances) = scene_meshes(scene);
+        for (i, (mesh, (transform, albedo))) in meshes.iter().zip(instances).enumerate() {
+            let id = self.gbuffer.add_mesh(device, queue, mesh)?;
+            // The ground plane (first, when present) receives shadows but does not fit the map.
+            let casts_shadow = !(scene.ground && i == 0);
+            placed.push(MeshInstance { mesh: id, transform, albedo, casts_shadow });
+        }
+        for m in &scene.models {
+            let model = crate::model::load_gltf(&m.path)?;
+            for w in &model.warnings {
+                eprintln!("cloudscape: {}: {w}", m.path.display());
+            }
+            let transform = m.transform();
+            for part in &model.parts {
+                let id = self.gbuffer.add_mesh(device, queue, &part.mesh)?;
+                placed.push(MeshInstance {
+                    mesh: id,
+                    transform: transform * part.transform,
+                    albedo: [1.0; 3],
+                    casts_shadow: true,
+                });
+            }
+        }
+        self.terrain = None;
+        if let Some(t) = &scene.terrain {
+            let terrain = TerrainPass::new(device, &TerrainDescriptor { resolution: t.resolution })?;
+            terrain.prepare(queue, t)?;
+            catch(device, "generating the terrain", || {
+                let mut encoder = device
+                    .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cloudscape terrain") });
+                terrain.record(&mut encoder);
+                queue.submit([encoder.finish()]);
+            })?;
+            let id = self.gbuffer.add_gpu_mesh(
+                device,
+                queue,
+                terrain.vertex_buffer().clone(),
+                terrain.index_buffer().clone(),
+                terrain.index_count(),
+                t.bounds(),
+                &Material::default(),
+            )?;
+            placed.push(MeshInstance { mesh: id, transform: Mat4::IDENTITY, albedo: t.albedo, casts_shadow: true });
+            self.terrain = Some(terrain);
         }
         self.gbuffer.set_instances(device, queue, &placed)
     }
 
     fn rebind(&mut self, device: &wgpu::Device) -> Result<()> {
-        self.clouds.bind(device, self.density.view(), CloudSurface::GBuffer(&self.gbuffer))?;
+        self.clouds.bind(device, self.density.view(), CloudSurface::GBuffer(&self.gbuffer), self.shadow.as_ref())?;
         self.tonemap.bind(device, self.clouds.output_view())
     }
 
@@ -137,6 +190,13 @@ impl Renderer {
             }
             if old.density != preset.density || old.domain != preset.domain {
                 self.density_dirty = true;
+            }
+            if old.quality.shadow_map_resolution != preset.quality.shadow_map_resolution {
+                self.shadow = match preset.quality.shadow_map_resolution {
+                    0 => None,
+                    resolution => Some(ShadowPass::new(device, &self.gbuffer, &ShadowDescriptor { resolution })?),
+                };
+                self.rebind(device)?;
             }
             if old.scene != preset.scene {
                 self.build_scene(device, queue)?;
@@ -205,6 +265,24 @@ impl Renderer {
             self.density.prepare(queue, &self.preset.density, &self.preset.domain)?;
         }
         self.gbuffer.prepare(queue, params.view, params.proj)?;
+        if let Some(shadow) = &mut self.shadow {
+            // The sun: the first directional light.
+            let sun = self.preset.lights.iter().enumerate().find_map(|(i, l)| match l.kind {
+                LightKind::Directional { direction } => Some((i, Vec3::from(direction))),
+                LightKind::Point { .. } => None,
+            });
+            match sun {
+                Some((i, dir)) => {
+                    shadow.prepare(queue, dir, self.gbuffer.caster_bounds());
+                    params.shadow = shadow.light_view_proj().map(|view_proj| ShadowParams {
+                        light: i,
+                        view_proj,
+                        resolution: shadow.resolution(),
+                    });
+                }
+                None => shadow.prepare(queue, Vec3::Y, crate::gbuffer::Bounds::EMPTY),
+            }
+        }
         self.clouds.prepare(queue, &params)?;
         self.tonemap.prepare(queue, self.preset.output.exposure)?;
 
@@ -228,6 +306,9 @@ impl Renderer {
                 self.density.record_timed(&mut encoder, writes);
             }
             self.gbuffer.record_timed(&mut encoder, ts(1));
+            if let Some(shadow) = &self.shadow {
+                shadow.record_timed(&mut encoder, &self.gbuffer, ts(4));
+            }
             self.clouds.record_timed(&mut encoder, ts(2))?;
             self.tonemap.record_timed(&mut encoder, &self.ldr_view, ts(3));
             if let Some(t) = timer {
@@ -249,6 +330,7 @@ impl Renderer {
             timings.gbuffer_ms = ms(1);
             timings.clouds_ms = ms(2);
             timings.tonemap_ms = ms(3);
+            timings.shadow_ms = if self.shadow.is_some() { ms(4) } else { None };
         } else {
             device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
         }
@@ -280,6 +362,10 @@ impl Renderer {
     /// The G-buffer pass.
     pub fn gbuffer_pass(&self) -> &GBufferPass {
         &self.gbuffer
+    }
+    /// The shadow pass, when solid shadows are on.
+    pub fn shadow_pass(&self) -> Option<&ShadowPass> {
+        self.shadow.as_ref()
     }
     /// The cloud pass.
     pub fn cloud_pass(&self) -> &CloudPass {

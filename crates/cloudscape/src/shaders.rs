@@ -17,6 +17,9 @@ pub const CLOUD: &str = include_str!("../../../shaders/cloud.wgsl");
 /// The tonemap pass (needs COMMON).
 pub const TONEMAP: &str = include_str!("../../../shaders/tonemap.wgsl");
 
+/// The TerrainPass compute shader (needs COMMON and NOISE).
+pub const TERRAIN: &str = include_str!("../../../shaders/terrain.wgsl");
+
 /// Every shader file by name, as it is on disk (for tests and tools).
 pub const FILES: &[(&str, &str)] = &[
     ("common.wgsl", COMMON),
@@ -25,6 +28,7 @@ pub const FILES: &[(&str, &str)] = &[
     ("gbuffer.wgsl", GBUFFER),
     ("cloud.wgsl", CLOUD),
     ("tonemap.wgsl", TONEMAP),
+    ("terrain.wgsl", TERRAIN),
 ];
 
 /// The complete module of the DensityPass.
@@ -47,6 +51,11 @@ pub fn tonemap_module() -> String {
     [COMMON, TONEMAP].join("\n")
 }
 
+/// The complete module of the TerrainPass.
+pub fn terrain_module() -> String {
+    [COMMON, NOISE, TERRAIN].join("\n")
+}
+
 /// Every composed pass module by name.
 pub fn modules() -> Vec<(&'static str, String)> {
     vec![
@@ -54,5 +63,6 @@ pub fn modules() -> Vec<(&'static str, String)> {
         ("gbuffer", gbuffer_module()),
         ("cloud", cloud_module()),
         ("tonemap", tonemap_module()),
+        ("terrain", terrain_module()),
     ]
 }

@@ -1,0 +1,200 @@
+//! glTF 2.0 models (`.gltf` with its buffers and images, or `.glb`) as [`Mesh`]es for the
+//! [`GBufferPass`](crate::GBufferPass).
+//!
+//! Read with the `gltf` crate: the default scene's node hierarchy (nested transforms
+//! multiplied down the tree), positions, normals (flat normals computed when absent), the first
+//! texture coordinate set, the base color factor and base color texture (sRGB) of each
+//! primitive's material, indexed and non-indexed triangle lists, strips and fans. Points and
+//! lines are skipped with a warning. Every problem with the file is an [`Error::Gltf`] naming it.
+
+use crate::error::{Error, Result};
+use crate::gbuffer::{Bounds, Material, Mesh, TextureImage};
+use glam::Mat4;
+use std::path::Path;
+use std::sync::Arc;
+
+/// One mesh of a model, placed by its node's world transform.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelPart {
+    /// Geometry and material, in the node's space.
+    pub mesh: Mesh,
+    /// Node-to-model transform (the product of the node's ancestors' transforms and its own).
+    pub transform: Mat4,
+}
+
+/// A loaded model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    /// The file name, for messages.
+    pub name: String,
+    /// Every triangle primitive of every mesh node.
+    pub parts: Vec<ModelPart>,
+    /// What was skipped (unsupported primitive modes), one line each.
+    pub warnings: Vec<String>,
+}
+
+impl Model {
+    /// Bounds of the whole model in model space.
+    pub fn bounds(&self) -> Bounds {
+        self.parts.iter().fold(Bounds::EMPTY, |b, p| b.union(p.mesh.bounds().transformed(p.transform)))
+    }
+}
+
+/// Loads a `.gltf` (with external or embedded buffers and images) or `.glb` file.
+pub fn load_gltf(path: impl AsRef<Path>) -> Result<Model> {
+    let path = path.as_ref();
+    let fail = |message: String| Error::Gltf { path: path.to_path_buf(), message };
+    if !path.is_file() {
+        return Err(fail("file not found".into()));
+    }
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let imported = guard(|| gltf::import(path)).map_err(&fail)?.map_err(|e| fail(e.to_string()))?;
+    convert(name, imported).map_err(fail)
+}
+
+/// Loads a model from `.glb` bytes, or `.gltf` JSON whose buffers and images are embedded as
+/// data URIs. `name` is used in messages.
+pub fn load_gltf_bytes(bytes: &[u8], name: &str) -> Result<Model> {
+    let fail = |message: String| Error::Gltf { path: name.into(), message };
+    let imported = guard(|| gltf::import_slice(bytes)).map_err(&fail)?.map_err(|e| fail(e.to_string()))?;
+    convert(name.to_string(), imported).map_err(fail)
+}
+
+type Imported = (gltf::Document, Vec<gltf::buffer::Data>, Vec<gltf::image::Data>);
+
+/// Runs a parser step, turning a panic inside the `gltf` crate on hostile input into an error.
+fn guard<T>(f: impl FnOnce() -> T) -> std::result::Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
+        .map_err(|_| "the glTF reader failed on malformed data".to_string())
+}
+
+fn convert(name: String, (document, buffers, images): Imported) -> std::result::Result<Model, String> {
+    let mut model = Model { name, parts: Vec::new(), warnings: Vec::new() };
+    let textures: Vec<Arc<TextureImage>> = images.iter().map(|i| Arc::new(to_rgba8(i))).collect();
+    let scene = document.default_scene().or_else(|| document.scenes().next());
+    let Some(scene) = scene else {
+        return Err("the file has no scene".into());
+    };
+    let mut stack: Vec<(gltf::Node, Mat4)> = scene.nodes().map(|n| (n, Mat4::IDENTITY)).collect();
+    let mut visited = 0usize;
+    while let Some((node, parent)) = stack.pop() {
+        visited += 1;
+        if visited > 1_000_000 {
+            return Err("the node hierarchy is cyclic or too large".into());
+        }
+        let transform = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if !transform.is_finite() {
+            return Err(format!("node {} has a non-finite transform", node.index()));
+        }
+        if let Some(mesh) = node.mesh() {
+            for primitive in mesh.primitives() {
+                let label = format!("mesh {} primitive {}", mesh.index(), primitive.index());
+                match read_primitive(&primitive, &buffers, &textures, &label)? {
+                    Some(m) => model.parts.push(ModelPart { mesh: m, transform }),
+                    None => {
+                        let w = format!("{label}: skipped, mode {:?} is not a triangle mode", primitive.mode());
+                        log::warn!("{w}");
+                        model.warnings.push(w);
+                    }
+                }
+            }
+        }
+        stack.extend(node.children().map(|c| (c, transform)));
+    }
+    if model.parts.is_empty() {
+        return Err("the scene has no triangle mesh".into());
+    }
+    Ok(model)
+}
+
+fn read_primitive(
+    primitive: &gltf::Primitive,
+    buffers: &[gltf::buffer::Data],
+    textures: &[Arc<TextureImage>],
+    label: &str,
+) -> std::result::Result<Option<Mesh>, String> {
+    use gltf::mesh::Mode;
+    let mode = primitive.mode();
+    if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
+        return Ok(None);
+    }
+    let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+    let positions: Vec<[f32; 3]> = guard(|| reader.read_positions().map(|p| p.collect()))?
+        .ok_or_else(|| format!("{label}: no readable POSITION"))?;
+    let normals: Option<Vec<[f32; 3]>> = guard(|| reader.read_normals().map(|n| n.collect()))?;
+    let uvs: Vec<[f32; 2]> = guard(|| reader.read_tex_coords(0).map(|t| t.into_f32().collect()))?.unwrap_or_default();
+    let raw: Vec<u32> = match guard(|| reader.read_indices().map(|i| i.into_u32().collect()))? {
+        Some(i) => i,
+        None if primitive.indices().is_some() => return Err(format!("{label}: indices are not readable")),
+        None => (0..positions.len() as u32).collect(),
+    };
+    let indices = match mode {
+        Mode::TriangleStrip => (2..raw.len())
+            .flat_map(|i| if i % 2 == 0 { [raw[i - 2], raw[i - 1], raw[i]] } else { [raw[i - 1], raw[i - 2], raw[i]] })
+            .collect(),
+        Mode::TriangleFan => (2..raw.len()).flat_map(|i| [raw[0], raw[i - 1], raw[i]]).collect(),
+        _ => raw,
+    };
+    if let Some(&bad) = indices.iter().find(|&&i| i as usize >= positions.len()) {
+        return Err(format!("{label}: index {bad} out of range for {} vertices", positions.len()));
+    }
+    let pbr = primitive.material().pbr_metallic_roughness();
+    let mut material = Material { base_color: pbr.base_color_factor(), base_color_texture: None };
+    if let Some(info) = pbr.base_color_texture() {
+        if info.tex_coord() == 0 {
+            let index = info.texture().source().index();
+            material.base_color_texture =
+                Some(textures.get(index).cloned().ok_or_else(|| format!("{label}: image {index} is missing"))?);
+        }
+    }
+    let needs_flat = normals.as_ref().is_none_or(|n| n.len() != positions.len());
+    let mut mesh = Mesh {
+        name: label.to_string(),
+        normals: normals
+            .filter(|n| n.len() == positions.len())
+            .unwrap_or_else(|| vec![[0.0, 1.0, 0.0]; positions.len()]),
+        positions,
+        uvs,
+        indices,
+        material,
+    };
+    if needs_flat {
+        mesh.compute_flat_normals();
+    }
+    mesh.validate().map_err(|e| e.to_string())?;
+    Ok(Some(mesh))
+}
+
+fn to_rgba8(image: &gltf::image::Data) -> TextureImage {
+    use gltf::image::Format;
+    let n = (image.width * image.height) as usize;
+    let px = &image.pixels;
+    let rgba8: Vec<u8> = match image.format {
+        Format::R8G8B8A8 => px.clone(),
+        Format::R8G8B8 => px.chunks_exact(3).flat_map(|c| [c[0], c[1], c[2], 255]).collect(),
+        Format::R8G8 => px.chunks_exact(2).flat_map(|c| [c[0], c[1], 0, 255]).collect(),
+        Format::R8 => px.iter().flat_map(|&c| [c, c, c, 255]).collect(),
+        // 16-bit and float images: keep the high byte of each channel / clamp.
+        Format::R16G16B16A16 => px.chunks_exact(8).flat_map(|c| [c[1], c[3], c[5], c[7]]).collect(),
+        Format::R16G16B16 => px.chunks_exact(6).flat_map(|c| [c[1], c[3], c[5], 255]).collect(),
+        Format::R16G16 => px.chunks_exact(4).flat_map(|c| [c[1], c[3], 0, 255]).collect(),
+        Format::R16 => px.chunks_exact(2).flat_map(|c| [c[1], c[1], c[1], 255]).collect(),
+        Format::R32G32B32FLOAT | Format::R32G32B32A32FLOAT => {
+            let ch = if image.format == Format::R32G32B32FLOAT { 3 } else { 4 };
+            px.chunks_exact(4 * ch)
+                .flat_map(|c| {
+                    let f = |k: usize| {
+                        let v = f32::from_le_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]]);
+                        (crate::tonemap::srgb_encode(v.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8
+                    };
+                    [f(0), f(1), f(2), 255]
+                })
+                .collect()
+        }
+    };
+    if rgba8.len() != n * 4 {
+        // A decoder mismatch: fall back to white rather than read out of bounds.
+        return TextureImage { width: 1, height: 1, rgba8: vec![255; 4] };
+    }
+    TextureImage { width: image.width, height: image.height, rgba8 }
+}
