@@ -182,3 +182,28 @@ pub fn mean_luminance(img: &LinearImage, x0: u32, y0: u32, x1: u32, y1: u32) -> 
     }
     sum / n.max(1) as f32
 }
+pub mod cli;
+pub mod gltf_gen;
+pub mod scenes;
+
+/// The pixel where a world point appears in a render of `preset` at `width` x `height`.
+pub fn project(preset: &Preset, width: u32, height: u32, point: [f32; 3]) -> (u32, u32) {
+    let view_proj = preset.camera.projection(width as f32 / height as f32) * preset.camera.view();
+    let clip = view_proj * glam::Vec4::new(point[0], point[1], point[2], 1.0);
+    let ndc = clip.truncate() / clip.w;
+    let x = ((ndc.x * 0.5 + 0.5) * width as f32).clamp(0.0, width as f32 - 1.0);
+    let y = ((0.5 - ndc.y * 0.5) * height as f32).clamp(0.0, height as f32 - 1.0);
+    (x as u32, y as u32)
+}
+
+/// Mean linear luminance of a small square of pixels around a world point.
+pub fn luminance_at(img: &LinearImage, preset: &Preset, point: [f32; 3], radius: u32) -> f32 {
+    let (x, y) = project(preset, img.width, img.height, point);
+    mean_luminance(
+        img,
+        x.saturating_sub(radius),
+        y.saturating_sub(radius),
+        (x + radius + 1).min(img.width),
+        (y + radius + 1).min(img.height),
+    )
+}

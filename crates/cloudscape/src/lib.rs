@@ -64,8 +64,8 @@ pub use gpu::HeadlessGpu;
 pub use image_io::LinearImage;
 pub use model::{load_gltf, load_gltf_bytes, Model, ModelPart};
 pub use preset::{
-    CameraParams, DensityParams, Domain, Light, LightKind, LightingParams, OutputParams, Preset, Primitive,
-    QualityParams, SceneParams, Shape, SkyParams, MAX_LIGHTS, PRESET_VERSION,
+    CameraParams, DensityParams, Domain, Light, LightKind, LightingParams, ModelParams, OutputParams, Preset,
+    Primitive, QualityParams, SceneParams, Shape, SkyParams, MAX_LIGHTS, PRESET_VERSION,
 };
 pub use renderer::{FrameTimings, Renderer, RendererDescriptor, LDR_FORMAT};
 pub use shadow::{ShadowDescriptor, ShadowPass};

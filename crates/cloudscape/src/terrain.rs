@@ -41,7 +41,7 @@ impl Default for TerrainParams {
             octaves: 6,
             seed: 3,
             base_height: 0.0,
-            albedo: [0.16, 0.15, 0.11],
+            albedo: [0.09, 0.085, 0.06],
         }
     }
 }
@@ -137,7 +137,7 @@ impl TerrainPass {
             let vertices = device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("cloudscape terrain vertices"),
                 size: n as u64 * n as u64 * VERTEX_STRIDE,
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::VERTEX,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_SRC,
                 mapped_at_creation: false,
             });
             let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {

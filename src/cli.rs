@@ -1,0 +1,149 @@
+//! The command-line flags shared by the still renderers (`still`, `gltf_scene`, `terrain`),
+//! and the render-and-write step they share.
+
+use clap::Args;
+use cloudscape::{HeadlessGpu, LightKind, Preset, Renderer, RendererDescriptor};
+use std::path::PathBuf;
+
+/// Flags of every still renderer.
+#[derive(Args, Debug, Clone)]
+pub struct StillArgs {
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 1280)]
+    pub width: u32,
+    /// Image height in pixels.
+    #[arg(long, default_value_t = 720)]
+    pub height: u32,
+    /// Preset file (RON); every parameter not given on the command line comes from it.
+    #[arg(long)]
+    pub preset: Option<PathBuf>,
+    /// Write the full preset (with the flags applied) to stdout and exit.
+    #[arg(long)]
+    pub print_preset: bool,
+    /// Output file: .png (tonemapped sRGB) or .exr (linear radiance). Default: NAME.png and NAME.exr.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Camera position x,y,z in meters.
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub camera_pos: Option<[f32; 3]>,
+    /// Camera target x,y,z in meters.
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub camera_target: Option<[f32; 3]>,
+    /// Vertical field of view in degrees.
+    #[arg(long)]
+    pub fov: Option<f32>,
+    /// Direction from the scene toward the sun, x,y,z (normalized; zero is refused).
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub sun_dir: Option<[f32; 3]>,
+    /// Noise seed of the density volume.
+    #[arg(long)]
+    pub seed: Option<u32>,
+}
+
+/// Parses `x,y,z` into three finite floats.
+pub fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("expected x,y,z (three comma-separated numbers), got {s:?}"));
+    }
+    let mut v = [0.0f32; 3];
+    for (slot, part) in v.iter_mut().zip(&parts) {
+        *slot = part.parse::<f32>().map_err(|e| format!("{part:?}: {e}"))?;
+        if !slot.is_finite() {
+            return Err(format!("{part:?} is not a finite number"));
+        }
+    }
+    Ok(v)
+}
+
+impl StillArgs {
+    /// The starting preset: `--preset FILE`, or `default`.
+    pub fn base_preset(&self, default: Preset) -> Result<Preset, String> {
+        match &self.preset {
+            Some(path) => Preset::load(path).map_err(|e| e.to_string()),
+            None => Ok(default),
+        }
+    }
+
+    /// Applies the camera, sun and seed flags, then validates.
+    pub fn apply(&self, mut preset: Preset) -> Result<Preset, String> {
+        if let Some(p) = self.camera_pos {
+            preset.camera.position = p;
+        }
+        if let Some(t) = self.camera_target {
+            preset.camera.target = t;
+        }
+        if let Some(f) = self.fov {
+            preset.camera.fov_y_degrees = f;
+        }
+        if let Some(seed) = self.seed {
+            preset.density.seed = seed;
+        }
+        if let Some(dir) = self.sun_dir {
+            let dir = cloudscape::preset::normalize(dir).ok_or("--sun-dir must not be the zero vector")?;
+            match preset.lights.iter_mut().find(|l| matches!(l.kind, LightKind::Directional { .. })) {
+                Some(sun) => sun.kind = LightKind::Directional { direction: dir },
+                None => preset.lights.push(cloudscape::Light::directional(dir, [1.0, 0.95, 0.88], 14.0)),
+            }
+        }
+        preset.validate().map_err(|e| e.to_string())?;
+        Ok(preset)
+    }
+
+    /// Prints the preset (with `--print-preset`) or renders it and writes the outputs
+    /// (`--out`, or `NAME.png` and `NAME.exr`), printing the adapter and the time per pass.
+    pub fn render(&self, preset: &Preset, name: &str) -> Result<(), String> {
+        if self.print_preset {
+            println!("{}", preset.to_ron());
+            return Ok(());
+        }
+        let outputs: Vec<PathBuf> = match &self.out {
+            Some(p) => {
+                let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_lowercase();
+                if ext != "png" && ext != "exr" {
+                    return Err(format!("--out {}: the extension must be .png or .exr", p.display()));
+                }
+                vec![p.clone()]
+            }
+            None => vec![format!("{name}.png").into(), format!("{name}.exr").into()],
+        };
+        let gpu = HeadlessGpu::new().map_err(|e| e.to_string())?;
+        println!("adapter: {}", gpu.adapter_description());
+        let desc = RendererDescriptor { width: self.width, height: self.height };
+        let mut renderer = Renderer::new(&gpu.device, &gpu.queue, preset, &desc).map_err(|e| e.to_string())?;
+        let density_ms = renderer.regenerate_density(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+        let t = renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+        let fmt = |v: Option<f64>| v.map_or("n/a".to_string(), |ms| format!("{ms:.2} ms"));
+        let v = preset.quality.volume_size;
+        println!("size: {}x{}, volume {}x{}x{}", self.width, self.height, v[0], v[1], v[2]);
+        println!("density  : {density_ms:.2} ms (CPU wall time, submit to finish)");
+        println!("gbuffer  : {}", fmt(t.gbuffer_ms));
+        println!("shadow   : {}", fmt(t.shadow_ms));
+        println!("clouds   : {}", fmt(t.clouds_ms));
+        println!("tonemap  : {}", fmt(t.tonemap_ms));
+        println!("frame cpu: {:.2} ms (G-buffer, shadow, clouds and tonemap, submit to finish)", t.cpu_ms);
+        for out in outputs {
+            let is_exr = out.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+            if is_exr {
+                let hdr = renderer.read_hdr(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+                hdr.write_exr(&out).map_err(|e| e.to_string())?;
+            } else {
+                let ldr = renderer.read_ldr(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+                cloudscape::image_io::write_png(&out, self.width, self.height, &ldr).map_err(|e| e.to_string())?;
+            }
+            println!("wrote {}", out.display());
+        }
+        Ok(())
+    }
+}
+
+/// Runs `f` and turns an error into a message and exit code 1.
+pub fn exit_on_error(result: Result<(), String>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
