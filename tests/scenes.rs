@@ -172,3 +172,53 @@ fn the_terrain_mesh_has_the_requested_shape() {
         assert!(c[0].abs() <= params.size * 0.5 + 1e-2 && c[2].abs() <= params.size * 0.5 + 1e-2);
     }
 }
+
+#[test]
+fn a_solid_between_the_sun_and_the_cloud_casts_a_dark_shaft_into_it() {
+    let mut p = test_preset();
+    // The sun behind the clouds (+z); a tall wall beyond them, between them and the sun.
+    p.lights = vec![Light::directional([0.0, 0.35, 1.0], [1.0, 1.0, 1.0], 14.0)];
+    p.scene.primitives = vec![box_at([0.0, 700.0, 1700.0], [900.0, 700.0, 20.0], [0.3, 0.3, 0.3])];
+    p.quality.shadow_map_resolution = 512;
+    let mask: Vec<bool> = render(&p, DebugView::Density).pixels.iter().map(|px| px[0] > 0.3).collect();
+    let shadowed = render(&p, DebugView::Final);
+    p.quality.shadow_map_resolution = 0;
+    let unshadowed = render(&p, DebugView::Final);
+    let lum = |px: &[f32; 4]| 0.2126 * px[0] + 0.7152 * px[1] + 0.0722 * px[2];
+    let (mut sum_on, mut sum_off, mut n, mut darker) = (0.0, 0.0, 0, 0);
+    for ((a, b), &m) in shadowed.pixels.iter().zip(&unshadowed.pixels).zip(&mask) {
+        if m {
+            let (la, lb) = (lum(a), lum(b));
+            assert!(la <= lb * 1.001 + 1.0e-4, "a solid's shadow brightened a cloud: {la} > {lb}");
+            sum_on += la;
+            sum_off += lb;
+            n += 1;
+            if la < 0.9 * lb {
+                darker += 1;
+            }
+        }
+    }
+    assert!(n > 50, "only {n} cloud pixels");
+    assert!(darker > n / 20, "only {darker} of {n} cloud pixels are in the wall's shaft");
+    assert!(sum_on < 0.97 * sum_off, "clouds not darkened by the wall: {sum_on} vs {sum_off}");
+}
+
+#[test]
+fn several_models_each_with_its_transform() {
+    let path = tower_path();
+    let mut p = test_preset();
+    let model = |x: f32, scale: f32| cloudscape::ModelParams {
+        path: path.clone(),
+        translation: [x, 0.0, 0.0],
+        rotation_degrees: [0.0, 45.0, 0.0],
+        scale: [scale; 3],
+    };
+    p.scene.models = vec![model(-500.0, 1.0), model(500.0, 0.5)];
+    let gpu = cloudscape_suite::gpu();
+    let r = cloudscape::Renderer::new(&gpu.device, &gpu.queue, &p, &cloudscape::RendererDescriptor { width: 16, height: 16 })
+        .unwrap();
+    let b = r.gbuffer_pass().caster_bounds();
+    // The first tower is 240 m tall, the second half that; one at x = -500, one at x = +500.
+    assert!((b.max.y - 240.0).abs() < 1.0, "{b:?}");
+    assert!(b.min.x < -520.0 && b.min.x > -600.0 && b.max.x > 510.0 && b.max.x < 560.0, "{b:?}");
+}
