@@ -18,7 +18,7 @@ fn main() {
     let gpu = HeadlessGpu::new().unwrap_or_else(|e| panic!("{e}"));
     let preset = Preset::default();
     let (w, h) = (640, 360);
-    let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor { width: w, height: h })
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor::new(w, h))
         .unwrap_or_else(|e| panic!("{e}"));
     let mut samples: [Vec<f64>; 5] = Default::default();
     for i in 0..frames + 2 {

@@ -64,7 +64,8 @@ struct CloudUniforms {
     transmittance_cutoff: f32,
     // Size of one shadow-map texel in uv units.
     shadow_texel: f32,
-    _pad1: f32,
+    // Height fraction of the density slice view.
+    slice_height: f32,
 }
 
 const NO_SHADOW: u32 = 0xffffffffu;
@@ -76,6 +77,7 @@ const DEBUG_NONE: u32 = 0u;
 const DEBUG_DENSITY: u32 = 1u;
 const DEBUG_TRANSMITTANCE: u32 = 2u;
 const DEBUG_STEPS: u32 = 3u;
+const DEBUG_SLICE: u32 = 4u;
 
 @group(0) @binding(0) var<uniform> u: CloudUniforms;
 @group(0) @binding(1) var density_tex: texture_3d<f32>;
@@ -274,6 +276,11 @@ fn fs_main(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
     let ro = u.camera_pos.xyz;
     let rd = normalize(unproject(ndc, 0.5) - ro);
 
+    if u.debug_view == DEBUG_SLICE {
+        let uvw = vec3<f32>(frag.x * u.viewport.z, u.slice_height, frag.y * u.viewport.w);
+        let d = textureSampleLevel(density_tex, density_sampler, uvw, 0.0).r;
+        return vec4<f32>(vec3<f32>(d), 1.0);
+    }
     let depth = textureLoad(depth_tex, pix, 0).r;
     let background = depth == u.background_depth;
     var t_surface = INF;

@@ -109,7 +109,7 @@ impl StillArgs {
         };
         let gpu = HeadlessGpu::new().map_err(|e| e.to_string())?;
         println!("adapter: {}", gpu.adapter_description());
-        let desc = RendererDescriptor { width: self.width, height: self.height };
+        let desc = RendererDescriptor::new(self.width, self.height);
         let mut renderer = Renderer::new(&gpu.device, &gpu.queue, preset, &desc).map_err(|e| e.to_string())?;
         let density_ms = renderer.regenerate_density(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
         let t = renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;

@@ -61,7 +61,7 @@ pub fn render(preset: &Preset, debug: DebugView) -> LinearImage {
 /// Renders `preset` at a given size and returns the linear HDR image.
 pub fn render_sized(preset: &Preset, debug: DebugView, width: u32, height: u32) -> LinearImage {
     let gpu = gpu();
-    let mut r = Renderer::new(&gpu.device, &gpu.queue, preset, &RendererDescriptor { width, height })
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, preset, &RendererDescriptor::new(width, height))
         .unwrap_or_else(|e| panic!("renderer: {e}"));
     r.set_debug_view(debug);
     r.render(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("render: {e}"));

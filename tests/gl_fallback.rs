@@ -6,7 +6,7 @@ use cloudscape::{HeadlessGpu, Renderer, RendererDescriptor};
 
 fn volume(gpu: &HeadlessGpu) -> Vec<f32> {
     let p = cloudscape_suite::test_preset();
-    let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor { width: 16, height: 16 }).unwrap();
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor::new(16, 16)).unwrap();
     r.regenerate_density(&gpu.device, &gpu.queue).unwrap();
     let bytes = r.read_density(&gpu.device, &gpu.queue).unwrap();
     bytemuck::cast_slice::<u8, u16>(&bytes).chunks(4).map(|t| cloudscape::gpu::f16_to_f32(t[0])).collect()

@@ -104,3 +104,17 @@ fn a_missing_file_names_the_path() {
     assert!(matches!(e, Error::Io { .. }));
     assert_message(&e, &["/nonexistent/cloudscape.ron"]);
 }
+
+#[test]
+fn builtin_presets_are_valid_and_distinct() {
+    let all = cloudscape::builtin_presets();
+    assert!(all.len() >= 4);
+    for (name, p) in &all {
+        p.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    for i in 0..all.len() {
+        for j in i + 1..all.len() {
+            assert_ne!(all[i].1, all[j].1, "{} and {} are the same", all[i].0, all[j].0);
+        }
+    }
+}

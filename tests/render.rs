@@ -139,7 +139,7 @@ fn density_bytes(seed: u32) -> Vec<u8> {
     let mut p = test_preset();
     p.density.seed = seed;
     let gpu = gpu();
-    let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor { width: 16, height: 16 }).unwrap();
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor::new(16, 16)).unwrap();
     r.render(&gpu.device, &gpu.queue).unwrap();
     r.read_density(&gpu.device, &gpu.queue).unwrap()
 }
@@ -185,10 +185,10 @@ fn bad_input_gives_clear_errors_not_panics() {
     assert!(matches!(err, Error::InvalidParameter { .. }), "{err}");
 
     let p = test_preset();
-    let mut r = Renderer::new(device, &gpu.queue, &p, &RendererDescriptor { width: 32, height: 16 }).unwrap();
+    let mut r = Renderer::new(device, &gpu.queue, &p, &RendererDescriptor::new(32, 16)).unwrap();
     let err = r.resize(device, 0, 0).unwrap_err();
     assert!(matches!(err, Error::InvalidSize { width: 0, height: 0, .. }), "{err}");
-    let err = Renderer::new(device, &gpu.queue, &p, &RendererDescriptor { width: 0, height: 0 }).err().unwrap();
+    let err = Renderer::new(device, &gpu.queue, &p, &RendererDescriptor::new(0, 0)).err().unwrap();
     assert!(matches!(err, Error::InvalidSize { .. }), "{err}");
 
     let mut bad = p.clone();

@@ -136,7 +136,7 @@ fn a_missing_model_is_an_error_naming_it() {
         &gpu.device,
         &gpu.queue,
         &p,
-        &cloudscape::RendererDescriptor { width: 16, height: 16 },
+        &cloudscape::RendererDescriptor::new(16, 16),
     )
     .err()
     .expect("a missing model must fail");
@@ -215,7 +215,7 @@ fn several_models_each_with_its_transform() {
     };
     p.scene.models = vec![model(-500.0, 1.0), model(500.0, 0.5)];
     let gpu = cloudscape_suite::gpu();
-    let r = cloudscape::Renderer::new(&gpu.device, &gpu.queue, &p, &cloudscape::RendererDescriptor { width: 16, height: 16 })
+    let r = cloudscape::Renderer::new(&gpu.device, &gpu.queue, &p, &cloudscape::RendererDescriptor::new(16, 16))
         .unwrap();
     let b = r.gbuffer_pass().caster_bounds();
     // The first tower is 240 m tall, the second half that; one at x = -500, one at x = +500.

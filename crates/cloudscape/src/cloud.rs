@@ -54,7 +54,7 @@ pub enum CloudSurface<'a> {
 }
 
 /// Extra outputs for inspecting the march.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum DebugView {
     /// The lit, composited image.
     #[default]
@@ -65,6 +65,23 @@ pub enum DebugView {
     Transmittance,
     /// Samples taken per pixel as a heatmap (blue few .. red `primary_steps`).
     Steps,
+    /// A horizontal slice of the density volume at a height fraction in [0, 1] of the domain,
+    /// the image spanning the domain's x (left to right) and z (top to bottom); grey level =
+    /// density (1 is white).
+    DensitySlice(f32),
+}
+
+impl DebugView {
+    /// The shader's code for the view.
+    fn code(self) -> u32 {
+        match self {
+            DebugView::Final => 0,
+            DebugView::Density => 1,
+            DebugView::Transmittance => 2,
+            DebugView::Steps => 3,
+            DebugView::DensitySlice(_) => 4,
+        }
+    }
 }
 
 /// Per-frame parameters of a [`CloudPass`].
@@ -198,8 +215,8 @@ pub struct CloudUniforms {
     pub transmittance_cutoff: f32,
     /// One shadow-map texel in uv units.
     pub shadow_texel: f32,
-    /// Padding.
-    pub _pad1: f32,
+    /// Height fraction of [`DebugView::DensitySlice`].
+    pub slice_height: f32,
 }
 
 impl CloudUniforms {
@@ -269,7 +286,7 @@ impl CloudUniforms {
             primary_steps: q.primary_steps,
             light_steps: q.light_steps,
             surface_mode,
-            debug_view: params.debug_view as u32,
+            debug_view: params.debug_view.code(),
             energy_conserving: params.lighting.energy_conserving as u32,
             draw_sky: params.draw_sky as u32,
             shadow_light: match params.shadow {
@@ -291,7 +308,10 @@ impl CloudUniforms {
             host_shadow: params.host_shadow,
             transmittance_cutoff: q.transmittance_cutoff,
             shadow_texel: params.shadow.map_or(0.0, |s| 1.0 / s.resolution.max(1) as f32),
-            _pad1: 0.0,
+            slice_height: match params.debug_view {
+                DebugView::DensitySlice(h) if h.is_finite() => h.clamp(0.0, 1.0),
+                _ => 0.5,
+            },
         })
     }
 }

@@ -42,6 +42,7 @@
 
 #![warn(missing_docs)]
 
+pub mod builtin;
 pub mod cloud;
 pub mod density;
 pub mod error;
@@ -56,6 +57,7 @@ pub mod shadow;
 pub mod terrain;
 pub mod tonemap;
 
+pub use builtin::builtin_presets;
 pub use cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, DebugView, ShadowParams, HDR_FORMAT};
 pub use density::{DensityDescriptor, DensityPass, DENSITY_FORMAT};
 pub use error::{Error, Result};

@@ -14,7 +14,7 @@ use crate::terrain::{TerrainDescriptor, TerrainPass};
 use crate::tonemap::{TonemapDescriptor, TonemapPass};
 use glam::{Mat4, Vec3};
 
-/// Format of the renderer's display output.
+/// Default format of the renderer's display output.
 pub const LDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 
 /// Creation options of a [`Renderer`].
@@ -24,6 +24,16 @@ pub struct RendererDescriptor {
     pub width: u32,
     /// Output height in pixels.
     pub height: u32,
+    /// Format of the tonemapped display output: [`LDR_FORMAT`] by default; `Rgba8Unorm` holds
+    /// the same sRGB-encoded bytes (what egui's `register_native_texture` wants).
+    pub display_format: wgpu::TextureFormat,
+}
+
+impl RendererDescriptor {
+    /// An output of `width` x `height` in the default display format.
+    pub fn new(width: u32, height: u32) -> Self {
+        Self { width, height, display_format: LDR_FORMAT }
+    }
 }
 
 /// GPU time per pass of one frame (from timestamp queries; `None` when the device has no
@@ -81,8 +91,8 @@ impl Renderer {
             resolution => Some(ShadowPass::new(device, &gbuffer, &ShadowDescriptor { resolution })?),
         };
         let clouds = CloudPass::new(device, &CloudDescriptor { width: desc.width, height: desc.height })?;
-        let tonemap = TonemapPass::new(device, &TonemapDescriptor { target_format: LDR_FORMAT })?;
-        let (ldr, ldr_view) = create_ldr(device, desc.width, desc.height)?;
+        let tonemap = TonemapPass::new(device, &TonemapDescriptor { target_format: desc.display_format })?;
+        let (ldr, ldr_view) = create_ldr(device, desc.width, desc.height, desc.display_format)?;
         let timer = device.features().contains(wgpu::Features::TIMESTAMP_QUERY).then(|| create_timer(device, queue));
         let mut renderer = Self {
             density,
@@ -220,6 +230,11 @@ impl Renderer {
         self.debug_view = view;
     }
 
+    /// What the cloud pass outputs.
+    pub fn debug_view(&self) -> DebugView {
+        self.debug_view
+    }
+
     /// Forces the density volume to be regenerated on the next frame.
     pub fn invalidate_density(&mut self) {
         self.density_dirty = true;
@@ -248,7 +263,7 @@ impl Renderer {
         crate::gpu::check_target_size(device, width, height)?;
         self.gbuffer.resize(device, width, height)?;
         self.clouds.resize(device, width, height)?;
-        let (ldr, view) = create_ldr(device, width, height)?;
+        let (ldr, view) = create_ldr(device, width, height, self.ldr.format())?;
         self.ldr = ldr;
         self.ldr_view = view;
         self.rebind(device)
@@ -345,6 +360,11 @@ impl Renderer {
         Ok(LinearImage { width, height, pixels })
     }
 
+    /// The display output's view (for showing it in a UI).
+    pub fn ldr_view(&self) -> &wgpu::TextureView {
+        &self.ldr_view
+    }
+
     /// The tonemapped sRGB image of the last frame, RGBA8.
     pub fn read_ldr(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<u8>> {
         read_texture(device, queue, &self.ldr)
@@ -399,10 +419,15 @@ pub fn scene_meshes(scene: &SceneParams) -> (Vec<Mesh>, Vec<(Mat4, [f32; 3])>) {
     (meshes, instances)
 }
 
-fn create_ldr(device: &wgpu::Device, width: u32, height: u32) -> Result<(wgpu::Texture, wgpu::TextureView)> {
+fn create_ldr(
+    device: &wgpu::Device,
+    width: u32,
+    height: u32,
+    format: wgpu::TextureFormat,
+) -> Result<(wgpu::Texture, wgpu::TextureView)> {
     crate::gpu::check_target_size(device, width, height)?;
     catch(device, "creating the display target", || {
-        render_target(device, "cloudscape ldr output", width, height, LDR_FORMAT)
+        render_target(device, "cloudscape ldr output", width, height, format)
     })
 }
 

@@ -1,0 +1,478 @@
+//! # Cloudscape editor
+//!
+//! An eframe app to tune every parameter of a Cloudscape preset live: the viewport shows the
+//! renderer's output on eframe's own wgpu device (egui-wgpu's `register_native_texture`),
+//! density and noise edits regenerate the volume at once, lighting edits only re-render.
+//! Presets open and save as RON, with built-in looks; undo and redo cover every parameter
+//! change (slider drags merged, `egui::util::undoer`); screenshots write linear EXR and
+//! tonemapped PNG through the still renderer's path; the stats show GPU time per pass from
+//! timestamp queries, the CPU frame time and the adapter.
+
+pub mod camera;
+pub mod panels;
+pub mod viewport;
+
+use camera::CameraMode;
+use cloudscape::{DebugView, Preset};
+use egui::util::undoer::Undoer;
+use std::path::PathBuf;
+use std::time::Instant;
+use viewport::Viewport;
+
+/// Command-line options of the editor.
+#[derive(Clone, Debug, Default)]
+pub struct EditorOptions {
+    /// A preset to open at start.
+    pub preset: Option<PathBuf>,
+    /// Quit after this many rendered frames (for smoke tests).
+    pub frames: Option<u64>,
+    /// With `frames`: a screenshot of the window written here before quitting.
+    pub screenshot: Option<PathBuf>,
+}
+
+/// The debug views offered in the UI.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DebugChoice {
+    /// The lit image.
+    Final,
+    /// Cloud opacity.
+    Density,
+    /// A horizontal density slice at `slice_height`.
+    DensitySlice,
+    /// View transmittance.
+    Transmittance,
+    /// Samples per pixel.
+    Steps,
+}
+
+/// The editor's whole state.
+pub struct EditorApp {
+    /// The preset being edited: the source of truth of every parameter.
+    pub preset: Preset,
+    undoer: Undoer<Preset>,
+    /// The preset file path field.
+    pub preset_path: String,
+    /// The last message, and whether it is an error.
+    pub status: Option<(String, bool)>,
+    /// The viewport.
+    pub viewport: Viewport,
+    /// Orbit or fly.
+    pub camera_mode: CameraMode,
+    /// What the viewport shows.
+    pub debug: DebugChoice,
+    /// Height fraction of the density slice view.
+    pub slice_height: f32,
+    /// Screenshot size (0 = the viewport's size) and base path.
+    pub shot_size: [u32; 2],
+    /// Screenshot base path (without extension).
+    pub shot_path: String,
+    /// The glTF path field.
+    pub model_path: String,
+    options: EditorOptions,
+    last_frame: Option<Instant>,
+    /// CPU time of the last UI frame, milliseconds.
+    pub cpu_frame_ms: f32,
+    adapter: String,
+    screenshot_requested: bool,
+    smoke_start: Option<Instant>,
+    screenshot_slot: std::sync::Arc<std::sync::Mutex<Option<std::sync::Arc<egui::ColorImage>>>>,
+    /// eframe's wgpu state (device, queue, egui renderer), kept for readbacks.
+    pub render_state: Option<egui_wgpu::RenderState>,
+}
+
+impl EditorApp {
+    /// Creates the app; `cc` must carry eframe's wgpu render state.
+    pub fn new(cc: &eframe::CreationContext<'_>, options: EditorOptions) -> Self {
+        let adapter = cc
+            .wgpu_render_state
+            .as_ref()
+            .map(|rs| {
+                let info = rs.adapter.get_info();
+                format!("{} ({:?})", info.name, info.backend)
+            })
+            .unwrap_or_else(|| "no wgpu render state".into());
+        let mut app = Self {
+            preset: Preset::default(),
+            undoer: Undoer::default(),
+            preset_path: "cloudscape.ron".into(),
+            status: None,
+            viewport: Viewport::default(),
+            camera_mode: CameraMode::Orbit,
+            debug: DebugChoice::Final,
+            slice_height: 0.3,
+            shot_size: [0, 0],
+            shot_path: "cloudscape-shot".into(),
+            model_path: String::new(),
+            options: options.clone(),
+            last_frame: None,
+            cpu_frame_ms: 0.0,
+            adapter,
+            screenshot_requested: false,
+            smoke_start: None,
+            screenshot_slot: Default::default(),
+            render_state: cc.wgpu_render_state.clone(),
+        };
+        if let Some(path) = options.preset {
+            app.preset_path = path.display().to_string();
+            app.open_preset();
+        }
+        app
+    }
+
+    /// Loads the preset at `preset_path`; on error the current preset stays and the error shows.
+    pub fn open_preset(&mut self) {
+        match Preset::load(self.preset_path.trim()) {
+            Ok(p) => {
+                self.preset = p;
+                self.status = Some((format!("opened {}", self.preset_path), false));
+            }
+            Err(e) => self.status = Some((e.to_string(), true)),
+        }
+    }
+
+    /// Saves the preset to `preset_path`.
+    pub fn save_preset(&mut self) {
+        self.status = Some(match self.preset.save(self.preset_path.trim()) {
+            Ok(()) => (format!("saved {}", self.preset_path), false),
+            Err(e) => (e.to_string(), true),
+        });
+    }
+
+    /// Undoes the last parameter change.
+    pub fn undo(&mut self) {
+        if let Some(p) = self.undoer.undo(&self.preset) {
+            self.preset = p.clone();
+        }
+    }
+
+    /// Redoes the last undone change.
+    pub fn redo(&mut self) {
+        if let Some(p) = self.undoer.redo(&self.preset) {
+            self.preset = p.clone();
+        }
+    }
+
+    /// The cloud pass's debug view for the current choice.
+    pub fn debug_view(&self) -> DebugView {
+        match self.debug {
+            DebugChoice::Final => DebugView::Final,
+            DebugChoice::Density => DebugView::Density,
+            DebugChoice::DensitySlice => DebugView::DensitySlice(self.slice_height),
+            DebugChoice::Transmittance => DebugView::Transmittance,
+            DebugChoice::Steps => DebugView::Steps,
+        }
+    }
+
+    fn shortcuts(&mut self, ctx: &egui::Context) {
+        use egui::{Key, KeyboardShortcut, Modifiers};
+        let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+        let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+        // Check the longer shortcut first: Ctrl+Shift+Z also matches Ctrl+Z's keys.
+        if ctx.input_mut(|i| i.consume_shortcut(&redo)) {
+            self.redo();
+        } else if ctx.input_mut(|i| i.consume_shortcut(&undo)) {
+            self.undo();
+        }
+    }
+
+    fn presets_panel(&mut self, ui: &mut egui::Ui) {
+        egui::CollapsingHeader::new("Presets").default_open(true).show(ui, |ui| {
+            ui.horizontal(|ui| {
+                ui.label("file");
+                ui.text_edit_singleline(&mut self.preset_path).on_hover_text("Preset file (RON) for Open, Save and Save As");
+            });
+            ui.horizontal(|ui| {
+                if ui.button("New").on_hover_text("Start from the default preset").clicked() {
+                    self.preset = Preset::default();
+                }
+                if ui.button("Open").on_hover_text("Load the preset file").clicked() {
+                    self.open_preset();
+                }
+                if ui.button("Save").on_hover_text("Write the preset file").clicked() {
+                    self.save_preset();
+                }
+                if ui.button("Save As").on_hover_text("Write the preset to the path in the file field").clicked() {
+                    self.save_preset();
+                }
+            });
+            ui.horizontal_wrapped(|ui| {
+                for (name, preset) in cloudscape::builtin_presets() {
+                    if ui.button(name).on_hover_text("Load this built-in preset").clicked() {
+                        self.preset = preset;
+                        self.status = Some((format!("built-in preset {name}"), false));
+                    }
+                }
+            });
+            ui.horizontal(|ui| {
+                ui.label("glTF");
+                ui.text_edit_singleline(&mut self.model_path).on_hover_text("A .gltf or .glb file to add to the scene");
+                if ui.button("Add model").clicked() {
+                    match cloudscape::load_gltf(self.model_path.trim()) {
+                        Ok(model) => {
+                            let b = model.bounds();
+                            self.preset.scene.models.push(cloudscape::ModelParams {
+                                path: self.model_path.trim().into(),
+                                translation: [0.0, self.preset.scene.ground_height - b.min.y, 0.0],
+                                rotation_degrees: [0.0; 3],
+                                scale: [1.0; 3],
+                            });
+                            self.status = Some((format!("added {} ({} meshes)", model.name, model.parts.len()), false));
+                        }
+                        Err(e) => self.status = Some((e.to_string(), true)),
+                    }
+                }
+            });
+        });
+    }
+
+    fn view_panel(&mut self, ui: &mut egui::Ui, rs: Option<&egui_wgpu::RenderState>) {
+        egui::CollapsingHeader::new("View").default_open(true).show(ui, |ui| {
+            ui.horizontal_wrapped(|ui| {
+                for (choice, label, tip) in [
+                    (DebugChoice::Final, "Final", "The lit image"),
+                    (DebugChoice::Density, "Density", "Cloud opacity 1 - T, no lighting"),
+                    (DebugChoice::DensitySlice, "Slice", "A horizontal slice of the density volume"),
+                    (DebugChoice::Transmittance, "Transmittance", "View transmittance T"),
+                    (DebugChoice::Steps, "Steps", "Samples per pixel (heatmap)"),
+                ] {
+                    ui.selectable_value(&mut self.debug, choice, label).on_hover_text(tip);
+                }
+            });
+            if self.debug == DebugChoice::DensitySlice {
+                ui.add(egui::Slider::new(&mut self.slice_height, 0.0..=1.0).text("slice height"))
+                    .on_hover_text("Height of the slice as a fraction of the domain");
+            }
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut self.camera_mode, CameraMode::Orbit, "Orbit")
+                    .on_hover_text("Drag to orbit, wheel to zoom, right drag or Shift+drag to pan");
+                ui.selectable_value(&mut self.camera_mode, CameraMode::Fly, "Fly")
+                    .on_hover_text("WASD to move, Q/E down/up, drag to look");
+            });
+            ui.horizontal(|ui| {
+                ui.label("screenshot");
+                ui.add(egui::DragValue::new(&mut self.shot_size[0]).range(0..=8192).prefix("w "));
+                ui.add(egui::DragValue::new(&mut self.shot_size[1]).range(0..=8192).prefix("h "));
+                ui.text_edit_singleline(&mut self.shot_path).on_hover_text("Base path: writes .exr (linear) and .png (tonemapped)");
+            });
+            if ui.button("Screenshot").on_hover_text("EXR + PNG at the viewport size, or at w x h when both are set").clicked() {
+                if let Some(rs) = rs {
+                    self.status = Some(match self.screenshot(rs) {
+                        Ok(msg) => (msg, false),
+                        Err(e) => (e, true),
+                    });
+                }
+            }
+        });
+    }
+
+    /// Writes `shot_path`.exr and .png, at the viewport size or at `shot_size`.
+    pub fn screenshot(&mut self, rs: &egui_wgpu::RenderState) -> Result<String, String> {
+        let base = self.shot_path.trim().to_string();
+        let (exr, png) = (format!("{base}.exr"), format!("{base}.png"));
+        let (device, queue) = (&rs.device, &rs.queue);
+        let write = |r: &cloudscape::Renderer| -> Result<(u32, u32), String> {
+            let hdr = r.read_hdr(device, queue).map_err(|e| e.to_string())?;
+            hdr.write_exr(&exr).map_err(|e| e.to_string())?;
+            let ldr = r.read_ldr(device, queue).map_err(|e| e.to_string())?;
+            cloudscape::image_io::write_png(&png, hdr.width, hdr.height, &ldr).map_err(|e| e.to_string())?;
+            Ok((hdr.width, hdr.height))
+        };
+        let (w, h) = if self.shot_size[0] > 0 && self.shot_size[1] > 0 {
+            // The still renderer's path at the chosen size.
+            let desc = cloudscape::RendererDescriptor::new(self.shot_size[0], self.shot_size[1]);
+            let mut r = cloudscape::Renderer::new(device, queue, &self.preset, &desc).map_err(|e| e.to_string())?;
+            r.set_debug_view(self.debug_view());
+            r.render(device, queue).map_err(|e| e.to_string())?;
+            write(&r)?
+        } else {
+            let r = self.viewport.renderer().ok_or("nothing rendered yet")?;
+            write(r)?
+        };
+        Ok(format!("wrote {exr} and {png} ({w}x{h})"))
+    }
+
+    fn stats_panel(&self, ui: &mut egui::Ui) {
+        egui::CollapsingHeader::new("Stats").default_open(true).show(ui, |ui| {
+            let t = &self.viewport.timings;
+            let f = |v: Option<f64>| v.map_or("n/a".to_string(), |ms| format!("{ms:.1} ms"));
+            ui.label(format!("adapter: {}", self.adapter));
+            egui::Grid::new("stats").show(ui, |ui| {
+                for (name, v) in [
+                    ("density", t.density_ms),
+                    ("gbuffer", t.gbuffer_ms),
+                    ("shadow", t.shadow_ms),
+                    ("clouds", t.clouds_ms),
+                    ("tonemap", t.tonemap_ms),
+                ] {
+                    ui.label(name);
+                    ui.label(f(v));
+                    ui.end_row();
+                }
+                ui.label("render (CPU)");
+                ui.label(format!("{:.1} ms", t.cpu_ms));
+                ui.end_row();
+                ui.label("UI frame (CPU)");
+                ui.label(format!("{:.1} ms", self.cpu_frame_ms));
+                ui.end_row();
+            });
+            if t.density_ms.is_some() && self.adapter.contains("llvmpipe") {
+                ui.small("lavapipe writes compute timestamps early: density reads low");
+            }
+        });
+    }
+
+    fn viewport_input(&mut self, ui: &egui::Ui, response: &egui::Response) {
+        let cam = &mut self.preset.camera;
+        let drag = response.drag_delta();
+        let pan_drag = response.dragged_by(egui::PointerButton::Secondary)
+            || response.dragged_by(egui::PointerButton::Middle)
+            || (response.dragged_by(egui::PointerButton::Primary) && ui.input(|i| i.modifiers.shift));
+        match self.camera_mode {
+            CameraMode::Orbit => {
+                if pan_drag {
+                    camera::pan(cam, drag, response.rect.height());
+                } else if response.dragged_by(egui::PointerButton::Primary) {
+                    camera::orbit(cam, drag);
+                }
+                if response.hovered() {
+                    let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+                    if scroll != 0.0 {
+                        camera::zoom(cam, scroll);
+                    }
+                }
+            }
+            CameraMode::Fly => {
+                if response.dragged() {
+                    camera::look(cam, drag);
+                }
+                let (f, r, u, dt) = ui.input(|i| {
+                    let k = |key| if i.key_down(key) { 1.0 } else { 0.0 };
+                    (
+                        k(egui::Key::W) - k(egui::Key::S),
+                        k(egui::Key::D) - k(egui::Key::A),
+                        k(egui::Key::E) - k(egui::Key::Q),
+                        i.stable_dt.min(0.1),
+                    )
+                });
+                if f != 0.0 || r != 0.0 || u != 0.0 {
+                    camera::fly(cam, f, r, u, dt);
+                    ui.ctx().request_repaint();
+                }
+            }
+        }
+    }
+
+    /// One UI frame (the body of `eframe::App::ui`).
+    pub fn frame(&mut self, ui: &mut egui::Ui, rs: Option<&egui_wgpu::RenderState>) {
+        let start = Instant::now();
+        let ctx = ui.ctx().clone();
+        self.shortcuts(&ctx);
+        egui::Panel::left("parameters").resizable(true).default_size(380.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                ui.heading("Cloudscape");
+                if let Some((msg, is_error)) = &self.status {
+                    let color = if *is_error { egui::Color32::from_rgb(230, 80, 60) } else { ui.visuals().text_color() };
+                    ui.colored_label(color, msg);
+                }
+                if let Some(e) = &self.viewport.error {
+                    ui.colored_label(egui::Color32::from_rgb(230, 80, 60), format!("render: {e}"));
+                }
+                ui.horizontal(|ui| {
+                    if ui.add_enabled(self.undoer.has_undo(&self.preset), egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {
+                        self.undo();
+                    }
+                    if ui.add_enabled(self.undoer.has_redo(&self.preset), egui::Button::new("Redo")).on_hover_text("Ctrl+Shift+Z").clicked() {
+                        self.redo();
+                    }
+                });
+                self.presets_panel(ui);
+                self.view_panel(ui, rs);
+                self.stats_panel(ui);
+                ui.separator();
+                panels::parameter_panels(ui, &mut self.preset);
+            });
+        });
+        egui::CentralPanel::default().show(ui, |ui| {
+            let size = ui.available_size();
+            let px = (size * ui.ctx().pixels_per_point()).round();
+            let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
+            if let Some(rs) = rs {
+                let debug = self.debug_view();
+                if let Some(id) = self.viewport.update(rs, &self.preset, debug, (px.x as u32, px.y as u32)) {
+                    ui.painter().image(id, rect, egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)), egui::Color32::WHITE);
+                }
+            } else {
+                ui.label("no wgpu render state: run with the wgpu renderer");
+            }
+            self.viewport_input(ui, &response);
+        });
+        // Every change lands in the undo history; changes within a second (a slider drag)
+        // merge into one step.
+        self.undoer.feed_state(ctx.input(|i| i.time), &self.preset);
+        self.cpu_frame_ms = start.elapsed().as_secs_f32() * 1.0e3;
+        self.last_frame = Some(start);
+        self.smoke_test(&ctx);
+    }
+
+    fn smoke_test(&mut self, ctx: &egui::Context) {
+        let Some(frames) = self.options.frames else {
+            return;
+        };
+        ctx.request_repaint();
+        if self.viewport.frames == 1 && self.smoke_start.is_none() {
+            self.smoke_start = Some(Instant::now());
+        }
+        if self.viewport.frames < frames {
+            // Re-render every frame, as if the camera moved, to measure steady frames.
+            self.viewport.invalidate();
+            return;
+        }
+        if let (Some(start), false) = (self.smoke_start, self.screenshot_requested) {
+            let n = self.viewport.frames.saturating_sub(1).max(1);
+            let secs = start.elapsed().as_secs_f64();
+            let (w, h) = self.viewport.renderer().map_or((0, 0), |r| r.size());
+            println!(
+                "{n} frames in {secs:.2} s: {:.2} fps at {w}x{h} ({})",
+                n as f64 / secs,
+                self.adapter
+            );
+        }
+        match self.options.screenshot.clone() {
+            Some(path) => {
+                let shot = self.screenshot_slot.lock().ok().and_then(|mut s| s.take());
+                if let Some(image) = shot {
+                    let [w, h] = image.size;
+                    let bytes: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+                    if let Err(e) = cloudscape::image_io::write_png(&path, w as u32, h as u32, &bytes) {
+                        eprintln!("screenshot: {e}");
+                    }
+                    println!("wrote {}", path.display());
+                    ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+                } else if !self.screenshot_requested {
+                    self.screenshot_requested = true;
+                    let slot = self.screenshot_slot.clone();
+                    let repaint = ctx.clone();
+                    ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::ScreenshotCallback::new(
+                        move |image| {
+                            if let Ok(mut s) = slot.lock() {
+                                *s = Some(image);
+                            }
+                            repaint.request_repaint();
+                        },
+                    )));
+                }
+            }
+            None => {
+                self.screenshot_requested = true;
+                ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            }
+        }
+    }
+}
+
+impl eframe::App for EditorApp {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let rs = frame.wgpu_render_state().cloned().or_else(|| self.render_state.clone());
+        self.frame(ui, rs.as_ref());
+    }
+}

@@ -1,0 +1,66 @@
+//! `cargo run --release -p cloudscape-editor [-- --preset FILE.ron]`
+//! Smoke test: `--frames N --screenshot PATH` renders N viewport frames, writes a screenshot of
+//! the window and exits.
+
+use clap::Parser;
+use cloudscape_editor::{EditorApp, EditorOptions};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+#[derive(Parser, Debug)]
+#[command(about = "Tune Cloudscape's volumetric clouds live")]
+struct Args {
+    /// A preset to open.
+    #[arg(long)]
+    preset: Option<PathBuf>,
+    /// Exit after rendering this many viewport frames.
+    #[arg(long)]
+    frames: Option<u64>,
+    /// With --frames: write a PNG screenshot of the window before exiting.
+    #[arg(long)]
+    screenshot: Option<PathBuf>,
+    /// Window width in points.
+    #[arg(long, default_value_t = 1280.0)]
+    width: f32,
+    /// Window height in points.
+    #[arg(long, default_value_t = 800.0)]
+    height: f32,
+}
+
+fn main() -> std::process::ExitCode {
+    let args = Args::parse();
+    if args.screenshot.is_some() && args.frames.is_none() {
+        eprintln!("error: --screenshot needs --frames N");
+        return std::process::ExitCode::FAILURE;
+    }
+    let mut setup = egui_wgpu::WgpuSetupCreateNew::without_display_handle();
+    // Timestamp queries, when the adapter has them, for the per-pass GPU times.
+    setup.device_descriptor = Arc::new(|adapter: &wgpu::Adapter| wgpu::DeviceDescriptor {
+        label: Some("cloudscape editor device"),
+        required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
+        required_limits: adapter.limits(),
+        ..Default::default()
+    });
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default().with_inner_size([args.width, args.height]).with_title("Cloudscape editor"),
+        renderer: eframe::Renderer::Wgpu,
+        wgpu_options: egui_wgpu::WgpuConfiguration {
+            wgpu_setup: egui_wgpu::WgpuSetup::CreateNew(setup),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let editor = EditorOptions { preset: args.preset, frames: args.frames, screenshot: args.screenshot };
+    let result = eframe::run_native(
+        "Cloudscape editor",
+        options,
+        Box::new(move |cc| Ok(Box::new(EditorApp::new(cc, editor)))),
+    );
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

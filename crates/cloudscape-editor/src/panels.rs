@@ -1,0 +1,373 @@
+//! The parameter panels: one widget for every preset field, grouped as Density / Noise /
+//! Lighting / Lights / Sky / Quality / Camera / Scene, each with a tooltip giving its meaning
+//! and unit, and a reset-to-default button per group. Widget ranges are the preset's
+//! validation ranges, so an invalid value cannot be entered.
+
+use cloudscape::{Light, LightKind, Preset};
+use egui::Ui;
+use std::ops::RangeInclusive;
+
+/// The group names, in panel order.
+pub const GROUPS: [&str; 8] = ["Density", "Noise", "Lighting", "Lights", "Sky", "Quality", "Camera", "Scene"];
+
+fn slider(ui: &mut Ui, value: &mut f32, range: RangeInclusive<f32>, label: &str, tip: &str) -> bool {
+    let log = *range.end() / range.start().max(1.0e-6) > 1000.0 && *range.start() > 0.0;
+    ui.add(egui::Slider::new(value, range).text(label).logarithmic(log).clamping(egui::SliderClamping::Always))
+        .on_hover_text(tip)
+        .changed()
+}
+
+fn slider_u32(ui: &mut Ui, value: &mut u32, range: RangeInclusive<u32>, label: &str, tip: &str) -> bool {
+    ui.add(egui::Slider::new(value, range).text(label).clamping(egui::SliderClamping::Always)).on_hover_text(tip).changed()
+}
+
+fn vec3(ui: &mut Ui, value: &mut [f32; 3], range: RangeInclusive<f32>, speed: f64, label: &str, tip: &str) -> bool {
+    let mut changed = false;
+    ui.horizontal(|ui| {
+        for v in value.iter_mut() {
+            changed |= ui.add(egui::DragValue::new(v).range(range.clone()).speed(speed)).on_hover_text(tip).changed();
+        }
+        ui.label(label).on_hover_text(tip);
+    });
+    changed
+}
+
+fn color(ui: &mut Ui, value: &mut [f32; 3], label: &str, tip: &str) -> bool {
+    ui.horizontal(|ui| {
+        let changed = ui.color_edit_button_rgb(value).on_hover_text(tip).changed();
+        ui.label(label).on_hover_text(tip);
+        changed
+    })
+    .inner
+}
+
+/// HDR colors (sky radiance) may exceed 1: a color picker for the hue plus a scale.
+fn radiance(ui: &mut Ui, value: &mut [f32; 3], label: &str, tip: &str) -> bool {
+    let mut changed = false;
+    ui.horizontal(|ui| {
+        let peak = value.iter().copied().fold(0.0f32, f32::max).max(1.0e-6);
+        let mut hue = value.map(|c| c / peak);
+        let mut scale = peak;
+        if ui.color_edit_button_rgb(&mut hue).on_hover_text(tip).changed() {
+            changed = true;
+        }
+        if ui.add(egui::DragValue::new(&mut scale).range(0.0..=100.0).speed(0.01)).on_hover_text(tip).changed() {
+            changed = true;
+        }
+        if changed {
+            *value = hue.map(|c| (c * scale).clamp(0.0, 1.0e5));
+        }
+        ui.label(label).on_hover_text(tip);
+    });
+    changed
+}
+
+/// A collapsible group; returns (a widget changed, the reset button was clicked).
+fn group(ui: &mut Ui, name: &str, open: bool, body: impl FnOnce(&mut Ui) -> bool) -> (bool, bool) {
+    let (mut changed, mut reset) = (false, false);
+    egui::CollapsingHeader::new(name).default_open(open).show(ui, |ui| {
+        changed = body(ui);
+        reset = ui.button(format!("Reset {name}")).on_hover_text("Back to the default values of this group").clicked();
+    });
+    (changed, reset)
+}
+
+/// Every parameter of `preset`; returns true when one changed.
+pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
+    let d = Preset::default();
+    let mut changed = false;
+
+    let mut density = preset.density.clone();
+    let mut domain = preset.domain;
+    let c = group(ui, "Density", true, |ui| {
+        let p = &mut density;
+        let mut c = false;
+        c |= slider(ui, &mut p.density_max, 0.0..=100.0, "density_max", "Density at the cloud cores (dimensionless); scales the whole volume");
+        c |= slider(ui, &mut p.coverage, 0.0..=1.0, "coverage", "Fraction of the sky the coverage map lets clouds into (0 clear, 1 overcast)");
+        c |= slider(ui, &mut p.coverage_frequency, 0.01..=256.0, "coverage_frequency", "Features of the 2D coverage map across the domain");
+        c |= slider(ui, &mut p.alpha, 0.05..=16.0, "alpha", "Exponent of the height factor 1 - |h|: larger rounds the clouds more");
+        c |= slider(ui, &mut p.cloud_type, 0.0..=3.0, "cloud_type", "Vertical profile: 0 stratus, 1 stratocumulus, 2 cumulus, 3 cumulonimbus; fractions blend");
+        c |= slider(ui, &mut p.detail_strength, 0.0..=2.0, "detail_strength", "How much of the detail noise is subtracted from the shape");
+        c |= ui.add(egui::DragValue::new(&mut p.seed).prefix("seed ")).on_hover_text("Noise seed: the same seed gives the same volume").changed();
+        let current = p.weather_map.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+        let id = ui.scope_id().with("weather_map_text");
+        let mut path = ui.data_mut(|d| d.get_temp::<String>(id)).unwrap_or(current);
+        ui.horizontal(|ui| {
+            if ui.text_edit_singleline(&mut path).on_hover_text("Weather map PNG: red = coverage, green = cloud type; empty for the noise coverage").lost_focus() {
+                let new = if path.trim().is_empty() { None } else { Some(path.trim().into()) };
+                if new != p.weather_map {
+                    p.weather_map = new;
+                    c = true;
+                }
+            }
+            ui.label("weather_map");
+        });
+        ui.data_mut(|d| d.insert_temp(id, path));
+        c |= vec3(ui, &mut domain.min, -1.0e6..=1.0e6, 10.0, "domain.min", "Lower corner of the cloud box, meters");
+        c |= vec3(ui, &mut domain.max, -1.0e6..=1.0e6, 10.0, "domain.max", "Upper corner of the cloud box, meters (above min on every axis)");
+        for a in 0..3 {
+            domain.max[a] = domain.max[a].max(domain.min[a] + 1.0);
+        }
+        c
+    });
+    if c.1 {
+        let d2 = Preset::default();
+        {
+            density.density_max = d2.density.density_max;
+            density.coverage = d2.density.coverage;
+            density.coverage_frequency = d2.density.coverage_frequency;
+            density.alpha = d2.density.alpha;
+            density.cloud_type = d2.density.cloud_type;
+            density.detail_strength = d2.density.detail_strength;
+            density.seed = d2.density.seed;
+            density.weather_map = None;
+            domain = d2.domain;
+        }
+    }
+    if c.0 || c.1 {
+        preset.density = density;
+        preset.domain = domain;
+        changed = true;
+    }
+
+    let mut noise = preset.density.clone();
+    let c = group(ui, "Noise", false, |ui| {
+        let p = &mut noise;
+        let mut c = false;
+        c |= slider_u32(ui, &mut p.octaves, 1..=10, "octaves", "fBm octaves of the base shape");
+        c |= slider(ui, &mut p.frequency, 0.01..=256.0, "frequency", "Base-shape features across the domain's larger horizontal side");
+        c |= slider(ui, &mut p.gain, 0.0..=1.0, "gain", "Amplitude factor from one octave to the next (the report's 0.7)");
+        c |= slider(ui, &mut p.lacunarity, 1.0..=4.0, "lacunarity", "Frequency factor from one octave to the next (the report's 2.58)");
+        c |= vec3(ui, &mut p.octave_offset, -1000.0..=1000.0, 0.01, "octave_offset", "Noise offset per octave index (noise units)");
+        c |= slider(ui, &mut p.detail_frequency, 0.01..=1024.0, "detail_frequency", "Frequency of the subtracted detail noise");
+        c |= slider_u32(ui, &mut p.detail_octaves, 0..=8, "detail_octaves", "Octaves of the detail noise (0 turns it off)");
+        c |= slider(ui, &mut p.worley_mix, 0.0..=1.0, "worley_mix", "Base shape from simplex fBm (0) to inverted Worley fBm (1)");
+        c |= slider(ui, &mut p.worley_frequency, 0.01..=256.0, "worley_frequency", "Worley cells across the domain");
+        c |= slider(ui, &mut p.curl_strength, 0.0..=4.0, "curl_strength", "Curl-noise displacement of the detail lookup (detail-noise units)");
+        c |= slider(ui, &mut p.curl_frequency, 0.01..=256.0, "curl_frequency", "Curl-noise features across the domain");
+        c |= vec3(ui, &mut p.wind_offset, -10000.0..=10000.0, 0.005, "wind_offset", "Translation of the noise (noise units; 1 = the domain's width)");
+        c
+    });
+    if c.1 {
+        {
+            let d2 = Preset::default().density;
+            noise = cloudscape::DensityParams {
+                seed: noise.seed,
+                coverage: noise.coverage,
+                coverage_frequency: noise.coverage_frequency,
+                alpha: noise.alpha,
+                cloud_type: noise.cloud_type,
+                detail_strength: noise.detail_strength,
+                density_max: noise.density_max,
+                weather_map: noise.weather_map.clone(),
+                ..d2
+            };
+        }
+    }
+    if c.0 || c.1 {
+        preset.density = noise;
+        changed = true;
+    }
+
+    let mut lighting = preset.lighting.clone();
+    let mut exposure = preset.output.exposure;
+    let c = group(ui, "Lighting", true, |ui| {
+        let p = &mut lighting;
+        let mut c = false;
+        c |= slider(ui, &mut p.cloud_absorption, 0.0..=10.0, "cloud_absorption", "Extinction of view rays, per meter at density 1 (Beer's law)");
+        c |= slider(ui, &mut p.light_absorption, 0.0..=10.0, "light_absorption", "Extinction of light rays and cloud shadows, per meter at density 1");
+        c |= slider(ui, &mut p.forward_scattering, -0.99..=0.99, "forward_scattering", "Henyey-Greenstein g: > 0 scatters forward (silver lining toward the sun)");
+        c |= slider(ui, &mut p.ambient_strength, 0.0..=100.0, "ambient_strength", "Scale of the sky's ambient light on clouds and solids");
+        c |= ui.checkbox(&mut p.energy_conserving, "energy_conserving").on_hover_text("Analytic in-scattering per step (Hillaire 2016) instead of the report's density * step sum").changed();
+        c |= slider(ui, &mut exposure, 0.0..=1.0e4, "exposure", "Linear exposure before the tonemap (display only; EXR is unexposed)");
+        c
+    });
+    if c.1 {
+        lighting = d.lighting.clone();
+        exposure = d.output.exposure;
+    }
+    if c.0 || c.1 {
+        preset.lighting = lighting;
+        preset.output.exposure = exposure;
+        changed = true;
+    }
+
+    let mut lights = preset.lights.clone();
+    let c = group(ui, "Lights", true, |ui| lights_panel(ui, &mut lights));
+    if c.1 {
+        lights = d.lights.clone();
+    }
+    if c.0 || c.1 {
+        preset.lights = lights;
+        changed = true;
+    }
+
+    let mut sky = preset.sky.clone();
+    let c = group(ui, "Sky", false, |ui| {
+        let mut c = false;
+        c |= radiance(ui, &mut sky.zenith, "zenith", "Sky radiance straight up (linear; the number scales it)");
+        c |= radiance(ui, &mut sky.horizon, "horizon", "Sky radiance at the horizon (linear)");
+        c |= radiance(ui, &mut sky.below_horizon, "below_horizon", "Radiance below the horizon where there is no ground (linear)");
+        c |= slider(ui, &mut sky.sun_disk_degrees, 0.0..=20.0, "sun_disk_degrees", "Angular diameter of the sun disk in degrees (0 hides it)");
+        c |= slider(ui, &mut sky.sun_disk_intensity, 0.0..=1.0e6, "sun_disk_intensity", "Radiance of the sun disk per unit of the light's irradiance");
+        c
+    });
+    if c.0 || c.1 {
+        preset.sky = if c.1 { d.sky.clone() } else { sky };
+        changed = true;
+    }
+
+    let mut q = preset.quality.clone();
+    let c = group(ui, "Quality", false, |ui| {
+        let mut c = false;
+        ui.horizontal(|ui| {
+            for v in q.volume_size.iter_mut() {
+                c |= ui.add(egui::DragValue::new(v).range(1..=512)).on_hover_text("Density voxels on this axis").changed();
+            }
+            ui.label("volume_size").on_hover_text("Density volume size in voxels (x, y, z)");
+        });
+        c |= slider_u32(ui, &mut q.primary_steps, 1..=4096, "primary_steps", "Samples along each view ray inside the domain");
+        c |= slider_u32(ui, &mut q.light_steps, 0..=256, "light_steps", "Samples along each light ray");
+        c |= slider(ui, &mut q.light_march_distance, 1.0..=1.0e6, "light_march_distance", "Longest light ray, meters");
+        c |= slider(ui, &mut q.jitter, 0.0..=1.0, "jitter", "Per-pixel offset of the samples (0 none, 1 a full step); hides banding");
+        c |= slider(ui, &mut q.transmittance_cutoff, 0.0..=1.0, "transmittance_cutoff", "The view march stops below this transmittance");
+        c |= slider_u32(ui, &mut q.shadow_map_resolution, 0..=8192, "shadow_map_resolution", "The sun's shadow map of the solids, texels per side (0 = off)");
+        c
+    });
+    if c.0 || c.1 {
+        preset.quality = if c.1 { d.quality.clone() } else { q };
+        changed = true;
+    }
+
+    let mut cam = preset.camera.clone();
+    let c = group(ui, "Camera", false, |ui| {
+        let mut c = false;
+        c |= vec3(ui, &mut cam.position, -1.0e6..=1.0e6, 5.0, "position", "Eye position, meters");
+        c |= vec3(ui, &mut cam.target, -1.0e6..=1.0e6, 5.0, "target", "Point looked at, meters");
+        c |= slider(ui, &mut cam.fov_y_degrees, 1.0..=170.0, "fov_y_degrees", "Vertical field of view, degrees");
+        c |= slider(ui, &mut cam.near, 1.0e-3..=1.0e4, "near", "Near clip plane, meters");
+        c |= slider(ui, &mut cam.far, 10.0..=1.0e9, "far", "Far clip plane, meters");
+        cam.far = cam.far.max(cam.near * 1.01);
+        ui.horizontal(|ui| {
+            let text = crate::camera::readout(&cam);
+            ui.monospace(&text);
+            if ui.button("Copy").on_hover_text("Copy the still renderer's camera flags").clicked() {
+                ui.ctx().copy_text(text);
+            }
+        });
+        c
+    });
+    if c.1 {
+        preset.camera = d.camera.clone();
+        changed = true;
+    } else if c.0 && cam.validate().is_ok() {
+        preset.camera = cam;
+        changed = true;
+    }
+
+    let mut scene = preset.scene.clone();
+    let c = group(ui, "Scene", false, |ui| scene_panel(ui, &mut scene));
+    if c.0 || c.1 {
+        preset.scene = if c.1 { d.scene.clone() } else { scene };
+        changed = true;
+    }
+    changed
+}
+
+fn lights_panel(ui: &mut Ui, lights: &mut Vec<Light>) -> bool {
+    let mut changed = false;
+    let mut remove = None;
+    for (i, light) in lights.iter_mut().enumerate() {
+        ui.push_id(i, |ui| {
+            ui.separator();
+            ui.horizontal(|ui| {
+                ui.label(format!("Light {i}"));
+                let is_dir = matches!(light.kind, LightKind::Directional { .. });
+                if ui.selectable_label(is_dir, "Directional").on_hover_text("Infinitely far, like the sun").clicked() && !is_dir {
+                    light.kind = LightKind::Directional { direction: [0.0, 1.0, 0.0] };
+                    changed = true;
+                }
+                if ui.selectable_label(!is_dir, "Point").on_hover_text("A point in the scene").clicked() && is_dir {
+                    light.kind = LightKind::Point { position: [0.0, 1000.0, 0.0] };
+                    changed = true;
+                }
+                if ui.button("Remove").clicked() {
+                    remove = Some(i);
+                }
+            });
+            match &mut light.kind {
+                LightKind::Directional { direction } => {
+                    let mut d = *direction;
+                    if vec3(ui, &mut d, -1.0..=1.0, 0.01, "direction", "Toward the light (normalized; not zero)") {
+                        if cloudscape::preset::normalize(d).is_some() {
+                            *direction = d;
+                            changed = true;
+                        }
+                    }
+                }
+                LightKind::Point { position } => {
+                    changed |= vec3(ui, position, -1.0e6..=1.0e6, 5.0, "position", "Light position, meters");
+                }
+            }
+            changed |= color(ui, &mut light.color, "color", "Linear color of the light");
+            changed |= slider(ui, &mut light.intensity, 0.0..=1.0e9, "intensity", "Directional: irradiance facing the light. Point: radiant intensity (W/sr)");
+        });
+    }
+    if let Some(i) = remove {
+        lights.remove(i);
+        changed = true;
+    }
+    ui.horizontal(|ui| {
+        let full = lights.len() >= cloudscape::MAX_LIGHTS;
+        if ui.add_enabled(!full, egui::Button::new("Add directional")).clicked() {
+            lights.push(Light::directional([0.3, 0.6, 0.5], [1.0, 1.0, 1.0], 5.0));
+            changed = true;
+        }
+        if ui.add_enabled(!full, egui::Button::new("Add point")).clicked() {
+            lights.push(Light::point([0.0, 1100.0, 0.0], [1.0, 0.6, 0.3], 1.0e6));
+            changed = true;
+        }
+    });
+    changed
+}
+
+fn scene_panel(ui: &mut Ui, scene: &mut cloudscape::SceneParams) -> bool {
+    let mut c = false;
+    c |= ui.checkbox(&mut scene.ground, "ground").on_hover_text("Draw the ground plane").changed();
+    c |= slider(ui, &mut scene.ground_height, -1.0e4..=1.0e4, "ground_height", "Height of the ground plane, meters");
+    c |= slider(ui, &mut scene.ground_size, 1.0..=1.0e7, "ground_size", "Side of the ground plane, meters");
+    c |= color(ui, &mut scene.ground_albedo, "ground_albedo", "Linear albedo of the ground");
+    let mut remove = None;
+    for (i, m) in scene.models.iter_mut().enumerate() {
+        ui.push_id(("model", i), |ui| {
+            ui.horizontal(|ui| {
+                ui.label(m.path.display().to_string());
+                if ui.button("Remove").clicked() {
+                    remove = Some(i);
+                }
+            });
+            c |= vec3(ui, &mut m.translation, -1.0e6..=1.0e6, 1.0, "translation", "Model position, meters");
+            c |= vec3(ui, &mut m.rotation_degrees, -360.0..=360.0, 1.0, "rotation_degrees", "Rotation about x, y, z in degrees (order Y, X, Z)");
+            c |= vec3(ui, &mut m.scale, 1.0e-3..=1.0e3, 0.01, "scale", "Scale per axis");
+        });
+    }
+    if let Some(i) = remove {
+        scene.models.remove(i);
+        c = true;
+    }
+    let mut terrain = scene.terrain.is_some();
+    if ui.checkbox(&mut terrain, "terrain").on_hover_text("A procedural heightfield generated on the GPU").changed() {
+        scene.terrain = terrain.then(cloudscape::TerrainParams::default);
+        c = true;
+    }
+    if let Some(t) = &mut scene.terrain {
+        c |= slider(ui, &mut t.size, 1.0..=1.0e6, "terrain size", "Side of the terrain, meters");
+        c |= slider_u32(ui, &mut t.resolution, 2..=1024, "terrain resolution", "Vertices per side");
+        c |= slider(ui, &mut t.amplitude, 0.0..=1.0e5, "terrain amplitude", "Height of the ridges, meters");
+        c |= slider(ui, &mut t.frequency, 0.01..=256.0, "terrain frequency", "Ridges across the terrain");
+        c |= slider_u32(ui, &mut t.octaves, 1..=10, "terrain octaves", "Octaves of ridged noise");
+        c |= ui.add(egui::DragValue::new(&mut t.seed).prefix("terrain seed ")).changed();
+        c |= color(ui, &mut t.albedo, "terrain albedo", "Linear albedo of the terrain");
+    }
+    c
+}

@@ -1,0 +1,103 @@
+//! The viewport: Cloudscape's [`Renderer`] on eframe's own wgpu device, rendering into an
+//! `rgba8unorm` texture that egui shows through `register_native_texture`. It re-renders only
+//! when the preset, the debug view or the size changes; the renderer regenerates the density
+//! volume only when density parameters change.
+
+use cloudscape::{DebugView, FrameTimings, Preset, Renderer, RendererDescriptor};
+
+/// Display format egui's native textures expect (sRGB-encoded bytes in a unorm texture).
+pub const VIEWPORT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+/// What the viewport shows and how it is doing.
+#[derive(Default)]
+pub struct Viewport {
+    renderer: Option<Renderer>,
+    texture: Option<egui::TextureId>,
+    shown: Option<(Preset, DebugView, (u32, u32))>,
+    /// GPU timings of the last render.
+    pub timings: FrameTimings,
+    /// The last error (a bad preset value the renderer refused), shown in the UI.
+    pub error: Option<String>,
+    /// Frames rendered so far.
+    pub frames: u64,
+}
+
+impl Viewport {
+    /// Renders `preset` at `size` if anything changed since the last frame; returns the texture
+    /// to show. On error the previous image stays and `error` says why.
+    pub fn update(
+        &mut self,
+        rs: &egui_wgpu::RenderState,
+        preset: &Preset,
+        debug: DebugView,
+        size: (u32, u32),
+    ) -> Option<egui::TextureId> {
+        let size = (size.0.max(1), size.1.max(1));
+        let wanted = (preset.clone(), debug, size);
+        if self.shown.as_ref() == Some(&wanted) {
+            return self.texture;
+        }
+        match self.render(rs, preset, debug, size) {
+            Ok(()) => {
+                self.error = None;
+                self.shown = Some(wanted);
+            }
+            Err(e) => {
+                self.error = Some(e.to_string());
+                // Do not retry the same failing state every frame.
+                self.shown = Some(wanted);
+            }
+        }
+        self.texture
+    }
+
+    fn render(&mut self, rs: &egui_wgpu::RenderState, preset: &Preset, debug: DebugView, size: (u32, u32)) -> cloudscape::Result<()> {
+        let (device, queue) = (&rs.device, &rs.queue);
+        let mut rebind = false;
+        match &mut self.renderer {
+            None => {
+                let desc = RendererDescriptor { width: size.0, height: size.1, display_format: VIEWPORT_FORMAT };
+                self.renderer = Some(Renderer::new(device, queue, preset, &desc)?);
+                rebind = true;
+            }
+            Some(r) => {
+                if r.size() != size {
+                    r.resize(device, size.0, size.1)?;
+                    rebind = true;
+                }
+                if r.preset() != preset {
+                    r.set_preset(device, queue, preset)?;
+                }
+            }
+        }
+        let r = self.renderer.as_mut().expect("created above");
+        r.set_debug_view(debug);
+        self.timings = r.render(device, queue)?;
+        self.frames += 1;
+        if rebind || self.texture.is_none() {
+            let mut egui_renderer = rs.renderer.write();
+            match self.texture {
+                Some(id) => egui_renderer.update_egui_texture_from_wgpu_texture(device, r.ldr_view(), wgpu::FilterMode::Linear, id),
+                None => self.texture = Some(egui_renderer.register_native_texture(device, r.ldr_view(), wgpu::FilterMode::Linear)),
+            }
+        }
+        Ok(())
+    }
+
+    /// Forces a re-render on the next update (the smoke test measures steady frames this way).
+    pub fn invalidate(&mut self) {
+        self.shown = None;
+    }
+
+    /// The renderer, once the first frame is drawn.
+    pub fn renderer(&self) -> Option<&Renderer> {
+        self.renderer.as_ref()
+    }
+
+    /// The shown image as tonemapped sRGB RGBA8 bytes (for tests and screenshots).
+    pub fn read_image(&self, rs: &egui_wgpu::RenderState) -> Option<(u32, u32, Vec<u8>)> {
+        let r = self.renderer.as_ref()?;
+        let (w, h) = r.size();
+        r.read_ldr(&rs.device, &rs.queue).ok().map(|bytes| (w, h, bytes))
+    }
+}

@@ -1,0 +1,106 @@
+//! egui_kittest tests of the editor on lavapipe: the panels, a slider changing the viewport,
+//! undo, saving and loading presets, and a malformed preset.
+
+use cloudscape_editor::{panels::GROUPS, EditorApp, EditorOptions};
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+
+fn harness() -> Harness<'static, EditorApp> {
+    Harness::builder()
+        .with_size(egui::vec2(900.0, 640.0))
+        .wgpu()
+        .build_eframe(|cc| EditorApp::new(cc, EditorOptions::default()))
+}
+
+fn viewport_image(h: &Harness<'_, EditorApp>) -> Vec<u8> {
+    let app = h.state();
+    let rs = app.render_state.as_ref().expect("the harness has a wgpu render state");
+    app.viewport.read_image(rs).expect("the viewport rendered").2
+}
+
+fn temp(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("cloudscape-editor-{}-{name}", std::process::id()))
+}
+
+#[test]
+fn the_panel_shows_every_group_and_the_viewport_renders() {
+    let mut h = harness();
+    h.run();
+    for name in GROUPS.iter().chain(&["Presets", "View", "Stats"]) {
+        assert!(h.query_all_by_label(name).next().is_some(), "no {name} group");
+    }
+    let app = h.state();
+    assert!(app.viewport.frames >= 1, "the viewport did not render");
+    assert!(app.viewport.error.is_none(), "{:?}", app.viewport.error);
+    assert!(h.query_by_label_contains("adapter:").is_some());
+}
+
+#[test]
+fn moving_a_lighting_slider_changes_the_viewport() {
+    let mut h = harness();
+    h.run();
+    let before = viewport_image(&h);
+    let frames = h.state().viewport.frames;
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "light_absorption").set_value_accesskit(0.2);
+    h.run();
+    assert!((h.state().preset.lighting.light_absorption - 0.2).abs() < 1e-6);
+    assert!(h.state().viewport.frames > frames, "no re-render after the edit");
+    let after = viewport_image(&h);
+    let differing = before.iter().zip(&after).filter(|(a, b)| a.abs_diff(**b) > 8).count();
+    assert!(differing > before.len() / 100, "only {differing} bytes of the viewport changed");
+}
+
+#[test]
+fn undo_restores_the_previous_value() {
+    let mut h = harness();
+    h.run();
+    let original = h.state().preset.lighting.forward_scattering;
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "forward_scattering").set_value_accesskit(-0.5);
+    h.run();
+    assert!((h.state().preset.lighting.forward_scattering + 0.5).abs() < 1e-6);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run();
+    assert_eq!(h.state().preset.lighting.forward_scattering, original);
+    h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
+    h.run();
+    assert!((h.state().preset.lighting.forward_scattering + 0.5).abs() < 1e-6, "redo did not restore the edit");
+}
+
+#[test]
+fn saving_then_loading_a_preset_gives_back_the_same_parameters() {
+    let mut h = harness();
+    h.run();
+    let path = temp("roundtrip.ron");
+    h.state_mut().preset_path = path.display().to_string();
+    h.state_mut().preset.density.seed = 77;
+    h.state_mut().preset.lighting.cloud_absorption = 0.123;
+    let saved = h.state().preset.clone();
+    h.get_by_label("Save").click();
+    h.run();
+    assert!(path.exists(), "{:?}", h.state().status);
+    h.get_by_label("New").click();
+    h.run();
+    assert_ne!(h.state().preset, saved);
+    h.get_by_label("Open").click();
+    h.run();
+    assert_eq!(h.state().preset, saved);
+    std::fs::remove_file(&path).ok();
+}
+
+#[test]
+fn a_malformed_preset_shows_an_error_and_keeps_the_state() {
+    let mut h = harness();
+    h.run();
+    let path = temp("broken.ron");
+    std::fs::write(&path, "(density: (octaves: \"many\"").unwrap();
+    h.state_mut().preset.density.seed = 5;
+    let before = h.state().preset.clone();
+    h.state_mut().preset_path = path.display().to_string();
+    h.get_by_label("Open").click();
+    h.run();
+    assert_eq!(h.state().preset, before);
+    let (message, is_error) = h.state().status.clone().expect("a status message");
+    assert!(is_error && message.contains("malformed preset"), "{message}");
+    assert!(h.query_by_label_contains("malformed preset").is_some(), "the error is not shown");
+    std::fs::remove_file(&path).ok();
+}

@@ -1,0 +1,63 @@
+//! Built-in presets: the report's two final looks and a stormy sky.
+//!
+//! The report's figures 18-19 (`density_max = 2`, `lightAbsorption = 0.3`,
+//! `forwardScattering = 0.74`) and figure 21 (`density_max = 1`, `lightAbsorption = 0.25`,
+//! `forwardScattering = 0.75`) used absorption per unit of a domain about ten units across; on
+//! our kilometre-scale domain in meters the same optical depths come from coefficients about a
+//! tenth as large per meter (0.03 and 0.025 per meter).
+
+use crate::preset::{Light, Preset};
+
+/// Every built-in preset with its name.
+pub fn builtin_presets() -> Vec<(&'static str, Preset)> {
+    vec![
+        ("Default", Preset::default()),
+        ("Report: from above (fig. 18)", report_from_above()),
+        ("Report: from below (fig. 19, 21)", report_from_below()),
+        ("Stormy", stormy()),
+    ]
+}
+
+/// The report's final look seen from above: `density_max = 2`, light absorption 0.3 (scaled),
+/// forward scattering 0.74.
+pub fn report_from_above() -> Preset {
+    let mut p = Preset::default();
+    p.density.density_max = 2.0;
+    p.lighting.light_absorption = 0.03;
+    p.lighting.forward_scattering = 0.74;
+    p.camera.position = [-1200.0, 2600.0, -2600.0];
+    p.camera.target = [0.0, 1000.0, 0.0];
+    p.lights = vec![Light::directional([-0.4, 0.6, 0.7], [1.0, 0.95, 0.88], 14.0)];
+    p
+}
+
+/// The report's final look seen from below (figure 21): `density_max = 1`, light absorption
+/// 0.25 (scaled), forward scattering 0.75.
+pub fn report_from_below() -> Preset {
+    let mut p = Preset::default();
+    p.density.density_max = 1.0;
+    p.lighting.light_absorption = 0.025;
+    p.lighting.forward_scattering = 0.75;
+    p.camera.position = [-300.0, 60.0, -1800.0];
+    p.camera.target = [0.0, 1100.0, 0.0];
+    p.camera.fov_y_degrees = 70.0;
+    p
+}
+
+/// A dark, overcast sky of towering cumulonimbus.
+pub fn stormy() -> Preset {
+    let mut p = Preset::default();
+    p.density.coverage = 0.85;
+    p.density.cloud_type = 3.0;
+    p.density.density_max = 2.5;
+    p.density.worley_mix = 0.6;
+    p.domain.max[1] = 2600.0;
+    p.lighting.light_absorption = 0.05;
+    p.lighting.cloud_absorption = 0.06;
+    p.lighting.ambient_strength = 0.35;
+    p.lights = vec![Light::directional([0.3, 0.35, 0.9], [0.85, 0.85, 0.9], 8.0)];
+    p.sky.zenith = [0.16, 0.18, 0.22];
+    p.sky.horizon = [0.3, 0.31, 0.33];
+    p.scene.ground_albedo = [0.06, 0.08, 0.05];
+    p
+}
