@@ -132,14 +132,9 @@ fn a_missing_model_is_an_error_naming_it() {
         scale: [1.0; 3],
     }];
     let gpu = cloudscape_suite::gpu();
-    let err = cloudscape::Renderer::new(
-        &gpu.device,
-        &gpu.queue,
-        &p,
-        &cloudscape::RendererDescriptor::new(16, 16),
-    )
-    .err()
-    .expect("a missing model must fail");
+    let err = cloudscape::Renderer::new(&gpu.device, &gpu.queue, &p, &cloudscape::RendererDescriptor::new(16, 16))
+        .err()
+        .expect("a missing model must fail");
     assert!(err.to_string().contains("/nonexistent/house.glb"), "{err}");
 }
 
@@ -215,8 +210,8 @@ fn several_models_each_with_its_transform() {
     };
     p.scene.models = vec![model(-500.0, 1.0), model(500.0, 0.5)];
     let gpu = cloudscape_suite::gpu();
-    let r = cloudscape::Renderer::new(&gpu.device, &gpu.queue, &p, &cloudscape::RendererDescriptor::new(16, 16))
-        .unwrap();
+    let r =
+        cloudscape::Renderer::new(&gpu.device, &gpu.queue, &p, &cloudscape::RendererDescriptor::new(16, 16)).unwrap();
     let b = r.gbuffer_pass().caster_bounds();
     // The first tower is 240 m tall, the second half that; one at x = -500, one at x = +500.
     assert!((b.max.y - 240.0).abs() < 1.0, "{b:?}");

@@ -46,7 +46,8 @@ pub fn pan(camera: &mut CameraParams, delta: egui::Vec2, viewport_height: f32) {
     let forward = (target - eye).normalize_or(Vec3::Z);
     let right = forward.cross(Vec3::Y).normalize_or(Vec3::X);
     let up = right.cross(forward);
-    let scale = (target - eye).length() * (camera.fov_y_degrees.to_radians() * 0.5).tan() * 2.0 / viewport_height.max(1.0);
+    let scale =
+        (target - eye).length() * (camera.fov_y_degrees.to_radians() * 0.5).tan() * 2.0 / viewport_height.max(1.0);
     let shift = (-right * delta.x + up * delta.y) * scale;
     camera.position = (eye + shift).into();
     camera.target = (target + shift).into();

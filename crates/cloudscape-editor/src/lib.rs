@@ -62,6 +62,9 @@ pub struct EditorApp {
     pub debug: DebugChoice,
     /// Height fraction of the density slice view.
     pub slice_height: f32,
+    /// Viewport resolution as a fraction of its pixels (the image is scaled up to fit).
+    pub render_scale: f32,
+    viewport_pixels: (u32, u32),
     /// Screenshot size (0 = the viewport's size) and base path.
     pub shot_size: [u32; 2],
     /// Screenshot base path (without extension).
@@ -100,6 +103,8 @@ impl EditorApp {
             camera_mode: CameraMode::Orbit,
             debug: DebugChoice::Final,
             slice_height: 0.3,
+            render_scale: 0.5,
+            viewport_pixels: (1, 1),
             shot_size: [0, 0],
             shot_path: "cloudscape-shot".into(),
             model_path: String::new(),
@@ -179,7 +184,8 @@ impl EditorApp {
         egui::CollapsingHeader::new("Presets").default_open(true).show(ui, |ui| {
             ui.horizontal(|ui| {
                 ui.label("file");
-                ui.text_edit_singleline(&mut self.preset_path).on_hover_text("Preset file (RON) for Open, Save and Save As");
+                ui.text_edit_singleline(&mut self.preset_path)
+                    .on_hover_text("Preset file (RON) for Open, Save and Save As");
             });
             ui.horizontal(|ui| {
                 if ui.button("New").on_hover_text("Start from the default preset").clicked() {
@@ -242,6 +248,8 @@ impl EditorApp {
                 ui.add(egui::Slider::new(&mut self.slice_height, 0.0..=1.0).text("slice height"))
                     .on_hover_text("Height of the slice as a fraction of the domain");
             }
+            ui.add(egui::Slider::new(&mut self.render_scale, 0.25..=1.0).text("render scale"))
+                .on_hover_text("Viewport resolution as a fraction of its pixels; lower is faster");
             ui.horizontal(|ui| {
                 ui.selectable_value(&mut self.camera_mode, CameraMode::Orbit, "Orbit")
                     .on_hover_text("Drag to orbit, wheel to zoom, right drag or Shift+drag to pan");
@@ -252,9 +260,14 @@ impl EditorApp {
                 ui.label("screenshot");
                 ui.add(egui::DragValue::new(&mut self.shot_size[0]).range(0..=8192).prefix("w "));
                 ui.add(egui::DragValue::new(&mut self.shot_size[1]).range(0..=8192).prefix("h "));
-                ui.text_edit_singleline(&mut self.shot_path).on_hover_text("Base path: writes .exr (linear) and .png (tonemapped)");
+                ui.text_edit_singleline(&mut self.shot_path)
+                    .on_hover_text("Base path: writes .exr (linear) and .png (tonemapped)");
             });
-            if ui.button("Screenshot").on_hover_text("EXR + PNG at the viewport size, or at w x h when both are set").clicked() {
+            if ui
+                .button("Screenshot")
+                .on_hover_text("EXR + PNG at the viewport's full size, or at w x h when both are set")
+                .clicked()
+            {
                 if let Some(rs) = rs {
                     self.status = Some(match self.screenshot(rs) {
                         Ok(msg) => (msg, false),
@@ -277,17 +290,17 @@ impl EditorApp {
             cloudscape::image_io::write_png(&png, hdr.width, hdr.height, &ldr).map_err(|e| e.to_string())?;
             Ok((hdr.width, hdr.height))
         };
+        // The still renderer's path, at the chosen size or the viewport's full pixel size.
         let (w, h) = if self.shot_size[0] > 0 && self.shot_size[1] > 0 {
-            // The still renderer's path at the chosen size.
-            let desc = cloudscape::RendererDescriptor::new(self.shot_size[0], self.shot_size[1]);
-            let mut r = cloudscape::Renderer::new(device, queue, &self.preset, &desc).map_err(|e| e.to_string())?;
-            r.set_debug_view(self.debug_view());
-            r.render(device, queue).map_err(|e| e.to_string())?;
-            write(&r)?
+            (self.shot_size[0], self.shot_size[1])
         } else {
-            let r = self.viewport.renderer().ok_or("nothing rendered yet")?;
-            write(r)?
+            self.viewport_pixels
         };
+        let desc = cloudscape::RendererDescriptor::new(w, h);
+        let mut r = cloudscape::Renderer::new(device, queue, &self.preset, &desc).map_err(|e| e.to_string())?;
+        r.set_debug_view(self.debug_view());
+        r.render(device, queue).map_err(|e| e.to_string())?;
+        let (w, h) = write(&r)?;
         Ok(format!("wrote {exr} and {png} ({w}x{h})"))
     }
 
@@ -297,8 +310,10 @@ impl EditorApp {
             let f = |v: Option<f64>| v.map_or("n/a".to_string(), |ms| format!("{ms:.1} ms"));
             ui.label(format!("adapter: {}", self.adapter));
             egui::Grid::new("stats").show(ui, |ui| {
+                ui.label("density (last regeneration)");
+                ui.label(f(self.viewport.density_ms));
+                ui.end_row();
                 for (name, v) in [
-                    ("density", t.density_ms),
                     ("gbuffer", t.gbuffer_ms),
                     ("shadow", t.shadow_ms),
                     ("clouds", t.clouds_ms),
@@ -315,9 +330,7 @@ impl EditorApp {
                 ui.label(format!("{:.1} ms", self.cpu_frame_ms));
                 ui.end_row();
             });
-            if t.density_ms.is_some() && self.adapter.contains("llvmpipe") {
-                ui.small("lavapipe writes compute timestamps early: density reads low");
-            }
+            ui.small("density: CPU wall time of its own submission; the others: GPU timestamps");
         });
     }
 
@@ -371,17 +384,26 @@ impl EditorApp {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 ui.heading("Cloudscape");
                 if let Some((msg, is_error)) = &self.status {
-                    let color = if *is_error { egui::Color32::from_rgb(230, 80, 60) } else { ui.visuals().text_color() };
+                    let color =
+                        if *is_error { egui::Color32::from_rgb(230, 80, 60) } else { ui.visuals().text_color() };
                     ui.colored_label(color, msg);
                 }
                 if let Some(e) = &self.viewport.error {
                     ui.colored_label(egui::Color32::from_rgb(230, 80, 60), format!("render: {e}"));
                 }
                 ui.horizontal(|ui| {
-                    if ui.add_enabled(self.undoer.has_undo(&self.preset), egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {
+                    if ui
+                        .add_enabled(self.undoer.has_undo(&self.preset), egui::Button::new("Undo"))
+                        .on_hover_text("Ctrl+Z")
+                        .clicked()
+                    {
                         self.undo();
                     }
-                    if ui.add_enabled(self.undoer.has_redo(&self.preset), egui::Button::new("Redo")).on_hover_text("Ctrl+Shift+Z").clicked() {
+                    if ui
+                        .add_enabled(self.undoer.has_redo(&self.preset), egui::Button::new("Redo"))
+                        .on_hover_text("Ctrl+Shift+Z")
+                        .clicked()
+                    {
                         self.redo();
                     }
                 });
@@ -395,11 +417,18 @@ impl EditorApp {
         egui::CentralPanel::default().show(ui, |ui| {
             let size = ui.available_size();
             let px = (size * ui.ctx().pixels_per_point()).round();
+            self.viewport_pixels = ((px.x as u32).max(1), (px.y as u32).max(1));
+            let scaled = (px * self.render_scale).round();
             let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
             if let Some(rs) = rs {
                 let debug = self.debug_view();
-                if let Some(id) = self.viewport.update(rs, &self.preset, debug, (px.x as u32, px.y as u32)) {
-                    ui.painter().image(id, rect, egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)), egui::Color32::WHITE);
+                if let Some(id) = self.viewport.update(rs, &self.preset, debug, (scaled.x as u32, scaled.y as u32)) {
+                    ui.painter().image(
+                        id,
+                        rect,
+                        egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+                        egui::Color32::WHITE,
+                    );
                 }
             } else {
                 ui.label("no wgpu render state: run with the wgpu renderer");
@@ -431,11 +460,7 @@ impl EditorApp {
             let n = self.viewport.frames.saturating_sub(1).max(1);
             let secs = start.elapsed().as_secs_f64();
             let (w, h) = self.viewport.renderer().map_or((0, 0), |r| r.size());
-            println!(
-                "{n} frames in {secs:.2} s: {:.2} fps at {w}x{h} ({})",
-                n as f64 / secs,
-                self.adapter
-            );
+            println!("{n} frames in {secs:.2} s: {:.2} fps at {w}x{h} ({})", n as f64 / secs, self.adapter);
         }
         match self.options.screenshot.clone() {
             Some(path) => {

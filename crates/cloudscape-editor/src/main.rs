@@ -42,7 +42,9 @@ fn main() -> std::process::ExitCode {
         ..Default::default()
     });
     let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default().with_inner_size([args.width, args.height]).with_title("Cloudscape editor"),
+        viewport: egui::ViewportBuilder::default()
+            .with_inner_size([args.width, args.height])
+            .with_title("Cloudscape editor"),
         renderer: eframe::Renderer::Wgpu,
         wgpu_options: egui_wgpu::WgpuConfiguration {
             wgpu_setup: egui_wgpu::WgpuSetup::CreateNew(setup),
@@ -51,11 +53,8 @@ fn main() -> std::process::ExitCode {
         ..Default::default()
     };
     let editor = EditorOptions { preset: args.preset, frames: args.frames, screenshot: args.screenshot };
-    let result = eframe::run_native(
-        "Cloudscape editor",
-        options,
-        Box::new(move |cc| Ok(Box::new(EditorApp::new(cc, editor)))),
-    );
+    let result =
+        eframe::run_native("Cloudscape editor", options, Box::new(move |cc| Ok(Box::new(EditorApp::new(cc, editor)))));
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

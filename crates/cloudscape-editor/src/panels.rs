@@ -18,7 +18,9 @@ fn slider(ui: &mut Ui, value: &mut f32, range: RangeInclusive<f32>, label: &str,
 }
 
 fn slider_u32(ui: &mut Ui, value: &mut u32, range: RangeInclusive<u32>, label: &str, tip: &str) -> bool {
-    ui.add(egui::Slider::new(value, range).text(label).clamping(egui::SliderClamping::Always)).on_hover_text(tip).changed()
+    ui.add(egui::Slider::new(value, range).text(label).clamping(egui::SliderClamping::Always))
+        .on_hover_text(tip)
+        .changed()
 }
 
 fn vec3(ui: &mut Ui, value: &mut [f32; 3], range: RangeInclusive<f32>, speed: f64, label: &str, tip: &str) -> bool {
@@ -82,18 +84,61 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     let c = group(ui, "Density", true, |ui| {
         let p = &mut density;
         let mut c = false;
-        c |= slider(ui, &mut p.density_max, 0.0..=100.0, "density_max", "Density at the cloud cores (dimensionless); scales the whole volume");
-        c |= slider(ui, &mut p.coverage, 0.0..=1.0, "coverage", "Fraction of the sky the coverage map lets clouds into (0 clear, 1 overcast)");
-        c |= slider(ui, &mut p.coverage_frequency, 0.01..=256.0, "coverage_frequency", "Features of the 2D coverage map across the domain");
-        c |= slider(ui, &mut p.alpha, 0.05..=16.0, "alpha", "Exponent of the height factor 1 - |h|: larger rounds the clouds more");
-        c |= slider(ui, &mut p.cloud_type, 0.0..=3.0, "cloud_type", "Vertical profile: 0 stratus, 1 stratocumulus, 2 cumulus, 3 cumulonimbus; fractions blend");
-        c |= slider(ui, &mut p.detail_strength, 0.0..=2.0, "detail_strength", "How much of the detail noise is subtracted from the shape");
-        c |= ui.add(egui::DragValue::new(&mut p.seed).prefix("seed ")).on_hover_text("Noise seed: the same seed gives the same volume").changed();
+        c |= slider(
+            ui,
+            &mut p.density_max,
+            0.0..=100.0,
+            "density_max",
+            "Density at the cloud cores (dimensionless); scales the whole volume",
+        );
+        c |= slider(
+            ui,
+            &mut p.coverage,
+            0.0..=1.0,
+            "coverage",
+            "Fraction of the sky the coverage map lets clouds into (0 clear, 1 overcast)",
+        );
+        c |= slider(
+            ui,
+            &mut p.coverage_frequency,
+            0.01..=256.0,
+            "coverage_frequency",
+            "Features of the 2D coverage map across the domain",
+        );
+        c |= slider(
+            ui,
+            &mut p.alpha,
+            0.05..=16.0,
+            "alpha",
+            "Exponent of the height factor 1 - |h|: larger rounds the clouds more",
+        );
+        c |= slider(
+            ui,
+            &mut p.cloud_type,
+            0.0..=3.0,
+            "cloud_type",
+            "Vertical profile: 0 stratus, 1 stratocumulus, 2 cumulus, 3 cumulonimbus; fractions blend",
+        );
+        c |= slider(
+            ui,
+            &mut p.detail_strength,
+            0.0..=2.0,
+            "detail_strength",
+            "How much of the detail noise is subtracted from the shape",
+        );
+        c |= ui
+            .add(egui::DragValue::new(&mut p.seed).prefix("seed "))
+            .on_hover_text("Noise seed: the same seed gives the same volume")
+            .changed();
         let current = p.weather_map.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
         let id = ui.scope_id().with("weather_map_text");
         let mut path = ui.data_mut(|d| d.get_temp::<String>(id)).unwrap_or(current);
         ui.horizontal(|ui| {
-            if ui.text_edit_singleline(&mut path).on_hover_text("Weather map PNG: red = coverage, green = cloud type; empty for the noise coverage").lost_focus() {
+            if ui
+                .text_edit_singleline(&mut path)
+                .on_hover_text("Weather map PNG: red = coverage, green = cloud type; empty for the noise coverage")
+                .lost_focus()
+            {
                 let new = if path.trim().is_empty() { None } else { Some(path.trim().into()) };
                 if new != p.weather_map {
                     p.weather_map = new;
@@ -104,7 +149,14 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
         });
         ui.data_mut(|d| d.insert_temp(id, path));
         c |= vec3(ui, &mut domain.min, -1.0e6..=1.0e6, 10.0, "domain.min", "Lower corner of the cloud box, meters");
-        c |= vec3(ui, &mut domain.max, -1.0e6..=1.0e6, 10.0, "domain.max", "Upper corner of the cloud box, meters (above min on every axis)");
+        c |= vec3(
+            ui,
+            &mut domain.max,
+            -1.0e6..=1.0e6,
+            10.0,
+            "domain.max",
+            "Upper corner of the cloud box, meters (above min on every axis)",
+        );
         for a in 0..3 {
             domain.max[a] = domain.max[a].max(domain.min[a] + 1.0);
         }
@@ -135,17 +187,73 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
         let p = &mut noise;
         let mut c = false;
         c |= slider_u32(ui, &mut p.octaves, 1..=10, "octaves", "fBm octaves of the base shape");
-        c |= slider(ui, &mut p.frequency, 0.01..=256.0, "frequency", "Base-shape features across the domain's larger horizontal side");
-        c |= slider(ui, &mut p.gain, 0.0..=1.0, "gain", "Amplitude factor from one octave to the next (the report's 0.7)");
-        c |= slider(ui, &mut p.lacunarity, 1.0..=4.0, "lacunarity", "Frequency factor from one octave to the next (the report's 2.58)");
-        c |= vec3(ui, &mut p.octave_offset, -1000.0..=1000.0, 0.01, "octave_offset", "Noise offset per octave index (noise units)");
-        c |= slider(ui, &mut p.detail_frequency, 0.01..=1024.0, "detail_frequency", "Frequency of the subtracted detail noise");
-        c |= slider_u32(ui, &mut p.detail_octaves, 0..=8, "detail_octaves", "Octaves of the detail noise (0 turns it off)");
-        c |= slider(ui, &mut p.worley_mix, 0.0..=1.0, "worley_mix", "Base shape from simplex fBm (0) to inverted Worley fBm (1)");
+        c |= slider(
+            ui,
+            &mut p.frequency,
+            0.01..=256.0,
+            "frequency",
+            "Base-shape features across the domain's larger horizontal side",
+        );
+        c |= slider(
+            ui,
+            &mut p.gain,
+            0.0..=1.0,
+            "gain",
+            "Amplitude factor from one octave to the next (the report's 0.7)",
+        );
+        c |= slider(
+            ui,
+            &mut p.lacunarity,
+            1.0..=4.0,
+            "lacunarity",
+            "Frequency factor from one octave to the next (the report's 2.58)",
+        );
+        c |= vec3(
+            ui,
+            &mut p.octave_offset,
+            -1000.0..=1000.0,
+            0.01,
+            "octave_offset",
+            "Noise offset per octave index (noise units)",
+        );
+        c |= slider(
+            ui,
+            &mut p.detail_frequency,
+            0.01..=1024.0,
+            "detail_frequency",
+            "Frequency of the subtracted detail noise",
+        );
+        c |= slider_u32(
+            ui,
+            &mut p.detail_octaves,
+            0..=8,
+            "detail_octaves",
+            "Octaves of the detail noise (0 turns it off)",
+        );
+        c |= slider(
+            ui,
+            &mut p.worley_mix,
+            0.0..=1.0,
+            "worley_mix",
+            "Base shape from simplex fBm (0) to inverted Worley fBm (1)",
+        );
         c |= slider(ui, &mut p.worley_frequency, 0.01..=256.0, "worley_frequency", "Worley cells across the domain");
-        c |= slider(ui, &mut p.curl_strength, 0.0..=4.0, "curl_strength", "Curl-noise displacement of the detail lookup (detail-noise units)");
+        c |= slider(
+            ui,
+            &mut p.curl_strength,
+            0.0..=4.0,
+            "curl_strength",
+            "Curl-noise displacement of the detail lookup (detail-noise units)",
+        );
         c |= slider(ui, &mut p.curl_frequency, 0.01..=256.0, "curl_frequency", "Curl-noise features across the domain");
-        c |= vec3(ui, &mut p.wind_offset, -10000.0..=10000.0, 0.005, "wind_offset", "Translation of the noise (noise units; 1 = the domain's width)");
+        c |= vec3(
+            ui,
+            &mut p.wind_offset,
+            -10000.0..=10000.0,
+            0.005,
+            "wind_offset",
+            "Translation of the noise (noise units; 1 = the domain's width)",
+        );
         c
     });
     if c.1 {
@@ -174,12 +282,45 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     let c = group(ui, "Lighting", true, |ui| {
         let p = &mut lighting;
         let mut c = false;
-        c |= slider(ui, &mut p.cloud_absorption, 0.0..=10.0, "cloud_absorption", "Extinction of view rays, per meter at density 1 (Beer's law)");
-        c |= slider(ui, &mut p.light_absorption, 0.0..=10.0, "light_absorption", "Extinction of light rays and cloud shadows, per meter at density 1");
-        c |= slider(ui, &mut p.forward_scattering, -0.99..=0.99, "forward_scattering", "Henyey-Greenstein g: > 0 scatters forward (silver lining toward the sun)");
-        c |= slider(ui, &mut p.ambient_strength, 0.0..=100.0, "ambient_strength", "Scale of the sky's ambient light on clouds and solids");
-        c |= ui.checkbox(&mut p.energy_conserving, "energy_conserving").on_hover_text("Analytic in-scattering per step (Hillaire 2016) instead of the report's density * step sum").changed();
-        c |= slider(ui, &mut exposure, 0.0..=1.0e4, "exposure", "Linear exposure before the tonemap (display only; EXR is unexposed)");
+        c |= slider(
+            ui,
+            &mut p.cloud_absorption,
+            0.0..=10.0,
+            "cloud_absorption",
+            "Extinction of view rays, per meter at density 1 (Beer's law)",
+        );
+        c |= slider(
+            ui,
+            &mut p.light_absorption,
+            0.0..=10.0,
+            "light_absorption",
+            "Extinction of light rays and cloud shadows, per meter at density 1",
+        );
+        c |= slider(
+            ui,
+            &mut p.forward_scattering,
+            -0.99..=0.99,
+            "forward_scattering",
+            "Henyey-Greenstein g: > 0 scatters forward (silver lining toward the sun)",
+        );
+        c |= slider(
+            ui,
+            &mut p.ambient_strength,
+            0.0..=100.0,
+            "ambient_strength",
+            "Scale of the sky's ambient light on clouds and solids",
+        );
+        c |= ui
+            .checkbox(&mut p.energy_conserving, "energy_conserving")
+            .on_hover_text("Analytic in-scattering per step (Hillaire 2016) instead of the report's density * step sum")
+            .changed();
+        c |= slider(
+            ui,
+            &mut exposure,
+            0.0..=1.0e4,
+            "exposure",
+            "Linear exposure before the tonemap (display only; EXR is unexposed)",
+        );
         c
     });
     if c.1 {
@@ -207,9 +348,26 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
         let mut c = false;
         c |= radiance(ui, &mut sky.zenith, "zenith", "Sky radiance straight up (linear; the number scales it)");
         c |= radiance(ui, &mut sky.horizon, "horizon", "Sky radiance at the horizon (linear)");
-        c |= radiance(ui, &mut sky.below_horizon, "below_horizon", "Radiance below the horizon where there is no ground (linear)");
-        c |= slider(ui, &mut sky.sun_disk_degrees, 0.0..=20.0, "sun_disk_degrees", "Angular diameter of the sun disk in degrees (0 hides it)");
-        c |= slider(ui, &mut sky.sun_disk_intensity, 0.0..=1.0e6, "sun_disk_intensity", "Radiance of the sun disk per unit of the light's irradiance");
+        c |= radiance(
+            ui,
+            &mut sky.below_horizon,
+            "below_horizon",
+            "Radiance below the horizon where there is no ground (linear)",
+        );
+        c |= slider(
+            ui,
+            &mut sky.sun_disk_degrees,
+            0.0..=20.0,
+            "sun_disk_degrees",
+            "Angular diameter of the sun disk in degrees (0 hides it)",
+        );
+        c |= slider(
+            ui,
+            &mut sky.sun_disk_intensity,
+            0.0..=1.0e6,
+            "sun_disk_intensity",
+            "Radiance of the sun disk per unit of the light's irradiance",
+        );
         c
     });
     if c.0 || c.1 {
@@ -222,16 +380,43 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
         let mut c = false;
         ui.horizontal(|ui| {
             for v in q.volume_size.iter_mut() {
-                c |= ui.add(egui::DragValue::new(v).range(1..=512)).on_hover_text("Density voxels on this axis").changed();
+                c |= ui
+                    .add(egui::DragValue::new(v).range(1..=512))
+                    .on_hover_text("Density voxels on this axis")
+                    .changed();
             }
             ui.label("volume_size").on_hover_text("Density volume size in voxels (x, y, z)");
         });
-        c |= slider_u32(ui, &mut q.primary_steps, 1..=4096, "primary_steps", "Samples along each view ray inside the domain");
+        c |= slider_u32(
+            ui,
+            &mut q.primary_steps,
+            1..=4096,
+            "primary_steps",
+            "Samples along each view ray inside the domain",
+        );
         c |= slider_u32(ui, &mut q.light_steps, 0..=256, "light_steps", "Samples along each light ray");
         c |= slider(ui, &mut q.light_march_distance, 1.0..=1.0e6, "light_march_distance", "Longest light ray, meters");
-        c |= slider(ui, &mut q.jitter, 0.0..=1.0, "jitter", "Per-pixel offset of the samples (0 none, 1 a full step); hides banding");
-        c |= slider(ui, &mut q.transmittance_cutoff, 0.0..=1.0, "transmittance_cutoff", "The view march stops below this transmittance");
-        c |= slider_u32(ui, &mut q.shadow_map_resolution, 0..=8192, "shadow_map_resolution", "The sun's shadow map of the solids, texels per side (0 = off)");
+        c |= slider(
+            ui,
+            &mut q.jitter,
+            0.0..=1.0,
+            "jitter",
+            "Per-pixel offset of the samples (0 none, 1 a full step); hides banding",
+        );
+        c |= slider(
+            ui,
+            &mut q.transmittance_cutoff,
+            0.0..=1.0,
+            "transmittance_cutoff",
+            "The view march stops below this transmittance",
+        );
+        c |= slider_u32(
+            ui,
+            &mut q.shadow_map_resolution,
+            0..=8192,
+            "shadow_map_resolution",
+            "The sun's shadow map of the solids, texels per side (0 = off)",
+        );
         c
     });
     if c.0 || c.1 {
@@ -283,7 +468,9 @@ fn lights_panel(ui: &mut Ui, lights: &mut Vec<Light>) -> bool {
             ui.horizontal(|ui| {
                 ui.label(format!("Light {i}"));
                 let is_dir = matches!(light.kind, LightKind::Directional { .. });
-                if ui.selectable_label(is_dir, "Directional").on_hover_text("Infinitely far, like the sun").clicked() && !is_dir {
+                if ui.selectable_label(is_dir, "Directional").on_hover_text("Infinitely far, like the sun").clicked()
+                    && !is_dir
+                {
                     light.kind = LightKind::Directional { direction: [0.0, 1.0, 0.0] };
                     changed = true;
                 }
@@ -310,7 +497,13 @@ fn lights_panel(ui: &mut Ui, lights: &mut Vec<Light>) -> bool {
                 }
             }
             changed |= color(ui, &mut light.color, "color", "Linear color of the light");
-            changed |= slider(ui, &mut light.intensity, 0.0..=1.0e9, "intensity", "Directional: irradiance facing the light. Point: radiant intensity (W/sr)");
+            changed |= slider(
+                ui,
+                &mut light.intensity,
+                0.0..=1.0e9,
+                "intensity",
+                "Directional: irradiance facing the light. Point: radiant intensity (W/sr)",
+            );
         });
     }
     if let Some(i) = remove {
@@ -347,7 +540,14 @@ fn scene_panel(ui: &mut Ui, scene: &mut cloudscape::SceneParams) -> bool {
                 }
             });
             c |= vec3(ui, &mut m.translation, -1.0e6..=1.0e6, 1.0, "translation", "Model position, meters");
-            c |= vec3(ui, &mut m.rotation_degrees, -360.0..=360.0, 1.0, "rotation_degrees", "Rotation about x, y, z in degrees (order Y, X, Z)");
+            c |= vec3(
+                ui,
+                &mut m.rotation_degrees,
+                -360.0..=360.0,
+                1.0,
+                "rotation_degrees",
+                "Rotation about x, y, z in degrees (order Y, X, Z)",
+            );
             c |= vec3(ui, &mut m.scale, 1.0e-3..=1.0e3, 0.01, "scale", "Scale per axis");
         });
     }

@@ -16,6 +16,8 @@ pub struct Viewport {
     shown: Option<(Preset, DebugView, (u32, u32))>,
     /// GPU timings of the last render.
     pub timings: FrameTimings,
+    /// Wall time of the last density regeneration (submit to finish), milliseconds.
+    pub density_ms: Option<f64>,
     /// The last error (a bad preset value the renderer refused), shown in the UI.
     pub error: Option<String>,
     /// Frames rendered so far.
@@ -51,14 +53,22 @@ impl Viewport {
         self.texture
     }
 
-    fn render(&mut self, rs: &egui_wgpu::RenderState, preset: &Preset, debug: DebugView, size: (u32, u32)) -> cloudscape::Result<()> {
+    fn render(
+        &mut self,
+        rs: &egui_wgpu::RenderState,
+        preset: &Preset,
+        debug: DebugView,
+        size: (u32, u32),
+    ) -> cloudscape::Result<()> {
         let (device, queue) = (&rs.device, &rs.queue);
         let mut rebind = false;
+        let mut regenerate = false;
         match &mut self.renderer {
             None => {
                 let desc = RendererDescriptor { width: size.0, height: size.1, display_format: VIEWPORT_FORMAT };
                 self.renderer = Some(Renderer::new(device, queue, preset, &desc)?);
                 rebind = true;
+                regenerate = true;
             }
             Some(r) => {
                 if r.size() != size {
@@ -66,19 +76,35 @@ impl Viewport {
                     rebind = true;
                 }
                 if r.preset() != preset {
+                    let old = r.preset();
+                    regenerate = old.density != preset.density
+                        || old.domain != preset.domain
+                        || old.quality.volume_size != preset.quality.volume_size;
                     r.set_preset(device, queue, preset)?;
                 }
             }
         }
         let r = self.renderer.as_mut().expect("created above");
+        if regenerate {
+            // Timed on the CPU: lavapipe's compute timestamps read near zero.
+            self.density_ms = Some(r.regenerate_density(device, queue)?);
+        }
         r.set_debug_view(debug);
         self.timings = r.render(device, queue)?;
         self.frames += 1;
         if rebind || self.texture.is_none() {
             let mut egui_renderer = rs.renderer.write();
             match self.texture {
-                Some(id) => egui_renderer.update_egui_texture_from_wgpu_texture(device, r.ldr_view(), wgpu::FilterMode::Linear, id),
-                None => self.texture = Some(egui_renderer.register_native_texture(device, r.ldr_view(), wgpu::FilterMode::Linear)),
+                Some(id) => egui_renderer.update_egui_texture_from_wgpu_texture(
+                    device,
+                    r.ldr_view(),
+                    wgpu::FilterMode::Linear,
+                    id,
+                ),
+                None => {
+                    self.texture =
+                        Some(egui_renderer.register_native_texture(device, r.ldr_view(), wgpu::FilterMode::Linear))
+                }
             }
         }
         Ok(())

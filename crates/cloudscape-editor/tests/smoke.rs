@@ -12,7 +12,9 @@ fn the_editor_starts_renders_and_exits_under_xvfb() {
         .args(["--frames", "3", "--width", "960", "--height", "600", "--screenshot"])
         .arg(&shot)
         .status()
-        .unwrap_or_else(|e| panic!("xvfb-run could not start ({e}): install it with `apt-get install xvfb` (scripts/test does)"));
+        .unwrap_or_else(|e| {
+            panic!("xvfb-run could not start ({e}): install it with `apt-get install xvfb` (scripts/test does)")
+        });
     assert!(status.success(), "the editor exited with {status}");
     let image = image::open(&shot).unwrap_or_else(|e| panic!("no screenshot at {}: {e}", shot.display())).to_rgba8();
     assert!(image.width() >= 900 && image.height() >= 500, "screenshot {}x{}", image.width(), image.height());
