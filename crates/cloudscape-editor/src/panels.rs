@@ -530,6 +530,67 @@ fn scene_panel(ui: &mut Ui, scene: &mut cloudscape::SceneParams) -> bool {
     c |= slider(ui, &mut scene.ground_height, -1.0e4..=1.0e4, "ground_height", "Height of the ground plane, meters");
     c |= slider(ui, &mut scene.ground_size, 1.0..=1.0e7, "ground_size", "Side of the ground plane, meters");
     c |= color(ui, &mut scene.ground_albedo, "ground_albedo", "Linear albedo of the ground");
+    ui.label("primitives").on_hover_text("Boxes and spheres standing in the scene");
+    let mut remove = None;
+    for (i, p) in scene.primitives.iter_mut().enumerate() {
+        ui.push_id(("primitive", i), |ui| {
+            ui.horizontal(|ui| {
+                let is_box = matches!(p.shape, cloudscape::Shape::Box { .. });
+                ui.label(format!("primitive {i} shape"));
+                if ui.selectable_label(is_box, "Box").clicked() && !is_box {
+                    p.shape = cloudscape::Shape::Box { half_extents: [20.0; 3] };
+                    c = true;
+                }
+                if ui.selectable_label(!is_box, "Sphere").clicked() && is_box {
+                    p.shape = cloudscape::Shape::Sphere { radius: 20.0 };
+                    c = true;
+                }
+                if ui.button("Remove").clicked() {
+                    remove = Some(i);
+                }
+            });
+            match &mut p.shape {
+                cloudscape::Shape::Box { half_extents } => {
+                    c |= vec3(
+                        ui,
+                        half_extents,
+                        1.0e-3..=1.0e6,
+                        1.0,
+                        "half_extents",
+                        "Half the box's size per axis, meters",
+                    );
+                }
+                cloudscape::Shape::Sphere { radius } => {
+                    c |= slider(ui, radius, 1.0e-3..=1.0e5, "radius", "Sphere radius, meters");
+                }
+            }
+            c |= vec3(ui, &mut p.position, -1.0e6..=1.0e6, 1.0, "position", "Center, meters");
+            c |= color(ui, &mut p.albedo, "albedo", "Linear albedo");
+        });
+    }
+    if let Some(i) = remove {
+        scene.primitives.remove(i);
+        c = true;
+    }
+    ui.horizontal(|ui| {
+        if ui.button("Add box").clicked() {
+            scene.primitives.push(cloudscape::Primitive {
+                shape: cloudscape::Shape::Box { half_extents: [40.0, 80.0, 40.0] },
+                position: [0.0, 80.0, 0.0],
+                albedo: [0.5, 0.5, 0.5],
+            });
+            c = true;
+        }
+        if ui.button("Add sphere").clicked() {
+            scene.primitives.push(cloudscape::Primitive {
+                shape: cloudscape::Shape::Sphere { radius: 60.0 },
+                position: [0.0, 60.0, 0.0],
+                albedo: [0.5, 0.5, 0.5],
+            });
+            c = true;
+        }
+    });
+    ui.label("models").on_hover_text("glTF models (add them with the glTF field in Presets)");
     let mut remove = None;
     for (i, m) in scene.models.iter_mut().enumerate() {
         ui.push_id(("model", i), |ui| {
@@ -566,7 +627,11 @@ fn scene_panel(ui: &mut Ui, scene: &mut cloudscape::SceneParams) -> bool {
         c |= slider(ui, &mut t.amplitude, 0.0..=1.0e5, "terrain amplitude", "Height of the ridges, meters");
         c |= slider(ui, &mut t.frequency, 0.01..=256.0, "terrain frequency", "Ridges across the terrain");
         c |= slider_u32(ui, &mut t.octaves, 1..=10, "terrain octaves", "Octaves of ridged noise");
-        c |= ui.add(egui::DragValue::new(&mut t.seed).prefix("terrain seed ")).changed();
+        c |= slider(ui, &mut t.base_height, -1.0e5..=1.0e5, "terrain base_height", "Height of the valleys, meters");
+        c |= ui
+            .add(egui::DragValue::new(&mut t.seed).prefix("terrain seed "))
+            .on_hover_text("Noise seed of the terrain")
+            .changed();
         c |= color(ui, &mut t.albedo, "terrain albedo", "Linear albedo of the terrain");
     }
     c

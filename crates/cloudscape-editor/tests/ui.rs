@@ -6,8 +6,12 @@ use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 
 fn harness() -> Harness<'static, EditorApp> {
+    harness_sized(900.0, 640.0)
+}
+
+fn harness_sized(width: f32, height: f32) -> Harness<'static, EditorApp> {
     Harness::builder()
-        .with_size(egui::vec2(900.0, 640.0))
+        .with_size(egui::vec2(width, height))
         .wgpu()
         .build_eframe(|cc| EditorApp::new(cc, EditorOptions::default()))
 }
@@ -103,4 +107,50 @@ fn a_malformed_preset_shows_an_error_and_keeps_the_state() {
     assert!(is_error && message.contains("malformed preset"), "{message}");
     assert!(h.query_by_label_contains("malformed preset").is_some(), "the error is not shown");
     std::fs::remove_file(&path).ok();
+}
+
+#[test]
+fn every_preset_field_has_a_widget() {
+    // Tall enough that the whole panel is on screen (widgets outside the scroll area's view
+    // are not in the accessibility tree).
+    let mut h = harness_sized(700.0, 3600.0);
+    h.state_mut().render_scale = 0.25;
+    h.run();
+    // Open the groups that start closed.
+    for name in ["Noise", "Sky", "Quality", "Camera", "Scene"] {
+        h.get_by_label(name).click();
+        h.run();
+    }
+    // Turn the terrain on, and add a primitive and a model, so that their fields show too
+    // (the model's file does not exist: the viewport reports it and the panel stays usable).
+    let scene = &mut h.state_mut().preset.scene;
+    scene.terrain = Some(cloudscape::TerrainParams { resolution: 16, ..Default::default() });
+    scene.primitives.push(cloudscape::Primitive {
+        shape: cloudscape::Shape::Box { half_extents: [10.0; 3] },
+        position: [0.0; 3],
+        albedo: [0.5; 3],
+    });
+    scene.models.push(cloudscape::ModelParams {
+        path: "/nonexistent/model.glb".into(),
+        translation: [0.0; 3],
+        rotation_degrees: [0.0; 3],
+        scale: [1.0; 3],
+    });
+    h.run();
+    assert!(h.state().viewport.error.as_deref().is_some_and(|e| e.contains("/nonexistent/model.glb")));
+    let ron = h.state().preset.to_ron();
+    let mut fields: Vec<&str> = ron
+        .lines()
+        .filter_map(|l| l.trim().split_once(':').map(|(k, _)| k.trim()))
+        .filter(|k| !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'))
+        .collect();
+    fields.sort_unstable();
+    fields.dedup();
+    // Not parameters: the format version, and containers whose fields are checked themselves.
+    let skip =
+        ["version", "kind", "domain", "density", "lighting", "sky", "quality", "camera", "scene", "output", "lights"];
+    let missing: Vec<&&str> =
+        fields.iter().filter(|f| !skip.contains(f) && h.query_all_by_label_contains(f).next().is_none()).collect();
+    assert!(missing.is_empty(), "preset fields without a widget: {missing:?}");
+    assert!(fields.len() > 40, "only {} fields found in the preset", fields.len());
 }
