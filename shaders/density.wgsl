@@ -81,26 +81,33 @@ fn height_factor(v: f32, cloud_type: f32) -> f32 {
     return max(1.0 - abs(h), 0.0);
 }
 
-fn voxel_density(id: vec3<u32>) -> f32 {
-    // Voxel centre in [0, 1]^3 over the domain.
+// Noise-space position of the centre of voxel `id`.
+fn noise_position(id: vec3<u32>) -> vec3<f32> {
     let uvw = (vec3<f32>(id) + 0.5) / vec3<f32>(u.size.xyz);
     let scale = max(u.domain_size.x, u.domain_size.z);
-    let q = uvw * u.domain_size.xyz / scale + u.wind_offset.xyz + u.seed_offset.xyz;
+    return uvw * u.domain_size.xyz / scale + u.wind_offset.xyz + u.seed_offset.xyz;
+}
 
-    var coverage: f32;
-    var cloud_type = u.cloud_type;
+// Coverage and cloud type of the column (x, z): computed once per column, not per voxel.
+fn column_coverage(x: u32, z: u32) -> vec2<f32> {
     if u.use_weather_map != 0u {
-        let w = textureSampleLevel(weather_map, weather_sampler, uvw.xz, 0.0);
-        coverage = saturate(w.r);
-        cloud_type = saturate(w.g) * 3.0;
-    } else {
-        // 2D coverage map: simplex fBm sampled on a horizontal plane.
-        let c = fbm01(vec3<f32>(q.x, 0.0, q.z) * u.coverage_frequency, min(u.octaves, 4u),
-            u.gain, u.lacunarity, u.octave_offset.xyz);
-        // `coverage` is the fraction of the sky the map lets clouds into.
-        coverage = saturate(remap(c, 1.0 - u.coverage, 1.0, 0.0, 1.0));
+        let uv = (vec2<f32>(f32(x), f32(z)) + 0.5) / vec2<f32>(u.size.xz);
+        let w = textureSampleLevel(weather_map, weather_sampler, uv, 0.0);
+        return vec2<f32>(saturate(w.r), saturate(w.g) * 3.0);
     }
+    // 2D coverage map: simplex fBm sampled on a horizontal plane.
+    let q = noise_position(vec3<u32>(x, 0u, z));
+    let c = fbm01(vec3<f32>(q.x, 0.0, q.z) * u.coverage_frequency, min(u.octaves, 4u),
+        u.gain, u.lacunarity, u.octave_offset.xyz);
+    // `coverage` is the fraction of the sky the map lets clouds into.
+    return vec2<f32>(saturate(remap(c, 1.0 - u.coverage, 1.0, 0.0, 1.0)), u.cloud_type);
+}
 
+fn voxel_density(id: vec3<u32>, column: vec2<f32>) -> f32 {
+    let uvw = (vec3<f32>(id) + 0.5) / vec3<f32>(u.size.xyz);
+    let q = noise_position(id);
+    let coverage = column.x;
+    let cloud_type = column.y;
     let s = coverage * pow(height_factor(uvw.y, cloud_type), u.alpha);
     var density = 0.0;
     if s > 1.0e-4 {
@@ -126,22 +133,44 @@ fn voxel_density(id: vec3<u32>) -> f32 {
     return density;
 }
 
-@compute @workgroup_size(4, 4, 4)
+// One invocation per column (x, z), looping up through the column: the coverage is computed
+// once, and columns without coverage cost no 3D noise. The volume is cleared to zero before
+// this pass (render-pass clears of its slices), so only non-zero voxels are stored: storage
+// writes are the expensive part on software rasterizers.
+@compute @workgroup_size(8, 8, 1)
 fn cs_main(@builtin(global_invocation_id) id: vec3<u32>) {
-    if any(id >= u.size.xyz) {
+    if id.x >= u.size.x || id.y >= u.size.z {
         return;
     }
-    textureStore(density_out, vec3<i32>(id), vec4<f32>(voxel_density(id), 0.0, 0.0, 1.0));
+    let column = column_coverage(id.x, id.y);
+    if column.x <= 0.0 {
+        return;
+    }
+    for (var y = 0u; y < u.size.y; y++) {
+        let voxel = vec3<u32>(id.x, y, id.y);
+        let d = voxel_density(voxel, column);
+        if d > 0.0 {
+            textureStore(density_out, vec3<i32>(voxel), vec4<f32>(d, 0.0, 0.0, 1.0));
+        }
+    }
 }
 
-@compute @workgroup_size(4, 4, 4)
+@compute @workgroup_size(8, 8, 1)
 fn cs_main_buffer(@builtin(global_invocation_id) id: vec3<u32>) {
-    if any(id >= u.size.xyz) {
+    if id.x >= u.size.x || id.y >= u.size.z {
         return;
     }
-    let i = (id.z * u.size.y + id.y) * u.size.w + id.x * 2u;
-    density_buffer[i] = f16_bits(voxel_density(id)); // r = density, g = 0
-    density_buffer[i + 1u] = 0x3c000000u; // b = 0, a = 1.0
+    let column = column_coverage(id.x, id.y);
+    for (var y = 0u; y < u.size.y; y++) {
+        let voxel = vec3<u32>(id.x, y, id.y);
+        var d = 0.0;
+        if column.x > 0.0 {
+            d = voxel_density(voxel, column);
+        }
+        let i = (voxel.z * u.size.y + voxel.y) * u.size.w + voxel.x * 2u;
+        density_buffer[i] = f16_bits(d); // r = density, g = 0
+        density_buffer[i + 1u] = 0x3c000000u; // b = 0, a = 1.0
+    }
 }
 
 // IEEE half-precision bits of a float, rounded to nearest even; values below the normal range

@@ -16,7 +16,8 @@ use std::path::Path;
 
 /// Texture format of the density volume (density in `r`).
 pub const DENSITY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
-const WORKGROUP: u32 = 4;
+/// Workgroup size of the column dispatch (x and z; each invocation loops over y).
+const WORKGROUP: u32 = 8;
 
 /// Creation options of a [`DensityPass`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -338,6 +339,25 @@ impl DensityPass {
         encoder: &mut wgpu::CommandEncoder,
         timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>,
     ) {
+        if self.staging.is_none() {
+            // Zero the volume (the shader stores only non-zero voxels): a cleared render pass
+            // per slice.
+            for slice in 0..self.size[2] {
+                encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("cloudscape density clear"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &self.view,
+                        depth_slice: Some(slice),
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    ..Default::default()
+                });
+            }
+        }
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("cloudscape density pass"),
@@ -345,11 +365,7 @@ impl DensityPass {
             });
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &self.bind_group, &[]);
-            pass.dispatch_workgroups(
-                self.size[0].div_ceil(WORKGROUP),
-                self.size[1].div_ceil(WORKGROUP),
-                self.size[2].div_ceil(WORKGROUP),
-            );
+            pass.dispatch_workgroups(self.size[0].div_ceil(WORKGROUP), self.size[2].div_ceil(WORKGROUP), 1);
         }
         if let Some(staging) = &self.staging {
             encoder.copy_buffer_to_texture(
@@ -408,6 +424,7 @@ fn create_volume(device: &wgpu::Device, size: [u32; 3]) -> (wgpu::Texture, wgpu:
         format: DENSITY_FORMAT,
         usage: wgpu::TextureUsages::STORAGE_BINDING
             | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::RENDER_ATTACHMENT
             | wgpu::TextureUsages::COPY_SRC
             | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
