@@ -1,5 +1,6 @@
-// Cloudscape DensityPass: writes cloud density into a W x H x D 3D texture, one invocation per
-// voxel, each voxel computed independently (the report's section 2.1).
+// Cloudscape DensityPass: writes cloud density into a W x H x D 3D texture, each voxel computed
+// independently (the report's section 2.1); one invocation walks a column (x, z) so that the 2D
+// coverage is computed once per column.
 //
 // density = density_max * max(remap(base, 1 - s, 1, 0, 1) - detail_strength * detail, 0)
 //   s      = coverage(x, z) * profile(h)^alpha

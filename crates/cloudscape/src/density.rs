@@ -6,15 +6,18 @@
 //! fBm blended with inverted Worley fBm, a coverage-threshold remap, and higher-frequency
 //! detail fBm displaced by curl noise and subtracted. See `shaders/density.wgsl`.
 //!
-//! The texture is `rgba16float` (density in the red channel) so that it can be both written
-//! as a storage texture and sampled with filtering on any WebGPU device without extra features.
+//! The texture is `rgba16float` (density in the red channel; the other channels are
+//! unspecified) so that it can be both written as a storage texture and sampled with filtering
+//! on any WebGPU device without extra features. One invocation walks each (x, z) column: the
+//! coverage is computed once per column, empty columns cost almost nothing, and only non-zero
+//! voxels are stored into the volume, which is cleared first by a render-pass clear per slice.
 
 use crate::error::{Error, Result};
 use crate::gpu::{catch, linear_sampler, placeholder_view, uniform_buffer};
 use crate::preset::{DensityParams, Domain};
 use std::path::Path;
 
-/// Texture format of the density volume (density in `r`).
+/// Texture format of the density volume (density in `r`; other channels unspecified).
 pub const DENSITY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 /// Workgroup size of the column dispatch (x and z; each invocation loops over y).
 const WORKGROUP: u32 = 8;
