@@ -78,6 +78,10 @@ pub struct Renderer {
     debug_view: DebugView,
     timer: Option<Timer>,
     _weather: Option<wgpu::Texture>,
+    /// glTF files already read, by path: scene edits (a ground color, a model's transform)
+    /// rebuild the G-buffer's meshes but do not read and parse the files again (a file edited
+    /// on disk is read again when a new Renderer is made or it leaves and re-enters the scene).
+    models: std::collections::HashMap<std::path::PathBuf, std::sync::Arc<crate::model::Model>>,
 }
 
 impl Renderer {
@@ -108,6 +112,7 @@ impl Renderer {
             debug_view: DebugView::Final,
             timer,
             _weather: None,
+            models: Default::default(),
         };
         renderer.load_weather(device, queue)?;
         renderer.build_scene(device, queue)?;
@@ -137,11 +142,20 @@ impl Renderer {
             let casts_shadow = !(scene.ground && i == 0);
             placed.push(MeshInstance { mesh: id, transform, albedo, casts_shadow });
         }
+        // Keep only the files the new scene still uses.
+        self.models.retain(|path, _| scene.models.iter().any(|m| &m.path == path));
         for m in &scene.models {
-            let model = crate::model::load_gltf(&m.path)?;
-            for w in &model.warnings {
-                eprintln!("cloudscape: {}: {w}", m.path.display());
-            }
+            let model = match self.models.get(&m.path) {
+                Some(model) => model.clone(),
+                None => {
+                    let model = std::sync::Arc::new(crate::model::load_gltf(&m.path)?);
+                    for w in &model.warnings {
+                        eprintln!("cloudscape: {}: {w}", m.path.display());
+                    }
+                    self.models.insert(m.path.clone(), model.clone());
+                    model
+                }
+            };
             let transform = m.transform();
             for part in &model.parts {
                 let id = self.gbuffer.add_mesh(device, queue, &part.mesh)?;
