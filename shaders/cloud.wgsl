@@ -6,15 +6,32 @@
 // - The cloud domain is an axis-aligned box; a ray-box intersection skips the empty space
 //   before and after it.
 // - Primary march: Beer-Lambert transmittance T *= exp(-sigma * dt), sigma = density * cloud_absorption.
-// - Secondary march toward each light (`light_steps` samples, `light_absorption`), scaled by
-//   the Henyey-Greenstein phase function with g = forward_scattering.
+// - Light toward each light: a secondary march (`light_steps` samples, `light_absorption`),
+//   or, for directional lights, a lookup of the precomputed light volume (cloud_volume.wgsl);
+//   scaled by the Henyey-Greenstein phase function with g = forward_scattering.
 // - In-scattering per step uses the energy-conserving analytic integral of Hillaire,
 //   "Physically Based Sky, Atmosphere and Cloud Rendering in Frostbite" (SIGGRAPH 2016):
 //   T * S * (1 - exp(-sigma * dt)) / sigma * sigma_s, with single-scattering albedo 1; the
 //   report's Riemann sum (S * sigma * dt) is kept behind `energy_conserving = 0`.
-// - Solids (G-buffer mode): Lambert diffuse for every light times the cloud shadow (a light
-//   march from the surface point, the report's section 4.1), plus ambient sky light.
-// - Final color = surface * transmittance + in-scattered light (the report's formula).
+// - Empty-space skipping (the report's idea 4.2): a coarse grid of the maximum density lets
+//   the march jump over empty cells to the next sample of its own fixed lattice, so the
+//   samples it does take are exactly those of the plain march. Early termination once the
+//   transmittance falls below `transmittance_cutoff`.
+// - Three fragment passes:
+//   fs_trace     marches at the cloud-buffer resolution (a fraction of the output), or, with
+//                temporal reprojection, one pixel of every n x n block in Bayer order
+//                (Schneider 2015 renders 1/16 of the pixels per frame); blue-noise ray jitter.
+//   fs_resolve   temporal reprojection: fresh pixels are taken as traced, the others are
+//                fetched from the history at their previous screen position (camera and cloud
+//                motion) and clamped to the range of the fresh neighbours (Karis, "High
+//                Quality Temporal Supersampling", SIGGRAPH 2014) to hold ghosting down.
+//   fs_composite full resolution: lights the solids (Lambert + ambient, cloud shadows from
+//                the light volume or a light march, the report's section 4.1) or draws the
+//                sky, and adds the clouds, upsampled with depth-aware weights (bilateral
+//                upsampling) so that cloud edges stay sharp against solids:
+//                final = surface * transmittance + in-scattered light.
+// - The volume may be drifted by `volume_offset` (wind since it was generated): the march
+//   runs in volume space, p - volume_offset.
 // Requires common.wgsl.
 
 const MAX_LIGHTS: u32 = 8u;
@@ -26,6 +43,7 @@ struct GpuLight {
     vector: vec4<f32>,
     // rgb: linear color times intensity. Directional: irradiance on a plane facing the light.
     // Point: radiant intensity (divided by the squared distance).
+    // w: channel of the light volume that holds this light's optical depth, or -1.
     radiance: vec4<f32>,
 }
 
@@ -34,14 +52,23 @@ struct CloudUniforms {
     inv_view_proj: mat4x4<f32>,
     // World to the sun's shadow-map clip space (see ShadowPass).
     shadow_view_proj: mat4x4<f32>,
+    // The previous frame's world to clip (temporal reprojection).
+    prev_view_proj: mat4x4<f32>,
     camera_pos: vec4<f32>,
     domain_min: vec4<f32>,
     domain_max: vec4<f32>,
+    // xyz: drift of the volume's contents in meters (wind since the volume was generated).
+    volume_offset: vec4<f32>,
+    // xyz: how far the clouds moved since the previous frame, meters.
+    cloud_motion: vec4<f32>,
     sky_zenith: vec4<f32>,
     sky_horizon: vec4<f32>,
     sky_ground: vec4<f32>,
     ambient: vec4<f32>,
+    // Output: width, height, 1 / width, 1 / height.
     viewport: vec4<f32>,
+    // Cloud buffer (the march resolution): width, height, 1 / width, 1 / height.
+    cloud_viewport: vec4<f32>,
     lights: array<GpuLight, 8>,
     light_count: u32,
     primary_steps: u32,
@@ -52,6 +79,14 @@ struct CloudUniforms {
     draw_sky: u32,
     // Index of the light that has the shadow map, or NO_SHADOW.
     shadow_light: u32,
+    // x: n of the n x n temporal subset (1 = off); yz: this frame's pixel within the block;
+    // w: HISTORY_* flags.
+    temporal: vec4<u32>,
+    use_light_volume: u32,
+    use_skipping: u32,
+    // Edge of a max-grid cell in voxels.
+    grid_cell: u32,
+    _pad0: u32,
     cloud_absorption: f32,
     light_absorption: f32,
     forward_scattering: f32,
@@ -79,6 +114,14 @@ const DEBUG_TRANSMITTANCE: u32 = 2u;
 const DEBUG_STEPS: u32 = 3u;
 const DEBUG_SLICE: u32 = 4u;
 
+// The history holds last frame's clouds.
+const HISTORY_VALID: u32 = 1u;
+// Nothing moved since the last frame: the history is exact where it was traced.
+const HISTORY_STILL: u32 = 2u;
+
+// Cloud distance stored for pixels without clouds, and surface distance of the background.
+const FAR: f32 = 1.0e8;
+
 @group(0) @binding(0) var<uniform> u: CloudUniforms;
 @group(0) @binding(1) var density_tex: texture_3d<f32>;
 @group(0) @binding(2) var density_sampler: sampler;
@@ -90,6 +133,21 @@ const DEBUG_SLICE: u32 = 4u;
 @group(0) @binding(5) var depth_tex: texture_2d<f32>;
 @group(0) @binding(6) var shadow_map: texture_depth_2d;
 @group(0) @binding(7) var shadow_sampler: sampler_comparison;
+// Optical depth toward up to four directional lights (one per channel), over the domain.
+@group(0) @binding(8) var light_volume: texture_3d<f32>;
+// Maximum density of each cell of `grid_cell`^3 voxels, with a one-voxel margin.
+@group(0) @binding(9) var max_grid: texture_3d<f32>;
+// Blue noise in [0, 1), tiled over the screen (void and cluster, see cloud.rs).
+@group(0) @binding(10) var blue_noise: texture_2d<f32>;
+
+// fs_resolve: this frame's traced pixels and the history. fs_composite: the clouds.
+// color: rgb = in-scattered light, a = transmittance. aux: x = distance to the surface,
+// y = transmittance-weighted distance to the clouds (FAR without clouds), both as log2 of
+// meters (rgba16float everywhere, the GL backend included, keeps about 1% precision).
+@group(1) @binding(0) var fresh_color: texture_2d<f32>;
+@group(1) @binding(1) var fresh_aux: texture_2d<f32>;
+@group(1) @binding(2) var history_color: texture_2d<f32>;
+@group(1) @binding(3) var history_aux: texture_2d<f32>;
 
 @vertex
 fn vs_main(@builtin(vertex_index) vi: u32) -> @builtin(position) vec4<f32> {
@@ -101,45 +159,52 @@ fn unproject(ndc: vec2<f32>, depth: f32) -> vec3<f32> {
     return h.xyz / h.w;
 }
 
-fn sample_density(p: vec3<f32>) -> f32 {
-    let uvw = (p - u.domain_min.xyz) / (u.domain_max.xyz - u.domain_min.xyz);
-    return textureSampleLevel(density_tex, density_sampler, uvw, 0.0).r;
+// Volume-space position (p - volume_offset) to texture coordinates.
+fn volume_uvw(q: vec3<f32>) -> vec3<f32> {
+    return (q - u.domain_min.xyz) / (u.domain_max.xyz - u.domain_min.xyz);
 }
 
-// Interleaved gradient noise (Jimenez, "Next Generation Post Processing in Call of Duty:
-// Advanced Warfare", SIGGRAPH 2014): a per-pixel offset in [0, 1) that hides banding.
-fn interleaved_gradient_noise(pix: vec2<f32>) -> f32 {
-    return fract(52.9829189 * fract(dot(pix, vec2<f32>(0.06711056, 0.00583715))));
+fn sample_density(q: vec3<f32>) -> f32 {
+    return textureSampleLevel(density_tex, density_sampler, volume_uvw(q), 0.0).r;
+}
+
+fn blue_noise_at(pix: vec2<u32>) -> f32 {
+    let size = textureDimensions(blue_noise);
+    return textureLoad(blue_noise, vec2<i32>(pix % size), 0).r;
 }
 
 struct LightSample {
     dir: vec3<f32>,
     radiance: vec3<f32>,
     max_dist: f32,
+    channel: i32,
 }
 
-fn light_at(i: u32, p: vec3<f32>) -> LightSample {
+// Light `i` seen from the volume-space point q.
+fn light_at(i: u32, q: vec3<f32>) -> LightSample {
     let light = u.lights[i];
     var s: LightSample;
+    s.channel = i32(light.radiance.w);
     if light.vector.w < 0.5 {
         s.dir = light.vector.xyz;
         s.radiance = light.radiance.rgb;
         s.max_dist = INF;
     } else {
-        let to_light = light.vector.xyz - p;
+        let to_light = light.vector.xyz - (q + u.volume_offset.xyz);
         let d2 = max(dot(to_light, to_light), 1.0e-4);
         let d = sqrt(d2);
         s.dir = to_light / d;
         s.radiance = light.radiance.rgb / d2;
         s.max_dist = d;
+        s.channel = -1;
     }
     return s;
 }
 
-// Optical depth (integral of density, before the absorption factor) from p toward a light,
+// Optical depth (integral of density, before the absorption factor) from q toward a light,
 // over the part of the ray inside the domain, at most `light_march_distance` long.
-fn light_optical_depth(p: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32 {
-    let r = ray_box(p, dir, u.domain_min.xyz, u.domain_max.xyz);
+fn light_optical_depth(q: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32 {
+    let r = ray_box(q, dir, u.domain_min.xyz, u.domain_max.xyz);
     let t0 = max(r.x, 0.0);
     let t1 = min(min(r.y, max_dist), t0 + u.light_march_distance);
     if t1 <= t0 || u.light_steps == 0u {
@@ -148,13 +213,28 @@ fn light_optical_depth(p: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32 {
     let dt = (t1 - t0) / f32(u.light_steps);
     var sum = 0.0;
     for (var j = 0u; j < u.light_steps; j++) {
-        sum += sample_density(p + dir * (t0 + (f32(j) + 0.5) * dt));
+        sum += sample_density(q + dir * (t0 + (f32(j) + 0.5) * dt));
     }
     return sum * dt;
 }
 
-// Fraction of light `i` that solids let through to p (1 = lit), from the shadow map, with
-// `taps` x `taps` percentage-closer filtering on top of the hardware's 2x2.
+// The same optical depth, from the light volume when it holds this light: points outside
+// the domain look it up where their light ray enters the domain.
+fn optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
+    if u.use_light_volume == 0u || l.channel < 0 {
+        return light_optical_depth(q, l.dir, l.max_dist);
+    }
+    let r = ray_box(q, l.dir, u.domain_min.xyz, u.domain_max.xyz);
+    if r.y <= max(r.x, 0.0) {
+        return 0.0;
+    }
+    let entry = q + l.dir * max(r.x, 0.0);
+    let od = textureSampleLevel(light_volume, density_sampler, volume_uvw(entry), 0.0);
+    return od[l.channel];
+}
+
+// Fraction of light `i` that solids let through to the world point p (1 = lit), from the
+// shadow map, with `taps` x `taps` percentage-closer filtering on top of the hardware's 2x2.
 fn solid_visibility(i: u32, p: vec3<f32>, taps: i32) -> f32 {
     if i != u.shadow_light {
         return 1.0;
@@ -196,11 +276,12 @@ fn sky_radiance(rd: vec3<f32>) -> vec3<f32> {
 // Lambert diffuse from every light, shadowed by the clouds, plus ambient sky light.
 fn shade_surface(p: vec3<f32>, n: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
     var c = albedo * u.ambient.rgb;
+    let q = p - u.volume_offset.xyz;
     for (var i = 0u; i < min(u.light_count, MAX_LIGHTS); i++) {
-        let l = light_at(i, p);
+        let l = light_at(i, q);
         let ndl = dot(n, l.dir);
         if ndl > 0.0 {
-            let od = light_optical_depth(p, l.dir, l.max_dist);
+            let od = optical_depth(l, q);
             let solid = solid_visibility(i, p + n * 0.05, 3);
             c += albedo / PI * l.radiance * ndl * exp(-od * u.light_absorption) * solid;
         }
@@ -212,13 +293,35 @@ struct MarchResult {
     scattered: vec3<f32>,
     transmittance: f32,
     steps: u32,
+    // Transmittance-weighted mean distance of the clouds along the ray (FAR when none).
+    depth: f32,
 }
 
-fn march_clouds(ro: vec3<f32>, rd: vec3<f32>, t_max: f32, pix: vec2<f32>) -> MarchResult {
+// Whether the max-grid cell around volume-space point q is empty; if so, the distance along
+// the ray at which the ray leaves it.
+fn empty_cell_exit(q: vec3<f32>, ro: vec3<f32>, rd: vec3<f32>) -> f32 {
+    let dims = vec3<i32>(textureDimensions(max_grid));
+    let voxels = vec3<f32>(textureDimensions(density_tex));
+    let cell_size = f32(u.grid_cell);
+    let cell = clamp(vec3<i32>(floor(volume_uvw(q) * voxels / cell_size)), vec3<i32>(0), dims - 1);
+    if textureLoad(max_grid, cell, 0).r > 0.0 {
+        return -1.0;
+    }
+    let size = u.domain_max.xyz - u.domain_min.xyz;
+    let cmin = u.domain_min.xyz + vec3<f32>(cell) * cell_size / voxels * size;
+    let cmax = u.domain_min.xyz + vec3<f32>(cell + 1) * cell_size / voxels * size;
+    return ray_box(ro, rd, cmin, cmax).y;
+}
+
+// March from the world-space ray origin `ro_world` along rd up to t_max; `noise` in [0, 1)
+// places the samples within their steps.
+fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
     var result: MarchResult;
     result.scattered = vec3<f32>(0.0);
     result.transmittance = 1.0;
     result.steps = 0u;
+    result.depth = FAR;
+    let ro = ro_world - u.volume_offset.xyz;
     let r = ray_box(ro, rd, u.domain_min.xyz, u.domain_max.xyz);
     let t_enter = max(r.x, 0.0);
     let t_exit = min(r.y, t_max);
@@ -226,25 +329,41 @@ fn march_clouds(ro: vec3<f32>, rd: vec3<f32>, t_max: f32, pix: vec2<f32>) -> Mar
         return result;
     }
     let dt = (t_exit - t_enter) / f32(u.primary_steps);
-    let offset = mix(0.5, interleaved_gradient_noise(pix), u.jitter);
+    let offset = mix(0.5, noise, u.jitter);
     let height = u.domain_max.y - u.domain_min.y;
     var transmittance = 1.0;
     var scattered = vec3<f32>(0.0);
-    for (var i = 0u; i < u.primary_steps; i++) {
-        let p = ro + rd * (t_enter + (f32(i) + offset) * dt);
-        let density = sample_density(p);
+    var depth_sum = 0.0;
+    var weight_sum = 0.0;
+    var i = 0u;
+    loop {
+        if i >= u.primary_steps {
+            break;
+        }
+        let t = t_enter + (f32(i) + offset) * dt;
+        let q = ro + rd * t;
+        if u.use_skipping != 0u {
+            let exit = empty_cell_exit(q, ro, rd);
+            if exit >= 0.0 {
+                // The next sample of the lattice beyond the empty cell.
+                let next = ceil((exit - t_enter) / dt - offset);
+                i = max(i + 1u, u32(max(next, 0.0)));
+                continue;
+            }
+        }
+        let density = sample_density(q);
         result.steps += 1u;
         if density > 1.0e-5 {
             let sigma = density * u.cloud_absorption;
             // Ambient sky light, occluded toward the cloud base.
-            let v = saturate((p.y - u.domain_min.y) / height);
+            let v = saturate((q.y - u.domain_min.y) / height);
             var source = u.ambient.rgb * mix(0.5, 1.0, v);
             for (var k = 0u; k < min(u.light_count, MAX_LIGHTS); k++) {
-                let l = light_at(k, p);
-                let od = light_optical_depth(p, l.dir, l.max_dist);
+                let l = light_at(k, q);
+                let od = optical_depth(l, q);
                 let phase = henyey_greenstein(dot(rd, l.dir), u.forward_scattering);
                 // Solids cut the light shafts.
-                let solid = solid_visibility(k, p, 1);
+                let solid = solid_visibility(k, q + u.volume_offset.xyz, 1);
                 source += l.radiance * exp(-od * u.light_absorption) * phase * solid;
             }
             let step_t = exp(-sigma * dt);
@@ -253,14 +372,21 @@ fn march_clouds(ro: vec3<f32>, rd: vec3<f32>, t_max: f32, pix: vec2<f32>) -> Mar
             } else {
                 scattered += transmittance * source * sigma * dt;
             }
+            let w = transmittance * (1.0 - step_t);
+            depth_sum += w * t;
+            weight_sum += w;
             transmittance *= step_t;
             if transmittance < u.transmittance_cutoff {
                 break;
             }
         }
+        i += 1u;
     }
     result.scattered = scattered;
     result.transmittance = transmittance;
+    if weight_sum > 1.0e-4 {
+        result.depth = depth_sum / weight_sum;
+    }
     return result;
 }
 
@@ -269,10 +395,212 @@ fn heatmap(x: f32) -> vec3<f32> {
     return saturate(vec3<f32>(1.5 - abs(4.0 * t - 3.0), 1.5 - abs(4.0 * t - 2.0), 1.5 - abs(4.0 * t - 1.0)));
 }
 
+// Distance from the camera to the surface seen through output pixel `pix` (FAR for the
+// background), and the surface point.
+struct Surface {
+    t: f32,
+    pos: vec3<f32>,
+    background: bool,
+}
+
+fn surface_at(pix: vec2<i32>, ndc: vec2<f32>) -> Surface {
+    var s: Surface;
+    let depth = textureLoad(depth_tex, pix, 0).r;
+    s.background = depth == u.background_depth;
+    s.t = FAR;
+    s.pos = vec3<f32>(0.0);
+    if !s.background {
+        s.pos = unproject(ndc, depth);
+        s.t = length(s.pos - u.camera_pos.xyz);
+    }
+    return s;
+}
+
+// NDC of a point given in pixels of a target of size `size` (pixel centers at +0.5).
+fn ndc_of(xy: vec2<f32>, inv_size: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(xy.x * inv_size.x * 2.0 - 1.0, 1.0 - xy.y * inv_size.y * 2.0);
+}
+
+// The output pixel under the center of cloud-buffer pixel `cp`.
+fn output_pixel(cp: vec2<u32>) -> vec2<i32> {
+    let xy = (vec2<f32>(cp) + 0.5) * u.viewport.xy * u.cloud_viewport.zw;
+    return min(vec2<i32>(xy), vec2<i32>(u.viewport.xy) - 1);
+}
+
+struct CloudOut {
+    @location(0) color: vec4<f32>,
+    @location(1) aux: vec4<f32>,
+}
+
+fn encode_distance(t: f32) -> f32 {
+    return log2(clamp(t, 1.0, FAR));
+}
+
+fn decode_distance(x: f32) -> f32 {
+    return exp2(x);
+}
+
+fn aux_of(surface_t: f32, cloud_t: f32) -> vec4<f32> {
+    return vec4<f32>(encode_distance(surface_t), encode_distance(cloud_t), 0.0, 0.0);
+}
+
+// Marches cloud-buffer pixel `cp`.
+fn trace_pixel(cp: vec2<u32>) -> CloudOut {
+    var out: CloudOut;
+    let ndc = ndc_of(vec2<f32>(cp) + 0.5, u.cloud_viewport.zw);
+    let ro = u.camera_pos.xyz;
+    let rd = normalize(unproject(ndc, 0.5) - ro);
+    let s = surface_at(output_pixel(cp), ndc);
+    var t_max = INF;
+    if !s.background {
+        t_max = s.t;
+    }
+    let m = march_clouds(ro, rd, t_max, blue_noise_at(cp));
+    out.color = vec4<f32>(m.scattered, m.transmittance);
+    if u.debug_view == DEBUG_DENSITY {
+        out.color = vec4<f32>(vec3<f32>(1.0 - m.transmittance), 0.0);
+    } else if u.debug_view == DEBUG_TRANSMITTANCE {
+        out.color = vec4<f32>(vec3<f32>(m.transmittance), 0.0);
+    } else if u.debug_view == DEBUG_STEPS {
+        out.color = vec4<f32>(heatmap(f32(m.steps) / f32(max(u.primary_steps, 1u))), 0.0);
+    }
+    out.aux = aux_of(s.t, m.depth);
+    return out;
+}
+
+// One pixel of each n x n block of the cloud buffer (all of them when n = 1).
 @fragment
-fn fs_main(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
+fn fs_trace(@builtin(position) frag: vec4<f32>) -> CloudOut {
+    let n = u.temporal.x;
+    let cp = vec2<u32>(frag.xy) * n + u.temporal.yz;
+    if any(vec2<f32>(cp) >= u.cloud_viewport.xy) {
+        var out: CloudOut;
+        out.color = vec4<f32>(0.0, 0.0, 0.0, 1.0);
+        out.aux = aux_of(FAR, FAR);
+        return out;
+    }
+    return trace_pixel(cp);
+}
+
+fn fresh_max() -> vec2<i32> {
+    let n = u.temporal.x;
+    return vec2<i32>((vec2<u32>(u.cloud_viewport.xy) + n - 1u - u.temporal.yz) / n) - 1;
+}
+
+// Bilinear fetch from the history buffer at cloud-buffer position xy (pixel units).
+fn history_bilinear(xy: vec2<f32>) -> vec4<f32> {
+    let p = xy - 0.5;
+    let i = vec2<i32>(floor(p));
+    let f = p - floor(p);
+    let hi = vec2<i32>(u.cloud_viewport.xy) - 1;
+    let c00 = textureLoad(history_color, clamp(i, vec2<i32>(0), hi), 0);
+    let c10 = textureLoad(history_color, clamp(i + vec2<i32>(1, 0), vec2<i32>(0), hi), 0);
+    let c01 = textureLoad(history_color, clamp(i + vec2<i32>(0, 1), vec2<i32>(0), hi), 0);
+    let c11 = textureLoad(history_color, clamp(i + vec2<i32>(1, 1), vec2<i32>(0), hi), 0);
+    return mix(mix(c00, c10, f.x), mix(c01, c11, f.x), f.y);
+}
+
+// Temporal reprojection at the cloud-buffer resolution.
+@fragment
+fn fs_resolve(@builtin(position) frag: vec4<f32>) -> CloudOut {
+    var out: CloudOut;
+    let cp = vec2<u32>(frag.xy);
+    let n = u.temporal.x;
+    let block = cp / n;
+    let fresh_hi = fresh_max();
+    if all(cp % n == u.temporal.yz) {
+        // Traced this frame.
+        out.color = textureLoad(fresh_color, vec2<i32>(block), 0);
+        out.aux = textureLoad(fresh_aux, vec2<i32>(block), 0);
+        return out;
+    }
+    let flags = u.temporal.w;
+    let ndc = ndc_of(vec2<f32>(cp) + 0.5, u.cloud_viewport.zw);
+    let s = surface_at(output_pixel(cp), ndc);
+    if (flags & HISTORY_STILL) != 0u {
+        out.color = textureLoad(history_color, vec2<i32>(cp), 0);
+        out.aux = vec4<f32>(encode_distance(s.t), textureLoad(history_aux, vec2<i32>(cp), 0).y, 0.0, 0.0);
+        return out;
+    }
+    // Range of this frame's traced neighbours (3 x 3 blocks) for clamping, and the nearest
+    // one's cloud distance for reprojecting.
+    let center = min(vec2<i32>(block), fresh_hi);
+    var lo = vec4<f32>(1.0e30);
+    var hi = vec4<f32>(-1.0e30);
+    for (var y = -1; y <= 1; y++) {
+        for (var x = -1; x <= 1; x++) {
+            let c = textureLoad(fresh_color, clamp(center + vec2<i32>(x, y), vec2<i32>(0), fresh_hi), 0);
+            lo = min(lo, c);
+            hi = max(hi, c);
+        }
+    }
+    let nearest = textureLoad(fresh_color, center, 0);
+    let cloud_t = decode_distance(textureLoad(fresh_aux, center, 0).y);
+    if (flags & HISTORY_VALID) == 0u {
+        out.color = nearest;
+        out.aux = aux_of(s.t, cloud_t);
+        return out;
+    }
+    let ro = u.camera_pos.xyz;
+    let rd = normalize(unproject(ndc, 0.5) - ro);
+    // Reproject the clouds' point, or the surface where the ray sees no cloud.
+    let t = min(min(cloud_t, s.t), FAR * 0.5);
+    let world = ro + rd * t - u.cloud_motion.xyz;
+    let clip = u.prev_view_proj * vec4<f32>(world, 1.0);
+    let prev_ndc = clip.xy / clip.w;
+    let prev_xy = vec2<f32>(prev_ndc.x * 0.5 + 0.5, 0.5 - prev_ndc.y * 0.5) * u.cloud_viewport.xy;
+    if clip.w <= 0.0 || any(prev_xy < vec2<f32>(0.0)) || any(prev_xy > u.cloud_viewport.xy) {
+        out.color = nearest;
+        out.aux = aux_of(s.t, cloud_t);
+        return out;
+    }
+    let history = history_bilinear(prev_xy);
+    out.color = clamp(history, lo, hi);
+    out.aux = aux_of(s.t, cloud_t);
+    return out;
+}
+
+// Depth-aware upsampling of the cloud buffer to output pixel `pix` whose surface lies at
+// distance t: bilinear weights times a weight that falls with the relative difference of
+// the surface distances, falling back to the closest-depth texel.
+fn upsample_clouds(pix: vec2<i32>, t: f32) -> vec4<f32> {
+    if all(u.cloud_viewport.xy == u.viewport.xy) {
+        return textureLoad(fresh_color, pix, 0);
+    }
+    let p = (vec2<f32>(pix) + 0.5) * u.cloud_viewport.xy * u.viewport.zw - 0.5;
+    let i = vec2<i32>(floor(p));
+    let f = p - floor(p);
+    let hi = vec2<i32>(u.cloud_viewport.xy) - 1;
+    var sum = vec4<f32>(0.0);
+    var wsum = 0.0;
+    var best = vec4<f32>(0.0, 0.0, 0.0, 1.0);
+    var best_diff = 1.0e30;
+    for (var k = 0; k < 4; k++) {
+        let o = vec2<i32>(k & 1, k >> 1u);
+        let c = clamp(i + o, vec2<i32>(0), hi);
+        let color = textureLoad(fresh_color, c, 0);
+        // Difference of log2 distances: about the relative difference.
+        let diff = abs(textureLoad(fresh_aux, c, 0).x - encode_distance(t));
+        let bw = select(1.0 - f.x, f.x, o.x == 1) * select(1.0 - f.y, f.y, o.y == 1);
+        let w = bw / (1.0e-3 + diff * diff * 100.0);
+        sum += color * w;
+        wsum += w;
+        if diff < best_diff {
+            best_diff = diff;
+            best = color;
+        }
+    }
+    if best_diff > 0.1 {
+        // No texel sees the same surface: take the closest one rather than a blend.
+        return best;
+    }
+    return sum / max(wsum, 1.0e-8);
+}
+
+@fragment
+fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
     let pix = vec2<i32>(frag.xy);
-    let ndc = vec2<f32>(frag.x * u.viewport.z * 2.0 - 1.0, 1.0 - frag.y * u.viewport.w * 2.0);
+    let ndc = ndc_of(frag.xy, u.viewport.zw);
     let ro = u.camera_pos.xyz;
     let rd = normalize(unproject(ndc, 0.5) - ro);
 
@@ -281,34 +609,22 @@ fn fs_main(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
         let d = textureSampleLevel(density_tex, density_sampler, uvw, 0.0).r;
         return vec4<f32>(vec3<f32>(d), 1.0);
     }
-    let depth = textureLoad(depth_tex, pix, 0).r;
-    let background = depth == u.background_depth;
-    var t_surface = INF;
-    var surface_pos = vec3<f32>(0.0);
-    if !background {
-        surface_pos = unproject(ndc, depth);
-        t_surface = length(surface_pos - ro);
-    }
-
-    let m = march_clouds(ro, rd, t_surface, frag.xy);
-
-    if u.debug_view == DEBUG_DENSITY {
-        return vec4<f32>(vec3<f32>(1.0 - m.transmittance), 1.0);
-    } else if u.debug_view == DEBUG_TRANSMITTANCE {
-        return vec4<f32>(vec3<f32>(m.transmittance), 1.0);
-    } else if u.debug_view == DEBUG_STEPS {
-        return vec4<f32>(heatmap(f32(m.steps) / f32(max(u.primary_steps, 1u))), 1.0);
+    let s = surface_at(pix, ndc);
+    let clouds = upsample_clouds(pix, s.t);
+    if u.debug_view == DEBUG_DENSITY || u.debug_view == DEBUG_TRANSMITTANCE || u.debug_view == DEBUG_STEPS {
+        return vec4<f32>(clouds.rgb, 1.0);
     }
 
     var surface: vec3<f32>;
     if u.surface_mode == SURFACE_HOST {
         surface = textureLoad(color_tex, pix, 0).rgb;
-        if !background && u.host_shadow > 0.0 && u.light_count > 0u {
-            let l = light_at(0u, surface_pos);
-            let od = light_optical_depth(surface_pos, l.dir, l.max_dist);
-            surface *= mix(1.0, exp(-od * u.light_absorption) * solid_visibility(0u, surface_pos, 3), u.host_shadow);
+        if !s.background && u.host_shadow > 0.0 && u.light_count > 0u {
+            let q = s.pos - u.volume_offset.xyz;
+            let l = light_at(0u, q);
+            let od = optical_depth(l, q);
+            surface *= mix(1.0, exp(-od * u.light_absorption) * solid_visibility(0u, s.pos, 3), u.host_shadow);
         }
-    } else if background {
+    } else if s.background {
         if u.draw_sky != 0u {
             surface = sky_radiance(rd);
         } else {
@@ -317,7 +633,7 @@ fn fs_main(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
     } else {
         let albedo = textureLoad(color_tex, pix, 0).rgb;
         let n = normalize(textureLoad(normal_tex, pix, 0).xyz);
-        surface = shade_surface(surface_pos, n, albedo);
+        surface = shade_surface(s.pos, n, albedo);
     }
-    return vec4<f32>(surface * m.transmittance + m.scattered, 1.0);
+    return vec4<f32>(surface * clouds.a + clouds.rgb, 1.0);
 }

@@ -40,8 +40,9 @@ struct DensityUniforms {
     curl_strength: f32,
     curl_frequency: f32,
     cloud_type: f32,
-    _pad0: f32,
-    _pad1: f32,
+    // The slab of z slices this dispatch writes: [z_begin, z_end).
+    z_begin: u32,
+    z_end: u32,
 }
 
 @group(0) @binding(0) var<uniform> u: DensityUniforms;
@@ -134,13 +135,14 @@ fn voxel_density(id: vec3<u32>, column: vec2<f32>) -> f32 {
     return density;
 }
 
-// One invocation per column (x, z), looping up through the column: the coverage is computed
+// One invocation per column (x, z) of the slab [z_begin, z_end), looping up through the column: the coverage is computed
 // once, and columns without coverage cost no 3D noise. The volume is cleared to zero before
 // this pass (render-pass clears of its slices), so only non-zero voxels are stored: storage
 // writes are the expensive part on software rasterizers.
 @compute @workgroup_size(8, 8, 1)
-fn cs_main(@builtin(global_invocation_id) id: vec3<u32>) {
-    if id.x >= u.size.x || id.y >= u.size.z {
+fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let id = vec2<u32>(gid.x, gid.y + u.z_begin);
+    if id.x >= u.size.x || id.y >= u.z_end {
         return;
     }
     let column = column_coverage(id.x, id.y);
@@ -157,8 +159,9 @@ fn cs_main(@builtin(global_invocation_id) id: vec3<u32>) {
 }
 
 @compute @workgroup_size(8, 8, 1)
-fn cs_main_buffer(@builtin(global_invocation_id) id: vec3<u32>) {
-    if id.x >= u.size.x || id.y >= u.size.z {
+fn cs_main_buffer(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let id = vec2<u32>(gid.x, gid.y + u.z_begin);
+    if id.x >= u.size.x || id.y >= u.z_end {
         return;
     }
     let column = column_coverage(id.x, id.y);

@@ -43,9 +43,12 @@ pub const TEST_WIDTH: u32 = 160;
 /// Height of the test renders.
 pub const TEST_HEIGHT: u32 = 90;
 
-/// The default scene at test cost: a 48^3 volume, 32 view steps, 4 light steps, no jitter.
+/// The default scene at test cost: a 48^3 volume, 32 view steps, 4 light steps, no jitter,
+/// in the exact reference mode (no light volume, skipping, reduced resolution or temporal
+/// reuse; see [`cloudscape::QualityParams::reference`]).
 pub fn test_preset() -> Preset {
     let mut p = Preset::default();
+    p.quality = p.quality.reference();
     p.quality.volume_size = [48, 32, 48];
     p.quality.primary_steps = 32;
     p.quality.light_steps = 4;

@@ -104,6 +104,8 @@ fn uniform_structs_match_their_wgsl_twins() {
             curl_strength,
             curl_frequency,
             cloud_type,
+            z_begin,
+            z_end,
         ]
     );
     let cloud = validate("cloud", &shaders::cloud_module());
@@ -114,14 +116,19 @@ fn uniform_structs_match_their_wgsl_twins() {
         "CloudUniforms",
         [
             inv_view_proj,
+            shadow_view_proj,
+            prev_view_proj,
             camera_pos,
             domain_min,
             domain_max,
+            volume_offset,
+            cloud_motion,
             sky_zenith,
             sky_horizon,
             sky_ground,
             ambient,
             viewport,
+            cloud_viewport,
             lights,
             light_count,
             primary_steps,
@@ -130,6 +137,11 @@ fn uniform_structs_match_their_wgsl_twins() {
             debug_view,
             energy_conserving,
             draw_sky,
+            shadow_light,
+            temporal,
+            use_light_volume,
+            use_skipping,
+            grid_cell,
             cloud_absorption,
             light_absorption,
             forward_scattering,
@@ -140,7 +152,16 @@ fn uniform_structs_match_their_wgsl_twins() {
             sun_disk_intensity,
             host_shadow,
             transmittance_cutoff,
+            shadow_texel,
+            slice_height,
         ]
+    );
+    let volume = validate("cloud_volume", &shaders::cloud_volume_module());
+    check_layout!(
+        volume,
+        cloudscape::cloud::VolumeUniforms,
+        "VolumeUniforms",
+        [domain_min, domain_max, light_dirs, light_steps, grid_cell, light_march_distance]
     );
     let gbuffer = validate("gbuffer", &shaders::gbuffer_module());
     check_layout!(gbuffer, cloudscape::gbuffer::CameraUniforms, "CameraUniforms", [view_proj]);

@@ -10,14 +10,32 @@
 //! [`GBufferPass`] are lit here (Lambert + ambient) and shadowed by the clouds with a light
 //! march from their surface; an app's own color and depth can replace the G-buffer
 //! ([`CloudSurface::Host`]). The output is linear HDR radiance in an `rgba16float` texture.
+//!
+//! # Speed
+//! Each acceleration is a [`QualityParams`] switch, and each is tested against the exact
+//! reference mode ([`QualityParams::reference`]):
+//! - **Light volume** (`light_volume`): the optical depth toward the first four directional
+//!   lights is precomputed at half the density resolution (`shaders/cloud_volume.wgsl`) after
+//!   each change of the density or the lights, and the march looks it up instead of marching
+//!   toward the light at every sample.
+//! - **Empty-space skipping** (`empty_space_skipping`): a max-density grid of 4^3-voxel cells;
+//!   the march jumps over empty cells to the next sample of its own lattice (lossless).
+//!   Early termination: `transmittance_cutoff`.
+//! - **Reduced resolution** (`resolution_scale`): the march runs at a fraction of the output
+//!   and the clouds are upsampled with depth-aware weights.
+//! - **Temporal reprojection** (`temporal_subset`): one pixel of each 2x2 or 4x4 block is
+//!   traced per frame in Bayer order; the others are reprojected from the history with the
+//!   camera and cloud motion and clamped to their fresh neighbours. A still camera converges to
+//!   the image without it in `n * n` frames.
+//!
+//! The intermediate targets are allocated at the output size and used in part (dynamic
+//! resolution), so the scale and the subset can change every frame without reallocation.
+//! After the density volume's contents change, call [`CloudPass::invalidate_volume`].
 //! See `shaders/cloud.wgsl`.
 
 use crate::error::{Error, Result};
 use crate::gbuffer::GBufferPass;
-use crate::gpu::{
-    catch, check_target_size, draw_fullscreen, fullscreen_pipeline, linear_sampler, placeholder_view, render_target,
-    uniform_buffer,
-};
+use crate::gpu::{catch, check_target_size, linear_sampler, placeholder_view, render_target, uniform_buffer};
 use crate::preset::{normalize, Domain, LightKind, LightingParams, Preset, QualityParams, SkyParams, MAX_LIGHTS};
 use glam::Mat4;
 
@@ -109,6 +127,12 @@ pub struct CloudParams {
     pub host_shadow: f32,
     /// The solids' shadow map of one light, when a [`ShadowPass`](crate::ShadowPass) is bound.
     pub shadow: Option<ShadowParams>,
+    /// Drift of the volume's contents in meters: the clouds are drawn shifted by it (the wind
+    /// since the volume was generated).
+    pub volume_offset: [f32; 3],
+    /// How far the clouds moved since the previous frame, meters (temporal reprojection
+    /// follows them).
+    pub cloud_motion: [f32; 3],
 }
 
 /// Which light the bound shadow map belongs to, and its projection.
@@ -137,34 +161,42 @@ impl CloudParams {
             draw_sky: true,
             host_shadow: 0.0,
             shadow: None,
+            volume_offset: [0.0; 3],
+            cloud_motion: [0.0; 3],
         }
     }
 }
 
 /// One light for the shader. Twin of `GpuLight` in `shaders/cloud.wgsl`.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuLight {
     /// Direction toward the light (w = 0) or position (w = 1).
     pub vector: [f32; 4],
-    /// Color times intensity (rgb).
+    /// Color times intensity (rgb); w: light-volume channel or -1.
     pub radiance: [f32; 4],
 }
 
 /// Uniforms of the cloud shader. Twin of `CloudUniforms` in `shaders/cloud.wgsl`.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct CloudUniforms {
     /// Inverse of projection times view.
     pub inv_view_proj: [[f32; 4]; 4],
     /// World to shadow-map clip space.
     pub shadow_view_proj: [[f32; 4]; 4],
+    /// The previous frame's projection times view.
+    pub prev_view_proj: [[f32; 4]; 4],
     /// Camera position, meters.
     pub camera_pos: [f32; 4],
     /// Domain lower corner.
     pub domain_min: [f32; 4],
     /// Domain upper corner.
     pub domain_max: [f32; 4],
+    /// Drift of the volume, meters (xyz).
+    pub volume_offset: [f32; 4],
+    /// Cloud motion since the previous frame, meters (xyz).
+    pub cloud_motion: [f32; 4],
     /// Sky radiance at the zenith.
     pub sky_zenith: [f32; 4],
     /// Sky radiance at the horizon.
@@ -173,8 +205,10 @@ pub struct CloudUniforms {
     pub sky_ground: [f32; 4],
     /// Ambient radiance.
     pub ambient: [f32; 4],
-    /// Width, height, 1/width, 1/height.
+    /// Output width, height, 1/width, 1/height.
     pub viewport: [f32; 4],
+    /// Cloud-buffer width, height, 1/width, 1/height.
+    pub cloud_viewport: [f32; 4],
     /// The lights.
     pub lights: [GpuLight; MAX_LIGHTS],
     /// Number of lights in use.
@@ -193,6 +227,16 @@ pub struct CloudUniforms {
     pub draw_sky: u32,
     /// Index of the light with the shadow map, or `u32::MAX`.
     pub shadow_light: u32,
+    /// Temporal subset n, this frame's pixel in the block (x, y), history flags.
+    pub temporal: [u32; 4],
+    /// 1 = look directional lights up in the light volume.
+    pub use_light_volume: u32,
+    /// 1 = empty-space skipping.
+    pub use_skipping: u32,
+    /// Edge of a max-grid cell in voxels.
+    pub grid_cell: u32,
+    /// Padding.
+    pub _pad0: u32,
     /// Extinction of view rays per meter at density 1.
     pub cloud_absorption: f32,
     /// Extinction of light rays per meter at density 1.
@@ -219,6 +263,31 @@ pub struct CloudUniforms {
     pub slice_height: f32,
 }
 
+/// Uniforms of the volume preprocessing. Twin of `VolumeUniforms` in `shaders/cloud_volume.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct VolumeUniforms {
+    /// Domain lower corner.
+    pub domain_min: [f32; 4],
+    /// Domain upper corner.
+    pub domain_max: [f32; 4],
+    /// Direction toward directional light k (xyz), w = 1 when used.
+    pub light_dirs: [[f32; 4]; 4],
+    /// Samples per light ray.
+    pub light_steps: u32,
+    /// Edge of a max-grid cell in voxels.
+    pub grid_cell: u32,
+    /// Longest light ray, meters.
+    pub light_march_distance: f32,
+    /// Padding.
+    pub _pad: u32,
+}
+
+/// Directional lights with a light-volume channel.
+pub const LIGHT_VOLUME_CHANNELS: usize = 4;
+/// Edge of a max-grid cell in density voxels.
+pub const GRID_CELL: u32 = 4;
+
 impl CloudUniforms {
     /// Packs the parameters for the shader; validates them first.
     pub fn new(
@@ -233,6 +302,8 @@ impl CloudUniforms {
         params.sky.validate()?;
         params.quality.validate()?;
         crate::error::check_f32("host_shadow", params.host_shadow, 0.0, 1.0)?;
+        crate::error::check_vec3("volume_offset", params.volume_offset, -1.0e7, 1.0e7)?;
+        crate::error::check_vec3("cloud_motion", params.cloud_motion, -1.0e7, 1.0e7)?;
         if params.lights.len() > MAX_LIGHTS {
             return Err(Error::InvalidParameter {
                 field: "lights".into(),
@@ -251,16 +322,21 @@ impl CloudUniforms {
             });
         }
         let mut lights = [GpuLight::default(); MAX_LIGHTS];
+        let mut channel = 0;
         for (i, light) in params.lights.iter().enumerate() {
             light.validate(i)?;
-            let r = [
+            let mut r = [
                 light.color[0] * light.intensity,
                 light.color[1] * light.intensity,
                 light.color[2] * light.intensity,
-                0.0,
+                -1.0,
             ];
             let vector = match light.kind {
                 LightKind::Directional { direction } => {
+                    if channel < LIGHT_VOLUME_CHANNELS {
+                        r[3] = channel as f32;
+                        channel += 1;
+                    }
                     let d = normalize(direction).unwrap_or([0.0, 1.0, 0.0]);
                     [d[0], d[1], d[2], 0.0]
                 }
@@ -273,14 +349,18 @@ impl CloudUniforms {
         Ok(Self {
             inv_view_proj: inv_view_proj.to_cols_array_2d(),
             shadow_view_proj: params.shadow.map_or(Mat4::IDENTITY, |s| s.view_proj).to_cols_array_2d(),
+            prev_view_proj: view_proj.to_cols_array_2d(),
             camera_pos: [camera.x, camera.y, camera.z, 1.0],
             domain_min: v4(params.domain.min),
             domain_max: v4(params.domain.max),
+            volume_offset: v4(params.volume_offset),
+            cloud_motion: v4(params.cloud_motion),
             sky_zenith: v4(params.sky.zenith),
             sky_horizon: v4(params.sky.horizon),
             sky_ground: v4(params.sky.below_horizon),
             ambient: v4(params.sky.ambient().map(|a| a * params.lighting.ambient_strength)),
             viewport: [width as f32, height as f32, 1.0 / width as f32, 1.0 / height as f32],
+            cloud_viewport: [width as f32, height as f32, 1.0 / width as f32, 1.0 / height as f32],
             lights,
             light_count: params.lights.len() as u32,
             primary_steps: q.primary_steps,
@@ -293,6 +373,11 @@ impl CloudUniforms {
                 Some(s) if s.light < params.lights.len() && s.view_proj.is_finite() => s.light as u32,
                 _ => u32::MAX,
             },
+            temporal: [1, 0, 0, 0],
+            use_light_volume: q.light_volume as u32,
+            use_skipping: q.empty_space_skipping as u32,
+            grid_cell: GRID_CELL,
+            _pad0: 0,
             cloud_absorption: params.lighting.cloud_absorption,
             light_absorption: params.lighting.light_absorption,
             forward_scattering: params.lighting.forward_scattering,
@@ -314,6 +399,88 @@ impl CloudUniforms {
             },
         })
     }
+
+    /// The uniforms of the volume preprocessing that go with these.
+    fn volume(&self) -> VolumeUniforms {
+        let mut light_dirs = [[0.0; 4]; 4];
+        for light in &self.lights[..self.light_count as usize] {
+            if light.radiance[3] >= 0.0 {
+                let c = light.radiance[3] as usize;
+                light_dirs[c] = [light.vector[0], light.vector[1], light.vector[2], 1.0];
+            }
+        }
+        VolumeUniforms {
+            domain_min: self.domain_min,
+            domain_max: self.domain_max,
+            light_dirs,
+            light_steps: self.light_steps,
+            grid_cell: GRID_CELL,
+            light_march_distance: self.light_march_distance,
+            _pad: 0,
+        }
+    }
+}
+
+/// The pixel of an `n x n` block traced on frame `frame`: the blocks' pixels in the order of
+/// the Bayer (ordered dithering) matrix, so each frame's pixels are spread evenly.
+pub fn bayer_offset(n: u32, frame: u64) -> [u32; 2] {
+    const BAYER2: [[u32; 2]; 4] = [[0, 0], [1, 1], [1, 0], [0, 1]];
+    match n {
+        2 => BAYER2[(frame % 4) as usize],
+        4 => {
+            // Index i of the 4x4 Bayer matrix: coarse 2x2 order, then the fine one.
+            let i = (frame % 16) as usize;
+            let coarse = BAYER2[i % 4];
+            let fine = BAYER2[i / 4];
+            [coarse[0] * 2 + fine[0], coarse[1] * 2 + fine[1]]
+        }
+        _ => [0, 0],
+    }
+}
+
+/// GPU timestamps for [`CloudPass::record_timed`]: query indices in `query_set`.
+#[derive(Clone, Copy)]
+pub struct CloudTimestamps<'a> {
+    /// The query set.
+    pub query_set: &'a wgpu::QuerySet,
+    /// Begin and end of the ray march.
+    pub march: (u32, u32),
+    /// Begin and end of the temporal resolve and depth-aware upscale/composite.
+    pub upscale: (u32, u32),
+}
+
+/// The per-frame state of the temporal reprojection.
+#[derive(Default)]
+struct Temporal {
+    frame: u64,
+    prev_view_proj: Option<Mat4>,
+    /// Cloud buffer size, subset and debug view of the last frame: a change resets the history.
+    key: Option<(u32, u32, u32, u32)>,
+    /// The last frame's uniforms with the camera and temporal fields zeroed.
+    last_scene: Option<CloudUniforms>,
+    /// Frames since anything but the frame offset changed.
+    frames_unchanged: u64,
+    /// History buffer written last frame.
+    history: usize,
+}
+
+/// What `record` does this frame (decided by `prepare`).
+#[derive(Clone, Copy, Default)]
+struct Plan {
+    run_volume: bool,
+    cloud_size: (u32, u32),
+    trace_size: (u32, u32),
+    subset: u32,
+    /// History written this frame (when subset > 1).
+    history: usize,
+}
+
+struct Targets {
+    trace_color: (wgpu::Texture, wgpu::TextureView),
+    trace_aux: (wgpu::Texture, wgpu::TextureView),
+    history_color: [(wgpu::Texture, wgpu::TextureView); 2],
+    history_aux: [(wgpu::Texture, wgpu::TextureView); 2],
+    output: Output,
 }
 
 struct Output {
@@ -321,77 +488,273 @@ struct Output {
     view: wgpu::TextureView,
 }
 
+struct Volumes {
+    light: (wgpu::Texture, wgpu::TextureView),
+    grid: (wgpu::Texture, wgpu::TextureView),
+    bind_group: Option<wgpu::BindGroup>,
+}
+
+/// Format of the cloud buffers' auxiliary target (log2 of the surface and cloud distances):
+/// renderable on every backend, GL included.
+const AUX_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+const LIGHT_VOLUME_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+const GRID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+
 /// Ray-marches the clouds into an HDR target.
 ///
 /// Order of calls: [`new`](Self::new), [`bind`](Self::bind) the density and the surface,
 /// then per frame [`prepare`](Self::prepare) and [`record`](Self::record). After a
-/// [`resize`](Self::resize) or when an input texture is recreated, `bind` again.
+/// [`resize`](Self::resize) or when an input texture is recreated, `bind` again; after the
+/// density volume's contents change, [`invalidate_volume`](Self::invalidate_volume).
 pub struct CloudPass {
-    pipeline: wgpu::RenderPipeline,
+    trace: wgpu::RenderPipeline,
+    resolve: wgpu::RenderPipeline,
+    composite: wgpu::RenderPipeline,
+    light_volume_pipeline: wgpu::ComputePipeline,
+    grid_pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
+    resolve_layout: wgpu::BindGroupLayout,
+    composite_layout: wgpu::BindGroupLayout,
+    volume_layout: wgpu::BindGroupLayout,
     uniforms: wgpu::Buffer,
+    volume_uniforms: wgpu::Buffer,
     sampler: wgpu::Sampler,
     dummy_normal: wgpu::TextureView,
     no_shadow: wgpu::TextureView,
     shadow_sampler: wgpu::Sampler,
+    blue_noise: (wgpu::Texture, wgpu::TextureView),
+    blue_noise_uploaded: bool,
     bind_group: Option<wgpu::BindGroup>,
+    resolve_groups: Vec<wgpu::BindGroup>,
+    composite_groups: Vec<wgpu::BindGroup>,
+    volumes: Option<Volumes>,
+    /// The light volume and grid need recomputing.
+    volume_dirty: bool,
+    last_volume: Option<VolumeUniforms>,
+    /// wgpu's GL backend binds one slice of a 3D storage texture: no light volume or grid there.
+    volumes_supported: bool,
     surface_mode: u32,
     background_depth: f32,
-    output: Output,
+    targets: Targets,
+    temporal: Temporal,
+    plan: Plan,
     width: u32,
     height: u32,
 }
 
+fn bgl_texture(
+    binding: u32,
+    sample_type: wgpu::TextureSampleType,
+    view_dimension: wgpu::TextureViewDimension,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Texture { sample_type, view_dimension, multisampled: false },
+        count: None,
+    }
+}
+
+fn bgl_uniform(binding: u32, size: usize) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: wgpu::BufferSize::new(size as u64),
+        },
+        count: None,
+    }
+}
+
+fn bgl_sampler(binding: u32, ty: wgpu::SamplerBindingType) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Sampler(ty),
+        count: None,
+    }
+}
+
+fn storage_3d(binding: u32, format: wgpu::TextureFormat) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::StorageTexture {
+            access: wgpu::StorageTextureAccess::WriteOnly,
+            format,
+            view_dimension: wgpu::TextureViewDimension::D3,
+        },
+        count: None,
+    }
+}
+
+fn texture_entry(binding: u32, view: &wgpu::TextureView) -> wgpu::BindGroupEntry<'_> {
+    wgpu::BindGroupEntry { binding, resource: wgpu::BindingResource::TextureView(view) }
+}
+
+fn create_2d(
+    device: &wgpu::Device,
+    label: &str,
+    width: u32,
+    height: u32,
+    format: wgpu::TextureFormat,
+) -> (wgpu::Texture, wgpu::TextureView) {
+    render_target(device, label, width, height, format)
+}
+
+fn create_3d(
+    device: &wgpu::Device,
+    label: &str,
+    size: [u32; 3],
+    format: wgpu::TextureFormat,
+) -> (wgpu::Texture, wgpu::TextureView) {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: size[2] },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D3,
+        format,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::STORAGE_BINDING,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&Default::default());
+    (texture, view)
+}
+
+fn create_targets(device: &wgpu::Device, width: u32, height: u32) -> Targets {
+    let color = |label| create_2d(device, label, width, height, HDR_FORMAT);
+    let aux = |label| create_2d(device, label, width, height, AUX_FORMAT);
+    let (texture, view) = render_target(device, "cloudscape cloud hdr output", width, height, HDR_FORMAT);
+    Targets {
+        trace_color: color("cloudscape cloud trace color"),
+        trace_aux: aux("cloudscape cloud trace aux"),
+        history_color: [color("cloudscape cloud history color 0"), color("cloudscape cloud history color 1")],
+        history_aux: [aux("cloudscape cloud history aux 0"), aux("cloudscape cloud history aux 1")],
+        output: Output { texture, view },
+    }
+}
+
 impl CloudPass {
-    /// Creates the pipeline and an HDR output of `desc.width` x `desc.height`.
+    /// Creates the pipelines and the targets for an output of `desc.width` x `desc.height`.
     pub fn new(device: &wgpu::Device, desc: &CloudDescriptor) -> Result<Self> {
         check_target_size(device, desc.width, desc.height)?;
+        let volumes_supported = device.adapter_info().backend != wgpu::Backend::Gl;
         catch(device, "creating the cloud pass", || {
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("cloudscape cloud shader"),
                 source: wgpu::ShaderSource::Wgsl(crate::shaders::cloud_module().into()),
             });
-            let tex = |binding, sample_type, view_dimension| wgpu::BindGroupLayoutEntry {
-                binding,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture { sample_type, view_dimension, multisampled: false },
-                count: None,
-            };
+            let volume_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("cloudscape cloud volume shader"),
+                source: wgpu::ShaderSource::Wgsl(crate::shaders::cloud_volume_module().into()),
+            });
+            use wgpu::TextureViewDimension::{D2, D3};
+            let filterable = wgpu::TextureSampleType::Float { filterable: true };
             let unfilterable = wgpu::TextureSampleType::Float { filterable: false };
             let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud bind group layout"),
                 entries: &[
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 0,
-                        visibility: wgpu::ShaderStages::FRAGMENT,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Uniform,
-                            has_dynamic_offset: false,
-                            min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<CloudUniforms>() as u64),
-                        },
-                        count: None,
-                    },
-                    tex(1, wgpu::TextureSampleType::Float { filterable: true }, wgpu::TextureViewDimension::D3),
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 2,
-                        visibility: wgpu::ShaderStages::FRAGMENT,
-                        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                        count: None,
-                    },
-                    tex(3, unfilterable, wgpu::TextureViewDimension::D2),
-                    tex(4, unfilterable, wgpu::TextureViewDimension::D2),
-                    tex(5, unfilterable, wgpu::TextureViewDimension::D2),
-                    tex(6, wgpu::TextureSampleType::Depth, wgpu::TextureViewDimension::D2),
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 7,
-                        visibility: wgpu::ShaderStages::FRAGMENT,
-                        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
-                        count: None,
-                    },
+                    bgl_uniform(0, std::mem::size_of::<CloudUniforms>()),
+                    bgl_texture(1, filterable, D3),
+                    bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
+                    bgl_texture(3, unfilterable, D2),
+                    bgl_texture(4, unfilterable, D2),
+                    bgl_texture(5, unfilterable, D2),
+                    bgl_texture(6, wgpu::TextureSampleType::Depth, D2),
+                    bgl_sampler(7, wgpu::SamplerBindingType::Comparison),
+                    bgl_texture(8, filterable, D3),
+                    bgl_texture(9, unfilterable, D3),
+                    bgl_texture(10, unfilterable, D2),
                 ],
             });
-            let pipeline = fullscreen_pipeline(device, "cloudscape cloud pipeline", &module, &layout, HDR_FORMAT);
+            let resolve_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("cloudscape cloud resolve bind group layout"),
+                entries: &[
+                    bgl_texture(0, unfilterable, D2),
+                    bgl_texture(1, unfilterable, D2),
+                    bgl_texture(2, unfilterable, D2),
+                    bgl_texture(3, unfilterable, D2),
+                ],
+            });
+            let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("cloudscape cloud composite bind group layout"),
+                entries: &[bgl_texture(0, unfilterable, D2), bgl_texture(1, unfilterable, D2)],
+            });
+            let volume_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("cloudscape cloud volume bind group layout"),
+                entries: &[
+                    bgl_uniform(0, std::mem::size_of::<VolumeUniforms>()),
+                    bgl_texture(1, filterable, D3),
+                    bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
+                    storage_3d(3, LIGHT_VOLUME_FORMAT),
+                    storage_3d(4, GRID_FORMAT),
+                ],
+            });
+            let render = |label: &str, entry: &str, groups: &[Option<&wgpu::BindGroupLayout>], formats: &[wgpu::TextureFormat]| {
+                let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some(label),
+                    bind_group_layouts: groups,
+                    immediate_size: 0,
+                });
+                let targets: Vec<Option<wgpu::ColorTargetState>> = formats.iter().map(|f| Some((*f).into())).collect();
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&pipeline_layout),
+                    vertex: wgpu::VertexState {
+                        module: &module,
+                        entry_point: Some("vs_main"),
+                        compilation_options: Default::default(),
+                        buffers: &[],
+                    },
+                    primitive: Default::default(),
+                    depth_stencil: None,
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &module,
+                        entry_point: Some(entry),
+                        compilation_options: Default::default(),
+                        targets: &targets,
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
+            let trace = render("cloudscape cloud trace pipeline", "fs_trace", &[Some(&layout)], &[HDR_FORMAT, AUX_FORMAT]);
+            let resolve = render(
+                "cloudscape cloud resolve pipeline",
+                "fs_resolve",
+                &[Some(&layout), Some(&resolve_layout)],
+                &[HDR_FORMAT, AUX_FORMAT],
+            );
+            let composite = render(
+                "cloudscape cloud composite pipeline",
+                "fs_composite",
+                &[Some(&layout), Some(&composite_layout)],
+                &[HDR_FORMAT],
+            );
+            let compute = |label: &str, entry: &str| {
+                let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some(label),
+                    bind_group_layouts: &[Some(&volume_layout)],
+                    immediate_size: 0,
+                });
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&pipeline_layout),
+                    module: &volume_module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            };
+            let light_volume_pipeline = compute("cloudscape light volume pipeline", "cs_light_volume");
+            let grid_pipeline = compute("cloudscape max grid pipeline", "cs_max_grid");
             let uniforms = uniform_buffer(device, "cloudscape cloud uniforms", std::mem::size_of::<CloudUniforms>());
+            let volume_uniforms =
+                uniform_buffer(device, "cloudscape cloud volume uniforms", std::mem::size_of::<VolumeUniforms>());
             let sampler = linear_sampler(device, "cloudscape density sampler");
             let dummy_normal = placeholder_view(device, "cloudscape dummy normal");
             let no_shadow = device
@@ -414,17 +777,35 @@ impl CloudPass {
                 ..Default::default()
             });
             Self {
-                pipeline,
+                trace,
+                resolve,
+                composite,
+                light_volume_pipeline,
+                grid_pipeline,
                 layout,
+                resolve_layout,
+                composite_layout,
+                volume_layout,
                 uniforms,
+                volume_uniforms,
                 sampler,
                 dummy_normal,
                 no_shadow,
                 shadow_sampler,
+                blue_noise: create_blue_noise(device),
+                blue_noise_uploaded: false,
                 bind_group: None,
+                resolve_groups: Vec::new(),
+                composite_groups: Vec::new(),
+                volumes: None,
+                volume_dirty: true,
+                last_volume: None,
+                volumes_supported,
                 surface_mode: 0,
                 background_depth: 1.0,
-                output: create_output(device, desc.width, desc.height),
+                targets: create_targets(device, desc.width, desc.height),
+                temporal: Temporal::default(),
+                plan: Plan::default(),
                 width: desc.width,
                 height: desc.height,
             }
@@ -435,10 +816,13 @@ impl CloudPass {
     pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> Result<()> {
         check_target_size(device, width, height)?;
         if (width, height) != (self.width, self.height) {
-            self.output = catch(device, "resizing the cloud output", || create_output(device, width, height))?;
+            self.targets = catch(device, "resizing the cloud targets", || create_targets(device, width, height))?;
             self.width = width;
             self.height = height;
             self.bind_group = None;
+            self.resolve_groups.clear();
+            self.composite_groups.clear();
+            self.temporal = Temporal::default();
         }
         Ok(())
     }
@@ -481,25 +865,78 @@ impl CloudPass {
                 (color.create_view(&Default::default()), self.dummy_normal.clone(), depth_view, 1, background_depth)
             }
         };
-        let bind_group = catch(device, "binding the cloud pass inputs", || {
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
+        let d = density.texture().size();
+        let volume_size = [d.width, d.height, d.depth_or_array_layers];
+        catch(device, "binding the cloud pass inputs", || {
+            let light_size = volume_size.map(|s| s.div_ceil(2).max(1));
+            let grid_size = volume_size.map(|s| s.div_ceil(GRID_CELL).max(1));
+            let light = create_3d(device, "cloudscape light volume", light_size, LIGHT_VOLUME_FORMAT);
+            let grid = create_3d(device, "cloudscape max density grid", grid_size, GRID_FORMAT);
+            let volume_group = self.volumes_supported.then(|| {
+                device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("cloudscape cloud volume bind group"),
+                    layout: &self.volume_layout,
+                    entries: &[
+                        wgpu::BindGroupEntry { binding: 0, resource: self.volume_uniforms.as_entire_binding() },
+                        texture_entry(1, density),
+                        wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
+                        texture_entry(3, &light.1),
+                        texture_entry(4, &grid.1),
+                    ],
+                })
+            });
+            self.bind_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("cloudscape cloud bind group"),
                 layout: &self.layout,
                 entries: &[
                     wgpu::BindGroupEntry { binding: 0, resource: self.uniforms.as_entire_binding() },
-                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(density) },
+                    texture_entry(1, density),
                     wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
-                    wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(&color) },
-                    wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&normal) },
-                    wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::TextureView(&depth) },
-                    wgpu::BindGroupEntry { binding: 6, resource: wgpu::BindingResource::TextureView(shadow_view) },
+                    texture_entry(3, &color),
+                    texture_entry(4, &normal),
+                    texture_entry(5, &depth),
+                    texture_entry(6, shadow_view),
                     wgpu::BindGroupEntry { binding: 7, resource: wgpu::BindingResource::Sampler(&self.shadow_sampler) },
+                    texture_entry(8, &light.1),
+                    texture_entry(9, &grid.1),
+                    texture_entry(10, &self.blue_noise.1),
                 ],
-            })
+            }));
+            self.volumes = Some(Volumes { light, grid, bind_group: volume_group });
+            let t = &self.targets;
+            self.resolve_groups = (0..2)
+                .map(|i| {
+                    device.create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some("cloudscape cloud resolve bind group"),
+                        layout: &self.resolve_layout,
+                        entries: &[
+                            texture_entry(0, &t.trace_color.1),
+                            texture_entry(1, &t.trace_aux.1),
+                            texture_entry(2, &t.history_color[i].1),
+                            texture_entry(3, &t.history_aux[i].1),
+                        ],
+                    })
+                })
+                .collect();
+            let sources = [(&t.trace_color.1, &t.trace_aux.1), (&t.history_color[0].1, &t.history_aux[0].1), (
+                &t.history_color[1].1,
+                &t.history_aux[1].1,
+            )];
+            self.composite_groups = sources
+                .iter()
+                .map(|(c, a)| {
+                    device.create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some("cloudscape cloud composite bind group"),
+                        layout: &self.composite_layout,
+                        entries: &[texture_entry(0, c), texture_entry(1, a)],
+                    })
+                })
+                .collect();
         })?;
-        self.bind_group = Some(bind_group);
         self.surface_mode = mode;
         self.background_depth = background;
+        self.volume_dirty = true;
+        self.temporal = Temporal::default();
         Ok(())
     }
 
@@ -528,56 +965,237 @@ impl CloudPass {
         Ok(())
     }
 
+    /// Tells the pass that the density volume's contents changed (it was regenerated): the
+    /// light volume and the empty-space grid are rebuilt on the next frame, and the temporal
+    /// history is clamped until it is fresh again.
+    pub fn invalidate_volume(&mut self) {
+        self.volume_dirty = true;
+        self.temporal.frames_unchanged = 0;
+    }
+
+    /// Drops the temporal history: the next frame starts over (e.g. after a camera cut).
+    pub fn reset_history(&mut self) {
+        self.temporal = Temporal::default();
+    }
+
     /// Validates the parameters and uploads them for the next [`record`](Self::record).
-    pub fn prepare(&self, queue: &wgpu::Queue, params: &CloudParams) -> Result<()> {
-        let u = CloudUniforms::new(params, self.width, self.height, self.surface_mode, self.background_depth)?;
+    pub fn prepare(&mut self, queue: &wgpu::Queue, params: &CloudParams) -> Result<()> {
+        let mut u = CloudUniforms::new(params, self.width, self.height, self.surface_mode, self.background_depth)?;
+        if !self.blue_noise_uploaded {
+            let size = crate::blue_noise::SIZE as u32;
+            queue.write_texture(
+                self.blue_noise.0.as_image_copy(),
+                bytemuck::cast_slice(crate::blue_noise::tile()),
+                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(size * 4), rows_per_image: Some(size) },
+                wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 1 },
+            );
+            self.blue_noise_uploaded = true;
+        }
+        let q = &params.quality;
+        // Cloud buffer size (dynamic resolution inside the full-size targets).
+        let cw = ((self.width as f32 * q.resolution_scale).ceil() as u32).clamp(1, self.width);
+        let ch = ((self.height as f32 * q.resolution_scale).ceil() as u32).clamp(1, self.height);
+        let mut subset = q.temporal_subset;
+        while subset > 1 && (subset > cw || subset > ch) {
+            subset /= 2;
+        }
+        if !self.volumes_supported {
+            u.use_light_volume = 0;
+            u.use_skipping = 0;
+        }
+        u.cloud_viewport = [cw as f32, ch as f32, 1.0 / cw as f32, 1.0 / ch as f32];
+        let view_proj = params.proj * params.view;
+
+        // The light volume and grid: rebuilt when the density or what they depend on changed.
+        let volume = u.volume();
+        let needs_volume = u.use_light_volume != 0 || u.use_skipping != 0;
+        if self.last_volume != Some(volume) {
+            self.volume_dirty = true;
+            self.last_volume = Some(volume);
+        }
+        let run_volume = needs_volume && self.volume_dirty;
+        if run_volume {
+            queue.write_buffer(&self.volume_uniforms, 0, bytemuck::bytes_of(&volume));
+            self.volume_dirty = false;
+        }
+
+        // Temporal state.
+        let t = &mut self.temporal;
+        let key = (cw, ch, subset, u.debug_view);
+        let mut scene = u;
+        scene.inv_view_proj = [[0.0; 4]; 4];
+        scene.prev_view_proj = [[0.0; 4]; 4];
+        scene.camera_pos = [0.0; 4];
+        scene.cloud_motion = [0.0; 4];
+        let moved = t.prev_view_proj != Some(view_proj) || params.cloud_motion != [0.0; 3];
+        if t.key != Some(key) || t.last_scene.is_none() {
+            t.frame = 0;
+            t.frames_unchanged = 0;
+            t.prev_view_proj = None;
+        } else if moved || t.last_scene != Some(scene) || run_volume {
+            t.frames_unchanged = 0;
+        } else {
+            t.frames_unchanged += 1;
+        }
+        let history_valid = t.prev_view_proj.is_some();
+        // Still: nothing has changed for a whole Bayer cycle, so every pixel of the history is
+        // exact and it is taken as is.
+        let still = history_valid && t.frames_unchanged >= (subset * subset) as u64;
+        let offset = bayer_offset(subset, t.frame);
+        let flags = history_valid as u32 | (still as u32) << 1;
+        u.temporal = [subset, offset[0], offset[1], flags];
+        u.prev_view_proj = t.prev_view_proj.unwrap_or(view_proj).to_cols_array_2d();
+        let history = if subset > 1 { 1 - t.history } else { t.history };
         queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
+        self.plan = Plan {
+            run_volume,
+            cloud_size: (cw, ch),
+            trace_size: (cw.div_ceil(subset), ch.div_ceil(subset)),
+            subset,
+            history,
+        };
+        t.history = history;
+        t.key = Some(key);
+        t.last_scene = Some(scene);
+        t.prev_view_proj = Some(view_proj);
+        t.frame += 1;
         Ok(())
     }
 
-    /// Records the ray march into the HDR output. Fails when nothing is bound.
+    /// Records the clouds into the HDR output. Fails when nothing is bound.
     pub fn record(&self, encoder: &mut wgpu::CommandEncoder) -> Result<()> {
         self.record_timed(encoder, None)
     }
 
-    /// Like [`record`](Self::record), writing GPU timestamps at the start and end of the pass.
-    pub fn record_timed(
-        &self,
-        encoder: &mut wgpu::CommandEncoder,
-        timestamps: Option<wgpu::RenderPassTimestampWrites<'_>>,
-    ) -> Result<()> {
-        let bind_group = self.bind_group.as_ref().ok_or_else(|| Error::IncompatibleTexture {
+    /// Like [`record`](Self::record), writing GPU timestamps around the march and around the
+    /// resolve + upscale + composite passes.
+    pub fn record_timed(&self, encoder: &mut wgpu::CommandEncoder, timestamps: Option<CloudTimestamps<'_>>) -> Result<()> {
+        let not_bound = || Error::IncompatibleTexture {
             name: "cloud pass inputs",
             reason: "nothing bound: call CloudPass::bind after new and resize".into(),
-        })?;
-        draw_fullscreen(
-            encoder,
-            "cloudscape cloud pass",
-            &self.output.view,
-            &self.pipeline,
-            Some(bind_group),
-            timestamps,
-        );
+        };
+        let bind_group = self.bind_group.as_ref().ok_or_else(not_bound)?;
+        let volumes = self.volumes.as_ref().ok_or_else(not_bound)?;
+        let plan = self.plan;
+        if plan.run_volume {
+            if let Some(group) = &volumes.bind_group {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("cloudscape cloud volume pass"),
+                    timestamp_writes: None,
+                });
+                pass.set_bind_group(0, group, &[]);
+                for (pipeline, texture) in
+                    [(&self.light_volume_pipeline, &volumes.light.0), (&self.grid_pipeline, &volumes.grid.0)]
+                {
+                    let s = texture.size();
+                    pass.set_pipeline(pipeline);
+                    pass.dispatch_workgroups(s.width.div_ceil(4), s.height.div_ceil(4), s.depth_or_array_layers.div_ceil(4));
+                }
+            }
+        }
+        let t = &self.targets;
+        let ts = |begin: Option<u32>, end: Option<u32>| {
+            timestamps.map(|s| wgpu::RenderPassTimestampWrites {
+                query_set: s.query_set,
+                beginning_of_pass_write_index: begin,
+                end_of_pass_write_index: end,
+            })
+        };
+        let attach = |view| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+            })
+        };
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("cloudscape cloud trace pass"),
+                color_attachments: &[attach(&t.trace_color.1), attach(&t.trace_aux.1)],
+                depth_stencil_attachment: None,
+                timestamp_writes: ts(timestamps.map(|s| s.march.0), timestamps.map(|s| s.march.1)),
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            let (w, h) = plan.trace_size;
+            pass.set_viewport(0.0, 0.0, w as f32, h as f32, 0.0, 1.0);
+            pass.set_scissor_rect(0, 0, w, h);
+            pass.set_pipeline(&self.trace);
+            pass.set_bind_group(0, bind_group, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        let (cw, ch) = plan.cloud_size;
+        let temporal = plan.subset > 1;
+        if temporal {
+            let cur = plan.history;
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("cloudscape cloud resolve pass"),
+                color_attachments: &[attach(&t.history_color[cur].1), attach(&t.history_aux[cur].1)],
+                depth_stencil_attachment: None,
+                timestamp_writes: ts(timestamps.map(|s| s.upscale.0), None),
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_viewport(0.0, 0.0, cw as f32, ch as f32, 0.0, 1.0);
+            pass.set_scissor_rect(0, 0, cw, ch);
+            pass.set_pipeline(&self.resolve);
+            pass.set_bind_group(0, bind_group, &[]);
+            pass.set_bind_group(1, &self.resolve_groups[1 - cur], &[]);
+            pass.draw(0..3, 0..1);
+        }
+        {
+            let source = if temporal { 1 + plan.history } else { 0 };
+            let begin = if temporal { None } else { timestamps.map(|s| s.upscale.0) };
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("cloudscape cloud composite pass"),
+                color_attachments: &[attach(&t.output.view)],
+                depth_stencil_attachment: None,
+                timestamp_writes: ts(begin, timestamps.map(|s| s.upscale.1)),
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.composite);
+            pass.set_bind_group(0, bind_group, &[]);
+            pass.set_bind_group(1, &self.composite_groups[source], &[]);
+            pass.draw(0..3, 0..1);
+        }
         Ok(())
     }
 
     /// The HDR output (`rgba16float`, linear radiance).
     pub fn output(&self) -> &wgpu::Texture {
-        &self.output.texture
+        &self.targets.output.texture
     }
 
     /// A view of the HDR output.
     pub fn output_view(&self) -> &wgpu::TextureView {
-        &self.output.view
+        &self.targets.output.view
     }
 
     /// Output size in pixels.
     pub fn size(&self) -> (u32, u32) {
         (self.width, self.height)
     }
+
+    /// Size of the cloud buffer of the last prepared frame (the march resolution).
+    pub fn cloud_size(&self) -> (u32, u32) {
+        self.plan.cloud_size
+    }
 }
 
-fn create_output(device: &wgpu::Device, width: u32, height: u32) -> Output {
-    let (texture, view) = render_target(device, "cloudscape cloud hdr output", width, height, HDR_FORMAT);
-    Output { texture, view }
+fn create_blue_noise(device: &wgpu::Device) -> (wgpu::Texture, wgpu::TextureView) {
+    let size = crate::blue_noise::SIZE as u32;
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("cloudscape blue noise"),
+        size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::R32Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&Default::default());
+    (texture, view)
 }

@@ -87,8 +87,10 @@ pub struct DensityUniforms {
     pub curl_frequency: f32,
     /// See [`DensityParams::cloud_type`].
     pub cloud_type: f32,
-    /// Padding to the WGSL struct size.
-    pub _pad: [f32; 2],
+    /// First z slice this dispatch writes.
+    pub z_begin: u32,
+    /// One past the last z slice this dispatch writes.
+    pub z_end: u32,
 }
 
 /// Bytes per row of the GL fallback buffer: 8 bytes per texel, padded for buffer-to-texture copies.
@@ -142,7 +144,8 @@ impl DensityUniforms {
             curl_strength: params.curl_strength,
             curl_frequency: params.curl_frequency,
             cloud_type: params.cloud_type,
-            _pad: [0.0; 2],
+            z_begin: 0,
+            z_end: size[2],
         }
     }
 }
@@ -174,6 +177,8 @@ pub struct DensityPass {
     staging: Option<wgpu::Buffer>,
     bind_group: wgpu::BindGroup,
     size: [u32; 3],
+    /// The z slices the next `record` writes (set by `prepare` / `prepare_slab`).
+    slab: std::cell::Cell<(u32, u32)>,
 }
 
 impl DensityPass {
@@ -277,6 +282,7 @@ impl DensityPass {
                 staging,
                 bind_group,
                 size: desc.size,
+                slab: std::cell::Cell::new((0, desc.size[2])),
             }
         })
     }
@@ -297,6 +303,7 @@ impl DensityPass {
         self.view = view;
         self.staging = staging;
         self.size = size;
+        self.slab.set((0, size[2]));
         self.rebind(device);
         Ok(())
     }
@@ -324,14 +331,42 @@ impl DensityPass {
 
     /// Validates the parameters and uploads them for the next [`record`](Self::record).
     pub fn prepare(&self, queue: &wgpu::Queue, params: &DensityParams, domain: &Domain) -> Result<()> {
+        self.prepare_slab(queue, params, domain, 0, 1)
+    }
+
+    /// Like [`prepare`](Self::prepare), for slab `index` of `count`: the next
+    /// [`record`](Self::record) writes only that slab of z slices (`index * depth / count` up
+    /// to `(index + 1) * depth / count`), so that a regeneration can be spread over frames.
+    pub fn prepare_slab(
+        &self,
+        queue: &wgpu::Queue,
+        params: &DensityParams,
+        domain: &Domain,
+        index: u32,
+        count: u32,
+    ) -> Result<()> {
         params.validate()?;
         domain.validate()?;
-        let uniforms = DensityUniforms::new(params, domain, self.size, self.weather.is_some());
+        if count == 0 || index >= count {
+            return Err(Error::InvalidParameter {
+                field: "density slab".into(),
+                value: format!("slab {index} of {count}"),
+                expected: "an index below a non-zero count".into(),
+            });
+        }
+        let depth = self.size[2] as u64;
+        let z_begin = (index as u64 * depth / count as u64) as u32;
+        let z_end = ((index as u64 + 1) * depth / count as u64) as u32;
+        let mut uniforms = DensityUniforms::new(params, domain, self.size, self.weather.is_some());
+        uniforms.z_begin = z_begin;
+        uniforms.z_end = z_end;
         queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&uniforms));
+        self.slab.set((z_begin, z_end));
         Ok(())
     }
 
-    /// Records the generation of the whole volume into `encoder`.
+    /// Records the generation of the volume (or of the slab given to
+    /// [`prepare_slab`](Self::prepare_slab)) into `encoder`.
     pub fn record(&self, encoder: &mut wgpu::CommandEncoder) {
         self.record_timed(encoder, None);
     }
@@ -342,10 +377,11 @@ impl DensityPass {
         encoder: &mut wgpu::CommandEncoder,
         timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>,
     ) {
+        let (z_begin, z_end) = self.slab.get();
         if self.staging.is_none() {
             // Zero the volume (the shader stores only non-zero voxels): a cleared render pass
             // per slice.
-            for slice in 0..self.size[2] {
+            for slice in z_begin..z_end {
                 encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                     label: Some("cloudscape density clear"),
                     color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -368,20 +404,30 @@ impl DensityPass {
             });
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &self.bind_group, &[]);
-            pass.dispatch_workgroups(self.size[0].div_ceil(WORKGROUP), self.size[2].div_ceil(WORKGROUP), 1);
+            pass.dispatch_workgroups(
+                self.size[0].div_ceil(WORKGROUP),
+                (z_end - z_begin).max(1).div_ceil(WORKGROUP),
+                1,
+            );
         }
         if let Some(staging) = &self.staging {
+            let row = padded_row_bytes(self.size[0]) as u64;
             encoder.copy_buffer_to_texture(
                 wgpu::TexelCopyBufferInfo {
                     buffer: staging,
                     layout: wgpu::TexelCopyBufferLayout {
-                        offset: 0,
-                        bytes_per_row: Some(padded_row_bytes(self.size[0])),
+                        offset: z_begin as u64 * self.size[1] as u64 * row,
+                        bytes_per_row: Some(row as u32),
                         rows_per_image: Some(self.size[1]),
                     },
                 },
-                self.texture.as_image_copy(),
-                wgpu::Extent3d { width: self.size[0], height: self.size[1], depth_or_array_layers: self.size[2] },
+                wgpu::TexelCopyTextureInfo {
+                    texture: &self.texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d { x: 0, y: 0, z: z_begin },
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::Extent3d { width: self.size[0], height: self.size[1], depth_or_array_layers: z_end - z_begin },
             );
         }
     }

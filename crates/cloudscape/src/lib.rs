@@ -42,6 +42,7 @@
 
 #![warn(missing_docs)]
 
+pub mod blue_noise;
 pub mod builtin;
 pub mod cloud;
 pub mod density;
@@ -58,7 +59,9 @@ pub mod terrain;
 pub mod tonemap;
 
 pub use builtin::builtin_presets;
-pub use cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, DebugView, ShadowParams, HDR_FORMAT};
+pub use cloud::{
+    CloudDescriptor, CloudParams, CloudPass, CloudSurface, CloudTimestamps, DebugView, ShadowParams, HDR_FORMAT,
+};
 pub use density::{DensityDescriptor, DensityPass, DENSITY_FORMAT};
 pub use error::{Error, Result};
 pub use gbuffer::{Bounds, GBufferDescriptor, GBufferPass, Material, Mesh, MeshId, MeshInstance, TextureImage};
@@ -66,8 +69,8 @@ pub use gpu::HeadlessGpu;
 pub use image_io::LinearImage;
 pub use model::{load_gltf, load_gltf_bytes, Model, ModelPart};
 pub use preset::{
-    CameraParams, DensityParams, Domain, Light, LightKind, LightingParams, ModelParams, OutputParams, Preset,
-    Primitive, QualityParams, SceneParams, Shape, SkyParams, MAX_LIGHTS, PRESET_VERSION,
+    AnimationParams, CameraParams, DensityParams, Domain, Light, LightKind, LightingParams, ModelParams, OutputParams, Preset,
+    Primitive, QualityLevel, QualityParams, SceneParams, Shape, SkyParams, MAX_LIGHTS, PRESET_VERSION,
 };
 pub use renderer::{FrameTimings, Renderer, RendererDescriptor, LDR_FORMAT};
 pub use shadow::{ShadowDescriptor, ShadowPass};

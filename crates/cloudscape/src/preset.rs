@@ -35,8 +35,10 @@ pub struct Preset {
     pub lights: Vec<Light>,
     /// Sky colors and sun disk.
     pub sky: SkyParams,
-    /// Sample counts and volume resolution.
+    /// Sample counts, volume resolution and the accelerations.
     pub quality: QualityParams,
+    /// Wind and evolution of the clouds over time.
+    pub animation: AnimationParams,
     /// The viewpoint.
     pub camera: CameraParams,
     /// The solid geometry of the built-in scene.
@@ -192,6 +194,111 @@ pub struct QualityParams {
     pub transmittance_cutoff: f32,
     /// Side of the sun's shadow map of the solids in texels (0 turns solid shadows off).
     pub shadow_map_resolution: u32,
+    /// Light volume: the optical depth toward each of the first four directional lights is
+    /// precomputed into a 3D texture (half the density resolution) once per density or light
+    /// change, and looked up at every sample. `false` marches toward the light at every sample
+    /// (the exact reference mode). Point lights are always marched.
+    pub light_volume: bool,
+    /// Empty-space skipping: a coarse grid of the maximum density (4^3 voxels a cell) lets
+    /// view rays jump over empty cells. Lossless: the samples taken are the same as without it.
+    pub empty_space_skipping: bool,
+    /// Cloud march resolution as a fraction of the output size, 0.25 to 1; the clouds are
+    /// upscaled with depth-aware weights so that their edges stay sharp against solids.
+    pub resolution_scale: f32,
+    /// Temporal reprojection: each frame traces one pixel of every `n x n` block (1 = off,
+    /// 2 = a quarter, 4 = a sixteenth of the pixels), in Bayer order, and reprojects the
+    /// others from the previous frames with the camera and cloud motion, clamped to the fresh
+    /// neighbours. With a still camera and static clouds the image converges to the image
+    /// without it after `n * n` frames.
+    pub temporal_subset: u32,
+}
+
+/// Quality levels: complete [`QualityParams`] from cheap to expensive. Every level uses the
+/// light volume and empty-space skipping; [`QualityParams::reference`] is the exact mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum QualityLevel {
+    /// 64^3 volume, 32 steps, half resolution, 1/16 of the pixels per frame.
+    Low,
+    /// 128^3 volume, 48 steps, half resolution, 1/4 of the pixels per frame.
+    Medium,
+    /// 128^3 volume, 64 steps, full resolution, no temporal reuse (the default).
+    High,
+    /// 192^3 volume, 128 steps, 8 light steps, full resolution.
+    Ultra,
+}
+
+impl QualityLevel {
+    /// Every level, cheap to expensive.
+    pub const ALL: [QualityLevel; 4] = [QualityLevel::Low, QualityLevel::Medium, QualityLevel::High, QualityLevel::Ultra];
+
+    /// The parameters of this level.
+    pub fn params(self) -> QualityParams {
+        let base = QualityParams::default();
+        match self {
+            QualityLevel::Low => QualityParams {
+                volume_size: [64, 64, 64],
+                primary_steps: 32,
+                light_steps: 4,
+                resolution_scale: 0.5,
+                temporal_subset: 4,
+                ..base
+            },
+            QualityLevel::Medium => {
+                QualityParams { primary_steps: 48, resolution_scale: 0.5, temporal_subset: 2, ..base }
+            }
+            QualityLevel::High => base,
+            QualityLevel::Ultra => {
+                QualityParams { volume_size: [192, 192, 192], primary_steps: 128, light_steps: 8, ..base }
+            }
+        }
+    }
+
+    /// The level's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            QualityLevel::Low => "Low",
+            QualityLevel::Medium => "Medium",
+            QualityLevel::High => "High",
+            QualityLevel::Ultra => "Ultra",
+        }
+    }
+}
+
+/// Animation of the clouds over time (see [`Renderer::set_time`](crate::Renderer::set_time)).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AnimationParams {
+    /// Wind velocity in meters per second: the clouds drift with it.
+    pub wind: [f32; 3],
+    /// Evolution of the clouds' shape: noise units per second by which each finer octave of
+    /// the base and detail noise moves (octave `i` moves `i` times as far), so that small
+    /// features churn while the large shapes stay.
+    pub evolution: f32,
+    /// Frames over which one regeneration of the volume is spread while animating (1 = the
+    /// whole volume every frame; `n` = a slab of `1/n` of it per frame into a second volume,
+    /// shown when complete, with the wind drift applied in the march meanwhile).
+    pub regeneration_frames: u32,
+}
+
+impl Default for AnimationParams {
+    fn default() -> Self {
+        Self { wind: [0.0; 3], evolution: 0.0, regeneration_frames: 1 }
+    }
+}
+
+impl AnimationParams {
+    /// True when the clouds change over time.
+    pub fn is_animated(&self) -> bool {
+        self.wind.iter().any(|w| *w != 0.0) || self.evolution != 0.0
+    }
+
+    /// Rejects NaN and out-of-range values, naming the field.
+    pub fn validate(&self) -> Result<()> {
+        check_vec3("animation.wind", self.wind, -1000.0, 1000.0)?;
+        check_f32("animation.evolution", self.evolution, -10.0, 10.0)?;
+        check_u32("animation.regeneration_frames", self.regeneration_frames, 1, 64)?;
+        Ok(())
+    }
 }
 
 /// The viewpoint.
@@ -319,6 +426,7 @@ impl Default for Preset {
             }],
             sky: SkyParams::default(),
             quality: QualityParams::default(),
+            animation: AnimationParams::default(),
             camera: CameraParams::default(),
             scene: SceneParams::default(),
             output: OutputParams::default(),
@@ -393,7 +501,30 @@ impl Default for QualityParams {
             jitter: 1.0,
             transmittance_cutoff: 0.01,
             shadow_map_resolution: 2048,
+            light_volume: true,
+            empty_space_skipping: true,
+            resolution_scale: 1.0,
+            temporal_subset: 1,
         }
+    }
+}
+
+impl QualityParams {
+    /// The exact reference mode: a light march at every sample, no empty-space skipping, full
+    /// resolution, no temporal reuse (other fields as given). Reference tests render in it.
+    pub fn reference(self) -> Self {
+        Self { light_volume: false, empty_space_skipping: false, resolution_scale: 1.0, temporal_subset: 1, ..self }
+    }
+
+    /// The naive configuration the benchmark compares against: [`reference`](Self::reference)
+    /// and no early termination either (every ray takes all its steps).
+    pub fn naive(self) -> Self {
+        Self { transmittance_cutoff: 0.0, ..self.reference() }
+    }
+
+    /// True when the image is built over several frames (temporal reprojection on).
+    pub fn is_interactive(&self) -> bool {
+        self.temporal_subset > 1
     }
 }
 
@@ -565,6 +696,14 @@ impl QualityParams {
         check_f32("quality.jitter", self.jitter, 0.0, 1.0)?;
         check_f32("quality.transmittance_cutoff", self.transmittance_cutoff, 0.0, 1.0)?;
         check_u32("quality.shadow_map_resolution", self.shadow_map_resolution, 0, 8192)?;
+        check_f32("quality.resolution_scale", self.resolution_scale, 0.25, 1.0)?;
+        if ![1, 2, 4].contains(&self.temporal_subset) {
+            return Err(Error::InvalidParameter {
+                field: "quality.temporal_subset".into(),
+                value: self.temporal_subset.to_string(),
+                expected: "1 (off), 2 (a quarter of the pixels per frame) or 4 (a sixteenth)".into(),
+            });
+        }
         Ok(())
     }
 }
@@ -646,6 +785,7 @@ impl Preset {
         }
         self.sky.validate()?;
         self.quality.validate()?;
+        self.animation.validate()?;
         self.camera.validate()?;
         self.scene.validate()?;
         check_f32("output.exposure", self.output.exposure, 0.0, 1.0e4)?;

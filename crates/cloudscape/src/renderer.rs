@@ -2,7 +2,7 @@
 //! timings. The still renderer, the tests and the editor use it; an embedding app can use it
 //! too, or drive the passes one by one (see `examples/embed.rs`).
 
-use crate::cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, DebugView, ShadowParams};
+use crate::cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, CloudTimestamps, DebugView, ShadowParams};
 use crate::density::{load_weather_map, DensityDescriptor, DensityPass};
 use crate::error::Result;
 use crate::gbuffer::{GBufferDescriptor, GBufferPass, Material, Mesh, MeshInstance};
@@ -46,14 +46,17 @@ pub struct FrameTimings {
     pub gbuffer_ms: Option<f64>,
     /// The sun's shadow map of the solids.
     pub shadow_ms: Option<f64>,
-    /// Cloud ray march and composition.
+    /// Cloud ray march (at the cloud-buffer resolution).
     pub clouds_ms: Option<f64>,
+    /// Temporal resolve, depth-aware upscale and composition over the surfaces.
+    pub upscale_ms: Option<f64>,
     /// Tonemap.
     pub tonemap_ms: Option<f64>,
     /// Wall time of `render`, from recording to the GPU finishing.
     pub cpu_ms: f64,
 }
 
+#[derive(Clone)]
 struct Timer {
     queries: wgpu::QuerySet,
     resolve: wgpu::Buffer,
@@ -61,7 +64,7 @@ struct Timer {
     period_ns: f64,
 }
 
-const QUERY_COUNT: u32 = 10;
+const QUERY_COUNT: u32 = 12;
 
 /// The full frame: DensityPass -> GBufferPass -> CloudPass -> TonemapPass.
 pub struct Renderer {
@@ -82,6 +85,39 @@ pub struct Renderer {
     /// rebuild the G-buffer's meshes but do not read and parse the files again (a file edited
     /// on disk is read again when a new Renderer is made or it leaves and re-enters the scene).
     models: std::collections::HashMap<std::path::PathBuf, std::sync::Arc<crate::model::Model>>,
+    animation: AnimationState,
+}
+
+/// Time and the second volume of an animated preset.
+#[derive(Default)]
+struct AnimationState {
+    /// The time being rendered, seconds.
+    time: f64,
+    /// The time the shown volume was generated for.
+    front_time: f64,
+    /// The time of the previous frame.
+    last_frame: Option<f64>,
+    /// The volume being built slab by slab, and the time it is built for.
+    back: Option<DensityPass>,
+    back_time: f64,
+    next_slab: u32,
+}
+
+/// The density parameters of `preset` at time `t`: the wind moves the noise, and the
+/// evolution moves each finer octave further.
+pub fn density_at_time(preset: &Preset, t: f64) -> crate::preset::DensityParams {
+    let mut d = preset.density.clone();
+    let a = &preset.animation;
+    let size = preset.domain.size();
+    let scale = size[0].max(size[2]) as f64;
+    for i in 0..3 {
+        d.wind_offset[i] = (d.wind_offset[i] as f64 - a.wind[i] as f64 * t / scale) as f32;
+    }
+    const EVOLUTION_DIR: [f64; 3] = [0.31, 0.93, 0.19];
+    for i in 0..3 {
+        d.octave_offset[i] = (d.octave_offset[i] as f64 + a.evolution as f64 * t * EVOLUTION_DIR[i]) as f32;
+    }
+    d
 }
 
 impl Renderer {
@@ -113,6 +149,7 @@ impl Renderer {
             timer,
             _weather: None,
             models: Default::default(),
+            animation: AnimationState::default(),
         };
         renderer.load_weather(device, queue)?;
         renderer.build_scene(device, queue)?;
@@ -206,13 +243,15 @@ impl Renderer {
         let result = (|| {
             if old.quality.volume_size != preset.quality.volume_size {
                 self.density.resize(device, preset.quality.volume_size)?;
+                self.animation.back = None;
+                self.animation.next_slab = 0;
                 self.rebind(device)?;
                 self.density_dirty = true;
             }
             if old.density.weather_map != preset.density.weather_map {
                 self.load_weather(device, queue)?;
             }
-            if old.density != preset.density || old.domain != preset.domain {
+            if old.density != preset.density || old.domain != preset.domain || old.animation != preset.animation {
                 self.density_dirty = true;
             }
             if old.quality.shadow_map_resolution != preset.quality.shadow_map_resolution {
@@ -259,7 +298,10 @@ impl Renderer {
     /// depend on timestamp queries (lavapipe writes a compute pass's end timestamp before its
     /// dispatch finishes, so its density timestamps read near zero).
     pub fn regenerate_density(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<f64> {
-        self.density.prepare(queue, &self.preset.density, &self.preset.domain)?;
+        let params = density_at_time(&self.preset, self.animation.time);
+        self.density.prepare(queue, &params, &self.preset.domain)?;
+        self.animation.front_time = self.animation.time;
+        self.clouds.invalidate_volume();
         let start = std::time::Instant::now();
         catch(device, "generating the density volume", || {
             let mut encoder =
@@ -283,15 +325,73 @@ impl Renderer {
         self.rebind(device)
     }
 
+    /// Sets the time in seconds that the next frames show (animated presets: wind and
+    /// evolution, see [`AnimationParams`](crate::AnimationParams)). Static presets ignore it.
+    pub fn set_time(&mut self, seconds: f64) {
+        if seconds.is_finite() {
+            self.animation.time = seconds;
+        }
+    }
+
+    /// The time set with [`set_time`](Self::set_time).
+    pub fn time(&self) -> f64 {
+        self.animation.time
+    }
+
+    /// Drops the temporal history of the clouds (e.g. after a camera cut).
+    pub fn reset_history(&mut self) {
+        self.clouds.reset_history();
+    }
+
+    /// Size of the cloud buffer of the last frame (the march resolution).
+    pub fn cloud_size(&self) -> (u32, u32) {
+        self.clouds.cloud_size()
+    }
+
+    /// Decides this frame's density work: `Some((params, slab, count, back))` to record, where
+    /// `back` means the slab goes into the second volume.
+    fn plan_density(&mut self, device: &wgpu::Device) -> Result<Option<(crate::preset::DensityParams, u32, u32, bool)>> {
+        let anim = &self.preset.animation;
+        let now = self.animation.time;
+        if !anim.is_animated() {
+            self.animation.back = None;
+            self.animation.next_slab = 0;
+            return Ok(self.density_dirty.then(|| (density_at_time(&self.preset, now), 0, 1, false)));
+        }
+        let frames = anim.regeneration_frames;
+        if frames <= 1 || self.density_dirty {
+            // The whole volume, for now.
+            self.animation.next_slab = 0;
+            let changed = self.density_dirty || self.animation.front_time != now;
+            return Ok(changed.then(|| (density_at_time(&self.preset, now), 0, 1, false)));
+        }
+        if self.animation.back.is_none() {
+            self.animation.back = Some(DensityPass::new(device, &DensityDescriptor { size: self.preset.quality.volume_size })?);
+            let view = self._weather.as_ref().map(|t| t.create_view(&Default::default()));
+            if let Some(back) = &mut self.animation.back {
+                back.set_weather_map(device, view.as_ref())?;
+            }
+            self.animation.next_slab = 0;
+        }
+        if self.animation.next_slab == 0 {
+            self.animation.back_time = now;
+        }
+        let slab = self.animation.next_slab;
+        Ok(Some((density_at_time(&self.preset, self.animation.back_time), slab, frames, true)))
+    }
+
     /// Renders one frame and waits for the GPU; returns the timings.
     pub fn render(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<FrameTimings> {
         let start = std::time::Instant::now();
         let (width, height) = self.clouds.size();
         let mut params = CloudParams::from_preset(&self.preset, width as f32 / height as f32);
         params.debug_view = self.debug_view;
-        let regenerate = self.density_dirty;
-        if regenerate {
-            self.density.prepare(queue, &self.preset.density, &self.preset.domain)?;
+        let density_work = self.plan_density(device)?;
+        let mut swap = false;
+        if let Some((density, slab, count, back)) = &density_work {
+            let pass = if *back { self.animation.back.as_ref().unwrap_or(&self.density) } else { &self.density };
+            pass.prepare_slab(queue, density, &self.preset.domain, *slab, *count)?;
+            swap = *back && slab + 1 == *count;
         }
         self.gbuffer.prepare(queue, params.view, params.proj)?;
         if let Some(shadow) = &mut self.shadow {
@@ -312,10 +412,9 @@ impl Renderer {
                 None => shadow.prepare(queue, Vec3::Y, crate::gbuffer::Bounds::EMPTY),
             }
         }
-        self.clouds.prepare(queue, &params)?;
-        self.tonemap.prepare(queue, self.preset.output.exposure)?;
 
-        let timer = self.timer.as_ref();
+        let timer = self.timer.clone();
+        let timer = timer.as_ref();
         let ts = |i: u32| {
             timer.map(|t| wgpu::RenderPassTimestampWrites {
                 query_set: &t.queries,
@@ -323,22 +422,53 @@ impl Renderer {
                 end_of_pass_write_index: Some(2 * i + 1),
             })
         };
-        catch(device, "rendering a frame", || -> Result<()> {
-            let mut encoder =
-                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cloudscape frame") });
-            if regenerate {
-                let writes = timer.map(|t| wgpu::ComputePassTimestampWrites {
-                    query_set: &t.queries,
-                    beginning_of_pass_write_index: Some(0),
-                    end_of_pass_write_index: Some(1),
-                });
-                self.density.record_timed(&mut encoder, writes);
+        let mut encoder =
+            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cloudscape frame") });
+        let regenerate = density_work.is_some();
+        if let Some((_, _, _, back)) = &density_work {
+            let writes = timer.map(|t| wgpu::ComputePassTimestampWrites {
+                query_set: &t.queries,
+                beginning_of_pass_write_index: Some(0),
+                end_of_pass_write_index: Some(1),
+            });
+            let pass = if *back { self.animation.back.as_ref().unwrap_or(&self.density) } else { &self.density };
+            catch(device, "generating the density volume", || pass.record_timed(&mut encoder, writes))?;
+        }
+        // Show the finished volume this very frame.
+        let anim = self.preset.animation.clone();
+        if let Some((_, _, _, back)) = &density_work {
+            if !*back {
+                self.animation.front_time = self.animation.time;
+                self.clouds.invalidate_volume();
+            } else {
+                self.animation.next_slab += 1;
             }
+        }
+        if swap {
+            if let Some(back) = self.animation.back.as_mut() {
+                std::mem::swap(&mut self.density, back);
+            }
+            self.animation.front_time = self.animation.back_time;
+            self.animation.next_slab = 0;
+            self.rebind(device)?;
+            self.clouds.invalidate_volume();
+        }
+        let now = self.animation.time;
+        let drift = (now - self.animation.front_time) as f32;
+        params.volume_offset = anim.wind.map(|w| w * drift);
+        let dt = self.animation.last_frame.map_or(0.0, |t| (now - t) as f32);
+        params.cloud_motion = anim.wind.map(|w| w * dt);
+        self.animation.last_frame = Some(now);
+        self.clouds.prepare(queue, &params)?;
+        self.tonemap.prepare(queue, self.preset.output.exposure)?;
+
+        catch(device, "rendering a frame", || -> Result<()> {
             self.gbuffer.record_timed(&mut encoder, ts(1));
             if let Some(shadow) = &self.shadow {
                 shadow.record_timed(&mut encoder, &self.gbuffer, ts(4));
             }
-            self.clouds.record_timed(&mut encoder, ts(2))?;
+            let cloud_ts = timer.map(|t| CloudTimestamps { query_set: &t.queries, march: (4, 5), upscale: (10, 11) });
+            self.clouds.record_timed(&mut encoder, cloud_ts)?;
             self.tonemap.record_timed(&mut encoder, &self.ldr_view, ts(3));
             if let Some(t) = timer {
                 encoder.resolve_query_set(&t.queries, 0..QUERY_COUNT, &t.resolve, 0);
@@ -360,6 +490,7 @@ impl Renderer {
             timings.clouds_ms = ms(2);
             timings.tonemap_ms = ms(3);
             timings.shadow_ms = if self.shadow.is_some() { ms(4) } else { None };
+            timings.upscale_ms = ms(5);
         } else {
             device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
         }

@@ -14,6 +14,8 @@ pub const DENSITY: &str = include_str!("../../../shaders/density.wgsl");
 pub const GBUFFER: &str = include_str!("../../../shaders/gbuffer.wgsl");
 /// The CloudPass fullscreen ray-march (needs COMMON).
 pub const CLOUD: &str = include_str!("../../../shaders/cloud.wgsl");
+/// The CloudPass light volume and empty-space grid (needs COMMON).
+pub const CLOUD_VOLUME: &str = include_str!("../../../shaders/cloud_volume.wgsl");
 /// The tonemap pass (needs COMMON).
 pub const TONEMAP: &str = include_str!("../../../shaders/tonemap.wgsl");
 
@@ -27,6 +29,7 @@ pub const FILES: &[(&str, &str)] = &[
     ("density.wgsl", DENSITY),
     ("gbuffer.wgsl", GBUFFER),
     ("cloud.wgsl", CLOUD),
+    ("cloud_volume.wgsl", CLOUD_VOLUME),
     ("tonemap.wgsl", TONEMAP),
     ("terrain.wgsl", TERRAIN),
 ];
@@ -46,6 +49,11 @@ pub fn cloud_module() -> String {
     [COMMON, CLOUD].join("\n")
 }
 
+/// The complete module of the CloudPass volume preprocessing.
+pub fn cloud_volume_module() -> String {
+    [COMMON, CLOUD_VOLUME].join("\n")
+}
+
 /// The complete module of the TonemapPass.
 pub fn tonemap_module() -> String {
     [COMMON, TONEMAP].join("\n")
@@ -62,6 +70,7 @@ pub fn modules() -> Vec<(&'static str, String)> {
         ("density", density_module()),
         ("gbuffer", gbuffer_module()),
         ("cloud", cloud_module()),
+        ("cloud_volume", cloud_volume_module()),
         ("tonemap", tonemap_module()),
         ("terrain", terrain_module()),
     ]
