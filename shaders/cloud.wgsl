@@ -273,7 +273,9 @@ fn sky_radiance(rd: vec3<f32>) -> vec3<f32> {
     return c;
 }
 
-// Lambert diffuse from every light, shadowed by the clouds, plus ambient sky light.
+// Lambert diffuse from every light, shadowed by the clouds, plus ambient sky light. The cloud
+// shadow is always marched at full resolution (one light march per pixel, not per sample),
+// so shadow edges on the ground stay as sharp as the density.
 fn shade_surface(p: vec3<f32>, n: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
     var c = albedo * u.ambient.rgb;
     let q = p - u.volume_offset.xyz;
@@ -281,7 +283,7 @@ fn shade_surface(p: vec3<f32>, n: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
         let l = light_at(i, q);
         let ndl = dot(n, l.dir);
         if ndl > 0.0 {
-            let od = optical_depth(l, q);
+            let od = light_optical_depth(q, l.dir, l.max_dist);
             let solid = solid_visibility(i, p + n * 0.05, 3);
             c += albedo / PI * l.radiance * ndl * exp(-od * u.light_absorption) * solid;
         }
@@ -462,7 +464,8 @@ fn trace_pixel(cp: vec2<u32>) -> CloudOut {
     } else if u.debug_view == DEBUG_TRANSMITTANCE {
         out.color = vec4<f32>(vec3<f32>(m.transmittance), 0.0);
     } else if u.debug_view == DEBUG_STEPS {
-        out.color = vec4<f32>(heatmap(f32(m.steps) / f32(max(u.primary_steps, 1u))), 0.0);
+        let fraction = f32(m.steps) / f32(max(u.primary_steps, 1u));
+        out.color = vec4<f32>(heatmap(fraction), fraction);
     }
     out.aux = aux_of(s.t, m.depth);
     return out;
@@ -611,8 +614,12 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
     }
     let s = surface_at(pix, ndc);
     let clouds = upsample_clouds(pix, s.t);
-    if u.debug_view == DEBUG_DENSITY || u.debug_view == DEBUG_TRANSMITTANCE || u.debug_view == DEBUG_STEPS {
+    if u.debug_view == DEBUG_DENSITY || u.debug_view == DEBUG_TRANSMITTANCE {
         return vec4<f32>(clouds.rgb, 1.0);
+    }
+    if u.debug_view == DEBUG_STEPS {
+        // Alpha: the samples taken as a fraction of primary_steps.
+        return clouds;
     }
 
     var surface: vec3<f32>;
@@ -621,7 +628,7 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
         if !s.background && u.host_shadow > 0.0 && u.light_count > 0u {
             let q = s.pos - u.volume_offset.xyz;
             let l = light_at(0u, q);
-            let od = optical_depth(l, q);
+            let od = light_optical_depth(q, l.dir, l.max_dist);
             surface *= mix(1.0, exp(-od * u.light_absorption) * solid_visibility(0u, s.pos, 3), u.host_shadow);
         }
     } else if s.background {

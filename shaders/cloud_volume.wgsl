@@ -1,6 +1,6 @@
 // Cloudscape CloudPass volume preprocessing, run once per change of the density or lights.
 //
-// cs_light_volume: the light volume. For each texel (at half the density resolution), the
+// cs_light_volume: the light volume. For each texel (half the density resolution, at least 64), the
 //   optical depth toward each of up to four directional lights (one per channel) over the
 //   part of the light ray inside the domain, at most `light_march_distance` long, with
 //   `light_steps` samples: the same integral as the per-sample light march of cloud.wgsl,

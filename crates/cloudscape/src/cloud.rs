@@ -15,7 +15,8 @@
 //! Each acceleration is a [`QualityParams`] switch, and each is tested against the exact
 //! reference mode ([`QualityParams::reference`]):
 //! - **Light volume** (`light_volume`): the optical depth toward the first four directional
-//!   lights is precomputed at half the density resolution (`shaders/cloud_volume.wgsl`) after
+//!   lights is precomputed at half the density resolution (at least 64 texels a side;
+//!   `shaders/cloud_volume.wgsl`) after
 //!   each change of the density or the lights, and the march looks it up instead of marching
 //!   toward the light at every sample.
 //! - **Empty-space skipping** (`empty_space_skipping`): a max-density grid of 4^3-voxel cells;
@@ -81,7 +82,8 @@ pub enum DebugView {
     Density,
     /// View transmittance `T` in grey.
     Transmittance,
-    /// Samples taken per pixel as a heatmap (blue few .. red `primary_steps`).
+    /// Samples taken per pixel as a heatmap (blue few .. red `primary_steps`); the alpha
+    /// channel holds the count as a fraction of `primary_steps`.
     Steps,
     /// A horizontal slice of the density volume at a height fraction in [0, 1] of the domain,
     /// the image spanning the domain's x (left to right) and z (top to bottom); grey level =
@@ -868,7 +870,8 @@ impl CloudPass {
         let d = density.texture().size();
         let volume_size = [d.width, d.height, d.depth_or_array_layers];
         catch(device, "binding the cloud pass inputs", || {
-            let light_size = volume_size.map(|s| s.div_ceil(2).max(1));
+            // Half the density resolution, but not below 64 (or the density's own) per side.
+            let light_size = volume_size.map(|s| s.div_ceil(2).max(s.min(64)));
             let grid_size = volume_size.map(|s| s.div_ceil(GRID_CELL).max(1));
             let light = create_3d(device, "cloudscape light volume", light_size, LIGHT_VOLUME_FORMAT);
             let grid = create_3d(device, "cloudscape max density grid", grid_size, GRID_FORMAT);

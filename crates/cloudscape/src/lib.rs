@@ -48,6 +48,7 @@ pub mod cloud;
 pub mod density;
 pub mod error;
 pub mod gbuffer;
+pub mod governor;
 pub mod gpu;
 pub mod image_io;
 pub mod model;
@@ -65,6 +66,7 @@ pub use cloud::{
 pub use density::{DensityDescriptor, DensityPass, DENSITY_FORMAT};
 pub use error::{Error, Result};
 pub use gbuffer::{Bounds, GBufferDescriptor, GBufferPass, Material, Mesh, MeshId, MeshInstance, TextureImage};
+pub use governor::Governor;
 pub use gpu::HeadlessGpu;
 pub use image_io::LinearImage;
 pub use model::{load_gltf, load_gltf_bytes, Model, ModelPart};
@@ -72,7 +74,7 @@ pub use preset::{
     AnimationParams, CameraParams, DensityParams, Domain, Light, LightKind, LightingParams, ModelParams, OutputParams, Preset,
     Primitive, QualityLevel, QualityParams, SceneParams, Shape, SkyParams, MAX_LIGHTS, PRESET_VERSION,
 };
-pub use renderer::{FrameTimings, Renderer, RendererDescriptor, LDR_FORMAT};
+pub use renderer::{density_at_time, FrameTimings, Renderer, RendererDescriptor, LDR_FORMAT};
 pub use shadow::{ShadowDescriptor, ShadowPass};
 pub use terrain::{TerrainDescriptor, TerrainParams, TerrainPass};
 pub use tonemap::{TonemapDescriptor, TonemapPass};

@@ -195,7 +195,7 @@ pub struct QualityParams {
     /// Side of the sun's shadow map of the solids in texels (0 turns solid shadows off).
     pub shadow_map_resolution: u32,
     /// Light volume: the optical depth toward each of the first four directional lights is
-    /// precomputed into a 3D texture (half the density resolution) once per density or light
+    /// precomputed into a 3D texture (half the density resolution, at least 64 a side) once per density or light
     /// change, and looked up at every sample. `false` marches toward the light at every sample
     /// (the exact reference mode). Point lights are always marched.
     pub light_volume: bool,

@@ -1,0 +1,260 @@
+//! The accelerations of issue 5, each against the exact reference mode
+//! ([`cloudscape::QualityParams::reference`]) on the test scenes, plus temporal convergence
+//! and animation. Correctness only: speed is measured by `cargo bench`, not asserted here.
+//!
+//! Metric: FLIP mean on the fixed tonemap and relative RMSE of the linear values (see the
+//! suite's docs). Each tolerance below says why it is what it is.
+
+use cloudscape::{DebugView, LinearImage, Preset, Renderer, RendererDescriptor};
+use cloudscape_suite::{difference, gpu, test_preset, Difference, TEST_HEIGHT, TEST_WIDTH};
+
+/// Renders `frames` frames of `preset` with one renderer (camera and time from `step`) and
+/// returns the last image.
+fn render_frames(preset: &Preset, frames: usize, mut step: impl FnMut(usize, &mut Preset) -> f64) -> LinearImage {
+    let gpu = gpu();
+    let mut p = preset.clone();
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor::new(TEST_WIDTH, TEST_HEIGHT))
+        .unwrap_or_else(|e| panic!("renderer: {e}"));
+    for i in 0..frames {
+        let t = step(i, &mut p);
+        r.set_preset(&gpu.device, &gpu.queue, &p).unwrap_or_else(|e| panic!("{e}"));
+        r.set_time(t);
+        r.render(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("render: {e}"));
+    }
+    r.read_hdr(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("readback: {e}"))
+}
+
+fn render_once(preset: &Preset) -> LinearImage {
+    render_frames(preset, 1, |_, _| 0.0)
+}
+
+fn compare(name: &str, test: &LinearImage, reference: &LinearImage, flip_max: f32, rmse_max: f32) -> Difference {
+    let (d, _) = difference(test, reference);
+    eprintln!("{name}: FLIP mean {:.5} (max {flip_max}), relative RMSE {:.5} (max {rmse_max})", d.flip_mean, d.rel_rmse);
+    if d.flip_mean > flip_max || d.rel_rmse > rmse_max {
+        let out = cloudscape_suite::repo_root().join("target/test-output").join(name);
+        cloudscape_suite::write_preview(&out.join("actual.png"), test);
+        cloudscape_suite::write_preview(&out.join("reference.png"), reference);
+        panic!("{name}: FLIP {:.5} > {flip_max} or RMSE {:.5} > {rmse_max}; see {}", d.flip_mean, d.rel_rmse, out.display());
+    }
+    d
+}
+
+/// The default test scene with a wall in front of the clouds, so that upscaling meets a
+/// sharp depth edge.
+fn scene_with_wall() -> Preset {
+    let mut p = test_preset();
+    p.scene.primitives = vec![cloudscape::Primitive {
+        shape: cloudscape::Shape::Box { half_extents: [250.0, 150.0, 10.0] },
+        position: [0.0, 650.0, -1700.0],
+        albedo: [0.6, 0.2, 0.2],
+    }];
+    p
+}
+
+#[test]
+fn the_light_volume_matches_the_per_sample_light_march() {
+    for (name, base) in [("light_volume_default", test_preset()), ("light_volume_wall", scene_with_wall())] {
+        let reference = render_once(&base);
+        let mut p = base.clone();
+        p.quality.light_volume = true;
+        // Tolerance: the light volume holds the same optical depth at half the density
+        // resolution and is interpolated trilinearly; the difference is a slight softening of
+        // self-shadowing at sharp density edges, well under what a viewer notices (FLIP 0.02
+        // is about the change of a 10% light_absorption tweak, see render.rs).
+        compare(name, &render_once(&p), &reference, 0.02, 0.04);
+    }
+}
+
+#[test]
+fn empty_space_skipping_is_lossless_and_takes_fewer_samples() {
+    let base = test_preset();
+    let reference = render_once(&base);
+    let mut p = base.clone();
+    p.quality.empty_space_skipping = true;
+    // Tolerance: the samples taken are the same as without skipping, so only float rounding
+    // of the sample positions may differ.
+    compare("skipping", &render_once(&p), &reference, 0.002, 0.002);
+
+    let mut steps = base.clone();
+    steps.quality.transmittance_cutoff = 0.0;
+    let all = cloudscape_suite::render(&steps, DebugView::Steps);
+    steps.quality.empty_space_skipping = true;
+    let skipped = cloudscape_suite::render(&steps, DebugView::Steps);
+    // The Steps view's alpha is the samples taken as a fraction of primary_steps.
+    let mean_steps = |img: &LinearImage| img.pixels.iter().map(|p| p[3] as f64).sum::<f64>() / img.pixels.len() as f64;
+    let (a, b) = (mean_steps(&all), mean_steps(&skipped));
+    eprintln!("mean samples per pixel (fraction of primary_steps): {a:.4} without skipping, {b:.4} with");
+    assert!(b < a * 0.8, "skipping should take fewer samples: {b} vs {a}");
+}
+
+#[test]
+fn early_termination_stays_close_to_the_full_march() {
+    let mut base = test_preset();
+    base.quality.transmittance_cutoff = 0.0;
+    let reference = render_once(&base);
+    let mut p = base.clone();
+    p.quality.transmittance_cutoff = 0.01;
+    // Tolerance: stopping at T < 1% drops at most 1% of the surface and sky behind a cloud
+    // (and the light scattered beyond), so the relative error stays around 1%.
+    compare("early_termination", &render_once(&p), &reference, 0.01, 0.02);
+}
+
+#[test]
+fn half_resolution_with_depth_aware_upscale_stays_close_and_keeps_solid_edges() {
+    let base = scene_with_wall();
+    let reference = render_once(&base);
+    let mut p = base.clone();
+    p.quality.resolution_scale = 0.5;
+    let half = render_once(&p);
+    // Tolerance: a quarter of the rays, so cloud detail finer than two pixels blurs (FLIP
+    // sees the blur at cloud edges); solids keep full resolution.
+    compare("half_resolution", &half, &reference, 0.06, 0.08);
+    // The wall's pixels are composited exactly: no cloud leaks over its edges.
+    let (x0, y0) = cloudscape_suite::project(&p, half.width, half.height, [240.0, 790.0, -1710.0]);
+    let (x1, y1) = cloudscape_suite::project(&p, half.width, half.height, [-240.0, 510.0, -1710.0]);
+    let mut worst = 0.0f32;
+    for y in y0.min(y1)..=y0.max(y1) {
+        for x in x0.min(x1)..=x0.max(x1) {
+            let i = (y * half.width + x) as usize;
+            for c in 0..3 {
+                let (a, b) = (half.pixels[i][c], reference.pixels[i][c]);
+                worst = worst.max((a - b).abs() / (b.abs() + 1.0e-3));
+            }
+        }
+    }
+    eprintln!("worst relative error on the wall: {worst:.4}");
+    assert!(worst < 0.02, "cloud bled over the wall: relative error {worst}");
+}
+
+#[test]
+fn temporal_reprojection_with_a_still_camera_converges_to_the_still_image() {
+    for subset in [2u32, 4] {
+        let mut still = test_preset();
+        still.quality.resolution_scale = 0.5;
+        still.quality.jitter = 1.0;
+        let expected = render_once(&still);
+        let mut p = still.clone();
+        p.quality.temporal_subset = subset;
+        let frames = (subset * subset) as usize;
+        // After one Bayer cycle every pixel has been traced once.
+        let converged = render_frames(&p, 2 * frames, |_, _| 0.0);
+        // Tolerance: once converged, each pixel is the very sample the still mode takes.
+        compare(&format!("temporal_{subset}_converged"), &converged, &expected, 0.001, 0.001);
+        // One frame in, most pixels are reprojected guesses: clearly not converged yet.
+        let early = render_frames(&p, 1, |_, _| 0.0);
+        let (d, _) = difference(&early, &expected);
+        eprintln!("temporal {subset}: first frame FLIP {:.4}", d.flip_mean);
+    }
+}
+
+/// An orbit step of the test camera: `deg` degrees about the domain's center per frame.
+fn orbit(p: &mut Preset, i: usize, deg: f32) {
+    let c = glam::Vec3::new(0.0, 650.0, 0.0);
+    let start = glam::Vec3::from(test_preset().camera.position) - c;
+    let rot = glam::Quat::from_rotation_y((i as f32 * deg).to_radians());
+    p.camera.position = (c + rot * start).into();
+    p.camera.target = c.into();
+}
+
+#[test]
+fn temporal_reprojection_follows_a_moving_camera() {
+    let mut base = test_preset();
+    base.quality.jitter = 1.0;
+    let frames = 24;
+    let mut p = base.clone();
+    p.quality.resolution_scale = 0.5;
+    p.quality.temporal_subset = 2;
+    let moving = render_frames(&p, frames, |i, p| {
+        orbit(p, i, 0.5);
+        0.0
+    });
+    let mut at_end = base.clone();
+    orbit(&mut at_end, frames - 1, 0.5);
+    let reference = render_once(&at_end);
+    let mut half = at_end.clone();
+    half.quality.resolution_scale = 0.5;
+    let (d_half, _) = difference(&render_once(&half), &reference);
+    eprintln!("half resolution alone at the last camera: FLIP {:.5} RMSE {:.5}", d_half.flip_mean, d_half.rel_rmse);
+    // Tolerance: the interactive target of issue 5 is FLIP <= 0.05 against the reference;
+    // reprojected pixels (up to four frames old, resampled and clamped to their fresh
+    // neighbours) may at most double the error of the half resolution itself (measured:
+    // 0.045 vs 0.025 at 0.5 degrees of orbit a frame).
+    let d = compare("temporal_moving_camera", &moving, &reference, 0.05, 0.3);
+    assert!(d.flip_mean < 2.0 * d_half.flip_mean + 0.005, "reprojection adds too much: {d:?} vs {d_half:?}");
+}
+
+#[test]
+fn wind_moves_the_clouds_and_slab_regeneration_keeps_up() {
+    let mut base = test_preset();
+    base.animation.wind = [40.0, 0.0, 0.0];
+    base.animation.evolution = 0.002;
+    let at_0 = render_frames(&base, 1, |_, _| 0.0);
+    let at_20 = render_frames(&base, 1, |_, _| 20.0);
+    let (d, _) = difference(&at_20, &at_0);
+    assert!(d.rel_rmse > 0.02, "20 s of 40 m/s wind should move the clouds: RMSE {}", d.rel_rmse);
+
+    // Spread over 4 frames: the volume shown lags by up to 4 frames, with the wind drift
+    // applied in the march meanwhile.
+    let mut slabs = base.clone();
+    slabs.animation.regeneration_frames = 4;
+    let dt = 0.25;
+    // At frame 10 (t = 2.5 s) the volume shown was generated for t = 1.25 s.
+    let lagged = render_frames(&slabs, 11, |i, _| i as f64 * dt);
+    let exact = render_frames(&base, 1, |_, _| 10.0 * dt);
+    let uncompensated = render_frames(&base, 1, |_, _| 5.0 * dt);
+    let (d_lag, _) = difference(&lagged, &exact);
+    let (d_none, _) = difference(&uncompensated, &exact);
+    eprintln!(
+        "slab regeneration vs exact: FLIP {:.4} RMSE {:.4}; the 1.25 s old volume undrifted: FLIP {:.4} RMSE {:.4}",
+        d_lag.flip_mean, d_lag.rel_rmse, d_none.flip_mean, d_none.rel_rmse
+    );
+    // The drift puts the old volume where the wind has taken the clouds: much closer than
+    // the old volume left in place.
+    assert!(d_lag.rel_rmse < 0.6 * d_none.rel_rmse, "drift compensation did not help");
+    // Tolerance: what remains is the resampling of a volume shifted by a fraction of a voxel
+    // (62 m voxels at this test's 48^3), the evolution of the fine octaves over the lag, and
+    // clamped edge voxels on the domain's upwind side.
+    compare("slab_regeneration", &lagged, &exact, 0.07, 0.12);
+}
+
+#[test]
+fn temporal_reuse_survives_moving_clouds_without_smearing() {
+    let mut base = test_preset();
+    base.animation.wind = [60.0, 0.0, 20.0];
+    base.quality.jitter = 1.0;
+    let dt = 0.5;
+    let frames = 16;
+    let mut p = base.clone();
+    p.quality.temporal_subset = 2;
+    let reused = render_frames(&p, frames, |i, _| i as f64 * dt);
+    let exact = render_frames(&base, 1, |_, _| (frames - 1) as f64 * dt);
+    // Tolerance: reprojected pixels follow the cloud motion and are clamped to fresh
+    // neighbours; what remains is the 2x2 reconstruction at cloud edges.
+    compare("temporal_moving_clouds", &reused, &exact, 0.04, 0.08);
+}
+
+#[test]
+fn quality_levels_are_valid_and_ordered() {
+    let mut last = 0.0;
+    for level in cloudscape::QualityLevel::ALL {
+        let q = level.params();
+        q.validate().unwrap_or_else(|e| panic!("{}: {e}", level.name()));
+        let v = q.volume_size.iter().map(|&s| s as f64).product::<f64>();
+        let cost = q.primary_steps as f64 * (q.resolution_scale as f64).powi(2)
+            / (q.temporal_subset as f64).powi(2)
+            * v.cbrt();
+        assert!(cost > last, "{} is not more expensive than the level below", level.name());
+        last = cost;
+    }
+    let mut bad = test_preset();
+    bad.quality.temporal_subset = 3;
+    let err = bad.validate().unwrap_err().to_string();
+    assert!(err.contains("temporal_subset"), "{err}");
+    bad.quality.temporal_subset = 1;
+    bad.quality.resolution_scale = f32::NAN;
+    assert!(bad.validate().unwrap_err().to_string().contains("resolution_scale"));
+    bad.quality.resolution_scale = 1.0;
+    bad.animation.regeneration_frames = 0;
+    assert!(bad.validate().unwrap_err().to_string().contains("regeneration_frames"));
+}
