@@ -1,65 +1,271 @@
-//! Per-pass GPU time of the default scene, from timestamp queries.
+//! Per-pass GPU time of the default scene in the naive, still and interactive modes, with
+//! speed-ups and image differences against the naive reference.
 //!
-//! `cargo bench --bench passes` renders the default preset at 640x360 with a 128^3 volume:
-//! two warm-up frames, then `CLOUDSCAPE_BENCH_FRAMES` (default 15) frames that each regenerate
-//! the volume, and prints the median and p95 of every pass and of the CPU frame time, with the
-//! adapter's name.
+//! `cargo bench --bench passes` renders the default preset (jitter on) along a slow orbit of
+//! the camera (0.25 degrees a frame), for each configuration: 3 warm-up frames, then
+//! `CLOUDSCAPE_BENCH_FRAMES` (default 30) measured frames. It reports the median and p95 of
+//! the GPU time of each pass from timestamp queries (G-buffer, cloud march, resolve + upscale
+//! + composite, tonemap) and of the CPU wall time of the frame; `median_ms` / `p95_ms` are
+//! the cloud work (march + upscale), the figure the interactive target is about. Density
+//! regeneration is timed separately by CPU wall time (submit to completion), because lavapipe
+//! writes a compute pass's end timestamp before its dispatch finishes.
+//!
+//! Configurations (see `QualityParams`):
+//! - `naive`: full resolution, fixed steps, a light march at every sample, no skipping, no
+//!   early termination, no temporal reuse ([`QualityParams::naive`]);
+//! - `naive + X`: one acceleration alone (at 640x360, 128^3), to measure each;
+//! - `still`: light volume + empty-space skipping + early termination, full or half
+//!   resolution, no temporal reuse;
+//! - `interactive`: the same at half resolution with temporal reprojection (1/4 or 1/16 of
+//!   the pixels traced per frame), the camera moving.
+//!
+//! Each configuration's last frame is compared with the naive configuration's last frame at
+//! the same camera (FLIP mean on the fixed tonemap). The table is printed as markdown and
+//! written to `target/bench/results.md`, and as JSON to `target/bench/results.json`.
+//! `CLOUDSCAPE_BENCH_QUICK=1` runs only 640x360 with a 128^3 volume.
 
-use cloudscape::{HeadlessGpu, Preset, Renderer, RendererDescriptor};
+use cloudscape::{HeadlessGpu, LinearImage, Preset, QualityParams, Renderer, RendererDescriptor};
+use std::fmt::Write as _;
 
-fn stats(mut v: Vec<f64>) -> (f64, f64) {
+fn stats(mut v: Vec<f64>) -> Option<(f64, f64)> {
+    if v.is_empty() {
+        return None;
+    }
     v.sort_by(|a, b| a.total_cmp(b));
     let pick = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
-    (pick(0.5), pick(0.95))
+    Some((pick(0.5), pick(0.95)))
+}
+
+struct Config {
+    name: String,
+    mode: &'static str,
+    width: u32,
+    height: u32,
+    volume: u32,
+    quality: QualityParams,
+}
+
+struct Record {
+    config: Config,
+    cloud: (f64, f64),
+    march: Option<(f64, f64)>,
+    upscale: Option<(f64, f64)>,
+    gbuffer: Option<(f64, f64)>,
+    tonemap: Option<(f64, f64)>,
+    cpu: (f64, f64),
+    speedup: f64,
+    flip: f32,
+}
+
+fn orbit(preset: &mut Preset, frame: usize) {
+    let base = Preset::default();
+    let c = glam::Vec3::from(base.camera.target);
+    let start = glam::Vec3::from(base.camera.position) - c;
+    let rot = glam::Quat::from_rotation_y((frame as f32 * 0.25).to_radians());
+    preset.camera.position = (c + rot * start).into();
+}
+
+fn run(gpu: &HeadlessGpu, config: &Config, frames: usize) -> (Vec<[Option<f64>; 4]>, Vec<f64>, LinearImage) {
+    let mut preset = Preset::default();
+    preset.quality = QualityParams { volume_size: [config.volume; 3], ..config.quality.clone() };
+    if std::env::var_os("CLOUDSCAPE_BENCH_NO_GROUND").is_some() {
+        preset.scene.ground = false;
+    }
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor::new(config.width, config.height))
+        .unwrap_or_else(|e| panic!("{e}"));
+    if std::env::var_os("CLOUDSCAPE_BENCH_DEBUG_DENSITY").is_some() {
+        r.set_debug_view(cloudscape::DebugView::Density);
+    }
+    let mut gpu_times = Vec::new();
+    let mut cpu = Vec::new();
+    let still_camera = std::env::var_os("CLOUDSCAPE_BENCH_STILL_CAMERA").is_some();
+    for i in 0..frames + 3 {
+        if !still_camera {
+            orbit(&mut preset, i);
+        }
+        r.set_preset(&gpu.device, &gpu.queue, &preset).unwrap_or_else(|e| panic!("{e}"));
+        let t = r.render(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("{e}"));
+        if i >= 3 {
+            gpu_times.push([t.gbuffer_ms, t.clouds_ms, t.upscale_ms, t.tonemap_ms]);
+            cpu.push(t.cpu_ms);
+        }
+    }
+    let image = r.read_hdr(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("{e}"));
+    (gpu_times, cpu, image)
+}
+
+fn density_wall(gpu: &HeadlessGpu, volume: u32, runs: usize) -> (f64, f64) {
+    let mut preset = Preset::default();
+    preset.quality.volume_size = [volume; 3];
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor::new(64, 36))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut v = Vec::new();
+    for i in 0..runs + 1 {
+        let ms = r.regenerate_density(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("{e}"));
+        if i >= 1 {
+            v.push(ms);
+        }
+    }
+    stats(v).unwrap_or((f64::NAN, f64::NAN))
+}
+
+fn fmt(v: Option<(f64, f64)>) -> String {
+    v.map_or("n/a".into(), |(m, p)| format!("{m:.1} / {p:.1}"))
 }
 
 fn main() {
-    let frames: usize = std::env::var("CLOUDSCAPE_BENCH_FRAMES").ok().and_then(|s| s.parse().ok()).unwrap_or(15);
+    let frames: usize = std::env::var("CLOUDSCAPE_BENCH_FRAMES").ok().and_then(|s| s.parse().ok()).unwrap_or(30);
+    let quick = std::env::var_os("CLOUDSCAPE_BENCH_QUICK").is_some();
     let gpu = HeadlessGpu::new().unwrap_or_else(|e| panic!("{e}"));
-    let preset = Preset::default();
-    let (w, h) = (640, 360);
-    let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor::new(w, h))
-        .unwrap_or_else(|e| panic!("{e}"));
-    let mut samples: [Vec<f64>; 5] = Default::default();
-    for i in 0..frames + 2 {
-        if std::env::var_os("CLOUDSCAPE_BENCH_STATIC").is_none() {
-            r.invalidate_density();
+    let adapter = gpu.adapter_description();
+    eprintln!("adapter: {adapter}");
+
+    let base = QualityParams { jitter: 1.0, ..QualityParams::default() };
+    let naive = base.clone().naive();
+    let still = base.clone();
+    let still_half = QualityParams { resolution_scale: 0.5, ..base.clone() };
+    let inter2 = QualityParams { resolution_scale: 0.5, temporal_subset: 2, ..base.clone() };
+    let inter4 = QualityParams { resolution_scale: 0.5, temporal_subset: 4, ..base.clone() };
+    let mut groups: Vec<(u32, u32, u32)> = vec![(640, 360, 128)];
+    if !quick {
+        groups.extend([(1280, 720, 128), (1920, 1080, 128), (640, 360, 64), (640, 360, 256)]);
+    }
+    let mut records = Vec::new();
+    for (w, h, v) in groups {
+        let make = |name: &str, mode, quality: &QualityParams| Config {
+            name: name.to_string(),
+            mode,
+            width: w,
+            height: h,
+            volume: v,
+            quality: quality.clone(),
+        };
+        let mut configs = vec![make("naive", "naive", &naive)];
+        if (w, h, v) == (640, 360, 128) {
+            // Each acceleration alone on top of the naive configuration.
+            configs.extend([
+                make("naive + light volume", "still", &QualityParams { light_volume: true, ..naive.clone() }),
+                make("naive + skipping", "still", &QualityParams { empty_space_skipping: true, ..naive.clone() }),
+                make(
+                    "naive + early termination",
+                    "still",
+                    &QualityParams { transmittance_cutoff: base.transmittance_cutoff, ..naive.clone() },
+                ),
+                make("naive + 1/2 res", "still", &QualityParams { resolution_scale: 0.5, ..naive.clone() }),
+            ]);
         }
-        let t = r.render(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("{e}"));
-        if i >= 2 {
-            for (s, v) in
-                samples.iter_mut().zip([t.density_ms, t.gbuffer_ms, t.clouds_ms, t.tonemap_ms, Some(t.cpu_ms)])
-            {
-                s.extend(v);
+        configs.extend([
+            make("still, full res", "still", &still),
+            make("still, 1/2 res", "still", &still_half),
+            make("interactive, 1/2 res, 1/4 px", "interactive", &inter2),
+            make("interactive, 1/2 res, 1/16 px", "interactive", &inter4),
+        ]);
+        let mut naive_ms = f64::NAN;
+        let mut naive_image = None;
+        let only = std::env::var("CLOUDSCAPE_BENCH_ONLY").ok();
+        for config in configs {
+            if only.as_ref().is_some_and(|o| config.mode != "naive" && !config.name.contains(o.as_str())) {
+                continue;
             }
+            eprintln!("running {} at {w}x{h}, {v}^3 ...", config.name);
+            let (times, cpu, image) = run(&gpu, &config, frames);
+            let col = |k: usize| stats(times.iter().filter_map(|t| t[k]).collect());
+            let cloud = stats(times.iter().filter_map(|t| Some(t[1]? + t[2].unwrap_or(0.0))).collect())
+                .unwrap_or_else(|| stats(cpu.clone()).unwrap_or((f64::NAN, f64::NAN)));
+            if config.mode == "naive" {
+                naive_ms = cloud.0;
+            }
+            let flip = match &naive_image {
+                Some(reference) => cloudscape_suite::difference(&image, reference).0.flip_mean,
+                None => 0.0,
+            };
+            if naive_image.is_none() {
+                naive_image = Some(image);
+            }
+            records.push(Record {
+                cloud,
+                march: col(1),
+                upscale: col(2),
+                gbuffer: col(0),
+                tonemap: col(3),
+                cpu: stats(cpu).unwrap_or((f64::NAN, f64::NAN)),
+                speedup: naive_ms / cloud.0,
+                flip,
+                config,
+            });
         }
     }
-    // Density alone, timed on the CPU from submit to completion: on lavapipe the compute
-    // pass's timestamps are written before its dispatch finishes, so they read near zero.
-    let mut density_wall = Vec::new();
-    for i in 0..frames + 1 {
-        let ms = r.regenerate_density(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("{e}"));
-        if i >= 1 {
-            density_wall.push(ms);
-        }
+    let volumes: Vec<u32> = if quick { vec![128] } else { vec![64, 128, 256] };
+    let density: Vec<(u32, (f64, f64))> = volumes
+        .iter()
+        .map(|&v| {
+            eprintln!("timing density {v}^3 ...");
+            (v, density_wall(&gpu, v, if v >= 256 { frames.min(10) } else { frames }))
+        })
+        .collect();
+
+    let mut md = String::new();
+    let _ = writeln!(md, "Adapter: {adapter}. Default scene, 64 view steps, 6 light steps, camera orbiting 0.25 degrees a frame; {frames} frames after 3 of warm-up; times in ms, median / p95.\n");
+    let _ = writeln!(md, "| configuration | mode | size | volume | clouds (march + upscale) | march | upscale | G-buffer | tonemap | frame (CPU) | speed-up vs naive | FLIP vs naive |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in &records {
+        let c = &r.config;
+        let _ = writeln!(
+            md,
+            "| {} | {} | {}x{} | {}^3 | {} | {} | {} | {} | {} | {} | {:.1}x | {:.4} |",
+            c.name,
+            c.mode,
+            c.width,
+            c.height,
+            c.volume,
+            fmt(Some(r.cloud)),
+            fmt(r.march),
+            fmt(r.upscale),
+            fmt(r.gbuffer),
+            fmt(r.tonemap),
+            fmt(Some(r.cpu)),
+            r.speedup,
+            r.flip
+        );
     }
-    let v = preset.quality.volume_size;
-    println!("adapter: {}", gpu.adapter_description());
-    println!(
-        "scene: default preset, {w}x{h}, volume {}x{}x{}, {} view steps, {} light steps, {frames} frames",
-        v[0], v[1], v[2], preset.quality.primary_steps, preset.quality.light_steps
-    );
-    println!("| pass | median ms | p95 ms |\n|---|---|---|");
-    let names =
-        ["density (timestamps)", "gbuffer", "clouds", "tonemap", "frame (CPU wall)", "density alone (CPU wall)"];
-    let mut samples = samples.to_vec();
-    samples.push(density_wall);
-    for (name, s) in names.iter().zip(samples) {
-        if s.is_empty() {
-            println!("| {name} | n/a | n/a |");
-        } else {
-            let (median, p95) = stats(s);
-            println!("| {name} | {median:.1} | {p95:.1} |");
-        }
+    let _ = writeln!(md, "\n| density regeneration (CPU wall) | median ms | p95 ms |\n|---|---|---|");
+    for (v, (m, p)) in &density {
+        let _ = writeln!(md, "| {v}^3 | {m:.1} | {p:.1} |");
     }
+    println!("{md}");
+
+    let json_records: Vec<serde_json::Value> = records
+        .iter()
+        .map(|r| {
+            let c = &r.config;
+            serde_json::json!({
+                "name": c.name,
+                "mode": c.mode,
+                "width": c.width,
+                "height": c.height,
+                "volume": c.volume,
+                "median_ms": r.cloud.0,
+                "p95_ms": r.cloud.1,
+                "speedup_vs_naive": r.speedup,
+                "flip_vs_naive": r.flip,
+                "frame_cpu_median_ms": r.cpu.0,
+                "march_median_ms": r.march.map(|m| m.0),
+                "upscale_median_ms": r.upscale.map(|m| m.0),
+            })
+        })
+        .collect();
+    let json = serde_json::json!({
+        "adapter": adapter,
+        "frames": frames,
+        "records": json_records,
+        "density_regeneration": density.iter().map(|(v, (m, p))| serde_json::json!({
+            "volume": v, "median_ms": m, "p95_ms": p
+        })).collect::<Vec<_>>(),
+    });
+    let dir = cloudscape_suite::repo_root().join("target/bench");
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(dir.join("results.json"), serde_json::to_string_pretty(&json).unwrap_or_default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(dir.join("results.md"), &md).unwrap_or_else(|e| panic!("{e}"));
+    eprintln!("wrote {}", dir.join("results.json").display());
 }

@@ -273,9 +273,8 @@ fn sky_radiance(rd: vec3<f32>) -> vec3<f32> {
     return c;
 }
 
-// Lambert diffuse from every light, shadowed by the clouds, plus ambient sky light. The cloud
-// shadow is always marched at full resolution (one light march per pixel, not per sample),
-// so shadow edges on the ground stay as sharp as the density.
+// Lambert diffuse from every light, shadowed by the clouds (light volume or light march),
+// plus ambient sky light.
 fn shade_surface(p: vec3<f32>, n: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
     var c = albedo * u.ambient.rgb;
     let q = p - u.volume_offset.xyz;
@@ -283,7 +282,7 @@ fn shade_surface(p: vec3<f32>, n: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
         let l = light_at(i, q);
         let ndl = dot(n, l.dir);
         if ndl > 0.0 {
-            let od = light_optical_depth(q, l.dir, l.max_dist);
+            let od = optical_depth(l, q);
             let solid = solid_visibility(i, p + n * 0.05, 3);
             c += albedo / PI * l.radiance * ndl * exp(-od * u.light_absorption) * solid;
         }
@@ -299,20 +298,25 @@ struct MarchResult {
     depth: f32,
 }
 
-// Whether the max-grid cell around volume-space point q is empty; if so, the distance along
+// The max-grid cell around volume-space point q: whether it is empty, and the distance along
 // the ray at which the ray leaves it.
-fn empty_cell_exit(q: vec3<f32>, ro: vec3<f32>, rd: vec3<f32>) -> f32 {
+struct Cell {
+    empty: bool,
+    exit: f32,
+}
+
+fn grid_cell(q: vec3<f32>, ro: vec3<f32>, rd: vec3<f32>) -> Cell {
     let dims = vec3<i32>(textureDimensions(max_grid));
     let voxels = vec3<f32>(textureDimensions(density_tex));
     let cell_size = f32(u.grid_cell);
     let cell = clamp(vec3<i32>(floor(volume_uvw(q) * voxels / cell_size)), vec3<i32>(0), dims - 1);
-    if textureLoad(max_grid, cell, 0).r > 0.0 {
-        return -1.0;
-    }
     let size = u.domain_max.xyz - u.domain_min.xyz;
     let cmin = u.domain_min.xyz + vec3<f32>(cell) * cell_size / voxels * size;
     let cmax = u.domain_min.xyz + vec3<f32>(cell + 1) * cell_size / voxels * size;
-    return ray_box(ro, rd, cmin, cmax).y;
+    var c: Cell;
+    c.empty = textureLoad(max_grid, cell, 0).r <= 0.0;
+    c.exit = ray_box(ro, rd, cmin, cmax).y;
+    return c;
 }
 
 // March from the world-space ray origin `ro_world` along rd up to t_max; `noise` in [0, 1)
@@ -338,20 +342,23 @@ fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> M
     var depth_sum = 0.0;
     var weight_sum = 0.0;
     var i = 0u;
+    // End of the occupied grid cell the ray is in: no grid lookups until it leaves it.
+    var occupied_until = -1.0;
     loop {
         if i >= u.primary_steps {
             break;
         }
         let t = t_enter + (f32(i) + offset) * dt;
         let q = ro + rd * t;
-        if u.use_skipping != 0u {
-            let exit = empty_cell_exit(q, ro, rd);
-            if exit >= 0.0 {
+        if u.use_skipping != 0u && t >= occupied_until {
+            let cell = grid_cell(q, ro, rd);
+            if cell.empty {
                 // The next sample of the lattice beyond the empty cell.
-                let next = ceil((exit - t_enter) / dt - offset);
+                let next = ceil((cell.exit - t_enter) / dt - offset);
                 i = max(i + 1u, u32(max(next, 0.0)));
                 continue;
             }
+            occupied_until = cell.exit;
         }
         let density = sample_density(q);
         result.steps += 1u;
@@ -490,17 +497,12 @@ fn fresh_max() -> vec2<i32> {
     return vec2<i32>((vec2<u32>(u.cloud_viewport.xy) + n - 1u - u.temporal.yz) / n) - 1;
 }
 
-// Bilinear fetch from the history buffer at cloud-buffer position xy (pixel units).
+// Bilinear fetch from the history buffer at cloud-buffer position xy (pixel units); the
+// history is allocated at the output size and used in part.
 fn history_bilinear(xy: vec2<f32>) -> vec4<f32> {
-    let p = xy - 0.5;
-    let i = vec2<i32>(floor(p));
-    let f = p - floor(p);
-    let hi = vec2<i32>(u.cloud_viewport.xy) - 1;
-    let c00 = textureLoad(history_color, clamp(i, vec2<i32>(0), hi), 0);
-    let c10 = textureLoad(history_color, clamp(i + vec2<i32>(1, 0), vec2<i32>(0), hi), 0);
-    let c01 = textureLoad(history_color, clamp(i + vec2<i32>(0, 1), vec2<i32>(0), hi), 0);
-    let c11 = textureLoad(history_color, clamp(i + vec2<i32>(1, 1), vec2<i32>(0), hi), 0);
-    return mix(mix(c00, c10, f.x), mix(c01, c11, f.x), f.y);
+    let full = vec2<f32>(textureDimensions(history_color));
+    let p = clamp(xy, vec2<f32>(0.5), u.cloud_viewport.xy - 0.5);
+    return textureSampleLevel(history_color, density_sampler, p / full, 0.0);
 }
 
 // Temporal reprojection at the cloud-buffer resolution.
@@ -525,17 +527,17 @@ fn fs_resolve(@builtin(position) frag: vec4<f32>) -> CloudOut {
         out.aux = vec4<f32>(encode_distance(s.t), textureLoad(history_aux, vec2<i32>(cp), 0).y, 0.0, 0.0);
         return out;
     }
-    // Range of this frame's traced neighbours (3 x 3 blocks) for clamping, and the nearest
+    // Range of the four traced neighbours around this pixel for clamping, and the nearest
     // one's cloud distance for reprojecting.
     let center = min(vec2<i32>(block), fresh_hi);
+    let side = select(vec2<i32>(-1), vec2<i32>(1), cp % n > u.temporal.yz);
     var lo = vec4<f32>(1.0e30);
     var hi = vec4<f32>(-1.0e30);
-    for (var y = -1; y <= 1; y++) {
-        for (var x = -1; x <= 1; x++) {
-            let c = textureLoad(fresh_color, clamp(center + vec2<i32>(x, y), vec2<i32>(0), fresh_hi), 0);
-            lo = min(lo, c);
-            hi = max(hi, c);
-        }
+    for (var k = 0; k < 4; k++) {
+        let o = vec2<i32>(k & 1, k >> 1u) * side;
+        let c = textureLoad(fresh_color, clamp(center + o, vec2<i32>(0), fresh_hi), 0);
+        lo = min(lo, c);
+        hi = max(hi, c);
     }
     let nearest = textureLoad(fresh_color, center, 0);
     let cloud_t = decode_distance(textureLoad(fresh_aux, center, 0).y);
@@ -564,32 +566,42 @@ fn fs_resolve(@builtin(position) frag: vec4<f32>) -> CloudOut {
 }
 
 // Depth-aware upsampling of the cloud buffer to output pixel `pix` whose surface lies at
-// distance t: bilinear weights times a weight that falls with the relative difference of
-// the surface distances, falling back to the closest-depth texel.
+// distance t: where the four nearest cloud texels see the same surface (log2 distances
+// within 0.05, i.e. about 3.5%), one hardware-bilinear fetch; at depth edges, bilinear weights
+// times a weight that falls with the difference of the surface distances, falling back to
+// the closest-depth texel.
 fn upsample_clouds(pix: vec2<i32>, t: f32) -> vec4<f32> {
     if all(u.cloud_viewport.xy == u.viewport.xy) {
         return textureLoad(fresh_color, pix, 0);
     }
-    let p = (vec2<f32>(pix) + 0.5) * u.cloud_viewport.xy * u.viewport.zw - 0.5;
-    let i = vec2<i32>(floor(p));
-    let f = p - floor(p);
+    let full = vec2<f32>(textureDimensions(fresh_color));
+    let p = (vec2<f32>(pix) + 0.5) * u.cloud_viewport.xy * u.viewport.zw;
+    let pc = clamp(p, vec2<f32>(0.5), u.cloud_viewport.xy - 0.5);
+    // Surface distances of the 2 x 2 texels, in gather order (-,+) (+,+) (+,-) (-,-).
+    let d = textureGather(0, fresh_aux, density_sampler, pc / full);
+    let e = encode_distance(t);
+    let diff = abs(d - vec4<f32>(e));
+    if all(diff < vec4<f32>(0.05)) {
+        return textureSampleLevel(fresh_color, density_sampler, pc / full, 0.0);
+    }
+    let q = pc - 0.5;
+    let i = vec2<i32>(floor(q));
+    let f = q - floor(q);
     let hi = vec2<i32>(u.cloud_viewport.xy) - 1;
+    let offsets = array<vec2<i32>, 4>(vec2<i32>(0, 1), vec2<i32>(1, 1), vec2<i32>(1, 0), vec2<i32>(0, 0));
     var sum = vec4<f32>(0.0);
     var wsum = 0.0;
     var best = vec4<f32>(0.0, 0.0, 0.0, 1.0);
     var best_diff = 1.0e30;
     for (var k = 0; k < 4; k++) {
-        let o = vec2<i32>(k & 1, k >> 1u);
-        let c = clamp(i + o, vec2<i32>(0), hi);
-        let color = textureLoad(fresh_color, c, 0);
-        // Difference of log2 distances: about the relative difference.
-        let diff = abs(textureLoad(fresh_aux, c, 0).x - encode_distance(t));
+        let o = offsets[k];
+        let color = textureLoad(fresh_color, clamp(i + o, vec2<i32>(0), hi), 0);
         let bw = select(1.0 - f.x, f.x, o.x == 1) * select(1.0 - f.y, f.y, o.y == 1);
-        let w = bw / (1.0e-3 + diff * diff * 100.0);
+        let w = bw / (1.0e-3 + diff[k] * diff[k] * 100.0);
         sum += color * w;
         wsum += w;
-        if diff < best_diff {
-            best_diff = diff;
+        if diff[k] < best_diff {
+            best_diff = diff[k];
             best = color;
         }
     }
@@ -628,7 +640,7 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
         if !s.background && u.host_shadow > 0.0 && u.light_count > 0u {
             let q = s.pos - u.volume_offset.xyz;
             let l = light_at(0u, q);
-            let od = light_optical_depth(q, l.dir, l.max_dist);
+            let od = optical_depth(l, q);
             surface *= mix(1.0, exp(-od * u.light_absorption) * solid_visibility(0u, s.pos, 3), u.host_shadow);
         }
     } else if s.background {

@@ -677,13 +677,13 @@ impl CloudPass {
                 entries: &[
                     bgl_texture(0, unfilterable, D2),
                     bgl_texture(1, unfilterable, D2),
-                    bgl_texture(2, unfilterable, D2),
+                    bgl_texture(2, filterable, D2),
                     bgl_texture(3, unfilterable, D2),
                 ],
             });
             let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud composite bind group layout"),
-                entries: &[bgl_texture(0, unfilterable, D2), bgl_texture(1, unfilterable, D2)],
+                entries: &[bgl_texture(0, filterable, D2), bgl_texture(1, filterable, D2)],
             });
             let volume_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud volume bind group layout"),

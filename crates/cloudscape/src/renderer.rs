@@ -86,6 +86,9 @@ pub struct Renderer {
     /// on disk is read again when a new Renderer is made or it leaves and re-enters the scene).
     models: std::collections::HashMap<std::path::PathBuf, std::sync::Arc<crate::model::Model>>,
     animation: AnimationState,
+    /// The shadow map's light matrix when it was last drawn; `None` = draw it again (the
+    /// solids and the sun are static between scene edits, so the map is reused).
+    shadow_drawn: Option<Mat4>,
 }
 
 /// Time and the second volume of an animated preset.
@@ -150,6 +153,7 @@ impl Renderer {
             _weather: None,
             models: Default::default(),
             animation: AnimationState::default(),
+            shadow_drawn: None,
         };
         renderer.load_weather(device, queue)?;
         renderer.build_scene(device, queue)?;
@@ -169,6 +173,7 @@ impl Renderer {
     }
 
     fn build_scene(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<()> {
+        self.shadow_drawn = None;
         let scene = &self.preset.scene;
         self.gbuffer.clear();
         let mut placed = Vec::new();
@@ -259,6 +264,7 @@ impl Renderer {
                     0 => None,
                     resolution => Some(ShadowPass::new(device, &self.gbuffer, &ShadowDescriptor { resolution })?),
                 };
+                self.shadow_drawn = None;
                 self.rebind(device)?;
             }
             if old.scene != preset.scene {
@@ -465,7 +471,12 @@ impl Renderer {
         catch(device, "rendering a frame", || -> Result<()> {
             self.gbuffer.record_timed(&mut encoder, ts(1));
             if let Some(shadow) = &self.shadow {
-                shadow.record_timed(&mut encoder, &self.gbuffer, ts(4));
+                // Only when there are casters, and only when they or the sun changed.
+                if let Some(m) = shadow.light_view_proj() {
+                    if self.shadow_drawn != Some(m) {
+                        shadow.record_timed(&mut encoder, &self.gbuffer, ts(4));
+                    }
+                }
             }
             let cloud_ts = timer.map(|t| CloudTimestamps { query_set: &t.queries, march: (4, 5), upscale: (10, 11) });
             self.clouds.record_timed(&mut encoder, cloud_ts)?;
@@ -489,10 +500,13 @@ impl Renderer {
             timings.gbuffer_ms = ms(1);
             timings.clouds_ms = ms(2);
             timings.tonemap_ms = ms(3);
-            timings.shadow_ms = if self.shadow.is_some() { ms(4) } else { None };
+            let drawn = self.shadow.as_ref().and_then(|s| s.light_view_proj());
+            timings.shadow_ms = if drawn.is_some() && self.shadow_drawn != drawn { ms(4) } else { None };
+            self.shadow_drawn = drawn;
             timings.upscale_ms = ms(5);
         } else {
             device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
+            self.shadow_drawn = self.shadow.as_ref().and_then(|s| s.light_view_proj());
         }
         timings.cpu_ms = start.elapsed().as_secs_f64() * 1.0e3;
         Ok(timings)
