@@ -7,6 +7,12 @@
 //! change (slider drags merged, `egui::util::undoer`); screenshots write linear EXR and
 //! tonemapped PNG through the still renderer's path; the stats show GPU time per pass from
 //! timestamp queries, the CPU frame time and the adapter.
+//!
+//! The viewport renders in **Interactive** mode by default: temporal reprojection and a
+//! reduced march resolution chosen each frame by a [`cloudscape::Governor`] that holds the
+//! cloud work inside a budget (33 ms by default). **Still** mode renders the preset's own
+//! quality settings as the still renderer does. Animated presets (wind, evolution) play with
+//! the Play button.
 
 pub mod camera;
 pub mod panels;
@@ -28,6 +34,15 @@ pub struct EditorOptions {
     pub frames: Option<u64>,
     /// With `frames`: a screenshot of the window written here before quitting.
     pub screenshot: Option<PathBuf>,
+}
+
+/// How the viewport renders.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RenderMode {
+    /// Temporal reprojection and reduced resolution, chosen by the governor to hold the budget.
+    Interactive,
+    /// The preset's own quality settings, as the still renderer uses them.
+    Still,
 }
 
 /// The debug views offered in the UI.
@@ -64,6 +79,16 @@ pub struct EditorApp {
     pub slice_height: f32,
     /// Viewport resolution as a fraction of its pixels (the image is scaled up to fit).
     pub render_scale: f32,
+    /// Interactive (governed) or Still rendering.
+    pub mode: RenderMode,
+    /// Holds the cloud work inside its budget in Interactive mode.
+    pub governor: cloudscape::Governor,
+    /// Whether the animation plays.
+    pub playing: bool,
+    /// Animation time, seconds.
+    pub time: f64,
+    /// Frames per second of the UI, smoothed.
+    pub fps: f32,
     viewport_pixels: (u32, u32),
     /// Screenshot size (0 = the viewport's size) and base path.
     pub shot_size: [u32; 2],
@@ -104,6 +129,11 @@ impl EditorApp {
             debug: DebugChoice::Final,
             slice_height: 0.3,
             render_scale: 0.5,
+            mode: RenderMode::Interactive,
+            governor: cloudscape::Governor::new(33.0),
+            playing: false,
+            time: 0.0,
+            fps: 0.0,
             viewport_pixels: (1, 1),
             shot_size: [0, 0],
             shot_path: "cloudscape-shot".into(),
@@ -251,6 +281,31 @@ impl EditorApp {
             ui.add(egui::Slider::new(&mut self.render_scale, 0.25..=1.0).text("render scale"))
                 .on_hover_text("Viewport resolution as a fraction of its pixels; lower is faster");
             ui.horizontal(|ui| {
+                ui.selectable_value(&mut self.mode, RenderMode::Interactive, "Interactive").on_hover_text(
+                    "Temporal reprojection and reduced cloud resolution, adapted each frame to hold the budget",
+                );
+                ui.selectable_value(&mut self.mode, RenderMode::Still, "Still")
+                    .on_hover_text("The preset's own quality settings, as the still renderer renders them");
+            });
+            if self.mode == RenderMode::Interactive {
+                let mut budget = self.governor.budget_ms() as f32;
+                if ui
+                    .add(egui::Slider::new(&mut budget, 4.0..=500.0).logarithmic(true).text("budget ms"))
+                    .on_hover_text("GPU time per frame for the clouds (march + upscale) the governor aims for")
+                    .changed()
+                {
+                    self.governor.set_budget(budget as f64);
+                }
+            }
+            ui.horizontal(|ui| {
+                let label = if self.playing { "Pause" } else { "Play" };
+                if ui.button(label).on_hover_text("Play the animation (the preset's Animation group)").clicked() {
+                    self.playing = !self.playing;
+                }
+                ui.add(egui::DragValue::new(&mut self.time).speed(0.1).range(0.0..=1.0e6).suffix(" s"))
+                    .on_hover_text("Animation time");
+            });
+            ui.horizontal(|ui| {
                 ui.selectable_value(&mut self.camera_mode, CameraMode::Orbit, "Orbit")
                     .on_hover_text("Drag to orbit, wheel to zoom, right drag or Shift+drag to pan");
                 ui.selectable_value(&mut self.camera_mode, CameraMode::Fly, "Fly")
@@ -316,7 +371,8 @@ impl EditorApp {
                 for (name, v) in [
                     ("gbuffer", t.gbuffer_ms),
                     ("shadow", t.shadow_ms),
-                    ("clouds", t.clouds_ms),
+                    ("cloud march", t.clouds_ms),
+                    ("resolve + upscale", t.upscale_ms),
                     ("tonemap", t.tonemap_ms),
                 ] {
                     ui.label(name);
@@ -328,6 +384,32 @@ impl EditorApp {
                 ui.end_row();
                 ui.label("UI frame (CPU)");
                 ui.label(format!("{:.1} ms", self.cpu_frame_ms));
+                ui.end_row();
+                ui.label("fps");
+                ui.label(format!("{:.1}", self.fps));
+                ui.end_row();
+                if let Some(r) = self.viewport.renderer() {
+                    let (w, h) = r.cloud_size();
+                    ui.label("cloud buffer");
+                    ui.label(format!("{w}x{h}"));
+                    ui.end_row();
+                }
+                ui.label("mode");
+                ui.label(match self.mode {
+                    RenderMode::Interactive => {
+                        let r = self.governor.rung();
+                        format!(
+                            "interactive: level {}/{}, scale {:.2}, 1/{} px, {:.0}% steps, budget {:.0} ms",
+                            self.governor.level(),
+                            cloudscape::governor::LADDER.len() - 1,
+                            r.resolution_scale,
+                            r.temporal_subset * r.temporal_subset,
+                            r.steps_fraction * 100.0,
+                            self.governor.budget_ms()
+                        )
+                    }
+                    RenderMode::Still => "still (the preset's quality)".to_string(),
+                });
                 ui.end_row();
             });
             ui.small("density: CPU wall time of its own submission; the others: GPU timestamps");
@@ -422,7 +504,24 @@ impl EditorApp {
             let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
             if let Some(rs) = rs {
                 let debug = self.debug_view();
-                if let Some(id) = self.viewport.update(rs, &self.preset, debug, (scaled.x as u32, scaled.y as u32)) {
+                let mut shown = self.preset.clone();
+                if self.mode == RenderMode::Interactive {
+                    shown.quality = self.governor.apply(&self.preset.quality);
+                }
+                let size = (scaled.x as u32, scaled.y as u32);
+                let texture = self.viewport.update(rs, &shown, debug, size, self.time);
+                if self.viewport.rendered && self.mode == RenderMode::Interactive {
+                    let t = &self.viewport.timings;
+                    let ms = match (t.clouds_ms, t.upscale_ms) {
+                        (Some(a), b) => a + b.unwrap_or(0.0),
+                        _ => t.cpu_ms,
+                    };
+                    self.governor.update(ms);
+                }
+                if self.viewport.is_converging() || self.playing {
+                    ui.ctx().request_repaint();
+                }
+                if let Some(id) = texture {
                     ui.painter().image(
                         id,
                         rect,
@@ -438,6 +537,15 @@ impl EditorApp {
         // Every change lands in the undo history; changes within a second (a slider drag)
         // merge into one step.
         self.undoer.feed_state(ctx.input(|i| i.time), &self.preset);
+        if let Some(last) = self.last_frame {
+            let dt = start.duration_since(last).as_secs_f64();
+            if self.playing {
+                self.time += dt.min(0.25);
+            }
+            if dt > 0.0 {
+                self.fps = if self.fps > 0.0 { 0.9 * self.fps + 0.1 / dt as f32 } else { 1.0 / dt as f32 };
+            }
+        }
         self.cpu_frame_ms = start.elapsed().as_secs_f32() * 1.0e3;
         self.last_frame = Some(start);
         self.smoke_test(&ctx);

@@ -1,5 +1,5 @@
 //! The parameter panels: one widget for every preset field, grouped as Density / Noise /
-//! Lighting / Lights / Sky / Quality / Camera / Scene, each with a tooltip giving its meaning
+//! Lighting / Lights / Sky / Quality / Animation / Camera / Scene, each with a tooltip giving its meaning
 //! and unit, and a reset-to-default button per group. Widget ranges are the preset's
 //! validation ranges, so an invalid value cannot be entered.
 
@@ -8,7 +8,8 @@ use egui::Ui;
 use std::ops::RangeInclusive;
 
 /// The group names, in panel order.
-pub const GROUPS: [&str; 8] = ["Density", "Noise", "Lighting", "Lights", "Sky", "Quality", "Camera", "Scene"];
+pub const GROUPS: [&str; 9] =
+    ["Density", "Noise", "Lighting", "Lights", "Sky", "Quality", "Animation", "Camera", "Scene"];
 
 fn slider(ui: &mut Ui, value: &mut f32, range: RangeInclusive<f32>, label: &str, tip: &str) -> bool {
     let log = *range.end() / range.start().max(1.0e-6) > 1000.0 && *range.start() > 0.0;
@@ -379,6 +380,15 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     let c = group(ui, "Quality", false, |ui| {
         let mut c = false;
         ui.horizontal(|ui| {
+            ui.label("level").on_hover_text("Sets every quality field to a level, cheap to expensive");
+            for level in cloudscape::QualityLevel::ALL {
+                if ui.button(level.name()).on_hover_text(format!("{:?}", level.params())).clicked() {
+                    q = level.params();
+                    c = true;
+                }
+            }
+        });
+        ui.horizontal(|ui| {
             for v in q.volume_size.iter_mut() {
                 c |= ui
                     .add(egui::DragValue::new(v).range(1..=512))
@@ -417,10 +427,59 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
             "shadow_map_resolution",
             "The sun's shadow map of the solids, texels per side (0 = off)",
         );
+        c |= ui
+            .checkbox(&mut q.light_volume, "light_volume")
+            .on_hover_text("Precompute the optical depth toward the directional lights into a 3D texture (off: a light march at every sample, the exact reference)")
+            .changed();
+        c |= ui
+            .checkbox(&mut q.empty_space_skipping, "empty_space_skipping")
+            .on_hover_text("Jump over empty cells of a coarse max-density grid (lossless)")
+            .changed();
+        c |= slider(
+            ui,
+            &mut q.resolution_scale,
+            0.25..=1.0,
+            "resolution_scale",
+            "Cloud march resolution as a fraction of the output, upscaled depth-aware (Still mode; the governor sets it in Interactive mode)",
+        );
+        ui.horizontal(|ui| {
+            for (n, label) in [(1, "all"), (2, "1/4"), (4, "1/16")] {
+                c |= ui
+                    .selectable_value(&mut q.temporal_subset, n, label)
+                    .on_hover_text("Pixels traced per frame; the rest are reprojected from earlier frames")
+                    .changed();
+            }
+            ui.label("temporal_subset").on_hover_text("Temporal reprojection: trace one pixel of each n x n block per frame (Still mode; the governor sets it in Interactive mode)");
+        });
         c
     });
     if c.0 || c.1 {
         preset.quality = if c.1 { d.quality.clone() } else { q };
+        changed = true;
+    }
+
+    let mut anim = preset.animation.clone();
+    let c = group(ui, "Animation", false, |ui| {
+        let mut c = false;
+        c |= vec3(ui, &mut anim.wind, -1000.0..=1000.0, 0.5, "wind", "Wind velocity, meters per second: the clouds drift with it");
+        c |= slider(
+            ui,
+            &mut anim.evolution,
+            -10.0..=10.0,
+            "evolution",
+            "Shape evolution: noise units per second by which finer octaves move (octave i moves i times as far)",
+        );
+        c |= slider_u32(
+            ui,
+            &mut anim.regeneration_frames,
+            1..=64,
+            "regeneration_frames",
+            "Frames over which one regeneration of the volume is spread (1 = all of it every frame)",
+        );
+        c
+    });
+    if c.0 || c.1 {
+        preset.animation = if c.1 { d.animation.clone() } else { anim };
         changed = true;
     }
 

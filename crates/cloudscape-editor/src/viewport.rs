@@ -1,7 +1,8 @@
 //! The viewport: Cloudscape's [`Renderer`] on eframe's own wgpu device, rendering into an
-//! `rgba8unorm` texture that egui shows through `register_native_texture`. It re-renders only
-//! when the preset, the debug view or the size changes; the renderer regenerates the density
-//! volume only when density parameters change.
+//! `rgba8unorm` texture that egui shows through `register_native_texture`. It re-renders when
+//! the preset, the debug view, the size or the time changes, and for a few more frames after
+//! that while temporal reprojection converges; the renderer regenerates the density volume
+//! only when density parameters change.
 
 use cloudscape::{DebugView, FrameTimings, Preset, Renderer, RendererDescriptor};
 
@@ -13,7 +14,12 @@ pub const VIEWPORT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm
 pub struct Viewport {
     renderer: Option<Renderer>,
     texture: Option<egui::TextureId>,
-    shown: Option<(Preset, DebugView, (u32, u32))>,
+    shown: Option<(Preset, DebugView, (u32, u32), u64)>,
+    /// Frames still to render after a change, for temporal reprojection to converge.
+    converging: u32,
+    /// True when the last `update` rendered a frame.
+    pub rendered: bool,
+    time: f64,
     /// GPU timings of the last render.
     pub timings: FrameTimings,
     /// Wall time of the last density regeneration (submit to finish), milliseconds.
@@ -33,12 +39,24 @@ impl Viewport {
         preset: &Preset,
         debug: DebugView,
         size: (u32, u32),
+        time: f64,
     ) -> Option<egui::TextureId> {
+        self.rendered = false;
         let size = (size.0.max(1), size.1.max(1));
-        let wanted = (preset.clone(), debug, size);
-        if self.shown.as_ref() == Some(&wanted) {
+        let wanted = (preset.clone(), debug, size, time.to_bits());
+        let changed = self.shown.as_ref() != Some(&wanted);
+        if !changed && self.converging == 0 {
             return self.texture;
         }
+        if changed {
+            // One Bayer cycle of the temporal subset, plus one frame.
+            let n = preset.quality.temporal_subset.max(1);
+            self.converging = n * n;
+        } else {
+            self.converging -= 1;
+        }
+        self.time = time;
+        self.rendered = true;
         match self.render(rs, preset, debug, size) {
             Ok(()) => {
                 self.error = None;
@@ -77,14 +95,17 @@ impl Viewport {
                 }
                 if r.preset() != preset {
                     let old = r.preset();
-                    regenerate = old.density != preset.density
+                    regenerate = (old.density != preset.density
                         || old.domain != preset.domain
-                        || old.quality.volume_size != preset.quality.volume_size;
+                        || old.quality.volume_size != preset.quality.volume_size)
+                        && !preset.animation.is_animated();
                     r.set_preset(device, queue, preset)?;
                 }
             }
         }
         let r = self.renderer.as_mut().expect("created above");
+        r.set_time(self.time);
+        let regenerate = regenerate && !preset.animation.is_animated();
         if regenerate {
             // Timed on the CPU: lavapipe's compute timestamps read near zero.
             self.density_ms = Some(r.regenerate_density(device, queue)?);
@@ -108,6 +129,11 @@ impl Viewport {
             }
         }
         Ok(())
+    }
+
+    /// True while frames are still being rendered after a change (temporal convergence).
+    pub fn is_converging(&self) -> bool {
+        self.converging > 0
     }
 
     /// Forces a re-render on the next update (the smoke test measures steady frames this way).

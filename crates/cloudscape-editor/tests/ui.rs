@@ -12,6 +12,9 @@ fn harness() -> Harness<'static, EditorApp> {
 fn harness_sized(width: f32, height: f32) -> Harness<'static, EditorApp> {
     Harness::builder()
         .with_size(egui::vec2(width, height))
+        // Interactive mode keeps rendering for a Bayer cycle after each change (temporal
+        // reprojection converging) and while the governor settles.
+        .with_max_steps(64)
         .wgpu()
         .build_eframe(|cc| EditorApp::new(cc, EditorOptions::default()))
 }
@@ -117,7 +120,7 @@ fn every_preset_field_has_a_widget() {
     h.state_mut().render_scale = 0.25;
     h.run();
     // Open the groups that start closed.
-    for name in ["Noise", "Sky", "Quality", "Camera", "Scene"] {
+    for name in ["Noise", "Sky", "Quality", "Animation", "Camera", "Scene"] {
         h.get_by_label(name).click();
         h.run();
     }
@@ -148,9 +151,52 @@ fn every_preset_field_has_a_widget() {
     fields.dedup();
     // Not parameters: the format version, and containers whose fields are checked themselves.
     let skip =
-        ["version", "kind", "domain", "density", "lighting", "sky", "quality", "camera", "scene", "output", "lights"];
+        ["version", "kind", "domain", "density", "lighting", "sky", "quality", "animation", "camera", "scene", "output", "lights"];
     let missing: Vec<&&str> =
         fields.iter().filter(|f| !skip.contains(f) && h.query_all_by_label_contains(f).next().is_none()).collect();
     assert!(missing.is_empty(), "preset fields without a widget: {missing:?}");
     assert!(fields.len() > 40, "only {} fields found in the preset", fields.len());
+}
+
+#[test]
+fn interactive_mode_is_the_default_and_the_governor_follows_the_budget() {
+    let mut h = harness_sized(900.0, 3000.0);
+    h.state_mut().render_scale = 0.25;
+    h.run();
+    assert_eq!(h.state().mode, cloudscape_editor::RenderMode::Interactive);
+    assert!(h.query_by_label_contains("interactive: level").is_some(), "the stats show the governor");
+    let mut frames = |h: &mut Harness<'static, EditorApp>, n: usize| {
+        for _ in 0..n {
+            h.state_mut().viewport.invalidate();
+            h.run();
+        }
+    };
+    // A generous budget: the governor climbs (one rung per few frames) ...
+    h.state_mut().governor.set_budget(1.0e5);
+    let start = h.state().governor.level();
+    frames(&mut h, 16);
+    let high = h.state().governor.level();
+    assert!(high > start, "level {high} did not rise from {start}");
+    // ... and an impossible one sends it to the bottom.
+    h.state_mut().governor.set_budget(0.01);
+    frames(&mut h, 8);
+    assert_eq!(h.state().governor.level(), 0);
+}
+
+#[test]
+fn playing_an_animated_preset_moves_the_clouds() {
+    let mut h = harness();
+    h.state_mut().render_scale = 0.25;
+    h.state_mut().preset.animation.wind = [80.0, 0.0, 0.0];
+    h.run();
+    let before = viewport_image(&h);
+    h.state_mut().time = 40.0;
+    h.run();
+    let after = viewport_image(&h);
+    assert_ne!(before, after, "40 s of wind should move the clouds");
+    h.state_mut().playing = true;
+    let t = h.state().time;
+    h.step();
+    h.step();
+    assert!(h.state().time > t, "Play advances the time");
 }
