@@ -440,6 +440,24 @@ pub fn bayer_offset(n: u32, frame: u64) -> [u32; 2] {
     }
 }
 
+/// The stages of a cloud frame, in the order they run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CloudStage {
+    /// Light volume and max-density grid (compute; only after the density or lights changed).
+    Volume,
+    /// The ray march into the cloud buffer.
+    March,
+    /// Temporal reprojection (only with a temporal subset).
+    Resolve,
+    /// Depth-aware upscale and composition over the surfaces, at the output size.
+    Composite,
+}
+
+impl CloudStage {
+    /// Every stage, in order.
+    pub const ALL: [CloudStage; 4] = [CloudStage::Volume, CloudStage::March, CloudStage::Resolve, CloudStage::Composite];
+}
+
 /// GPU timestamps for [`CloudPass::record_timed`]: query indices in `query_set`.
 #[derive(Clone, Copy)]
 pub struct CloudTimestamps<'a> {
@@ -1073,6 +1091,21 @@ impl CloudPass {
     /// Like [`record`](Self::record), writing GPU timestamps around the march and around the
     /// resolve + upscale + composite passes.
     pub fn record_timed(&self, encoder: &mut wgpu::CommandEncoder, timestamps: Option<CloudTimestamps<'_>>) -> Result<()> {
+        self.record_stages(encoder, timestamps, &CloudStage::ALL)
+    }
+
+    /// Records one stage of the frame; call them in [`CloudStage::ALL`] order (e.g. to
+    /// interleave the host's own work between the march and the composite).
+    pub fn record_stage(&self, encoder: &mut wgpu::CommandEncoder, stage: CloudStage) -> Result<()> {
+        self.record_stages(encoder, None, &[stage])
+    }
+
+    fn record_stages(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timestamps: Option<CloudTimestamps<'_>>,
+        stages: &[CloudStage],
+    ) -> Result<()> {
         let not_bound = || Error::IncompatibleTexture {
             name: "cloud pass inputs",
             reason: "nothing bound: call CloudPass::bind after new and resize".into(),
@@ -1080,7 +1113,7 @@ impl CloudPass {
         let bind_group = self.bind_group.as_ref().ok_or_else(not_bound)?;
         let volumes = self.volumes.as_ref().ok_or_else(not_bound)?;
         let plan = self.plan;
-        if plan.run_volume {
+        if plan.run_volume && stages.contains(&CloudStage::Volume) {
             if let Some(group) = &volumes.bind_group {
                 let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some("cloudscape cloud volume pass"),
@@ -1112,7 +1145,7 @@ impl CloudPass {
                 ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
             })
         };
-        {
+        if stages.contains(&CloudStage::March) {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("cloudscape cloud trace pass"),
                 color_attachments: &[attach(&t.trace_color.1), attach(&t.trace_aux.1)],
@@ -1130,7 +1163,7 @@ impl CloudPass {
         }
         let (cw, ch) = plan.cloud_size;
         let temporal = plan.subset > 1;
-        if temporal {
+        if temporal && stages.contains(&CloudStage::Resolve) {
             let cur = plan.history;
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("cloudscape cloud resolve pass"),
@@ -1147,7 +1180,7 @@ impl CloudPass {
             pass.set_bind_group(1, &self.resolve_groups[1 - cur], &[]);
             pass.draw(0..3, 0..1);
         }
-        {
+        if stages.contains(&CloudStage::Composite) {
             let source = if temporal { 1 + plan.history } else { 0 };
             let begin = if temporal { None } else { timestamps.map(|s| s.upscale.0) };
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
