@@ -74,7 +74,7 @@ pub use preset::{
     AnimationParams, CameraParams, DensityParams, Domain, Light, LightKind, LightingParams, ModelParams, OutputParams, Preset,
     Primitive, QualityLevel, QualityParams, SceneParams, Shape, SkyParams, MAX_LIGHTS, PRESET_VERSION,
 };
-pub use renderer::{density_at_time, FrameTimings, Renderer, RendererDescriptor, StageTimes, LDR_FORMAT};
+pub use renderer::{density_at_time, FrameTimings, Renderer, RendererDescriptor, LDR_FORMAT};
 pub use shadow::{ShadowDescriptor, ShadowPass};
 pub use terrain::{TerrainDescriptor, TerrainParams, TerrainPass};
 pub use tonemap::{TonemapDescriptor, TonemapPass};
