@@ -68,6 +68,9 @@ fn orbit(preset: &mut Preset, frame: usize) {
 fn run(gpu: &HeadlessGpu, config: &Config, frames: usize) -> (Vec<[Option<f64>; 4]>, Vec<f64>, LinearImage) {
     let mut preset = Preset::default();
     preset.quality = QualityParams { volume_size: [config.volume; 3], ..config.quality.clone() };
+    if let Some(v) = std::env::var("CLOUDSCAPE_BENCH_SHADOW_MAP").ok().and_then(|s| s.parse().ok()) {
+        preset.quality.shadow_map_resolution = v;
+    }
     if std::env::var_os("CLOUDSCAPE_BENCH_NO_GROUND").is_some() {
         preset.scene.ground = false;
     }
@@ -126,7 +129,9 @@ fn main() {
     let still_half = QualityParams { resolution_scale: 0.5, ..base.clone() };
     let inter2 = QualityParams { resolution_scale: 0.5, temporal_subset: 2, ..base.clone() };
     let inter4 = QualityParams { resolution_scale: 0.5, temporal_subset: 4, ..base.clone() };
-    let mut groups: Vec<(u32, u32, u32)> = vec![(640, 360, 128)];
+    let quarter2 = QualityParams { resolution_scale: 0.25, temporal_subset: 2, ..base.clone() };
+    let quick_volume = std::env::var("CLOUDSCAPE_BENCH_QUICK_VOLUME").ok().and_then(|s| s.parse().ok()).unwrap_or(128);
+    let mut groups: Vec<(u32, u32, u32)> = vec![(640, 360, quick_volume)];
     if !quick {
         groups.extend([(1280, 720, 128), (1920, 1080, 128), (640, 360, 64), (640, 360, 256)]);
     }
@@ -141,7 +146,7 @@ fn main() {
             quality: quality.clone(),
         };
         let mut configs = vec![make("naive", "naive", &naive)];
-        if (w, h, v) == (640, 360, 128) {
+        if (w, h, v) == (640, 360, 128) && std::env::var_os("CLOUDSCAPE_BENCH_ONLY").is_none() {
             // Each acceleration alone on top of the naive configuration.
             configs.extend([
                 make("naive + light volume", "still", &QualityParams { light_volume: true, ..naive.clone() }),
@@ -159,12 +164,13 @@ fn main() {
             make("still, 1/2 res", "still", &still_half),
             make("interactive, 1/2 res, 1/4 px", "interactive", &inter2),
             make("interactive, 1/2 res, 1/16 px", "interactive", &inter4),
+            make("interactive, 1/4 res, 1/4 px", "interactive", &quarter2),
         ]);
         let mut naive_ms = f64::NAN;
         let mut naive_image = None;
         let only = std::env::var("CLOUDSCAPE_BENCH_ONLY").ok();
         for config in configs {
-            if only.as_ref().is_some_and(|o| config.mode != "naive" && !config.name.contains(o.as_str())) {
+            if only.as_ref().is_some_and(|o| !config.name.contains(o.as_str())) {
                 continue;
             }
             eprintln!("running {} at {w}x{h}, {v}^3 ...", config.name);

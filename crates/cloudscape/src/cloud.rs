@@ -1142,7 +1142,9 @@ impl CloudPass {
                 view,
                 depth_slice: None,
                 resolve_target: None,
-                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+                // Every pixel of the used region is written: nothing to clear (clears of float
+                // targets are not free on software rasterizers).
+                ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
             })
         };
         if stages.contains(&CloudStage::March) {

@@ -123,15 +123,28 @@ impl Mesh {
 
     /// A horizontal square of side `size` centred on the origin, facing +Y.
     pub fn plane(size: f32) -> Self {
+        // A grid of 32 x 32 quads rather than one: a ground that reaches far beyond the near
+        // plane is then clipped in small pieces (software rasterizers slow down badly on a
+        // few huge clipped triangles).
+        const N: u32 = 32;
         let h = size * 0.5;
-        Self {
-            name: "plane".into(),
-            positions: vec![[-h, 0.0, -h], [h, 0.0, -h], [h, 0.0, h], [-h, 0.0, h]],
-            normals: vec![[0.0, 1.0, 0.0]; 4],
-            uvs: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
-            indices: vec![0, 2, 1, 0, 3, 2],
-            ..Default::default()
+        let mut mesh = Self { name: "plane".into(), ..Default::default() };
+        for j in 0..=N {
+            for i in 0..=N {
+                let (u, v) = (i as f32 / N as f32, j as f32 / N as f32);
+                mesh.positions.push([-h + u * size, 0.0, -h + v * size]);
+                mesh.normals.push([0.0, 1.0, 0.0]);
+                mesh.uvs.push([u, v]);
+            }
         }
+        for j in 0..N {
+            for i in 0..N {
+                let a = j * (N + 1) + i;
+                let (b, c, d) = (a + 1, a + N + 2, a + N + 1);
+                mesh.indices.extend([a, c, b, a, d, c]);
+            }
+        }
+        mesh
     }
 
     /// An axis-aligned box centred on the origin, with flat faces.
