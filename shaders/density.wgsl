@@ -117,8 +117,12 @@ fn voxel_density(id: vec3<u32>, column: vec2<f32>) -> f32 {
         if u.worley_mix < 1.0 {
             base = fbm01(q * u.frequency, u.octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
         }
-        if u.worley_mix > 0.0 {
+        // Worley noise is at most 1: when even that cannot lift the base over the coverage
+        // threshold, the voxel is empty and the 81 Worley cells are not evaluated (exact).
+        if u.worley_mix > 0.0 && mix(base, 1.0, u.worley_mix) > 1.0 - s {
             base = mix(base, worley_fbm01(q * u.worley_frequency, u.seed), u.worley_mix);
+        } else if u.worley_mix > 0.0 {
+            base = 0.0;
         }
         // Coverage threshold: the base noise shows through where it exceeds 1 - s.
         var d = saturate(remap(base, 1.0 - s, 1.0, 0.0, 1.0));

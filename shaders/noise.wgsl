@@ -115,15 +115,19 @@ fn fbm01(p: vec3<f32>, octaves: u32, gain: f32, lacunarity: f32, octave_offset: 
 }
 
 // Worley F1: distance from `p` to the nearest feature point, one random point per unit cell.
-// About [0, 1]; 0 at a feature point.
+// About [0, 1]; 0 at a feature point. Searches the 2 x 2 x 2 cells nearest to `p` (the
+// cell and its neighbours on the side of `p`) instead of all 27: the nearest feature lies
+// there but in rare configurations, where the distance is then slightly overestimated
+// (a standard speed-up, e.g. in Gustavson's "cellular2x2x2").
 fn worley3(p: vec3<f32>, seed: u32) -> f32 {
     let cell = vec3<i32>(floor(p));
     let f = fract(p);
+    let side = select(vec3<i32>(-1), vec3<i32>(0), f >= vec3<f32>(0.5));
     var d2 = 8.0;
-    for (var z = -1; z <= 1; z++) {
-        for (var y = -1; y <= 1; y++) {
-            for (var x = -1; x <= 1; x++) {
-                let o = vec3<i32>(x, y, z);
+    for (var z = 0; z <= 1; z++) {
+        for (var y = 0; y <= 1; y++) {
+            for (var x = 0; x <= 1; x++) {
+                let o = side + vec3<i32>(x, y, z);
                 let feature = vec3<f32>(o) + hash33(cell + o, seed);
                 let d = feature - f;
                 d2 = min(d2, dot(d, d));
