@@ -19,7 +19,7 @@
 //!   `shaders/cloud_volume.wgsl`) after
 //!   each change of the density or the lights, and the march looks it up instead of marching
 //!   toward the light at every sample.
-//! - **Empty-space skipping** (`empty_space_skipping`): a max-density grid of 4^3-voxel cells;
+//! - **Empty-space skipping** (`empty_space_skipping`): a max-density grid of 8^3-voxel cells;
 //!   the march jumps over empty cells to the next sample of its own lattice (lossless).
 //!   Early termination: `transmittance_cutoff`.
 //! - **Reduced resolution** (`resolution_scale`): the march runs at a fraction of the output
@@ -288,7 +288,7 @@ pub struct VolumeUniforms {
 /// Directional lights with a light-volume channel.
 pub const LIGHT_VOLUME_CHANNELS: usize = 4;
 /// Edge of a max-grid cell in density voxels.
-pub const GRID_CELL: u32 = 4;
+pub const GRID_CELL: u32 = 8;
 
 impl CloudUniforms {
     /// Packs the parameters for the shader; validates them first.

@@ -199,7 +199,7 @@ pub struct QualityParams {
     /// change, and looked up at every sample. `false` marches toward the light at every sample
     /// (the exact reference mode). Point lights are always marched.
     pub light_volume: bool,
-    /// Empty-space skipping: a coarse grid of the maximum density (4^3 voxels a cell) lets
+    /// Empty-space skipping: a coarse grid of the maximum density (8^3 voxels a cell) lets
     /// view rays jump over empty cells. Lossless: the samples taken are the same as without it.
     pub empty_space_skipping: bool,
     /// Cloud march resolution as a fraction of the output size, 0.25 to 1; the clouds are
