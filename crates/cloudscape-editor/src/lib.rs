@@ -26,7 +26,7 @@ use std::time::Instant;
 use viewport::Viewport;
 
 /// Command-line options of the editor.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct EditorOptions {
     /// A preset to open at start.
     pub preset: Option<PathBuf>,
@@ -34,6 +34,18 @@ pub struct EditorOptions {
     pub frames: Option<u64>,
     /// With `frames`: a screenshot of the window written here before quitting.
     pub screenshot: Option<PathBuf>,
+    /// Interactive mode's budget, milliseconds.
+    pub budget_ms: f64,
+    /// Start in Still mode.
+    pub still: bool,
+    /// Viewport resolution as a fraction of its pixels.
+    pub render_scale: f32,
+}
+
+impl Default for EditorOptions {
+    fn default() -> Self {
+        Self { preset: None, frames: None, screenshot: None, budget_ms: 33.0, still: false, render_scale: 0.5 }
+    }
 }
 
 /// How the viewport renders.
@@ -128,9 +140,9 @@ impl EditorApp {
             camera_mode: CameraMode::Orbit,
             debug: DebugChoice::Final,
             slice_height: 0.3,
-            render_scale: 0.5,
-            mode: RenderMode::Interactive,
-            governor: cloudscape::Governor::new(33.0),
+            render_scale: options.render_scale.clamp(0.25, 1.0),
+            mode: if options.still { RenderMode::Still } else { RenderMode::Interactive },
+            governor: cloudscape::Governor::new(options.budget_ms),
             playing: false,
             time: 0.0,
             fps: 0.0,

@@ -25,12 +25,29 @@ struct Args {
     /// Window height in points.
     #[arg(long, default_value_t = 800.0)]
     height: f32,
+    /// Interactive mode's budget for the cloud work, milliseconds of GPU time a frame.
+    #[arg(long, default_value_t = 33.0)]
+    budget_ms: f64,
+    /// Start in Still mode (the preset's own quality) instead of Interactive.
+    #[arg(long)]
+    still: bool,
+    /// Viewport resolution as a fraction of its pixels (0.25 to 1).
+    #[arg(long, default_value_t = 0.5)]
+    render_scale: f32,
 }
 
 fn main() -> std::process::ExitCode {
     let args = Args::parse();
     if args.screenshot.is_some() && args.frames.is_none() {
         eprintln!("error: --screenshot needs --frames N");
+        return std::process::ExitCode::FAILURE;
+    }
+    if !(args.budget_ms.is_finite() && args.budget_ms > 0.0) {
+        eprintln!("error: --budget-ms must be a positive number of milliseconds, got {}", args.budget_ms);
+        return std::process::ExitCode::FAILURE;
+    }
+    if !(0.25..=1.0).contains(&args.render_scale) {
+        eprintln!("error: --render-scale must be between 0.25 and 1, got {}", args.render_scale);
         return std::process::ExitCode::FAILURE;
     }
     let mut setup = egui_wgpu::WgpuSetupCreateNew::without_display_handle();
@@ -52,7 +69,14 @@ fn main() -> std::process::ExitCode {
         },
         ..Default::default()
     };
-    let editor = EditorOptions { preset: args.preset, frames: args.frames, screenshot: args.screenshot };
+    let editor = EditorOptions {
+        preset: args.preset,
+        frames: args.frames,
+        screenshot: args.screenshot,
+        budget_ms: args.budget_ms,
+        still: args.still,
+        render_scale: args.render_scale,
+    };
     let result =
         eframe::run_native("Cloudscape editor", options, Box::new(move |cc| Ok(Box::new(EditorApp::new(cc, editor)))));
     match result {
