@@ -165,7 +165,7 @@ fn interactive_mode_is_the_default_and_the_governor_follows_the_budget() {
     h.run();
     assert_eq!(h.state().mode, cloudscape_editor::RenderMode::Interactive);
     assert!(h.query_by_label_contains("interactive: level").is_some(), "the stats show the governor");
-    let mut frames = |h: &mut Harness<'static, EditorApp>, n: usize| {
+    let frames = |h: &mut Harness<'static, EditorApp>, n: usize| {
         for _ in 0..n {
             h.state_mut().viewport.invalidate();
             h.run();
