@@ -82,6 +82,8 @@ struct CloudUniforms {
     // x: n of the n x n temporal subset (1 = off); yz: this frame's pixel within the block;
     // w: HISTORY_* flags.
     temporal: vec4<u32>,
+    // The pipeline's LIGHT_VOLUME and SKIPPING switches, for inspection (the shader branches on
+    // the override constants).
     use_light_volume: u32,
     use_skipping: u32,
     // Edge of a max-grid cell in voxels.
@@ -102,6 +104,24 @@ struct CloudUniforms {
     // Height fraction of the density slice view.
     slice_height: f32,
 }
+
+// Pipeline-overridable switches: each CloudPass pipeline is compiled for one combination, so
+// the code of the features not in use is not in the shader at all. (Software rasterizers such
+// as lavapipe run both sides of a branch with the lanes masked, so a runtime switch would
+// still pay for the code it skips: the light march behind the light volume, the PCF taps of an
+// absent shadow map, the host-mode and slice paths of the composite.)
+// The light volume holds the directional lights' optical depth (else: a light march).
+override LIGHT_VOLUME: bool = false;
+// Empty-space skipping over the max-density grid.
+override SKIPPING: bool = false;
+// A shadow map of the solids is bound for light `shadow_light`.
+override SHADOW_MAP: bool = false;
+// Some light is a point light, or a directional light beyond the light volume's four channels.
+override MARCHED_LIGHTS: bool = true;
+// The surface is the host's color (else the G-buffer).
+override HOST_SURFACE: bool = false;
+// The composite shows DebugView::DensitySlice.
+override SLICE_VIEW: bool = false;
 
 const NO_SHADOW: u32 = 0xffffffffu;
 
@@ -221,7 +241,10 @@ fn light_optical_depth(q: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32 {
 // The same optical depth, from the light volume when it holds this light: points outside
 // the domain look it up where their light ray enters the domain.
 fn optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
-    if u.use_light_volume == 0u || l.channel < 0 {
+    if !LIGHT_VOLUME {
+        return light_optical_depth(q, l.dir, l.max_dist);
+    }
+    if MARCHED_LIGHTS && l.channel < 0 {
         return light_optical_depth(q, l.dir, l.max_dist);
     }
     let r = ray_box(q, l.dir, u.domain_min.xyz, u.domain_max.xyz);
@@ -236,7 +259,7 @@ fn optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
 // Fraction of light `i` that solids let through to the world point p (1 = lit), from the
 // shadow map, with `taps` x `taps` percentage-closer filtering on top of the hardware's 2x2.
 fn solid_visibility(i: u32, p: vec3<f32>, taps: i32) -> f32 {
-    if i != u.shadow_light {
+    if !SHADOW_MAP || i != u.shadow_light {
         return 1.0;
     }
     let c = u.shadow_view_proj * vec4<f32>(p, 1.0);
@@ -350,7 +373,7 @@ fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> M
         }
         let t = t_enter + (f32(i) + offset) * dt;
         let q = ro + rd * t;
-        if u.use_skipping != 0u && t >= occupied_until {
+        if SKIPPING && t >= occupied_until {
             let cell = grid_cell(q, ro, rd);
             if cell.empty {
                 // The next sample of the lattice beyond the empty cell.
@@ -619,7 +642,7 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
     let ro = u.camera_pos.xyz;
     let rd = normalize(unproject(ndc, 0.5) - ro);
 
-    if u.debug_view == DEBUG_SLICE {
+    if SLICE_VIEW {
         let uvw = vec3<f32>(frag.x * u.viewport.z, u.slice_height, frag.y * u.viewport.w);
         let d = textureSampleLevel(density_tex, density_sampler, uvw, 0.0).r;
         return vec4<f32>(vec3<f32>(d), 1.0);
@@ -635,7 +658,7 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
     }
 
     var surface: vec3<f32>;
-    if u.surface_mode == SURFACE_HOST {
+    if HOST_SURFACE {
         surface = textureLoad(color_tex, pix, 0).rgb;
         if !s.background && u.host_shadow > 0.0 && u.light_count > 0u {
             let q = s.pos - u.volume_offset.xyz;

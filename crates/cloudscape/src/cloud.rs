@@ -487,6 +487,8 @@ struct Temporal {
 /// What `record` does this frame (decided by `prepare`).
 #[derive(Clone, Copy, Default)]
 struct Plan {
+    trace: Switches,
+    composite: Switches,
     run_volume: bool,
     cloud_size: (u32, u32),
     trace_size: (u32, u32),
@@ -527,9 +529,15 @@ const GRID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
 /// [`resize`](Self::resize) or when an input texture is recreated, `bind` again; after the
 /// density volume's contents change, [`invalidate_volume`](Self::invalidate_volume).
 pub struct CloudPass {
-    trace: wgpu::RenderPipeline,
+    /// For compiling the specialized pipelines on first use (a handle; the host owns the device).
+    device: wgpu::Device,
+    module: wgpu::ShaderModule,
+    trace_layout: wgpu::PipelineLayout,
+    composite_layout_pl: wgpu::PipelineLayout,
+    /// March and composite pipelines by the switches they are compiled for.
+    trace_pipelines: std::collections::HashMap<Switches, wgpu::RenderPipeline>,
+    composite_pipelines: std::collections::HashMap<Switches, wgpu::RenderPipeline>,
     resolve: wgpu::RenderPipeline,
-    composite: wgpu::RenderPipeline,
     light_volume_pipeline: wgpu::ComputePipeline,
     grid_pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
@@ -608,6 +616,65 @@ fn storage_3d(binding: u32, format: wgpu::TextureFormat) -> wgpu::BindGroupLayou
         },
         count: None,
     }
+}
+
+/// The override constants a pipeline is specialized for (see the top of `shaders/cloud.wgsl`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+struct Switches {
+    light_volume: bool,
+    skipping: bool,
+    shadow_map: bool,
+    marched_lights: bool,
+    host_surface: bool,
+    slice_view: bool,
+}
+
+impl Switches {
+    fn constants(&self) -> [(&'static str, f64); 6] {
+        let f = |b: bool| if b { 1.0 } else { 0.0 };
+        [
+            ("LIGHT_VOLUME", f(self.light_volume)),
+            ("SKIPPING", f(self.skipping)),
+            ("SHADOW_MAP", f(self.shadow_map)),
+            ("MARCHED_LIGHTS", f(self.marched_lights)),
+            ("HOST_SURFACE", f(self.host_surface)),
+            ("SLICE_VIEW", f(self.slice_view)),
+        ]
+    }
+}
+
+fn specialized_pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::PipelineLayout,
+    label: &str,
+    entry: &str,
+    formats: &[wgpu::TextureFormat],
+    switches: Switches,
+) -> wgpu::RenderPipeline {
+    let targets: Vec<Option<wgpu::ColorTargetState>> = formats.iter().map(|f| Some((*f).into())).collect();
+    let constants = switches.constants();
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(label),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("vs_main"),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        primitive: Default::default(),
+        depth_stencil: None,
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(entry),
+            compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
+            targets: &targets,
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
 }
 
 fn texture_entry(binding: u32, view: &wgpu::TextureView) -> wgpu::BindGroupEntry<'_> {
@@ -713,47 +780,28 @@ impl CloudPass {
                     storage_3d(4, GRID_FORMAT),
                 ],
             });
-            let render = |label: &str, entry: &str, groups: &[Option<&wgpu::BindGroupLayout>], formats: &[wgpu::TextureFormat]| {
-                let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            let pipeline_layout = |label: &str, groups: &[Option<&wgpu::BindGroupLayout>]| {
+                device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                     label: Some(label),
                     bind_group_layouts: groups,
                     immediate_size: 0,
-                });
-                let targets: Vec<Option<wgpu::ColorTargetState>> = formats.iter().map(|f| Some((*f).into())).collect();
-                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                    label: Some(label),
-                    layout: Some(&pipeline_layout),
-                    vertex: wgpu::VertexState {
-                        module: &module,
-                        entry_point: Some("vs_main"),
-                        compilation_options: Default::default(),
-                        buffers: &[],
-                    },
-                    primitive: Default::default(),
-                    depth_stencil: None,
-                    multisample: Default::default(),
-                    fragment: Some(wgpu::FragmentState {
-                        module: &module,
-                        entry_point: Some(entry),
-                        compilation_options: Default::default(),
-                        targets: &targets,
-                    }),
-                    multiview_mask: None,
-                    cache: None,
                 })
             };
-            let trace = render("cloudscape cloud trace pipeline", "fs_trace", &[Some(&layout)], &[HDR_FORMAT, AUX_FORMAT]);
-            let resolve = render(
+            let trace_layout = pipeline_layout("cloudscape cloud trace pipeline layout", &[Some(&layout)]);
+            let resolve_layout_pl =
+                pipeline_layout("cloudscape cloud resolve pipeline layout", &[Some(&layout), Some(&resolve_layout)]);
+            let composite_layout_pl = pipeline_layout(
+                "cloudscape cloud composite pipeline layout",
+                &[Some(&layout), Some(&composite_layout)],
+            );
+            let resolve = specialized_pipeline(
+                device,
+                &module,
+                &resolve_layout_pl,
                 "cloudscape cloud resolve pipeline",
                 "fs_resolve",
-                &[Some(&layout), Some(&resolve_layout)],
                 &[HDR_FORMAT, AUX_FORMAT],
-            );
-            let composite = render(
-                "cloudscape cloud composite pipeline",
-                "fs_composite",
-                &[Some(&layout), Some(&composite_layout)],
-                &[HDR_FORMAT],
+                Switches::default(),
             );
             let compute = |label: &str, entry: &str| {
                 let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -797,9 +845,13 @@ impl CloudPass {
                 ..Default::default()
             });
             Self {
-                trace,
+                device: device.clone(),
+                module,
+                trace_layout,
+                composite_layout_pl,
+                trace_pipelines: Default::default(),
+                composite_pipelines: Default::default(),
                 resolve,
-                composite,
                 light_volume_pipeline,
                 grid_pipeline,
                 layout,
@@ -1040,6 +1092,26 @@ impl CloudPass {
             self.volume_dirty = false;
         }
 
+        // The pipelines specialized for this frame's features, compiled on first use.
+        let marched_lights = u.lights[..u.light_count as usize].iter().any(|l| l.radiance[3] < 0.0);
+        let lv = u.use_light_volume != 0;
+        let shadow_map = u.shadow_light != u32::MAX;
+        let trace = Switches {
+            light_volume: lv,
+            skipping: u.use_skipping != 0,
+            shadow_map,
+            marched_lights: !lv || marched_lights,
+            ..Default::default()
+        };
+        let composite = Switches {
+            light_volume: lv,
+            shadow_map,
+            marched_lights: !lv || marched_lights,
+            host_surface: self.surface_mode == 1,
+            slice_view: matches!(params.debug_view, DebugView::DensitySlice(_)),
+            ..Default::default()
+        };
+        self.ensure_pipelines(trace, composite)?;
         // Temporal state.
         let t = &mut self.temporal;
         let key = (cw, ch, subset, u.debug_view);
@@ -1069,6 +1141,8 @@ impl CloudPass {
         let history = if subset > 1 { 1 - t.history } else { t.history };
         queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
         self.plan = Plan {
+            trace,
+            composite,
             run_volume,
             cloud_size: (cw, ch),
             trace_size: (cw.div_ceil(subset), ch.div_ceil(subset)),
@@ -1080,6 +1154,39 @@ impl CloudPass {
         t.last_scene = Some(scene);
         t.prev_view_proj = Some(view_proj);
         t.frame += 1;
+        Ok(())
+    }
+
+    fn ensure_pipelines(&mut self, trace: Switches, composite: Switches) -> Result<()> {
+        let device = self.device.clone();
+        if !self.trace_pipelines.contains_key(&trace) {
+            let p = catch(&device, "compiling the cloud march pipeline", || {
+                specialized_pipeline(
+                    &device,
+                    &self.module,
+                    &self.trace_layout,
+                    "cloudscape cloud trace pipeline",
+                    "fs_trace",
+                    &[HDR_FORMAT, AUX_FORMAT],
+                    trace,
+                )
+            })?;
+            self.trace_pipelines.insert(trace, p);
+        }
+        if !self.composite_pipelines.contains_key(&composite) {
+            let p = catch(&device, "compiling the cloud composite pipeline", || {
+                specialized_pipeline(
+                    &device,
+                    &self.module,
+                    &self.composite_layout_pl,
+                    "cloudscape cloud composite pipeline",
+                    "fs_composite",
+                    &[HDR_FORMAT],
+                    composite,
+                )
+            })?;
+            self.composite_pipelines.insert(composite, p);
+        }
         Ok(())
     }
 
@@ -1109,6 +1216,10 @@ impl CloudPass {
         let not_bound = || Error::IncompatibleTexture {
             name: "cloud pass inputs",
             reason: "nothing bound: call CloudPass::bind after new and resize".into(),
+        };
+        let not_prepared = || Error::IncompatibleTexture {
+            name: "cloud pass pipelines",
+            reason: "call CloudPass::prepare before record".into(),
         };
         let bind_group = self.bind_group.as_ref().ok_or_else(not_bound)?;
         let volumes = self.volumes.as_ref().ok_or_else(not_bound)?;
@@ -1159,7 +1270,10 @@ impl CloudPass {
             let (w, h) = plan.trace_size;
             pass.set_viewport(0.0, 0.0, w as f32, h as f32, 0.0, 1.0);
             pass.set_scissor_rect(0, 0, w, h);
-            pass.set_pipeline(&self.trace);
+            let Some(pipeline) = self.trace_pipelines.get(&plan.trace) else {
+                return Err(not_prepared());
+            };
+            pass.set_pipeline(pipeline);
             pass.set_bind_group(0, bind_group, &[]);
             pass.draw(0..3, 0..1);
         }
@@ -1193,7 +1307,10 @@ impl CloudPass {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            pass.set_pipeline(&self.composite);
+            let Some(pipeline) = self.composite_pipelines.get(&plan.composite) else {
+                return Err(not_prepared());
+            };
+            pass.set_pipeline(pipeline);
             pass.set_bind_group(0, bind_group, &[]);
             pass.set_bind_group(1, &self.composite_groups[source], &[]);
             pass.draw(0..3, 0..1);
