@@ -122,6 +122,8 @@ override MARCHED_LIGHTS: bool = true;
 override HOST_SURFACE: bool = false;
 // The composite shows DebugView::DensitySlice.
 override SLICE_VIEW: bool = false;
+// The cloud buffer is smaller than the output: depth-aware upsampling (else a plain load).
+override UPSAMPLE: bool = false;
 
 const NO_SHADOW: u32 = 0xffffffffu;
 
@@ -589,12 +591,12 @@ fn fs_resolve(@builtin(position) frag: vec4<f32>) -> CloudOut {
 }
 
 // Depth-aware upsampling of the cloud buffer to output pixel `pix` whose surface lies at
-// distance t: where the four nearest cloud texels see the same surface (log2 distances
-// within 0.05, i.e. about 3.5%), one hardware-bilinear fetch; at depth edges, bilinear weights
-// times a weight that falls with the difference of the surface distances, falling back to
-// the closest-depth texel.
+// distance t: bilinear weights where the four nearest cloud texels see the same surface (log2
+// distances within 0.05, about 3.5%); at depth edges, bilinear weights times a weight that
+// falls with the difference of the surface distances, or the closest-depth texel when none
+// matches. One gather and four loads either way (both paths run on SIMD rasterizers).
 fn upsample_clouds(pix: vec2<i32>, t: f32) -> vec4<f32> {
-    if all(u.cloud_viewport.xy == u.viewport.xy) {
+    if !UPSAMPLE {
         return textureLoad(fresh_color, pix, 0);
     }
     let full = vec2<f32>(textureDimensions(fresh_color));
@@ -602,11 +604,8 @@ fn upsample_clouds(pix: vec2<i32>, t: f32) -> vec4<f32> {
     let pc = clamp(p, vec2<f32>(0.5), u.cloud_viewport.xy - 0.5);
     // Surface distances of the 2 x 2 texels, in gather order (-,+) (+,+) (+,-) (-,-).
     let d = textureGather(0, fresh_aux, density_sampler, pc / full);
-    let e = encode_distance(t);
-    let diff = abs(d - vec4<f32>(e));
-    if all(diff < vec4<f32>(0.05)) {
-        return textureSampleLevel(fresh_color, density_sampler, pc / full, 0.0);
-    }
+    let diff = abs(d - vec4<f32>(encode_distance(t)));
+    let edge = any(diff >= vec4<f32>(0.05));
     let q = pc - 0.5;
     let i = vec2<i32>(floor(q));
     let f = q - floor(q);
@@ -619,8 +618,10 @@ fn upsample_clouds(pix: vec2<i32>, t: f32) -> vec4<f32> {
     for (var k = 0; k < 4; k++) {
         let o = offsets[k];
         let color = textureLoad(fresh_color, clamp(i + o, vec2<i32>(0), hi), 0);
-        let bw = select(1.0 - f.x, f.x, o.x == 1) * select(1.0 - f.y, f.y, o.y == 1);
-        let w = bw / (1.0e-3 + diff[k] * diff[k] * 100.0);
+        var w = select(1.0 - f.x, f.x, o.x == 1) * select(1.0 - f.y, f.y, o.y == 1);
+        if edge {
+            w = w / (1.0e-3 + diff[k] * diff[k] * 100.0);
+        }
         sum += color * w;
         wsum += w;
         if diff[k] < best_diff {
@@ -628,7 +629,7 @@ fn upsample_clouds(pix: vec2<i32>, t: f32) -> vec4<f32> {
             best = color;
         }
     }
-    if best_diff > 0.1 {
+    if edge && best_diff > 0.1 {
         // No texel sees the same surface: take the closest one rather than a blend.
         return best;
     }

@@ -627,10 +627,11 @@ struct Switches {
     marched_lights: bool,
     host_surface: bool,
     slice_view: bool,
+    upsample: bool,
 }
 
 impl Switches {
-    fn constants(&self) -> [(&'static str, f64); 6] {
+    fn constants(&self) -> [(&'static str, f64); 7] {
         let f = |b: bool| if b { 1.0 } else { 0.0 };
         [
             ("LIGHT_VOLUME", f(self.light_volume)),
@@ -639,6 +640,7 @@ impl Switches {
             ("MARCHED_LIGHTS", f(self.marched_lights)),
             ("HOST_SURFACE", f(self.host_surface)),
             ("SLICE_VIEW", f(self.slice_view)),
+            ("UPSAMPLE", f(self.upsample)),
         ]
     }
 }
@@ -1109,6 +1111,7 @@ impl CloudPass {
             marched_lights: !lv || marched_lights,
             host_surface: self.surface_mode == 1,
             slice_view: matches!(params.debug_view, DebugView::DensitySlice(_)),
+            upsample: (cw, ch) != (self.width, self.height),
             ..Default::default()
         };
         self.ensure_pipelines(trace, composite)?;
