@@ -31,6 +31,10 @@
 //!
 //! The intermediate targets are allocated at the output size and used in part (dynamic
 //! resolution), so the scale and the subset can change every frame without reallocation.
+//! The march and composite pipelines are specialized with WGSL override constants for the
+//! features a frame uses (light volume, skipping, shadow map, point lights, host surface,
+//! upsampling, slice view) and compiled on first use: software rasterizers run both sides of
+//! a branch with masked lanes, so code behind a runtime switch would still cost.
 //! After the density volume's contents change, call [`CloudPass::invalidate_volume`].
 //! See `shaders/cloud.wgsl`.
 
