@@ -68,6 +68,27 @@ fn the_light_volume_matches_the_per_sample_light_march() {
 }
 
 #[test]
+fn every_acceleration_together_with_point_lights_stays_close() {
+    // A directional light in the light volume plus two point lights that are still marched:
+    // the pipeline variant with both paths.
+    let mut base = test_preset();
+    base.lights = vec![
+        cloudscape::Light::directional([0.8, 0.35, -0.2], [0.35, 0.55, 1.0], 6.0),
+        cloudscape::Light::point([-300.0, 1000.0, -600.0], [1.0, 0.45, 0.1], 1.5e6),
+        cloudscape::Light::point([500.0, 800.0, -900.0], [0.9, 0.1, 0.6], 1.0e6),
+    ];
+    let reference = render_once(&base);
+    let mut p = base.clone();
+    p.quality.light_volume = true;
+    p.quality.empty_space_skipping = true;
+    p.quality.resolution_scale = 0.5;
+    // Tolerance: measured 0.013; the half resolution's own bound is 0.06, but this scene has
+    // softer clouds; 0.04 still fails if the point lights lost their march (they carry most of
+    // the color here).
+    compare("all_accelerations_point_lights", &render_once(&p), &reference, 0.04, 0.06);
+}
+
+#[test]
 fn empty_space_skipping_is_lossless_and_takes_fewer_samples() {
     let base = test_preset();
     let reference = render_once(&base);

@@ -14,6 +14,12 @@
 //! - [`TerrainPass`] — a compute shader that generates a heightfield terrain mesh.
 //! - [`load_gltf`] — glTF models as meshes for the G-buffer.
 //!
+//! Speed: every acceleration of the cloud march is a [`QualityParams`] switch (light volume,
+//! empty-space skipping, reduced resolution with depth-aware upsampling, temporal reprojection;
+//! see [`cloud`]), [`QualityLevel`] gives complete settings from Low to Ultra, and a
+//! [`Governor`] adapts resolution, temporal subset and steps to a frame-time budget. Animated
+//! presets ([`AnimationParams`]) move with [`Renderer::set_time`].
+//!
 //! [`Renderer`] wires them together for a [`Preset`]. The host owns the `Device` and `Queue`;
 //! every pass follows the same shape: `new(device, &Descriptor)`, `resize`, `prepare(queue,
 //! &params)` and `record` into the caller's encoder. Creation options (sizes, formats) are
