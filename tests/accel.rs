@@ -30,12 +30,20 @@ fn render_once(preset: &Preset) -> LinearImage {
 
 fn compare(name: &str, test: &LinearImage, reference: &LinearImage, flip_max: f32, rmse_max: f32) -> Difference {
     let (d, _) = difference(test, reference);
-    eprintln!("{name}: FLIP mean {:.5} (max {flip_max}), relative RMSE {:.5} (max {rmse_max})", d.flip_mean, d.rel_rmse);
+    eprintln!(
+        "{name}: FLIP mean {:.5} (max {flip_max}), relative RMSE {:.5} (max {rmse_max})",
+        d.flip_mean, d.rel_rmse
+    );
     if d.flip_mean > flip_max || d.rel_rmse > rmse_max {
         let out = cloudscape_suite::repo_root().join("target/test-output").join(name);
         cloudscape_suite::write_preview(&out.join("actual.png"), test);
         cloudscape_suite::write_preview(&out.join("reference.png"), reference);
-        panic!("{name}: FLIP {:.5} > {flip_max} or RMSE {:.5} > {rmse_max}; see {}", d.flip_mean, d.rel_rmse, out.display());
+        panic!(
+            "{name}: FLIP {:.5} > {flip_max} or RMSE {:.5} > {rmse_max}; see {}",
+            d.flip_mean,
+            d.rel_rmse,
+            out.display()
+        );
     }
     d
 }
@@ -263,8 +271,7 @@ fn quality_levels_are_valid_and_ordered() {
         let q = level.params();
         q.validate().unwrap_or_else(|e| panic!("{}: {e}", level.name()));
         let v = q.volume_size.iter().map(|&s| s as f64).product::<f64>();
-        let cost = q.primary_steps as f64 * (q.resolution_scale as f64).powi(2)
-            / (q.temporal_subset as f64).powi(2)
+        let cost = q.primary_steps as f64 * (q.resolution_scale as f64).powi(2) / (q.temporal_subset as f64).powi(2)
             * v.cbrt();
         assert!(cost > last, "{} is not more expensive than the level below", level.name());
         last = cost;

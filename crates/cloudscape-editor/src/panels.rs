@@ -461,7 +461,14 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     let mut anim = preset.animation.clone();
     let c = group(ui, "Animation", false, |ui| {
         let mut c = false;
-        c |= vec3(ui, &mut anim.wind, -1000.0..=1000.0, 0.5, "wind", "Wind velocity, meters per second: the clouds drift with it");
+        c |= vec3(
+            ui,
+            &mut anim.wind,
+            -1000.0..=1000.0,
+            0.5,
+            "wind",
+            "Wind velocity, meters per second: the clouds drift with it",
+        );
         c |= slider(
             ui,
             &mut anim.evolution,

@@ -150,8 +150,20 @@ fn every_preset_field_has_a_widget() {
     fields.sort_unstable();
     fields.dedup();
     // Not parameters: the format version, and containers whose fields are checked themselves.
-    let skip =
-        ["version", "kind", "domain", "density", "lighting", "sky", "quality", "animation", "camera", "scene", "output", "lights"];
+    let skip = [
+        "version",
+        "kind",
+        "domain",
+        "density",
+        "lighting",
+        "sky",
+        "quality",
+        "animation",
+        "camera",
+        "scene",
+        "output",
+        "lights",
+    ];
     let missing: Vec<&&str> =
         fields.iter().filter(|f| !skip.contains(f) && h.query_all_by_label_contains(f).next().is_none()).collect();
     assert!(missing.is_empty(), "preset fields without a widget: {missing:?}");

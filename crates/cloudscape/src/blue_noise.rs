@@ -37,7 +37,8 @@ impl Energy {
             for x in -RADIUS..=RADIUS {
                 let tx = (px + x).rem_euclid(SIZE as i32) as usize;
                 let ty = (py + y).rem_euclid(SIZE as i32) as usize;
-                self.values[ty * SIZE + tx] += sign * self.kernel[((y + RADIUS) as usize) * side + (x + RADIUS) as usize];
+                self.values[ty * SIZE + tx] +=
+                    sign * self.kernel[((y + RADIUS) as usize) * side + (x + RADIUS) as usize];
             }
         }
     }

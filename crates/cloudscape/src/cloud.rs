@@ -459,7 +459,8 @@ pub enum CloudStage {
 
 impl CloudStage {
     /// Every stage, in order.
-    pub const ALL: [CloudStage; 4] = [CloudStage::Volume, CloudStage::March, CloudStage::Resolve, CloudStage::Composite];
+    pub const ALL: [CloudStage; 4] =
+        [CloudStage::Volume, CloudStage::March, CloudStage::Resolve, CloudStage::Composite];
 }
 
 /// GPU timestamps for [`CloudPass::record_timed`]: query indices in `query_set`.
@@ -997,10 +998,11 @@ impl CloudPass {
                     })
                 })
                 .collect();
-            let sources = [(&t.trace_color.1, &t.trace_aux.1), (&t.history_color[0].1, &t.history_aux[0].1), (
-                &t.history_color[1].1,
-                &t.history_aux[1].1,
-            )];
+            let sources = [
+                (&t.trace_color.1, &t.trace_aux.1),
+                (&t.history_color[0].1, &t.history_aux[0].1),
+                (&t.history_color[1].1, &t.history_aux[1].1),
+            ];
             self.composite_groups = sources
                 .iter()
                 .map(|(c, a)| {
@@ -1204,7 +1206,11 @@ impl CloudPass {
 
     /// Like [`record`](Self::record), writing GPU timestamps around the march and around the
     /// resolve + upscale + composite passes.
-    pub fn record_timed(&self, encoder: &mut wgpu::CommandEncoder, timestamps: Option<CloudTimestamps<'_>>) -> Result<()> {
+    pub fn record_timed(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timestamps: Option<CloudTimestamps<'_>>,
+    ) -> Result<()> {
         self.record_stages(encoder, timestamps, &CloudStage::ALL)
     }
 
@@ -1243,7 +1249,11 @@ impl CloudPass {
                 {
                     let s = texture.size();
                     pass.set_pipeline(pipeline);
-                    pass.dispatch_workgroups(s.width.div_ceil(4), s.height.div_ceil(4), s.depth_or_array_layers.div_ceil(4));
+                    pass.dispatch_workgroups(
+                        s.width.div_ceil(4),
+                        s.height.div_ceil(4),
+                        s.depth_or_array_layers.div_ceil(4),
+                    );
                 }
             }
         }

@@ -404,11 +404,7 @@ impl DensityPass {
             });
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &self.bind_group, &[]);
-            pass.dispatch_workgroups(
-                self.size[0].div_ceil(WORKGROUP),
-                (z_end - z_begin).max(1).div_ceil(WORKGROUP),
-                1,
-            );
+            pass.dispatch_workgroups(self.size[0].div_ceil(WORKGROUP), (z_end - z_begin).max(1).div_ceil(WORKGROUP), 1);
         }
         if let Some(staging) = &self.staging {
             let row = padded_row_bytes(self.size[0]) as u64;

@@ -67,7 +67,8 @@ pub mod tonemap;
 
 pub use builtin::builtin_presets;
 pub use cloud::{
-    CloudDescriptor, CloudParams, CloudPass, CloudStage, CloudSurface, CloudTimestamps, DebugView, ShadowParams, HDR_FORMAT,
+    CloudDescriptor, CloudParams, CloudPass, CloudStage, CloudSurface, CloudTimestamps, DebugView, ShadowParams,
+    HDR_FORMAT,
 };
 pub use density::{DensityDescriptor, DensityPass, DENSITY_FORMAT};
 pub use error::{Error, Result};
@@ -77,8 +78,8 @@ pub use gpu::HeadlessGpu;
 pub use image_io::LinearImage;
 pub use model::{load_gltf, load_gltf_bytes, Model, ModelPart};
 pub use preset::{
-    AnimationParams, CameraParams, DensityParams, Domain, Light, LightKind, LightingParams, ModelParams, OutputParams, Preset,
-    Primitive, QualityLevel, QualityParams, SceneParams, Shape, SkyParams, MAX_LIGHTS, PRESET_VERSION,
+    AnimationParams, CameraParams, DensityParams, Domain, Light, LightKind, LightingParams, ModelParams, OutputParams,
+    Preset, Primitive, QualityLevel, QualityParams, SceneParams, Shape, SkyParams, MAX_LIGHTS, PRESET_VERSION,
 };
 pub use renderer::{density_at_time, FrameTimings, Renderer, RendererDescriptor, LDR_FORMAT};
 pub use shadow::{ShadowDescriptor, ShadowPass};

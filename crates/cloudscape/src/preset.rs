@@ -229,7 +229,8 @@ pub enum QualityLevel {
 
 impl QualityLevel {
     /// Every level, cheap to expensive.
-    pub const ALL: [QualityLevel; 4] = [QualityLevel::Low, QualityLevel::Medium, QualityLevel::High, QualityLevel::Ultra];
+    pub const ALL: [QualityLevel; 4] =
+        [QualityLevel::Low, QualityLevel::Medium, QualityLevel::High, QualityLevel::Ultra];
 
     /// The parameters of this level.
     pub fn params(self) -> QualityParams {

@@ -356,7 +356,10 @@ impl Renderer {
 
     /// Decides this frame's density work: `Some((params, slab, count, back))` to record, where
     /// `back` means the slab goes into the second volume.
-    fn plan_density(&mut self, device: &wgpu::Device) -> Result<Option<(crate::preset::DensityParams, u32, u32, bool)>> {
+    fn plan_density(
+        &mut self,
+        device: &wgpu::Device,
+    ) -> Result<Option<(crate::preset::DensityParams, u32, u32, bool)>> {
         let anim = &self.preset.animation;
         let now = self.animation.time;
         if !anim.is_animated() {
@@ -372,7 +375,8 @@ impl Renderer {
             return Ok(changed.then(|| (density_at_time(&self.preset, now), 0, 1, false)));
         }
         if self.animation.back.is_none() {
-            self.animation.back = Some(DensityPass::new(device, &DensityDescriptor { size: self.preset.quality.volume_size })?);
+            self.animation.back =
+                Some(DensityPass::new(device, &DensityDescriptor { size: self.preset.quality.volume_size })?);
             let view = self._weather.as_ref().map(|t| t.create_view(&Default::default()));
             if let Some(back) = &mut self.animation.back {
                 back.set_weather_map(device, view.as_ref())?;
