@@ -22,7 +22,9 @@
 //! Each configuration's last frame is compared with the naive configuration's last frame at
 //! the same camera (FLIP mean on the fixed tonemap). The table is printed as markdown and
 //! written to `target/bench/results.md`, and as JSON to `target/bench/results.json`.
-//! `CLOUDSCAPE_BENCH_QUICK=1` runs only 640x360 with a 128^3 volume.
+//! `CLOUDSCAPE_BENCH_QUICK=1` runs only 640x360 with a 128^3 volume (`CLOUDSCAPE_BENCH_QUICK_VOLUME=N`
+//! for another volume); `CLOUDSCAPE_BENCH_ONLY=text` runs only the configurations whose name
+//! contains it; `CLOUDSCAPE_BENCH_STILL_CAMERA=1` holds the camera still.
 
 use cloudscape::{HeadlessGpu, LinearImage, Preset, QualityParams, Renderer, RendererDescriptor};
 use std::fmt::Write as _;
@@ -68,17 +70,8 @@ fn orbit(preset: &mut Preset, frame: usize) {
 fn run(gpu: &HeadlessGpu, config: &Config, frames: usize) -> (Vec<[Option<f64>; 4]>, Vec<f64>, LinearImage) {
     let mut preset = Preset::default();
     preset.quality = QualityParams { volume_size: [config.volume; 3], ..config.quality.clone() };
-    if let Some(v) = std::env::var("CLOUDSCAPE_BENCH_SHADOW_MAP").ok().and_then(|s| s.parse().ok()) {
-        preset.quality.shadow_map_resolution = v;
-    }
-    if std::env::var_os("CLOUDSCAPE_BENCH_NO_GROUND").is_some() {
-        preset.scene.ground = false;
-    }
     let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor::new(config.width, config.height))
         .unwrap_or_else(|e| panic!("{e}"));
-    if std::env::var_os("CLOUDSCAPE_BENCH_DEBUG_DENSITY").is_some() {
-        r.set_debug_view(cloudscape::DebugView::Density);
-    }
     let mut gpu_times = Vec::new();
     let mut cpu = Vec::new();
     let still_camera = std::env::var_os("CLOUDSCAPE_BENCH_STILL_CAMERA").is_some();

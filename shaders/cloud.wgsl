@@ -73,6 +73,7 @@ struct CloudUniforms {
     light_count: u32,
     primary_steps: u32,
     light_steps: u32,
+    // 0 = G-buffer, 1 = host (the HOST_SURFACE switch, for inspection).
     surface_mode: u32,
     debug_view: u32,
     energy_conserving: u32,
@@ -127,14 +128,9 @@ override UPSAMPLE: bool = false;
 
 const NO_SHADOW: u32 = 0xffffffffu;
 
-const SURFACE_GBUFFER: u32 = 0u;
-const SURFACE_HOST: u32 = 1u;
-
-const DEBUG_NONE: u32 = 0u;
 const DEBUG_DENSITY: u32 = 1u;
 const DEBUG_TRANSMITTANCE: u32 = 2u;
 const DEBUG_STEPS: u32 = 3u;
-const DEBUG_SLICE: u32 = 4u;
 
 // The history holds last frame's clouds.
 const HISTORY_VALID: u32 = 1u;

@@ -95,16 +95,16 @@ impl Viewport {
                 }
                 if r.preset() != preset {
                     let old = r.preset();
-                    regenerate = (old.density != preset.density
+                    regenerate = old.density != preset.density
                         || old.domain != preset.domain
-                        || old.quality.volume_size != preset.quality.volume_size)
-                        && !preset.animation.is_animated();
+                        || old.quality.volume_size != preset.quality.volume_size;
                     r.set_preset(device, queue, preset)?;
                 }
             }
         }
         let r = self.renderer.as_mut().expect("created above");
         r.set_time(self.time);
+        // Animated presets regenerate inside `render`, at the frame's time.
         let regenerate = regenerate && !preset.animation.is_animated();
         if regenerate {
             // Timed on the CPU: lavapipe's compute timestamps read near zero.

@@ -40,7 +40,9 @@
 
 use crate::error::{Error, Result};
 use crate::gbuffer::GBufferPass;
-use crate::gpu::{catch, check_target_size, linear_sampler, placeholder_view, render_target, uniform_buffer};
+use crate::gpu::{
+    catch, check_target_size, fullscreen_pipeline_with, linear_sampler, placeholder_view, render_target, uniform_buffer,
+};
 use crate::preset::{normalize, Domain, LightKind, LightingParams, Preset, QualityParams, SkyParams, MAX_LIGHTS};
 use glam::Mat4;
 
@@ -223,7 +225,7 @@ pub struct CloudUniforms {
     pub primary_steps: u32,
     /// Samples per light ray.
     pub light_steps: u32,
-    /// 0 = G-buffer, 1 = host color.
+    /// 0 = G-buffer, 1 = host color (the pipeline's `HOST_SURFACE` switch, for inspection).
     pub surface_mode: u32,
     /// See [`DebugView`].
     pub debug_view: u32,
@@ -650,7 +652,10 @@ impl Switches {
     }
 }
 
-fn specialized_pipeline(
+/// The pipeline of fragment entry `entry` compiled for `switches`, from `cache` or compiled now.
+#[allow(clippy::too_many_arguments)]
+fn cached_pipeline<'a>(
+    cache: &'a mut std::collections::HashMap<Switches, wgpu::RenderPipeline>,
     device: &wgpu::Device,
     module: &wgpu::ShaderModule,
     layout: &wgpu::PipelineLayout,
@@ -658,44 +663,18 @@ fn specialized_pipeline(
     entry: &str,
     formats: &[wgpu::TextureFormat],
     switches: Switches,
-) -> wgpu::RenderPipeline {
-    let targets: Vec<Option<wgpu::ColorTargetState>> = formats.iter().map(|f| Some((*f).into())).collect();
-    let constants = switches.constants();
-    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some(label),
-        layout: Some(layout),
-        vertex: wgpu::VertexState {
-            module,
-            entry_point: Some("vs_main"),
-            compilation_options: Default::default(),
-            buffers: &[],
-        },
-        primitive: Default::default(),
-        depth_stencil: None,
-        multisample: Default::default(),
-        fragment: Some(wgpu::FragmentState {
-            module,
-            entry_point: Some(entry),
-            compilation_options: wgpu::PipelineCompilationOptions { constants: &constants, ..Default::default() },
-            targets: &targets,
-        }),
-        multiview_mask: None,
-        cache: None,
-    })
+) -> Result<&'a wgpu::RenderPipeline> {
+    if !cache.contains_key(&switches) {
+        let pipeline = catch(device, &format!("compiling {label}"), || {
+            fullscreen_pipeline_with(device, label, module, layout, entry, formats, &switches.constants())
+        })?;
+        cache.insert(switches, pipeline);
+    }
+    Ok(&cache[&switches])
 }
 
 fn texture_entry(binding: u32, view: &wgpu::TextureView) -> wgpu::BindGroupEntry<'_> {
     wgpu::BindGroupEntry { binding, resource: wgpu::BindingResource::TextureView(view) }
-}
-
-fn create_2d(
-    device: &wgpu::Device,
-    label: &str,
-    width: u32,
-    height: u32,
-    format: wgpu::TextureFormat,
-) -> (wgpu::Texture, wgpu::TextureView) {
-    render_target(device, label, width, height, format)
 }
 
 fn create_3d(
@@ -719,8 +698,8 @@ fn create_3d(
 }
 
 fn create_targets(device: &wgpu::Device, width: u32, height: u32) -> Targets {
-    let color = |label| create_2d(device, label, width, height, HDR_FORMAT);
-    let aux = |label| create_2d(device, label, width, height, AUX_FORMAT);
+    let color = |label| render_target(device, label, width, height, HDR_FORMAT);
+    let aux = |label| render_target(device, label, width, height, AUX_FORMAT);
     let (texture, view) = render_target(device, "cloudscape cloud hdr output", width, height, HDR_FORMAT);
     Targets {
         trace_color: color("cloudscape cloud trace color"),
@@ -801,14 +780,14 @@ impl CloudPass {
                 "cloudscape cloud composite pipeline layout",
                 &[Some(&layout), Some(&composite_layout)],
             );
-            let resolve = specialized_pipeline(
+            let resolve = fullscreen_pipeline_with(
                 device,
+                "cloudscape cloud resolve pipeline",
                 &module,
                 &resolve_layout_pl,
-                "cloudscape cloud resolve pipeline",
                 "fs_resolve",
                 &[HDR_FORMAT, AUX_FORMAT],
-                Switches::default(),
+                &Switches::default().constants(),
             );
             let compute = |label: &str, entry: &str| {
                 let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -950,8 +929,18 @@ impl CloudPass {
             // Half the density resolution, but not below 64 (or the density's own) per side.
             let light_size = volume_size.map(|s| s.div_ceil(2).max(s.min(64)));
             let grid_size = volume_size.map(|s| s.div_ceil(GRID_CELL).max(1));
-            let light = create_3d(device, "cloudscape light volume", light_size, LIGHT_VOLUME_FORMAT);
-            let grid = create_3d(device, "cloudscape max density grid", grid_size, GRID_FORMAT);
+            // Kept across binds of same-sized volumes (e.g. the animation's swaps).
+            let reuse = self.volumes.take().filter(|v| {
+                let size = |t: &wgpu::Texture| [t.width(), t.height(), t.depth_or_array_layers()];
+                size(&v.light.0) == light_size && size(&v.grid.0) == grid_size
+            });
+            let (light, grid) = match reuse {
+                Some(v) => (v.light, v.grid),
+                None => (
+                    create_3d(device, "cloudscape light volume", light_size, LIGHT_VOLUME_FORMAT),
+                    create_3d(device, "cloudscape max density grid", grid_size, GRID_FORMAT),
+                ),
+            };
             let volume_group = self.volumes_supported.then(|| {
                 device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("cloudscape cloud volume bind group"),
@@ -1167,35 +1156,21 @@ impl CloudPass {
     }
 
     fn ensure_pipelines(&mut self, trace: Switches, composite: Switches) -> Result<()> {
-        let device = self.device.clone();
-        if !self.trace_pipelines.contains_key(&trace) {
-            let p = catch(&device, "compiling the cloud march pipeline", || {
-                specialized_pipeline(
-                    &device,
-                    &self.module,
-                    &self.trace_layout,
-                    "cloudscape cloud trace pipeline",
-                    "fs_trace",
-                    &[HDR_FORMAT, AUX_FORMAT],
-                    trace,
-                )
-            })?;
-            self.trace_pipelines.insert(trace, p);
-        }
-        if !self.composite_pipelines.contains_key(&composite) {
-            let p = catch(&device, "compiling the cloud composite pipeline", || {
-                specialized_pipeline(
-                    &device,
-                    &self.module,
-                    &self.composite_layout_pl,
-                    "cloudscape cloud composite pipeline",
-                    "fs_composite",
-                    &[HDR_FORMAT],
-                    composite,
-                )
-            })?;
-            self.composite_pipelines.insert(composite, p);
-        }
+        let (device, module) = (&self.device, &self.module);
+        let trace_targets = [HDR_FORMAT, AUX_FORMAT];
+        let (label, layout) = ("cloudscape cloud trace pipeline", &self.trace_layout);
+        cached_pipeline(&mut self.trace_pipelines, device, module, layout, label, "fs_trace", &trace_targets, trace)?;
+        let (label, layout) = ("cloudscape cloud composite pipeline", &self.composite_layout_pl);
+        cached_pipeline(
+            &mut self.composite_pipelines,
+            device,
+            module,
+            layout,
+            label,
+            "fs_composite",
+            &[HDR_FORMAT],
+            composite,
+        )?;
         Ok(())
     }
 

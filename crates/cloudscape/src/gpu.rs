@@ -252,9 +252,24 @@ pub(crate) fn fullscreen_pipeline(
         bind_group_layouts: &[Some(layout)],
         immediate_size: 0,
     });
+    fullscreen_pipeline_with(device, label, module, &pipeline_layout, "fs_main", &[format], &[])
+}
+
+/// A pipeline that draws the fullscreen triangle of `vs_main` with fragment entry `entry` into
+/// `formats`, with values for the shader's override constants.
+pub(crate) fn fullscreen_pipeline_with(
+    device: &wgpu::Device,
+    label: &str,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::PipelineLayout,
+    entry: &str,
+    formats: &[wgpu::TextureFormat],
+    constants: &[(&str, f64)],
+) -> wgpu::RenderPipeline {
+    let targets: Vec<Option<wgpu::ColorTargetState>> = formats.iter().map(|f| Some((*f).into())).collect();
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(label),
-        layout: Some(&pipeline_layout),
+        layout: Some(layout),
         vertex: wgpu::VertexState {
             module,
             entry_point: Some("vs_main"),
@@ -266,9 +281,9 @@ pub(crate) fn fullscreen_pipeline(
         multisample: Default::default(),
         fragment: Some(wgpu::FragmentState {
             module,
-            entry_point: Some("fs_main"),
-            compilation_options: Default::default(),
-            targets: &[Some(format.into())],
+            entry_point: Some(entry),
+            compilation_options: wgpu::PipelineCompilationOptions { constants, ..Default::default() },
+            targets: &targets,
         }),
         multiview_mask: None,
         cache: None,

@@ -354,6 +354,14 @@ impl Renderer {
         self.clouds.cloud_size()
     }
 
+    /// The volume this frame's density work writes: the second (animation) volume or the shown one.
+    fn density_target(&self, back: bool) -> &DensityPass {
+        match &self.animation.back {
+            Some(b) if back => b,
+            _ => &self.density,
+        }
+    }
+
     /// Decides this frame's density work: `Some((params, slab, count, back))` to record, where
     /// `back` means the slab goes into the second volume.
     fn plan_density(
@@ -399,7 +407,7 @@ impl Renderer {
         let density_work = self.plan_density(device)?;
         let mut swap = false;
         if let Some((density, slab, count, back)) = &density_work {
-            let pass = if *back { self.animation.back.as_ref().unwrap_or(&self.density) } else { &self.density };
+            let pass = self.density_target(*back);
             pass.prepare_slab(queue, density, &self.preset.domain, *slab, *count)?;
             swap = *back && slab + 1 == *count;
         }
@@ -441,7 +449,7 @@ impl Renderer {
                 beginning_of_pass_write_index: Some(0),
                 end_of_pass_write_index: Some(1),
             });
-            let pass = if *back { self.animation.back.as_ref().unwrap_or(&self.density) } else { &self.density };
+            let pass = self.density_target(*back);
             catch(device, "generating the density volume", || pass.record_timed(&mut encoder, writes))?;
         }
         // Show the finished volume this very frame.
