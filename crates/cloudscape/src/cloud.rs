@@ -1005,8 +1005,9 @@ impl CloudPass {
         })?;
         self.surface_mode = mode;
         self.background_depth = background;
-        self.volume_dirty = true;
-        self.temporal = Temporal::default();
+        // New inputs (e.g. the animation swapping in its next volume): rebuild the light volume
+        // and clamp the history until it is fresh, but keep it (a size change resets it).
+        self.invalidate_volume();
         Ok(())
     }
 
