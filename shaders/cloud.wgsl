@@ -5,14 +5,26 @@
 //   reconstructed from the depth texture, so the march stops at the first solid.
 // - The cloud domain is an axis-aligned box; a ray-box intersection skips the empty space
 //   before and after it.
-// - Primary march: Beer-Lambert transmittance T *= exp(-sigma * dt), sigma = density * cloud_absorption.
-// - Light toward each light: a secondary march (`light_steps` samples, `light_absorption`),
-//   or, for directional lights, a lookup of the precomputed light volume (cloud_volume.wgsl);
-//   scaled by the Henyey-Greenstein phase function with g = forward_scattering.
+// - Primary march: Beer-Lambert transmittance T *= exp(-sigma_t * dt), sigma_t = density times
+//   the view extinction (`cloud_absorption`: the artistic mode's own, or the physical mode's
+//   extinction in 1/m); scattering sigma_s = albedo * sigma_t.
+// - Light toward each light: optical depth from a secondary march (`light_steps` samples) or,
+//   for directional lights, a lookup of the precomputed light volume (cloud_volume.wgsl),
+//   times the light extinction (`light_absorption`).
+// - Phase: dual-lobe Henyey-Greenstein, mix(HG(g_forward), HG(g_back), lobe_blend).
+// - Multiple scattering after Wrenninge, "Oz: The Great and Volumetric" (SIGGRAPH 2013 talk):
+//   sum over octaves i < ms_octaves of a^i * phase(g * c^i) * exp(-b^i * tau); one octave is
+//   single scattering. Beer-Powder (Schneider 2015), artistic mode only: the light is scaled
+//   by mix(1, 2 * (1 - exp(-2 tau)), powder).
+// - Ambient: isotropic in-scattering of the sky's ambient radiance, occluded with height
+//   (1 - ambient_occlusion at the bottom of the domain, 1 at the top).
 // - In-scattering per step uses the energy-conserving analytic integral of Hillaire,
 //   "Physically Based Sky, Atmosphere and Cloud Rendering in Frostbite" (SIGGRAPH 2016):
-//   T * S * (1 - exp(-sigma * dt)) / sigma * sigma_s, with single-scattering albedo 1; the
-//   report's Riemann sum (S * sigma * dt) is kept behind `energy_conserving = 0`.
+//   T * S * (1 - exp(-sigma_t * dt)) / sigma_t * sigma_s; the report's Riemann sum
+//   (S * sigma_s * dt) is kept behind `energy_conserving = 0`.
+// - Sky: a gradient, a constant, or the physical atmosphere's sky-view table (atmosphere.rs);
+//   aerial perspective L * T_air + sky * (1 - T_air) on clouds and solids, T_air through an
+//   exponential Rayleigh + Mie profile at the path's mean altitude.
 // - Empty-space skipping (the report's idea 4.2): a coarse grid of the maximum density lets
 //   the march jump over empty cells to the next sample of its own fixed lattice, so the
 //   samples it does take are exactly those of the plain march. Early termination once the
@@ -69,6 +81,9 @@ struct CloudUniforms {
     viewport: vec4<f32>,
     // Cloud buffer (the march resolution): width, height, 1 / width, 1 / height.
     cloud_viewport: vec4<f32>,
+    // Aerial perspective: sea-level Rayleigh / Mie extinction (rgb, 1/m), w: scale height (m).
+    air_rayleigh: vec4<f32>,
+    air_mie: vec4<f32>,
     lights: array<GpuLight, 8>,
     light_count: u32,
     primary_steps: u32,
@@ -104,6 +119,20 @@ struct CloudUniforms {
     shadow_texel: f32,
     // Height fraction of the density slice view.
     slice_height: f32,
+    albedo: f32,
+    back_scattering: f32,
+    lobe_blend: f32,
+    powder: f32,
+    ambient_occlusion: f32,
+    ms_octaves: u32,
+    ms_contribution: f32,
+    ms_extinction: f32,
+    ms_eccentricity: f32,
+    // 1: the sky is the atmosphere's sky-view table; 0: the gradient.
+    sky_model: u32,
+    // Altitude above sea level of world y = 0, meters.
+    air_altitude: f32,
+    _pad1: u32,
 }
 
 // Pipeline-overridable switches: each CloudPass pipeline is compiled for one combination, so
@@ -157,6 +186,8 @@ const FAR: f32 = 1.0e8;
 @group(0) @binding(9) var max_grid: texture_3d<f32>;
 // Blue noise in [0, 1), tiled over the screen (void and cluster, see cloud.rs).
 @group(0) @binding(10) var blue_noise: texture_2d<f32>;
+// The atmosphere's radiance by world azimuth (x) and elevation (y, packed toward the horizon).
+@group(0) @binding(11) var sky_table: texture_2d<f32>;
 
 // fs_resolve: this frame's traced pixels and the history. fs_composite: the clouds.
 // color: rgb = in-scattered light, a = transmittance. aux: x = distance to the surface,
@@ -278,13 +309,32 @@ fn solid_visibility(i: u32, p: vec3<f32>, taps: i32) -> f32 {
     return sum / f32(taps * taps);
 }
 
-fn sky_radiance(rd: vec3<f32>) -> vec3<f32> {
-    var c: vec3<f32>;
-    if rd.y >= 0.0 {
-        c = mix(u.sky_horizon.rgb, u.sky_zenith.rgb, sqrt(rd.y));
-    } else {
-        c = mix(u.sky_horizon.rgb, u.sky_ground.rgb, saturate(-rd.y * 8.0));
+// The sky's radiance toward rd, without the sun disk.
+fn sky_light(rd: vec3<f32>) -> vec3<f32> {
+    if u.sky_model == 1u {
+        // atmosphere.rs: sky_direction() inverted.
+        let az = atan2(rd.z, rd.x);
+        let el = asin(clamp(rd.y, -1.0, 1.0));
+        let s = sign(el) * sqrt(abs(el) / (0.5 * PI));
+        let uv = vec2<f32>((az + PI) / (2.0 * PI), 0.5 + 0.5 * s);
+        return textureSampleLevel(sky_table, density_sampler, uv, 0.0).rgb;
     }
+    if rd.y >= 0.0 {
+        return mix(u.sky_horizon.rgb, u.sky_zenith.rgb, sqrt(rd.y));
+    }
+    return mix(u.sky_horizon.rgb, u.sky_ground.rgb, saturate(-rd.y * 8.0));
+}
+
+// Transmittance of the air between world points a and b (1 without aerial perspective).
+fn air_transmittance(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+    let h = max(0.5 * (a.y + b.y) + u.air_altitude, 0.0);
+    let sigma = u.air_rayleigh.rgb * exp(-h / u.air_rayleigh.w) + u.air_mie.rgb * exp(-h / u.air_mie.w);
+    return exp(-sigma * distance(a, b));
+}
+
+// The background: the sky and the sun disks.
+fn sky_radiance(rd: vec3<f32>) -> vec3<f32> {
+    var c = sky_light(rd);
     for (var i = 0u; i < min(u.light_count, MAX_LIGHTS); i++) {
         let light = u.lights[i];
         if light.vector.w < 0.5 && dot(rd, light.vector.xyz) > u.sun_disk_cos {
@@ -309,6 +359,36 @@ fn shade_surface(p: vec3<f32>, n: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
         }
     }
     return c;
+}
+
+// Dual-lobe Henyey-Greenstein phase with both eccentricities scaled by `scale`.
+fn phase(cos_theta: f32, scale: f32) -> f32 {
+    let forward = henyey_greenstein(cos_theta, u.forward_scattering * scale);
+    if u.lobe_blend <= 0.0 {
+        return forward;
+    }
+    return mix(forward, henyey_greenstein(cos_theta, u.back_scattering * scale), u.lobe_blend);
+}
+
+// Light arriving at a sample through optical depth `od` (density integral) toward a light,
+// per unit of the light's radiance and scattered toward the viewer: the multiple-scattering
+// octaves (one octave: Beer's law times the phase), and the Beer-Powder option.
+fn light_response(od: f32, cos_theta: f32) -> f32 {
+    let tau = od * u.light_absorption;
+    var sum = 0.0;
+    var a = 1.0;
+    var b = 1.0;
+    var c = 1.0;
+    for (var o = 0u; o < u.ms_octaves; o++) {
+        sum += a * phase(cos_theta, c) * exp(-b * tau);
+        a *= u.ms_contribution;
+        b *= u.ms_extinction;
+        c *= u.ms_eccentricity;
+    }
+    if u.powder > 0.0 {
+        sum *= mix(1.0, 2.0 * (1.0 - exp(-2.0 * tau)), u.powder);
+    }
+    return sum;
 }
 
 struct MarchResult {
@@ -387,20 +467,19 @@ fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> M
             let sigma = density * u.cloud_absorption;
             // Ambient sky light, occluded toward the cloud base.
             let v = saturate((q.y - u.domain_min.y) / height);
-            var source = u.ambient.rgb * mix(0.5, 1.0, v);
+            var source = u.ambient.rgb * mix(1.0 - u.ambient_occlusion, 1.0, v);
             for (var k = 0u; k < min(u.light_count, MAX_LIGHTS); k++) {
                 let l = light_at(k, q);
                 let od = optical_depth(l, q);
-                let phase = henyey_greenstein(dot(rd, l.dir), u.forward_scattering);
                 // Solids cut the light shafts.
                 let solid = solid_visibility(k, q + u.volume_offset.xyz, 1);
-                source += l.radiance * exp(-od * u.light_absorption) * phase * solid;
+                source += l.radiance * light_response(od, dot(rd, l.dir)) * solid;
             }
             let step_t = exp(-sigma * dt);
             if u.energy_conserving != 0u {
-                scattered += transmittance * source * (1.0 - step_t);
+                scattered += transmittance * source * u.albedo * (1.0 - step_t);
             } else {
-                scattered += transmittance * source * sigma * dt;
+                scattered += transmittance * source * u.albedo * sigma * dt;
             }
             let w = transmittance * (1.0 - step_t);
             depth_sum += w * t;
@@ -486,7 +565,14 @@ fn trace_pixel(cp: vec2<u32>) -> CloudOut {
         t_max = s.t;
     }
     let m = march_clouds(ro, rd, t_max, blue_noise_at(cp));
-    out.color = vec4<f32>(m.scattered, m.transmittance);
+    var scattered = m.scattered;
+    if u.sky_model == 1u && m.depth < FAR {
+        // Aerial perspective: the air in front of the clouds dims them and adds its own light
+        // where they hide what is behind.
+        let air = air_transmittance(ro, ro + rd * m.depth);
+        scattered = scattered * air + sky_light(rd) * (1.0 - air) * (1.0 - m.transmittance);
+    }
+    out.color = vec4<f32>(scattered, m.transmittance);
     if u.debug_view == DEBUG_DENSITY {
         out.color = vec4<f32>(vec3<f32>(1.0 - m.transmittance), 0.0);
     } else if u.debug_view == DEBUG_TRANSMITTANCE {
@@ -673,6 +759,10 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
         let albedo = textureLoad(color_tex, pix, 0).rgb;
         let n = normalize(textureLoad(normal_tex, pix, 0).xyz);
         surface = shade_surface(s.pos, n, albedo);
+        if u.sky_model == 1u {
+            let air = air_transmittance(ro, s.pos);
+            surface = surface * air + sky_light(rd) * (1.0 - air);
+        }
     }
     return vec4<f32>(surface * clouds.a + clouds.rgb, 1.0);
 }

@@ -2,7 +2,10 @@
 //! and the render-and-write step they share.
 
 use clap::Args;
-use cloudscape::{HeadlessGpu, LightKind, Preset, Renderer, RendererDescriptor};
+use cloudscape::{
+    HeadlessGpu, LightKind, LightingMode, MultipleScattering, Preset, QualityLevel, QualityParams, Renderer,
+    RendererDescriptor, SkyModel,
+};
 use std::path::PathBuf;
 
 /// Flags of every still renderer.
@@ -17,6 +20,9 @@ pub struct StillArgs {
     /// Preset file (RON); every parameter not given on the command line comes from it.
     #[arg(long)]
     pub preset: Option<PathBuf>,
+    /// Start from the built-in preset whose name contains this (e.g. sunset, physical, stormy).
+    #[arg(long, conflicts_with = "preset")]
+    pub builtin: Option<String>,
     /// Write the full preset (with the flags applied) to stdout and exit.
     #[arg(long)]
     pub print_preset: bool,
@@ -38,7 +44,75 @@ pub struct StillArgs {
     /// Noise seed of the density volume.
     #[arg(long)]
     pub seed: Option<u32>,
+    /// Density grid file (.npy, float32, C order, indexed [z][y][x]) used as the volume in
+    /// place of the generated noise; it fills the domain box.
+    #[arg(long)]
+    pub density_file: Option<PathBuf>,
+    /// Lower corner of the cloud domain x,y,z in meters.
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub domain_min: Option<[f32; 3]>,
+    /// Upper corner of the cloud domain x,y,z in meters.
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    pub domain_max: Option<[f32; 3]>,
+    /// Extinction per meter at density 1 (physical lighting mode).
+    #[arg(long)]
+    pub sigma_t_scale: Option<f32>,
+    /// Single-scattering albedo (physical lighting mode).
+    #[arg(long)]
+    pub albedo: Option<f32>,
+    /// Henyey-Greenstein asymmetry g of a single-lobe phase function.
+    #[arg(long, allow_hyphen_values = true)]
+    pub phase_g: Option<f32>,
+    /// Irradiance of the sun (white) on a plane facing it, linear.
+    #[arg(long)]
+    pub sun_irradiance: Option<f32>,
+    /// A constant environment of this radiance r,g,b: the background and the ambient light
+    /// (0,0,0: a black background); the sky model is off and no sun disk is drawn.
+    #[arg(long, value_parser = parse_vec3)]
+    pub ambient_radiance: Option<[f32; 3]>,
+    /// No ground plane.
+    #[arg(long)]
+    pub no_ground: bool,
+    /// Multiple-scattering approximation: on (the default octaves) or off (single scattering).
+    #[arg(long, value_parser = parse_on_off)]
+    pub multiple_scattering: Option<bool>,
+    /// Quality: reference (steps fine enough to converge, exact light march), or a level:
+    /// low, medium, high, ultra.
+    #[arg(long, value_parser = ["reference", "low", "medium", "high", "ultra"])]
+    pub quality: Option<String>,
 }
+
+/// Parses `on` or `off`.
+pub fn parse_on_off(s: &str) -> Result<bool, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "on" | "true" | "1" => Ok(true),
+        "off" | "false" | "0" => Ok(false),
+        _ => Err(format!("expected on or off, got {s:?}")),
+    }
+}
+
+/// The reference quality of `--quality reference` for a domain: enough view and light steps
+/// for the march to converge (about 3 m steps per 1000 m of domain, the exact light march over
+/// the whole domain), no early termination to speak of, no jitter (deterministic).
+pub fn reference_quality(quality: &QualityParams, domain: &cloudscape::Domain) -> QualityParams {
+    let s = domain.size();
+    let diagonal = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+    QualityParams {
+        primary_steps: REFERENCE_PRIMARY_STEPS,
+        light_steps: REFERENCE_LIGHT_STEPS,
+        light_march_distance: diagonal.max(1.0),
+        jitter: 0.0,
+        transmittance_cutoff: 1.0e-4,
+        // Lossless: the samples taken are those without it.
+        empty_space_skipping: true,
+        ..quality.clone().reference()
+    }
+}
+
+/// View-ray samples of [`reference_quality`].
+pub const REFERENCE_PRIMARY_STEPS: u32 = 384;
+/// Light-ray samples of [`reference_quality`].
+pub const REFERENCE_LIGHT_STEPS: u32 = 96;
 
 /// Parses `x,y,z` into three finite floats.
 pub fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
@@ -59,6 +133,12 @@ pub fn parse_vec3(s: &str) -> Result<[f32; 3], String> {
 impl StillArgs {
     /// The starting preset: `--preset FILE`, or `default`.
     pub fn base_preset(&self, default: Preset) -> Result<Preset, String> {
+        if let Some(name) = &self.builtin {
+            let names: Vec<&str> = cloudscape::builtin_presets().into_iter().map(|(n, _)| n).collect();
+            return cloudscape::builtin_preset(name).ok_or_else(|| {
+                format!("--builtin {name}: no built-in preset of that name; they are: {}", names.join(", "))
+            });
+        }
         match &self.preset {
             Some(path) => Preset::load(path).map_err(|e| e.to_string()),
             None => Ok(default),
@@ -79,12 +159,66 @@ impl StillArgs {
         if let Some(seed) = self.seed {
             preset.density.seed = seed;
         }
+        if let Some(path) = &self.density_file {
+            preset.density.file = Some(path.clone());
+        }
+        if let Some(v) = self.domain_min {
+            preset.domain.min = v;
+        }
+        if let Some(v) = self.domain_max {
+            preset.domain.max = v;
+        }
+        if let Some(s) = self.sigma_t_scale {
+            preset.lighting.mode = LightingMode::Physical;
+            preset.lighting.extinction = s;
+        }
+        if let Some(a) = self.albedo {
+            preset.lighting.mode = LightingMode::Physical;
+            preset.lighting.albedo = a;
+        }
+        if let Some(g) = self.phase_g {
+            preset.lighting.forward_scattering = g;
+            preset.lighting.lobe_blend = 0.0;
+        }
+        if let Some(rgb) = self.ambient_radiance {
+            preset.sky.model = SkyModel::Constant;
+            preset.sky.constant_radiance = rgb;
+            preset.lighting.ambient_strength = 1.0;
+        }
+        if self.no_ground {
+            preset.scene.ground = false;
+        }
+        if let Some(on) = self.multiple_scattering {
+            preset.lighting.multiple_scattering.octaves =
+                if on { MultipleScattering::on().octaves } else { MultipleScattering::off().octaves };
+        }
         if let Some(dir) = self.sun_dir {
             let dir = cloudscape::preset::normalize(dir).ok_or("--sun-dir must not be the zero vector")?;
             match preset.lights.iter_mut().find(|l| matches!(l.kind, LightKind::Directional { .. })) {
                 Some(sun) => sun.kind = LightKind::Directional { direction: dir },
                 None => preset.lights.push(cloudscape::Light::directional(dir, [1.0, 0.95, 0.88], 14.0)),
             }
+        }
+        if let Some(e) = self.sun_irradiance {
+            match preset.lights.iter_mut().find(|l| matches!(l.kind, LightKind::Directional { .. })) {
+                Some(sun) => {
+                    sun.intensity = e;
+                    sun.color = [1.0; 3];
+                }
+                None => return Err("--sun-irradiance: the preset has no directional light (add --sun-dir)".into()),
+            }
+        }
+        match self.quality.as_deref() {
+            Some("reference") => preset.quality = reference_quality(&preset.quality, &preset.domain),
+            Some(level) => {
+                let level = QualityLevel::ALL
+                    .into_iter()
+                    .find(|l| l.name().eq_ignore_ascii_case(level))
+                    .ok_or_else(|| format!("--quality {level}: unknown level"))?;
+                preset.quality =
+                    QualityParams { shadow_map_resolution: preset.quality.shadow_map_resolution, ..level.params() };
+            }
+            None => {}
         }
         preset.validate().map_err(|e| e.to_string())?;
         Ok(preset)

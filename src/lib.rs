@@ -188,6 +188,7 @@ pub fn mean_luminance(img: &LinearImage, x0: u32, y0: u32, x1: u32, y1: u32) -> 
 pub mod cli;
 pub mod gltf_gen;
 pub mod scenes;
+pub mod validation;
 
 /// The pixel where a world point appears in a render of `preset` at `width` x `height`.
 pub fn project(preset: &Preset, width: u32, height: u32, point: [f32; 3]) -> (u32, u32) {

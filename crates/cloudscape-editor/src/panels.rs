@@ -65,6 +65,38 @@ fn radiance(ui: &mut Ui, value: &mut [f32; 3], label: &str, tip: &str) -> bool {
     changed
 }
 
+/// A file path typed into a text field, applied when the field loses focus (empty = none).
+fn path_field(ui: &mut Ui, value: &mut Option<std::path::PathBuf>, label: &str, tip: &str) -> bool {
+    let current = value.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+    let id = ui.scope_id().with(label).with("path_text");
+    let mut path = ui.data_mut(|d| d.get_temp::<String>(id)).unwrap_or(current);
+    let mut changed = false;
+    ui.horizontal(|ui| {
+        if ui.text_edit_singleline(&mut path).on_hover_text(tip).lost_focus() {
+            let new = if path.trim().is_empty() { None } else { Some(path.trim().into()) };
+            if new != *value {
+                *value = new;
+                changed = true;
+            }
+        }
+        ui.label(label).on_hover_text(tip);
+    });
+    ui.data_mut(|d| d.insert_temp(id, path));
+    changed
+}
+
+/// One of a few choices as radio buttons in a row.
+fn choice<T: PartialEq + Copy>(ui: &mut Ui, value: &mut T, options: &[(T, &str)], label: &str, tip: &str) -> bool {
+    let mut changed = false;
+    ui.horizontal(|ui| {
+        for (option, name) in options {
+            changed |= ui.radio_value(value, *option, *name).on_hover_text(tip).changed();
+        }
+        ui.label(label).on_hover_text(tip);
+    });
+    changed
+}
+
 /// A collapsible group; returns (a widget changed, the reset button was clicked).
 fn group(ui: &mut Ui, name: &str, open: bool, body: impl FnOnce(&mut Ui) -> bool) -> (bool, bool) {
     let (mut changed, mut reset) = (false, false);
@@ -131,24 +163,19 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
             .add(egui::DragValue::new(&mut p.seed).prefix("seed "))
             .on_hover_text("Noise seed: the same seed gives the same volume")
             .changed();
-        let current = p.weather_map.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
-        let id = ui.scope_id().with("weather_map_text");
-        let mut path = ui.data_mut(|d| d.get_temp::<String>(id)).unwrap_or(current);
-        ui.horizontal(|ui| {
-            if ui
-                .text_edit_singleline(&mut path)
-                .on_hover_text("Weather map PNG: red = coverage, green = cloud type; empty for the noise coverage")
-                .lost_focus()
-            {
-                let new = if path.trim().is_empty() { None } else { Some(path.trim().into()) };
-                if new != p.weather_map {
-                    p.weather_map = new;
-                    c = true;
-                }
-            }
-            ui.label("weather_map");
-        });
-        ui.data_mut(|d| d.insert_temp(id, path));
+        c |= path_field(
+            ui,
+            &mut p.weather_map,
+            "weather_map",
+            "Weather map PNG: red = coverage, green = cloud type; empty for the noise coverage",
+        );
+        c |= path_field(
+            ui,
+            &mut p.file,
+            "density file",
+            "Density grid (.npy, float32, [z][y][x]) used as the volume in place of the noise; it fills the \
+             domain box and its shape replaces the volume size; empty for the noise",
+        );
         c |= vec3(ui, &mut domain.min, -1.0e6..=1.0e6, 10.0, "domain.min", "Lower corner of the cloud box, meters");
         c |= vec3(
             ui,
@@ -174,6 +201,7 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
             density.detail_strength = d2.density.detail_strength;
             density.seed = d2.density.seed;
             density.weather_map = None;
+            density.file = None;
             domain = d2.domain;
         }
     }
@@ -269,6 +297,7 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
                 detail_strength: noise.detail_strength,
                 density_max: noise.density_max,
                 weather_map: noise.weather_map.clone(),
+                file: noise.file.clone(),
                 ..d2
             };
         }
@@ -283,26 +312,86 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     let c = group(ui, "Lighting", true, |ui| {
         let p = &mut lighting;
         let mut c = false;
-        c |= slider(
+        use cloudscape::LightingMode;
+        c |= choice(
             ui,
-            &mut p.cloud_absorption,
-            0.0..=10.0,
-            "cloud_absorption",
-            "Extinction of view rays, per meter at density 1 (Beer's law)",
+            &mut p.mode,
+            &[(LightingMode::Artistic, "Artistic"), (LightingMode::Physical, "Physical")],
+            "mode",
+            "Artistic: the report's separate view and light absorption; Physical: one extinction in 1/m and an albedo",
         );
-        c |= slider(
-            ui,
-            &mut p.light_absorption,
-            0.0..=10.0,
-            "light_absorption",
-            "Extinction of light rays and cloud shadows, per meter at density 1",
-        );
+        let artistic = p.mode == LightingMode::Artistic;
+        ui.add_enabled_ui(artistic, |ui| {
+            c |= slider(
+                ui,
+                &mut p.cloud_absorption,
+                0.0..=10.0,
+                "cloud_absorption",
+                "Artistic: extinction of view rays, per meter at density 1 (Beer's law)",
+            );
+            c |= slider(
+                ui,
+                &mut p.light_absorption,
+                0.0..=10.0,
+                "light_absorption",
+                "Artistic: extinction of light rays and cloud shadows, per meter at density 1",
+            );
+            c |= slider(
+                ui,
+                &mut p.powder,
+                0.0..=1.0,
+                "powder",
+                "Artistic: Beer-Powder strength (Horizon Zero Dawn), darkens the edges facing the light",
+            );
+        });
+        ui.add_enabled_ui(!artistic, |ui| {
+            c |= slider(
+                ui,
+                &mut p.extinction,
+                0.0..=10.0,
+                "extinction",
+                "Physical: extinction sigma_t in 1/m at density 1, view and light rays",
+            );
+            c |= slider(
+                ui,
+                &mut p.albedo,
+                0.0..=1.0,
+                "albedo",
+                "Physical: single-scattering albedo (about 0.99 for water clouds)",
+            );
+        });
         c |= slider(
             ui,
             &mut p.forward_scattering,
             -0.99..=0.99,
             "forward_scattering",
-            "Henyey-Greenstein g: > 0 scatters forward (silver lining toward the sun)",
+            "Henyey-Greenstein g of the forward lobe: > 0 scatters forward (silver lining toward the sun)",
+        );
+        c |= slider(
+            ui,
+            &mut p.back_scattering,
+            -0.99..=0.99,
+            "back_scattering",
+            "Henyey-Greenstein g of the second (backward) lobe",
+        );
+        c |= slider(ui, &mut p.lobe_blend, 0.0..=1.0, "lobe_blend", "Weight of the backward lobe (0 = single lobe)");
+        let ms = &mut p.multiple_scattering;
+        c |= slider_u32(
+            ui,
+            &mut ms.octaves,
+            1..=8,
+            "multiple_scattering.octaves",
+            "Octaves of the multiple-scattering approximation (Wrenninge); 1 = single scattering",
+        );
+        c |= slider(ui, &mut ms.contribution, 0.0..=1.0, "ms contribution", "Per-octave contribution factor a");
+        c |= slider(ui, &mut ms.extinction, 0.0..=1.0, "ms extinction", "Per-octave light extinction factor b (>= a)");
+        c |= slider(ui, &mut ms.eccentricity, 0.0..=1.0, "ms eccentricity", "Per-octave phase eccentricity factor c");
+        c |= slider(
+            ui,
+            &mut p.ambient_occlusion,
+            0.0..=1.0,
+            "ambient_occlusion",
+            "Height-based occlusion of the ambient light at the bottom of the clouds",
         );
         c |= slider(
             ui,
@@ -347,6 +436,47 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     let mut sky = preset.sky.clone();
     let c = group(ui, "Sky", false, |ui| {
         let mut c = false;
+        use cloudscape::SkyModel;
+        c |= choice(
+            ui,
+            &mut sky.model,
+            &[(SkyModel::Gradient, "Gradient"), (SkyModel::Atmosphere, "Atmosphere"), (SkyModel::Constant, "Constant")],
+            "model",
+            "Gradient colors, a physical atmosphere lit by the sun (Rayleigh, Mie, ozone), or a constant environment",
+        );
+        c |= radiance(
+            ui,
+            &mut sky.constant_radiance,
+            "constant_radiance",
+            "Constant model: the environment's radiance in every direction (background and ambient light)",
+        );
+        let a = &mut sky.atmosphere;
+        c |= slider(ui, &mut a.altitude, -500.0..=50_000.0, "atmosphere.altitude", "Altitude of world y = 0, meters");
+        c |= slider(
+            ui,
+            &mut a.rayleigh,
+            0.0..=10.0,
+            "atmosphere.rayleigh",
+            "Rayleigh scattering multiplier (clear air = 1)",
+        );
+        c |= slider(ui, &mut a.mie, 0.0..=100.0, "atmosphere.mie", "Mie (haze) multiplier; larger is hazier");
+        c |=
+            slider(ui, &mut a.mie_g, 0.0..=0.99, "atmosphere.mie_g", "Mie phase asymmetry g (the halo around the sun)");
+        c |= slider(ui, &mut a.ozone, 0.0..=10.0, "atmosphere.ozone", "Ozone absorption multiplier");
+        c |= slider(
+            ui,
+            &mut a.ground_albedo,
+            0.0..=1.0,
+            "atmosphere.ground_albedo",
+            "Planet ground albedo below the horizon",
+        );
+        c |= slider(
+            ui,
+            &mut a.aerial_perspective,
+            0.0..=10.0,
+            "atmosphere.aerial_perspective",
+            "Strength of the haze between the camera and the clouds or solids (0 off, 1 physical)",
+        );
         c |= radiance(ui, &mut sky.zenith, "zenith", "Sky radiance straight up (linear; the number scales it)");
         c |= radiance(ui, &mut sky.horizon, "horizon", "Sky radiance at the horizon (linear)");
         c |= radiance(

@@ -1,4 +1,6 @@
-//! Built-in presets: the report's two final looks and a stormy sky.
+//! Built-in presets: the report's two final looks, a stormy sky, and the physical model (the
+//! atmosphere's sky and sun, physical units, multiple scattering) at midday, at sunset and
+//! seen from below.
 //!
 //! The report's figures 18-19 (`density_max = 2`, `lightAbsorption = 0.3`,
 //! `forwardScattering = 0.74`) and figure 21 (`density_max = 1`, `lightAbsorption = 0.25`,
@@ -6,7 +8,7 @@
 //! our kilometre-scale domain in meters the same optical depths come from coefficients about a
 //! tenth as large per meter (0.03 and 0.025 per meter).
 
-use crate::preset::{Light, Preset};
+use crate::preset::{Light, LightingParams, Preset, SkyModel};
 
 /// Every built-in preset with its name.
 pub fn builtin_presets() -> Vec<(&'static str, Preset)> {
@@ -15,7 +17,55 @@ pub fn builtin_presets() -> Vec<(&'static str, Preset)> {
         ("Report: from above (fig. 18)", report_from_above()),
         ("Report: from below (fig. 19, 21)", report_from_below()),
         ("Stormy", stormy()),
+        ("Physical: midday", physical()),
+        ("Physical: sunset", sunset()),
+        ("Physical: from below", physical_from_below()),
     ]
+}
+
+/// The built-in preset whose name contains `name` (case-insensitive), e.g. `"sunset"`.
+pub fn builtin_preset(name: &str) -> Option<Preset> {
+    let name = name.to_lowercase();
+    builtin_presets().into_iter().find(|(n, _)| n.to_lowercase().contains(&name)).map(|(_, p)| p)
+}
+
+/// The default scene in the physical model: extinction in 1/m, albedo 0.99, multiple
+/// scattering, a dual-lobe phase (strong forward peak, some back-scattering), the atmosphere's
+/// sky, sun color and aerial perspective.
+pub fn physical() -> Preset {
+    let mut p = Preset::default();
+    p.lighting = LightingParams {
+        extinction: 0.04,
+        albedo: 0.99,
+        forward_scattering: 0.8,
+        back_scattering: -0.3,
+        lobe_blend: 0.25,
+        ambient_strength: 1.0,
+        ..LightingParams::physical()
+    };
+    p.sky.model = SkyModel::Atmosphere;
+    p.lights = vec![Light::directional([-0.35, 0.5, 0.75], [1.0, 1.0, 1.0], 16.0)];
+    p.output.exposure = 1.2;
+    p
+}
+
+/// The physical model with the sun 3 degrees above the horizon, to the side ahead of the
+/// camera: the air turns the sunlight orange and the clouds orange and pink.
+pub fn sunset() -> Preset {
+    let mut p = physical();
+    let e = 3.0f32.to_radians();
+    p.lights = vec![Light::directional([0.8 * e.cos(), e.sin(), 0.6 * e.cos()], [1.0, 1.0, 1.0], 16.0)];
+    p.output.exposure = 3.0;
+    p
+}
+
+/// The physical model seen from under the clouds, the sun high: multiple scattering keeps the
+/// bases bright and soft.
+pub fn physical_from_below() -> Preset {
+    let mut p = physical();
+    p.camera = report_from_below().camera;
+    p.lights = vec![Light::directional([-0.3, 0.8, 0.4], [1.0, 1.0, 1.0], 16.0)];
+    p
 }
 
 /// The report's final look seen from above: `density_max = 2`, light absorption 0.3 (scaled),

@@ -38,12 +38,15 @@
 //! After the density volume's contents change, call [`CloudPass::invalidate_volume`].
 //! See `shaders/cloud.wgsl`.
 
+use crate::atmosphere::Sky;
 use crate::error::{Error, Result};
 use crate::gbuffer::GBufferPass;
 use crate::gpu::{
     catch, check_target_size, fullscreen_pipeline_with, linear_sampler, placeholder_view, render_target, uniform_buffer,
 };
-use crate::preset::{normalize, Domain, LightKind, LightingParams, Preset, QualityParams, SkyParams, MAX_LIGHTS};
+use crate::preset::{
+    normalize, Domain, LightKind, LightingParams, Preset, QualityParams, SkyModel, SkyParams, MAX_LIGHTS,
+};
 use glam::Mat4;
 
 /// Format of the HDR output.
@@ -217,6 +220,12 @@ pub struct CloudUniforms {
     pub viewport: [f32; 4],
     /// Cloud-buffer width, height, 1/width, 1/height.
     pub cloud_viewport: [f32; 4],
+    /// Aerial perspective: Rayleigh extinction at sea level (rgb, 1/m, times the strength),
+    /// w = scale height in meters.
+    pub air_rayleigh: [f32; 4],
+    /// Aerial perspective: Mie extinction at sea level (rgb, 1/m, times the strength), w = scale
+    /// height in meters.
+    pub air_mie: [f32; 4],
     /// The lights.
     pub lights: [GpuLight; MAX_LIGHTS],
     /// Number of lights in use.
@@ -269,6 +278,30 @@ pub struct CloudUniforms {
     pub shadow_texel: f32,
     /// Height fraction of [`DebugView::DensitySlice`].
     pub slice_height: f32,
+    /// Single-scattering albedo.
+    pub albedo: f32,
+    /// Henyey-Greenstein g of the backward lobe.
+    pub back_scattering: f32,
+    /// Weight of the backward lobe.
+    pub lobe_blend: f32,
+    /// Beer-Powder strength.
+    pub powder: f32,
+    /// Ambient occlusion at the bottom of the domain.
+    pub ambient_occlusion: f32,
+    /// Multiple-scattering octaves (1 = single scattering).
+    pub ms_octaves: u32,
+    /// Per-octave contribution factor.
+    pub ms_contribution: f32,
+    /// Per-octave extinction factor.
+    pub ms_extinction: f32,
+    /// Per-octave eccentricity factor.
+    pub ms_eccentricity: f32,
+    /// 0 = gradient (constant: a flat gradient), 1 = the atmosphere's sky-view table.
+    pub sky_model: u32,
+    /// Altitude above sea level of world y = 0, meters (aerial perspective).
+    pub air_altitude: f32,
+    /// Padding.
+    pub _pad1: u32,
 }
 
 /// Uniforms of the volume preprocessing. Twin of `VolumeUniforms` in `shaders/cloud_volume.wgsl`.
@@ -298,12 +331,16 @@ pub const GRID_CELL: u32 = 8;
 
 impl CloudUniforms {
     /// Packs the parameters for the shader; validates them first.
+    ///
+    /// `sky` is the physical sky of [`SkyModel::Atmosphere`] (computed by the caller for the
+    /// first directional light); without it that model renders the gradient.
     pub fn new(
         params: &CloudParams,
         width: u32,
         height: u32,
         surface_mode: u32,
         background_depth: f32,
+        sky: Option<&Sky>,
     ) -> Result<Self> {
         params.domain.validate()?;
         params.lighting.validate()?;
@@ -329,6 +366,9 @@ impl CloudUniforms {
                 expected: "invertible, finite matrices".into(),
             });
         }
+        let atmosphere = params.sky.model == SkyModel::Atmosphere && sky.is_some();
+        let air = &params.sky.atmosphere;
+        let cloud_altitude = air.altitude + 0.5 * (params.domain.min[1] + params.domain.max[1]);
         let mut lights = [GpuLight::default(); MAX_LIGHTS];
         let mut channel = 0;
         for (i, light) in params.lights.iter().enumerate() {
@@ -346,6 +386,13 @@ impl CloudUniforms {
                         channel += 1;
                     }
                     let d = normalize(direction).unwrap_or([0.0, 1.0, 0.0]);
+                    if atmosphere {
+                        // The sun's light through the air, at the domain's center.
+                        let t = params.sky.atmosphere.transmittance(cloud_altitude, d[1]);
+                        for c in 0..3 {
+                            r[c] *= t[c];
+                        }
+                    }
                     [d[0], d[1], d[2], 0.0]
                 }
                 LightKind::Point { position } => [position[0], position[1], position[2], 1.0],
@@ -354,6 +401,22 @@ impl CloudUniforms {
         }
         let v4 = |v: [f32; 3]| [v[0], v[1], v[2], 0.0];
         let q = &params.quality;
+        let sky_params = &params.sky;
+        let constant = sky_params.model == SkyModel::Constant;
+        let gradient = if constant {
+            [sky_params.constant_radiance; 3]
+        } else {
+            [sky_params.zenith, sky_params.horizon, sky_params.below_horizon]
+        };
+        let ambient = match sky {
+            Some(sky) if atmosphere => sky.ambient,
+            _ => sky_params.ambient(),
+        };
+        let (view_extinction, light_extinction, albedo) = params.lighting.coefficients();
+        let ms = &params.lighting.multiple_scattering;
+        let ap = if atmosphere { air.aerial_perspective } else { 0.0 };
+        let rayleigh = crate::atmosphere::RAYLEIGH_SCATTERING.map(|b| b * air.rayleigh * ap);
+        let mie = (crate::atmosphere::MIE_SCATTERING + crate::atmosphere::MIE_ABSORPTION) * air.mie * ap;
         Ok(Self {
             inv_view_proj: inv_view_proj.to_cols_array_2d(),
             shadow_view_proj: params.shadow.map_or(Mat4::IDENTITY, |s| s.view_proj).to_cols_array_2d(),
@@ -363,12 +426,14 @@ impl CloudUniforms {
             domain_max: v4(params.domain.max),
             volume_offset: v4(params.volume_offset),
             cloud_motion: v4(params.cloud_motion),
-            sky_zenith: v4(params.sky.zenith),
-            sky_horizon: v4(params.sky.horizon),
-            sky_ground: v4(params.sky.below_horizon),
-            ambient: v4(params.sky.ambient().map(|a| a * params.lighting.ambient_strength)),
+            sky_zenith: v4(gradient[0]),
+            sky_horizon: v4(gradient[1]),
+            sky_ground: v4(gradient[2]),
+            ambient: v4(ambient.map(|a| a * params.lighting.ambient_strength)),
             viewport: [width as f32, height as f32, 1.0 / width as f32, 1.0 / height as f32],
             cloud_viewport: [width as f32, height as f32, 1.0 / width as f32, 1.0 / height as f32],
+            air_rayleigh: [rayleigh[0], rayleigh[1], rayleigh[2], crate::atmosphere::RAYLEIGH_HEIGHT],
+            air_mie: [mie, mie, mie, crate::atmosphere::MIE_HEIGHT],
             lights,
             light_count: params.lights.len() as u32,
             primary_steps: q.primary_steps,
@@ -386,13 +451,13 @@ impl CloudUniforms {
             use_skipping: q.empty_space_skipping as u32,
             grid_cell: GRID_CELL,
             _pad0: 0,
-            cloud_absorption: params.lighting.cloud_absorption,
-            light_absorption: params.lighting.light_absorption,
+            cloud_absorption: view_extinction,
+            light_absorption: light_extinction,
             forward_scattering: params.lighting.forward_scattering,
             jitter: q.jitter,
             light_march_distance: q.light_march_distance,
             background_depth,
-            sun_disk_cos: if params.sky.sun_disk_degrees > 0.0 {
+            sun_disk_cos: if params.sky.sun_disk_degrees > 0.0 && !constant {
                 (params.sky.sun_disk_degrees.to_radians() * 0.5).cos()
             } else {
                 2.0
@@ -405,6 +470,18 @@ impl CloudUniforms {
                 DebugView::DensitySlice(h) if h.is_finite() => h.clamp(0.0, 1.0),
                 _ => 0.5,
             },
+            albedo,
+            back_scattering: params.lighting.back_scattering,
+            lobe_blend: params.lighting.lobe_blend,
+            powder: params.lighting.powder_strength(),
+            ambient_occlusion: params.lighting.ambient_occlusion,
+            ms_octaves: ms.octaves,
+            ms_contribution: ms.contribution,
+            ms_extinction: ms.extinction,
+            ms_eccentricity: ms.eccentricity,
+            sky_model: atmosphere as u32,
+            air_altitude: air.altitude,
+            _pad1: 0,
         })
     }
 
@@ -559,6 +636,9 @@ pub struct CloudPass {
     shadow_sampler: wgpu::Sampler,
     blue_noise: (wgpu::Texture, wgpu::TextureView),
     blue_noise_uploaded: bool,
+    /// The atmosphere's sky-view table (see [`crate::atmosphere`]), and the sky it holds.
+    sky_table: (wgpu::Texture, wgpu::TextureView),
+    sky: Option<(SkyKey, Sky)>,
     bind_group: Option<wgpu::BindGroup>,
     resolve_groups: Vec<wgpu::BindGroup>,
     composite_groups: Vec<wgpu::BindGroup>,
@@ -741,6 +821,7 @@ impl CloudPass {
                     bgl_texture(8, filterable, D3),
                     bgl_texture(9, unfilterable, D3),
                     bgl_texture(10, unfilterable, D2),
+                    bgl_texture(11, filterable, D2),
                 ],
             });
             let resolve_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -852,6 +933,8 @@ impl CloudPass {
                 shadow_sampler,
                 blue_noise: create_blue_noise(device),
                 blue_noise_uploaded: false,
+                sky_table: create_sky_table(device),
+                sky: None,
                 bind_group: None,
                 resolve_groups: Vec::new(),
                 composite_groups: Vec::new(),
@@ -969,6 +1052,7 @@ impl CloudPass {
                     texture_entry(8, &light.1),
                     texture_entry(9, &grid.1),
                     texture_entry(10, &self.blue_noise.1),
+                    texture_entry(11, &self.sky_table.1),
                 ],
             }));
             self.volumes = Some(Volumes { light, grid, bind_group: volume_group });
@@ -1051,7 +1135,9 @@ impl CloudPass {
 
     /// Validates the parameters and uploads them for the next [`record`](Self::record).
     pub fn prepare(&mut self, queue: &wgpu::Queue, params: &CloudParams) -> Result<()> {
-        let mut u = CloudUniforms::new(params, self.width, self.height, self.surface_mode, self.background_depth)?;
+        let (width, height, mode, background) = (self.width, self.height, self.surface_mode, self.background_depth);
+        let sky = self.update_sky(queue, params);
+        let mut u = CloudUniforms::new(params, width, height, mode, background, sky)?;
         if !self.blue_noise_uploaded {
             let size = crate::blue_noise::SIZE as u32;
             queue.write_texture(
@@ -1154,6 +1240,48 @@ impl CloudPass {
         t.prev_view_proj = Some(view_proj);
         t.frame += 1;
         Ok(())
+    }
+
+    /// The physical sky of [`SkyModel::Atmosphere`] for these parameters, recomputed (on the
+    /// CPU, a few milliseconds) and uploaded when the sun, the camera's altitude (to 10 m) or the
+    /// atmosphere changed; `None` for the other sky models or without a directional light.
+    fn update_sky(&mut self, queue: &wgpu::Queue, params: &CloudParams) -> Option<&Sky> {
+        if params.sky.model != SkyModel::Atmosphere || params.sky.atmosphere.validate().is_err() {
+            return None;
+        }
+        let sun = params.lights.iter().find_map(|l| match l.kind {
+            LightKind::Directional { direction } => normalize(direction).map(|d| (d, l.color.map(|c| c * l.intensity))),
+            LightKind::Point { .. } => None,
+        })?;
+        let camera = params.view.inverse().w_axis;
+        if !camera.is_finite() || !sun.1.iter().all(|c| c.is_finite()) {
+            return None;
+        }
+        let air = &params.sky.atmosphere;
+        let key = SkyKey {
+            params: air.clone(),
+            sun_dir: sun.0,
+            sun_irradiance: sun.1,
+            camera_altitude: ((air.altitude + camera.y) / 10.0).round() * 10.0,
+            cloud_altitude: air.altitude + 0.5 * (params.domain.min[1] + params.domain.max[1]),
+        };
+        if self.sky.as_ref().map(|s| &s.0) != Some(&key) {
+            let sky = Sky::compute(air, key.sun_dir, key.sun_irradiance, key.camera_altitude, key.cloud_altitude);
+            let (w, h) = (crate::atmosphere::SKY_WIDTH, crate::atmosphere::SKY_HEIGHT);
+            queue.write_texture(
+                self.sky_table.0.as_image_copy(),
+                bytemuck::cast_slice(&sky.table_f16()),
+                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w * 8), rows_per_image: Some(h) },
+                wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+            );
+            self.sky = Some((key, sky));
+        }
+        self.sky.as_ref().map(|s| &s.1)
+    }
+
+    /// The physical sky last computed by [`prepare`](Self::prepare) (sky model `Atmosphere`).
+    pub fn sky(&self) -> Option<&Sky> {
+        self.sky.as_ref().map(|s| &s.1)
     }
 
     fn ensure_pipelines(&mut self, trace: Switches, composite: Switches) -> Result<()> {
@@ -1330,6 +1458,35 @@ impl CloudPass {
     pub fn cloud_size(&self) -> (u32, u32) {
         self.plan.cloud_size
     }
+}
+
+/// What the physical sky was computed for.
+#[derive(Clone, Debug, PartialEq)]
+struct SkyKey {
+    params: crate::atmosphere::AtmosphereParams,
+    sun_dir: [f32; 3],
+    sun_irradiance: [f32; 3],
+    camera_altitude: f32,
+    cloud_altitude: f32,
+}
+
+fn create_sky_table(device: &wgpu::Device) -> (wgpu::Texture, wgpu::TextureView) {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("cloudscape sky-view table"),
+        size: wgpu::Extent3d {
+            width: crate::atmosphere::SKY_WIDTH,
+            height: crate::atmosphere::SKY_HEIGHT,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba16Float,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&Default::default());
+    (texture, view)
 }
 
 fn create_blue_noise(device: &wgpu::Device) -> (wgpu::Texture, wgpu::TextureView) {

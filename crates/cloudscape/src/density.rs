@@ -179,6 +179,8 @@ pub struct DensityPass {
     size: [u32; 3],
     /// The z slices the next `record` writes (set by `prepare` / `prepare_slab`).
     slab: std::cell::Cell<(u32, u32)>,
+    /// The volume holds an external grid (see `set_grid`): nothing is generated.
+    external: bool,
 }
 
 impl DensityPass {
@@ -283,6 +285,7 @@ impl DensityPass {
                 bind_group,
                 size: desc.size,
                 slab: std::cell::Cell::new((0, desc.size[2])),
+                external: false,
             }
         })
     }
@@ -306,6 +309,38 @@ impl DensityPass {
         self.slab.set((0, size[2]));
         self.rebind(device);
         Ok(())
+    }
+
+    /// Uses `grid` as the volume in place of the generated noise: the volume takes the grid's
+    /// size and data, and [`prepare`](Self::prepare) and [`record`](Self::record) leave it alone
+    /// until `set_grid(.., None)` (after which the contents are undefined until the next
+    /// `record`). Rebind [`view`](Self::view) in the CloudPass afterwards. A grid larger than
+    /// the device allows is [`Error::VolumeTooLarge`].
+    pub fn set_grid(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        grid: Option<&crate::grid::DensityGrid>,
+    ) -> Result<()> {
+        let Some(grid) = grid else {
+            self.external = false;
+            return Ok(());
+        };
+        self.resize(device, grid.size)?;
+        let [w, h, d] = grid.size;
+        queue.write_texture(
+            self.texture.as_image_copy(),
+            bytemuck::cast_slice(&grid.texels_f16()),
+            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w * 8), rows_per_image: Some(h) },
+            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: d },
+        );
+        self.external = true;
+        Ok(())
+    }
+
+    /// True while the volume holds an external grid ([`set_grid`](Self::set_grid)).
+    pub fn has_grid(&self) -> bool {
+        self.external
     }
 
     /// Uses a 2D weather map (red = coverage, green = cloud type) in place of the noise
@@ -377,6 +412,9 @@ impl DensityPass {
         encoder: &mut wgpu::CommandEncoder,
         timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>,
     ) {
+        if self.external {
+            return;
+        }
         let (z_begin, z_end) = self.slab.get();
         if self.staging.is_none() {
             // Zero the volume (the shader stores only non-zero voxels): a cleared render pass

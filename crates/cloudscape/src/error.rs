@@ -29,6 +29,14 @@ pub enum Error {
         /// The device's `max_texture_dimension_3d`.
         max: u32,
     },
+    /// A density grid file or array is malformed.
+    #[error("{}: {reason}", path.as_ref().map_or_else(|| "density grid".to_string(), |p| p.display().to_string()))]
+    InvalidGrid {
+        /// The file, when the grid came from one.
+        path: Option<std::path::PathBuf>,
+        /// What is wrong.
+        reason: String,
+    },
     /// A render target size is zero or larger than the device allows.
     #[error("invalid target size {width}x{height}: each side must be in 1..={max}")]
     InvalidSize {

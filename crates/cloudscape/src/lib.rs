@@ -48,6 +48,7 @@
 
 #![warn(missing_docs)]
 
+pub mod atmosphere;
 pub mod blue_noise;
 pub mod builtin;
 pub mod cloud;
@@ -56,6 +57,7 @@ pub mod error;
 pub mod gbuffer;
 pub mod governor;
 pub mod gpu;
+pub mod grid;
 pub mod image_io;
 pub mod model;
 pub mod preset;
@@ -65,7 +67,8 @@ pub mod shadow;
 pub mod terrain;
 pub mod tonemap;
 
-pub use builtin::builtin_presets;
+pub use atmosphere::{AtmosphereParams, Sky};
+pub use builtin::{builtin_preset, builtin_presets};
 pub use cloud::{
     CloudDescriptor, CloudParams, CloudPass, CloudStage, CloudSurface, CloudTimestamps, DebugView, ShadowParams,
     HDR_FORMAT,
@@ -75,11 +78,13 @@ pub use error::{Error, Result};
 pub use gbuffer::{Bounds, GBufferDescriptor, GBufferPass, Material, Mesh, MeshId, MeshInstance, TextureImage};
 pub use governor::Governor;
 pub use gpu::HeadlessGpu;
+pub use grid::DensityGrid;
 pub use image_io::LinearImage;
 pub use model::{load_gltf, load_gltf_bytes, Model, ModelPart};
 pub use preset::{
-    AnimationParams, CameraParams, DensityParams, Domain, Light, LightKind, LightingParams, ModelParams, OutputParams,
-    Preset, Primitive, QualityLevel, QualityParams, SceneParams, Shape, SkyParams, MAX_LIGHTS, PRESET_VERSION,
+    AnimationParams, CameraParams, DensityParams, Domain, Light, LightKind, LightingMode, LightingParams, ModelParams,
+    MultipleScattering, OutputParams, Preset, Primitive, QualityLevel, QualityParams, SceneParams, Shape, SkyModel,
+    SkyParams, MAX_LIGHTS, PRESET_VERSION,
 };
 pub use renderer::{density_at_time, FrameTimings, Renderer, RendererDescriptor, LDR_FORMAT};
 pub use shadow::{ShadowDescriptor, ShadowPass};

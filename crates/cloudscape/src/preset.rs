@@ -104,26 +104,114 @@ pub struct DensityParams {
     /// cumulonimbus), mapped onto the domain's x/z extent. Replaces the noise coverage and
     /// `cloud_type`. A relative path is relative to the working directory.
     pub weather_map: Option<PathBuf>,
+    /// Optional density grid file (`.npy`, float32, indexed `[z][y][x]`) used as the volume in
+    /// place of the generated noise; it fills the domain box (voxel centers at
+    /// `min + (i + 0.5) / n * (max - min)`, trilinear, clamped to the edge voxel), its shape
+    /// replaces `quality.volume_size`, and the other density fields do not apply. It drifts
+    /// with the wind but does not evolve. See [`crate::grid`].
+    pub file: Option<PathBuf>,
 }
 
 /// Light transport through the clouds.
+///
+/// Two modes ([`LightingMode`]): the report's artistic parameters (separate view and light
+/// absorption, albedo 1), or physical units (one extinction coefficient in 1/m and a
+/// single-scattering albedo). Both share the phase function, the multiple-scattering
+/// approximation and the ambient light.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LightingParams {
-    /// Extinction coefficient of the view rays, per meter at density 1 (Beer's law).
+    /// Artistic (the report's parameters) or physical units.
+    pub mode: LightingMode,
+    /// Artistic mode: extinction coefficient of the view rays, per meter at density 1 (Beer's
+    /// law). Not used in the physical mode.
     pub cloud_absorption: f32,
-    /// Extinction coefficient of the light rays (toward the lights and for cloud shadows),
-    /// per meter at density 1. Lower than `cloud_absorption` brightens cloud interiors, the
-    /// report's stand-in for multiple scattering.
+    /// Artistic mode: extinction coefficient of the light rays (toward the lights and for cloud
+    /// shadows), per meter at density 1. Lower than `cloud_absorption` brightens cloud
+    /// interiors, the report's stand-in for multiple scattering. Not used in the physical mode.
     pub light_absorption: f32,
-    /// Henyey-Greenstein asymmetry g in (-1, 1): > 0 scatters forward, a bright silver lining
-    /// toward the sun.
+    /// Physical mode: extinction coefficient `sigma_t` in 1/m at density 1, for view and light
+    /// rays alike (water clouds: about 0.02 to 0.1 1/m). Not used in the artistic mode.
+    pub extinction: f32,
+    /// Physical mode: single-scattering albedo `sigma_s / sigma_t` (about 0.99 for water
+    /// clouds); the rest is absorbed. The artistic mode scatters everything (albedo 1).
+    pub albedo: f32,
+    /// Henyey-Greenstein asymmetry g of the forward lobe, in (-1, 1): > 0 scatters forward, a
+    /// bright silver lining toward the sun.
     pub forward_scattering: f32,
+    /// Asymmetry g of the second (backward) lobe of the dual-lobe phase, in (-1, 1); usually
+    /// negative.
+    pub back_scattering: f32,
+    /// Weight of the backward lobe, 0 (single-lobe Henyey-Greenstein) to 1.
+    pub lobe_blend: f32,
+    /// Multiple scattering approximated by octaves of single scattering (Wrenninge).
+    pub multiple_scattering: MultipleScattering,
+    /// Artistic mode: strength of Horizon Zero Dawn's Beer-Powder term `1 - exp(-2 tau)`, which
+    /// darkens the edges facing the light (0 = off, 1 = full). Not used in the physical mode.
+    pub powder: f32,
     /// Scale of the ambient sky light inside the clouds and on solids.
     pub ambient_strength: f32,
+    /// Height-based occlusion of the ambient light inside the clouds: at the bottom of the
+    /// domain the ambient light is `1 - ambient_occlusion` of that at the top.
+    pub ambient_occlusion: f32,
     /// Integrate in-scattering analytically over each step (Hillaire 2016) instead of the
     /// report's `density * step` sum; converges with fewer steps.
     pub energy_conserving: bool,
+}
+
+/// Which parameters set the extinction and the scattering.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LightingMode {
+    /// The report's parameters: `cloud_absorption` for view rays, `light_absorption` for light
+    /// rays, everything scattered (albedo 1), the Beer-Powder option.
+    #[default]
+    Artistic,
+    /// Physical units: `extinction` (1/m) for every ray, `albedo`, no Beer-Powder term. With the
+    /// lights' intensities as irradiance and the sky as radiance, the output is radiance in the
+    /// same unit.
+    Physical,
+}
+
+/// Multiple scattering after Wrenninge, *Oz: The Great and Volumetric* (SIGGRAPH 2013 talk):
+/// the in-scattered light is a sum of `octaves` single-scattering terms; octave `i` has its
+/// contribution scaled by `contribution^i`, the light ray's extinction by `extinction^i` and
+/// the phase eccentricity g by `eccentricity^i`. One octave is single scattering. Energy is
+/// conserved when `contribution <= extinction`. The defaults were fitted against path-traced
+/// references (see `tools/reference/`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MultipleScattering {
+    /// Number of octaves, 1 (single scattering) to 8.
+    pub octaves: u32,
+    /// Contribution factor `a` per octave, in [0, 1].
+    pub contribution: f32,
+    /// Light-ray extinction factor `b` per octave, in [0, 1].
+    pub extinction: f32,
+    /// Phase eccentricity factor `c` per octave, in [0, 1].
+    pub eccentricity: f32,
+}
+
+impl Default for MultipleScattering {
+    fn default() -> Self {
+        Self { octaves: 1, contribution: 0.5, extinction: 0.5, eccentricity: 0.5 }
+    }
+}
+
+impl MultipleScattering {
+    /// Single scattering only.
+    pub fn off() -> Self {
+        Self { octaves: 1, ..Self::default() }
+    }
+
+    /// The defaults with `octaves` octaves.
+    pub fn on() -> Self {
+        Self { octaves: 4, ..Self::default() }
+    }
+
+    /// True when more than one octave is summed.
+    pub fn is_on(&self) -> bool {
+        self.octaves > 1
+    }
 }
 
 /// A light source.
@@ -160,20 +248,42 @@ pub enum LightKind {
     },
 }
 
-/// Sky colors: a vertical gradient and a sun disk for each directional light.
+/// The sky: what is seen behind the clouds and lights them as ambient light, and the sun disk.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SkyParams {
-    /// Linear radiance straight up.
+    /// Gradient (the colors below), a physical atmosphere, or a constant environment.
+    pub model: SkyModel,
+    /// Gradient: linear radiance straight up.
     pub zenith: [f32; 3],
-    /// Linear radiance at the horizon.
+    /// Gradient: linear radiance at the horizon.
     pub horizon: [f32; 3],
-    /// Linear radiance below the horizon (seen where there is no ground).
+    /// Gradient: linear radiance below the horizon (seen where there is no ground).
     pub below_horizon: [f32; 3],
+    /// Constant: the environment's radiance in every direction (background and ambient light;
+    /// no sun disk).
+    pub constant_radiance: [f32; 3],
+    /// Atmosphere: the physical sky's parameters.
+    pub atmosphere: crate::atmosphere::AtmosphereParams,
     /// Angular diameter of the sun disk in degrees (0 hides it).
     pub sun_disk_degrees: f32,
     /// Radiance of the sun disk, as a multiple of the light's irradiance.
     pub sun_disk_intensity: f32,
+}
+
+/// How the sky's radiance is made.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SkyModel {
+    /// A vertical gradient of `zenith`, `horizon` and `below_horizon`.
+    #[default]
+    Gradient,
+    /// A physical atmosphere (Rayleigh, Mie and ozone) lit by the first directional light: the
+    /// sky color, the sun's color through the air, and aerial perspective follow the sun's
+    /// elevation (see [`crate::atmosphere`]).
+    Atmosphere,
+    /// A constant environment of `constant_radiance`: the background, the ambient light, and no
+    /// sun disk (the setting of the path-traced validation scenes).
+    Constant,
 }
 
 /// Sample counts and resolution.
@@ -464,6 +574,7 @@ impl Default for DensityParams {
             cloud_type: 2.0,
             wind_offset: [0.0, 0.0, 0.0],
             weather_map: None,
+            file: None,
         }
     }
 }
@@ -471,21 +582,56 @@ impl Default for DensityParams {
 impl Default for LightingParams {
     fn default() -> Self {
         Self {
+            mode: LightingMode::Artistic,
             cloud_absorption: 0.04,
             light_absorption: 0.03,
+            extinction: 0.04,
+            albedo: 0.99,
             forward_scattering: 0.6,
+            back_scattering: -0.3,
+            lobe_blend: 0.0,
+            multiple_scattering: MultipleScattering::default(),
+            powder: 0.0,
             ambient_strength: 0.6,
+            ambient_occlusion: 0.5,
             energy_conserving: true,
         }
+    }
+}
+
+impl LightingParams {
+    /// Extinction per meter at density 1 of the view rays, of the light rays, and the
+    /// single-scattering albedo, in the current mode.
+    pub fn coefficients(&self) -> (f32, f32, f32) {
+        match self.mode {
+            LightingMode::Artistic => (self.cloud_absorption, self.light_absorption, 1.0),
+            LightingMode::Physical => (self.extinction, self.extinction, self.albedo),
+        }
+    }
+
+    /// The Beer-Powder strength in the current mode (0 in the physical mode).
+    pub fn powder_strength(&self) -> f32 {
+        match self.mode {
+            LightingMode::Artistic => self.powder,
+            LightingMode::Physical => 0.0,
+        }
+    }
+
+    /// Physical units with multiple scattering on: the defaults of the physical mode.
+    pub fn physical() -> Self {
+        Self { mode: LightingMode::Physical, multiple_scattering: MultipleScattering::on(), ..Self::default() }
     }
 }
 
 impl Default for SkyParams {
     fn default() -> Self {
         Self {
+            model: SkyModel::Gradient,
             zenith: [0.12, 0.26, 0.62],
             horizon: [0.45, 0.56, 0.72],
             below_horizon: [0.2, 0.2, 0.2],
+            constant_radiance: [0.0, 0.0, 0.0],
+            atmosphere: Default::default(),
             sun_disk_degrees: 0.8,
             sun_disk_intensity: 20.0,
         }
@@ -616,8 +762,19 @@ impl LightingParams {
     pub fn validate(&self) -> Result<()> {
         check_f32("lighting.cloud_absorption", self.cloud_absorption, 0.0, 10.0)?;
         check_f32("lighting.light_absorption", self.light_absorption, 0.0, 10.0)?;
+        check_f32("lighting.extinction", self.extinction, 0.0, 10.0)?;
+        check_f32("lighting.albedo", self.albedo, 0.0, 1.0)?;
         check_f32("lighting.forward_scattering", self.forward_scattering, -0.99, 0.99)?;
+        check_f32("lighting.back_scattering", self.back_scattering, -0.99, 0.99)?;
+        check_f32("lighting.lobe_blend", self.lobe_blend, 0.0, 1.0)?;
+        let ms = &self.multiple_scattering;
+        check_u32("lighting.multiple_scattering.octaves", ms.octaves, 1, 8)?;
+        check_f32("lighting.multiple_scattering.contribution", ms.contribution, 0.0, 1.0)?;
+        check_f32("lighting.multiple_scattering.extinction", ms.extinction, 0.0, 1.0)?;
+        check_f32("lighting.multiple_scattering.eccentricity", ms.eccentricity, 0.0, 1.0)?;
+        check_f32("lighting.powder", self.powder, 0.0, 1.0)?;
         check_f32("lighting.ambient_strength", self.ambient_strength, 0.0, 100.0)?;
+        check_f32("lighting.ambient_occlusion", self.ambient_occlusion, 0.0, 1.0)?;
         Ok(())
     }
 }
@@ -669,18 +826,25 @@ impl SkyParams {
         check_vec3("sky.zenith", self.zenith, 0.0, 1.0e5)?;
         check_vec3("sky.horizon", self.horizon, 0.0, 1.0e5)?;
         check_vec3("sky.below_horizon", self.below_horizon, 0.0, 1.0e5)?;
+        check_vec3("sky.constant_radiance", self.constant_radiance, 0.0, 1.0e5)?;
+        self.atmosphere.validate()?;
         check_f32("sky.sun_disk_degrees", self.sun_disk_degrees, 0.0, 20.0)?;
         check_f32("sky.sun_disk_intensity", self.sun_disk_intensity, 0.0, 1.0e6)?;
         Ok(())
     }
 
-    /// Ambient radiance for solids and clouds: the mean of zenith and horizon.
+    /// Ambient radiance for solids and clouds of the gradient and constant models: the mean of
+    /// zenith and horizon, or the constant radiance. (The atmosphere's ambient light depends on
+    /// the sun: see [`crate::atmosphere::Sky`].)
     pub fn ambient(&self) -> [f32; 3] {
-        [
-            0.5 * (self.zenith[0] + self.horizon[0]),
-            0.5 * (self.zenith[1] + self.horizon[1]),
-            0.5 * (self.zenith[2] + self.horizon[2]),
-        ]
+        match self.model {
+            SkyModel::Constant => self.constant_radiance,
+            _ => [
+                0.5 * (self.zenith[0] + self.horizon[0]),
+                0.5 * (self.zenith[1] + self.horizon[1]),
+                0.5 * (self.zenith[2] + self.horizon[2]),
+            ],
+        }
     }
 }
 

@@ -156,6 +156,9 @@ impl Renderer {
             shadow_drawn: None,
         };
         renderer.load_weather(device, queue)?;
+        if renderer.preset.density.file.is_some() {
+            renderer.load_grid(device, queue)?;
+        }
         renderer.build_scene(device, queue)?;
         renderer.rebind(device)?;
         Ok(renderer)
@@ -169,6 +172,26 @@ impl Renderer {
         let view = weather.as_ref().map(|t| t.create_view(&Default::default()));
         self.density.set_weather_map(device, view.as_ref())?;
         self._weather = weather;
+        Ok(())
+    }
+
+    /// Loads `density.file` into the volume, or goes back to a generated volume of
+    /// `quality.volume_size` without one.
+    fn load_grid(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<()> {
+        match &self.preset.density.file {
+            Some(path) => {
+                let grid = crate::grid::DensityGrid::load(path)?;
+                self.density.set_grid(device, queue, Some(&grid))?;
+            }
+            None => {
+                self.density.set_grid(device, queue, None)?;
+                self.density.resize(device, self.preset.quality.volume_size)?;
+            }
+        }
+        self.animation.back = None;
+        self.animation.next_slab = 0;
+        self.density_dirty = true;
+        self.clouds.invalidate_volume();
         Ok(())
     }
 
@@ -246,12 +269,9 @@ impl Renderer {
         preset.validate()?;
         let old = std::mem::replace(&mut self.preset, preset.clone());
         let result = (|| {
-            if old.quality.volume_size != preset.quality.volume_size {
-                self.density.resize(device, preset.quality.volume_size)?;
-                self.animation.back = None;
-                self.animation.next_slab = 0;
+            if old.density.file != preset.density.file || old.quality.volume_size != preset.quality.volume_size {
+                self.load_grid(device, queue)?;
                 self.rebind(device)?;
-                self.density_dirty = true;
             }
             if old.density.weather_map != preset.density.weather_map {
                 self.load_weather(device, queue)?;
@@ -370,7 +390,7 @@ impl Renderer {
     ) -> Result<Option<(crate::preset::DensityParams, u32, u32, bool)>> {
         let anim = &self.preset.animation;
         let now = self.animation.time;
-        if !anim.is_animated() {
+        if !anim.is_animated() || self.density.has_grid() {
             self.animation.back = None;
             self.animation.next_slab = 0;
             return Ok(self.density_dirty.then(|| (density_at_time(&self.preset, now), 0, 1, false)));

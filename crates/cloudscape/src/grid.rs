@@ -1,0 +1,232 @@
+//! External density grids: a volume given as data in place of the [`DensityPass`] noise.
+//!
+//! A [`DensityGrid`] holds one density per voxel, indexed `[z][y][x]` (x varies fastest), that
+//! fills the preset's domain box: voxel `i` of `n` on an axis has its center at
+//! `min + (i + 0.5) / n * (max - min)`, the convention of GPU textures, so the cloud pass
+//! samples it trilinearly and clamps to the edge voxel (outside the box the density is zero).
+//! The extinction there is `density * extinction` (see
+//! [`LightingParams`](crate::LightingParams)).
+//!
+//! Files: NumPy `.npy` (format versions 1 to 3, little-endian `float32` or `float64`, C order,
+//! a 3D shape `(nz, ny, nx)`), the layout `numpy.save` writes for an array indexed `[z][y][x]`.
+//! OpenVDB is not read: `vdb-rs` 0.6 could not be checked against a real file here (no
+//! OpenVDB writer is installable from the registries this project builds from); convert with
+//! `pyopenvdb`'s `copyToArray` and `numpy.save`.
+//!
+//! [`DensityPass`]: crate::DensityPass
+
+use crate::error::{Error, Result};
+use std::path::Path;
+
+/// A density volume given as data.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DensityGrid {
+    /// Voxels on x, y and z.
+    pub size: [u32; 3],
+    /// `size[0] * size[1] * size[2]` densities, finite and non-negative, x fastest, then y, then z.
+    pub data: Vec<f32>,
+}
+
+impl DensityGrid {
+    /// A grid from its size and data, checked.
+    pub fn new(size: [u32; 3], data: Vec<f32>) -> Result<Self> {
+        let bad = |reason: String| Error::InvalidGrid { path: None, reason };
+        if size.contains(&0) {
+            return Err(bad(format!("shape {size:?} has a zero side")));
+        }
+        let n = size.iter().map(|&s| s as u64).product::<u64>();
+        if n != data.len() as u64 {
+            return Err(bad(format!("shape {size:?} needs {n} values, the data has {}", data.len())));
+        }
+        if let Some(i) = data.iter().position(|v| !v.is_finite() || *v < 0.0) {
+            let (x, y, z) = (
+                i as u64 % size[0] as u64,
+                i as u64 / size[0] as u64 % size[1] as u64,
+                i as u64 / (size[0] as u64 * size[1] as u64),
+            );
+            return Err(bad(format!(
+                "density [z={z}][y={y}][x={x}] is {}: densities must be finite and non-negative",
+                data[i]
+            )));
+        }
+        Ok(Self { size, data })
+    }
+
+    /// Reads a `.npy` file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        let with_path = |e: Error| match e {
+            Error::InvalidGrid { reason, .. } => Error::InvalidGrid { path: Some(path.to_path_buf()), reason },
+            e => e,
+        };
+        match ext.as_str() {
+            "npy" => {
+                let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+                Self::from_npy(&bytes).map_err(with_path)
+            }
+            "vdb" => Err(Error::InvalidGrid {
+                path: Some(path.to_path_buf()),
+                reason: "OpenVDB files are not supported; save the grid as .npy (float32, [z][y][x])".into(),
+            }),
+            _ => Err(Error::InvalidGrid {
+                path: Some(path.to_path_buf()),
+                reason: "unknown extension: density files are .npy (float32, [z][y][x])".into(),
+            }),
+        }
+    }
+
+    /// Parses the bytes of a `.npy` file.
+    pub fn from_npy(bytes: &[u8]) -> Result<Self> {
+        let bad = |reason: &str| Error::InvalidGrid { path: None, reason: reason.to_string() };
+        if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
+            return Err(bad("not a .npy file (no \\x93NUMPY magic)"));
+        }
+        let major = bytes[6];
+        let (header_len, start) = match major {
+            1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10usize),
+            2 | 3 => {
+                if bytes.len() < 12 {
+                    return Err(bad("truncated header"));
+                }
+                (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12)
+            }
+            v => return Err(Error::InvalidGrid { path: None, reason: format!("unsupported .npy version {v}") }),
+        };
+        let end = start.checked_add(header_len).filter(|&e| e <= bytes.len()).ok_or_else(|| bad("truncated header"))?;
+        let header = std::str::from_utf8(&bytes[start..end]).map_err(|_| bad("the header is not text"))?;
+        let field = |key: &str| -> Result<&str> {
+            let at = header
+                .find(&format!("'{key}'"))
+                .ok_or_else(|| Error::InvalidGrid { path: None, reason: format!("the header has no '{key}'") })?;
+            let rest = header[at + key.len() + 2..].trim_start();
+            Ok(rest.strip_prefix(':').unwrap_or(rest).trim_start())
+        };
+        let descr = field("descr")?;
+        let dtype = descr.trim_start_matches(['\'', '"']).split(['\'', '"']).next().unwrap_or("");
+        let width = match dtype {
+            "<f4" | "|f4" => 4,
+            "<f8" => 8,
+            other => {
+                return Err(Error::InvalidGrid {
+                    path: None,
+                    reason: format!("dtype {other:?}: densities must be little-endian float32 ('<f4') or float64"),
+                })
+            }
+        };
+        if field("fortran_order")?.starts_with("True") {
+            return Err(bad("fortran_order is True: save a C-order array (numpy.ascontiguousarray)"));
+        }
+        let shape = field("shape")?;
+        let inner = shape.strip_prefix('(').and_then(|s| s.split(')').next()).ok_or_else(|| bad("malformed shape"))?;
+        let dims: Vec<u64> = inner
+            .split(',')
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+            .map(|s| s.parse::<u64>())
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|_| bad("malformed shape"))?;
+        if dims.len() != 3 {
+            return Err(Error::InvalidGrid {
+                path: None,
+                reason: format!("shape has {} dimensions: a density grid is 3D, indexed [z][y][x]", dims.len()),
+            });
+        }
+        if dims.iter().any(|&d| d == 0 || d > u32::MAX as u64) {
+            return Err(Error::InvalidGrid { path: None, reason: format!("shape {dims:?} has a zero or huge side") });
+        }
+        let count = dims.iter().product::<u64>();
+        let payload = &bytes[end..];
+        if (payload.len() as u64) < count * width as u64 {
+            return Err(Error::InvalidGrid {
+                path: None,
+                reason: format!(
+                    "shape {dims:?} needs {} bytes of data, the file has {}",
+                    count * width as u64,
+                    payload.len()
+                ),
+            });
+        }
+        let data: Vec<f32> = if width == 4 {
+            payload.chunks_exact(4).take(count as usize).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+        } else {
+            payload
+                .chunks_exact(8)
+                .take(count as usize)
+                .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])) as f32)
+                .collect()
+        };
+        Self::new([dims[2] as u32, dims[1] as u32, dims[0] as u32], data)
+    }
+
+    /// Writes the grid as a version-1 `.npy` file (float32, shape `(nz, ny, nx)`).
+    pub fn to_npy(&self) -> Vec<u8> {
+        let [x, y, z] = self.size;
+        let mut header = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({z}, {y}, {x}), }}");
+        while (10 + header.len() + 1) % 64 != 0 {
+            header.push(' ');
+        }
+        header.push('\n');
+        let mut out = b"\x93NUMPY\x01\x00".to_vec();
+        out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        out.extend_from_slice(header.as_bytes());
+        for v in &self.data {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        out
+    }
+
+    /// The voxels as `rgba16float` texels (density in red), for a [`DENSITY_FORMAT`] texture.
+    ///
+    /// [`DENSITY_FORMAT`]: crate::DENSITY_FORMAT
+    pub fn texels_f16(&self) -> Vec<u16> {
+        let zero = half::f16::ZERO.to_bits();
+        self.data.iter().flat_map(|v| [half::f16::from_f32(*v).to_bits(), zero, zero, zero]).collect()
+    }
+
+    /// The largest density.
+    pub fn max(&self) -> f32 {
+        self.data.iter().copied().fold(0.0, f32::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn npy_round_trip_keeps_the_zyx_order() {
+        let data: Vec<f32> = (0..24).map(|i| i as f32).collect();
+        let g = DensityGrid::new([4, 3, 2], data).unwrap();
+        let back = DensityGrid::from_npy(&g.to_npy()).unwrap();
+        assert_eq!(back, g);
+        // numpy.save of an array with shape (2, 3, 4): the header says (z, y, x).
+        let bytes = g.to_npy();
+        let header = String::from_utf8_lossy(&bytes[10..80]);
+        assert!(header.contains("(2, 3, 4)"), "{header}");
+    }
+
+    #[test]
+    fn bad_files_are_clear_errors() {
+        let g = DensityGrid::new([2, 2, 2], vec![0.5; 8]).unwrap();
+        let good = g.to_npy();
+        let msg = |bytes: &[u8]| DensityGrid::from_npy(bytes).unwrap_err().to_string();
+        assert!(msg(b"hello world").contains("magic"));
+        assert!(msg(&good[..good.len() - 4]).contains("bytes of data"));
+        // Same-length edits of the header.
+        let edit = |from: &str, to: &str| {
+            let mut b = good.clone();
+            let at = b.windows(from.len()).position(|w| w == from.as_bytes()).unwrap();
+            b[at..at + from.len()].copy_from_slice(to.as_bytes());
+            b
+        };
+        assert!(msg(&edit("<f4", "<i4")).contains("float32"));
+        assert!(msg(&edit("False", "True ")).contains("fortran_order"));
+        assert!(msg(&edit("(2, 2, 2)", "(4, 2)   ")).contains("2 dimensions"));
+        let mut nan = g.clone();
+        nan.data[5] = f32::NAN;
+        assert!(msg(&nan.to_npy()).contains("[z=1][y=0][x=1]"));
+        assert!(DensityGrid::load("missing.npy").is_err());
+        assert!(DensityGrid::load("cloud.vdb").unwrap_err().to_string().contains("OpenVDB"));
+    }
+}
