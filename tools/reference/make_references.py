@@ -50,8 +50,10 @@ Conventions (the same ones the Rust renderer uses)
 * Noise: each image is the average of an even number of independent passes
   (different sampler seeds) split into two halves A and B of equal spp;
   ``noise = sum|A - B| / sum(A + B)`` over all pixels and channels.  For
-  Poisson-like noise this is ~0.8x the relative L1 error of either half, and
-  roughly 0.56x the relative L1 error of the saved (full-spp) average.
+  Gaussian per-pixel noise, E|A-B| = 2 sigma_half / sqrt(pi) and the saved
+  average has sigma_half / sqrt(2), so this equals the expected relative L1
+  error ``sum|avg - truth| / sum(truth)`` of the saved full-spp image (and
+  0.71x the relative L1 error of either half).
 
 Usage (from the repository root)::
 
@@ -87,17 +89,17 @@ NEAR_CLIP, FAR_CLIP = 1.0, 1.0e5
 SCENES = [
     {
         "name": "side_lit",
-        "camera_pos": [0.0, 800.0, -2400.0],
+        "camera_pos": [0.0, 800.0, 2400.0],
         "camera_target": [0.0, 800.0, 0.0],
-        "fov": 40.0,
+        "fov": 22.0,
         "sun_dir": [1.0, 0.25, 0.0],
-        "description": "Lit from the camera's right and slightly above.",
+        "description": "Camera on +Z looking toward -Z, so the +X sun lights the image's right side, slightly from above.",
     },
     {
         "name": "toward_sun",
         "camera_pos": [0.0, 750.0, -2400.0],
         "camera_target": [0.0, 800.0, 0.0],
-        "fov": 40.0,
+        "fov": 22.0,
         "sun_dir": [0.0, 0.25, 1.0],
         "description": "Sun behind the cloud, slightly above: forward-scattering silver lining.",
     },
@@ -105,7 +107,7 @@ SCENES = [
         "name": "from_below",
         "camera_pos": [-300.0, 0.0, -1500.0],
         "camera_target": [0.0, 700.0, 0.0],
-        "fov": 50.0,
+        "fov": 32.0,
         "sun_dir": [0.3, 1.0, 0.2],
         "description": "Sun high above; the camera looks up at the shaded base.",
     },
@@ -118,18 +120,20 @@ SCENES = [
 # Ellipsoidal lobes: centre (x, y, z) and radii (rx, ry, rz), metres.
 # Deliberately asymmetric in x (taller tower on +X, low wide lobe on -X).
 LOBES = [
-    ((-40.0, 760.0, 0.0), (330.0, 230.0, 280.0)),    # main body
-    ((170.0, 900.0, 30.0), (200.0, 200.0, 190.0)),   # tower on the +X side
-    ((90.0, 1010.0, -10.0), (140.0, 100.0, 135.0)),  # top puff (top ~1110 m)
+    ((-40.0, 760.0, 0.0), (330.0, 220.0, 280.0)),    # main body
+    ((170.0, 900.0, 30.0), (200.0, 190.0, 190.0)),   # tower on the +X side
+    ((110.0, 1010.0, -10.0), (120.0, 90.0, 120.0)),  # top puff (top ~1100 m)
+    ((-180.0, 930.0, 20.0), (150.0, 120.0, 150.0)),  # lower turret on the -X side
     ((-330.0, 690.0, -50.0), (190.0, 150.0, 180.0)), # low lobe on the -X side
-    ((-110.0, 820.0, -190.0), (170.0, 150.0, 130.0)),# puff facing the cameras
-    ((250.0, 710.0, 200.0), (190.0, 150.0, 170.0)),  # back-right lobe
+    ((-60.0, 850.0, -200.0), (160.0, 140.0, 120.0)), # puff facing -Z
+    ((250.0, 720.0, 200.0), (190.0, 150.0, 170.0)),  # back lobe (+X, +Z)
+    ((330.0, 760.0, -60.0), (140.0, 130.0, 140.0)),  # shoulder on the +X side
 ]
 EDGE_WIDTH = 80.0  # metres over which the density falls from 1 to 0
 BASE_Y = 550.0     # flat cloud base
 BASE_WIDTH = 50.0  # softness of the base
 NOISE_SEED = 12345
-NOISE_AMPLITUDE = 35.0  # metres of displacement of the soft edge
+NOISE_AMPLITUDE = 45.0  # metres of displacement of the soft edge
 
 
 def _smoothstep(e0, e1, x):
@@ -333,20 +337,23 @@ def noise_metric(a, b):
 def write_exr(path, img):
     bmp = mi.Bitmap(np.ascontiguousarray(img.astype(np.float32)),
                     pixel_format=mi.Bitmap.PixelFormat.RGB)
-    bmp.write(path)
+    # Mitsuba 3.9.1 deadlocks in Bitmap.write (OpenEXR) when the Dr.Jit thread
+    # pool has a single thread, so briefly allow two threads for the write.
+    n = dr.thread_count()
+    if n < 2:
+        dr.set_thread_count(2)
+    try:
+        bmp.write(path)
+    finally:
+        if n < 2:
+            dr.set_thread_count(n)
 
 
 def write_preview(path, img, k):
-    from PIL import Image  # optional
+    """8-bit sRGB-ish preview: clip(x * k, 0, 1) ** (1/2.2)."""
+    from PIL import Image  # optional dependency
     v = np.clip(img * k, 0.0, 1.0) ** (1.0 / 2.2)
     Image.fromarray((v * 255.0 + 0.5).astype(np.uint8)).save(path)
-
-
-def write_preview_mitsuba(path, img, k):
-    v = np.clip(img * k, 0.0, 1.0) ** (1.0 / 2.2)
-    b = mi.Bitmap(np.ascontiguousarray((v * 255.0 + 0.5).astype(np.uint8)),
-                  pixel_format=mi.Bitmap.PixelFormat.RGB)
-    b.write(path)
 
 
 # ----------------------------------------------------------------------------
@@ -358,7 +365,7 @@ def main():
     ap.add_argument("--variant", default="llvm_ad_rgb",
                     help="Mitsuba variant (llvm_ad_rgb is fastest; scalar_rgb needs no LLVM)")
     ap.add_argument("--spp-single", type=int, default=4096, help="spp for *_single.exr")
-    ap.add_argument("--spp-multi", type=int, default=4096, help="spp for *_multi.exr")
+    ap.add_argument("--spp-multi", type=int, default=2048, help="spp for *_multi.exr")
     ap.add_argument("--scenes", default=",".join(s["name"] for s in SCENES),
                     help="comma-separated subset of scenes to render")
     ap.add_argument("--out-dir", default="tests/references/validation")
@@ -432,7 +439,7 @@ def main():
                     try:
                         write_preview(p, img, args.preview_k)
                     except ImportError:
-                        write_preview_mitsuba(p, img, args.preview_k)
+                        print("  (Pillow not installed: preview skipped)")
             if entry.get("mean_single"):
                 entry["ratio_multi_over_single"] = round(entry["mean_multi"] / entry["mean_single"], 4)
         out_scenes.append(entry)

@@ -49,11 +49,11 @@ pub fn physical() -> Preset {
     p
 }
 
-/// The physical model with the sun 3 degrees above the horizon, to the side ahead of the
+/// The physical model with the sun 1 degree above the horizon, to the side ahead of the
 /// camera: the air turns the sunlight orange and the clouds orange and pink.
 pub fn sunset() -> Preset {
     let mut p = physical();
-    let e = 3.0f32.to_radians();
+    let e = 1.0f32.to_radians();
     p.lights = vec![Light::directional([0.8 * e.cos(), e.sin(), 0.6 * e.cos()], [1.0, 1.0, 1.0], 16.0)];
     p.output.exposure = 3.0;
     p
