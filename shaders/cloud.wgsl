@@ -13,8 +13,9 @@
 //   times the light extinction (`light_absorption`).
 // - Phase: dual-lobe Henyey-Greenstein, mix(HG(g_forward), HG(g_back), lobe_blend).
 // - Multiple scattering after Wrenninge, "Oz: The Great and Volumetric" (SIGGRAPH 2013 talk):
-//   sum over octaves i < ms_octaves of a^i * phase(g * c^i) * exp(-b^i * tau); one octave is
-//   single scattering. Beer-Powder (Schneider 2015), artistic mode only: the light is scaled
+//   a sum of ms_octaves single-scattering integrals, octave i with scattering a^i sigma_s,
+//   extinction b^i sigma_t along the view ray (its own transmittance) and toward the lights,
+//   and phase eccentricity c^i g; one octave is single scattering. Beer-Powder (Schneider 2015), artistic mode only: the light is scaled
 //   by mix(1, 2 * (1 - exp(-2 tau)), powder).
 // - Ambient: isotropic in-scattering of the sky's ambient radiance, occluded with height
 //   (1 - ambient_occlusion at the bottom of the domain, 1 at the top).
@@ -154,6 +155,8 @@ override HOST_SURFACE: bool = false;
 override SLICE_VIEW: bool = false;
 // The cloud buffer is smaller than the output: depth-aware upsampling (else a plain load).
 override UPSAMPLE: bool = false;
+// More than one multiple-scattering octave (else the plain single-scattering march).
+override MULTIPLE_SCATTERING: bool = false;
 
 const NO_SHADOW: u32 = 0xffffffffu;
 
@@ -370,26 +373,19 @@ fn phase(cos_theta: f32, scale: f32) -> f32 {
     return mix(forward, henyey_greenstein(cos_theta, u.back_scattering * scale), u.lobe_blend);
 }
 
-// Light arriving at a sample through optical depth `od` (density integral) toward a light,
-// per unit of the light's radiance and scattered toward the viewer: the multiple-scattering
-// octaves (one octave: Beer's law times the phase), and the Beer-Powder option.
-fn light_response(od: f32, cos_theta: f32) -> f32 {
+// Light of octave `o` (factors b^o and c^o given) arriving at a sample through optical depth
+// `od` (density integral) toward a light, per unit of the light's radiance, scattered toward
+// the viewer: Beer's law times the phase, and the Beer-Powder option.
+fn light_response(od: f32, cos_theta: f32, b: f32, c: f32) -> f32 {
     let tau = od * u.light_absorption;
-    var sum = 0.0;
-    var a = 1.0;
-    var b = 1.0;
-    var c = 1.0;
-    for (var o = 0u; o < u.ms_octaves; o++) {
-        sum += a * phase(cos_theta, c) * exp(-b * tau);
-        a *= u.ms_contribution;
-        b *= u.ms_extinction;
-        c *= u.ms_eccentricity;
-    }
+    var r = phase(cos_theta, c) * exp(-b * tau);
     if u.powder > 0.0 {
-        sum *= mix(1.0, 2.0 * (1.0 - exp(-2.0 * tau)), u.powder);
+        r *= mix(1.0, 2.0 * (1.0 - exp(-2.0 * tau)), u.powder);
     }
-    return sum;
+    return r;
 }
+
+const MAX_OCTAVES: u32 = 8u;
 
 struct MarchResult {
     scattered: vec3<f32>,
@@ -439,6 +435,12 @@ fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> M
     let offset = mix(0.5, noise, u.jitter);
     let height = u.domain_max.y - u.domain_min.y;
     var transmittance = 1.0;
+    // The view-ray transmittance of each multiple-scattering octave (octave 0 = transmittance).
+    var octave_t: array<f32, MAX_OCTAVES>;
+    let octaves = select(1u, clamp(u.ms_octaves, 1u, MAX_OCTAVES), MULTIPLE_SCATTERING);
+    for (var o = 0u; o < MAX_OCTAVES; o++) {
+        octave_t[o] = 1.0;
+    }
     var scattered = vec3<f32>(0.0);
     var depth_sum = 0.0;
     var weight_sum = 0.0;
@@ -467,25 +469,75 @@ fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> M
             let sigma = density * u.cloud_absorption;
             // Ambient sky light, occluded toward the cloud base.
             let v = saturate((q.y - u.domain_min.y) / height);
-            var source = u.ambient.rgb * mix(1.0 - u.ambient_occlusion, 1.0, v);
-            for (var k = 0u; k < min(u.light_count, MAX_LIGHTS); k++) {
-                let l = light_at(k, q);
-                let od = optical_depth(l, q);
-                // Solids cut the light shafts.
-                let solid = solid_visibility(k, q + u.volume_offset.xyz, 1);
-                source += l.radiance * light_response(od, dot(rd, l.dir)) * solid;
-            }
+            let ambient = u.ambient.rgb * mix(1.0 - u.ambient_occlusion, 1.0, v);
             let step_t = exp(-sigma * dt);
-            if u.energy_conserving != 0u {
-                scattered += transmittance * source * u.albedo * (1.0 - step_t);
-            } else {
-                scattered += transmittance * source * u.albedo * sigma * dt;
+            if !MULTIPLE_SCATTERING {
+                var source = ambient;
+                for (var k = 0u; k < min(u.light_count, MAX_LIGHTS); k++) {
+                    let l = light_at(k, q);
+                    // Solids cut the light shafts.
+                    let solid = solid_visibility(k, q + u.volume_offset.xyz, 1);
+                    source += l.radiance * light_response(optical_depth(l, q), dot(rd, l.dir), 1.0, 1.0) * solid;
+                }
+                if u.energy_conserving != 0u {
+                    scattered += transmittance * source * u.albedo * (1.0 - step_t);
+                } else {
+                    scattered += transmittance * source * u.albedo * sigma * dt;
+                }
+                let w = transmittance * (1.0 - step_t);
+                depth_sum += w * t;
+                weight_sum += w;
+                transmittance *= step_t;
+                if transmittance < u.transmittance_cutoff {
+                    break;
+                }
+                i += 1u;
+                continue;
+            }
+            // Each light's optical depth, radiance (cut by solids) and phase angle, once.
+            var od: array<f32, MAX_LIGHTS>;
+            var radiance: array<vec3<f32>, MAX_LIGHTS>;
+            var cos_theta: array<f32, MAX_LIGHTS>;
+            let lights = min(u.light_count, MAX_LIGHTS);
+            for (var k = 0u; k < lights; k++) {
+                let l = light_at(k, q);
+                od[k] = optical_depth(l, q);
+                radiance[k] = l.radiance * solid_visibility(k, q + u.volume_offset.xyz, 1);
+                cos_theta[k] = dot(rd, l.dir);
+            }
+            // Octave o: scattering a^o sigma_s, extinction b^o sigma_t along the view and light
+            // rays, eccentricity c^o g (Wrenninge). Octave 0 is single scattering plus the
+            // ambient light.
+            var a = 1.0;
+            var b = 1.0;
+            var c = 1.0;
+            for (var o = 0u; o < octaves; o++) {
+                var source = vec3<f32>(0.0);
+                if o == 0u {
+                    source = ambient;
+                }
+                for (var k = 0u; k < lights; k++) {
+                    source += radiance[k] * light_response(od[k], cos_theta[k], b, c);
+                }
+                let sigma_o = sigma * b;
+                let step_o = exp(-sigma_o * dt);
+                if u.energy_conserving != 0u {
+                    // Integral over the step of T(s) a^o sigma_s: T a^o albedo (1 - e^(-b sigma dt)) / b.
+                    scattered += octave_t[o] * source * u.albedo * a / max(b, 1.0e-6) * (1.0 - step_o);
+                } else {
+                    scattered += octave_t[o] * source * u.albedo * a * sigma * dt;
+                }
+                octave_t[o] *= step_o;
+                a *= u.ms_contribution;
+                b *= u.ms_extinction;
+                c *= u.ms_eccentricity;
             }
             let w = transmittance * (1.0 - step_t);
             depth_sum += w * t;
             weight_sum += w;
             transmittance *= step_t;
-            if transmittance < u.transmittance_cutoff {
+            // Done when the most penetrating octave has no light left to add.
+            if octave_t[octaves - 1u] < u.transmittance_cutoff {
                 break;
             }
         }

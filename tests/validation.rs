@@ -24,6 +24,8 @@ use cloudscape_suite::{render_sized, write_preview};
 const SINGLE_TOLERANCE: f32 = 0.05;
 /// Ceiling of the multiple-scattering error, whatever the single-only error.
 const MULTI_CEILING: f32 = 0.25;
+/// The multiple-scattering error must be at most this fraction of the single-only error.
+const MULTI_FRACTION: f32 = 0.35;
 
 #[test]
 fn single_and_multiple_scattering_match_the_path_tracer() {
@@ -61,9 +63,9 @@ fn single_and_multiple_scattering_match_the_path_tracer() {
         if single > SINGLE_TOLERANCE {
             failures.push(format!("{}: single-scattering error {single:.4} > {SINGLE_TOLERANCE}", scene.name));
         }
-        if multi > 0.5 * single_only || multi > MULTI_CEILING {
+        if multi > MULTI_FRACTION * single_only || multi > MULTI_CEILING {
             failures.push(format!(
-                "{}: multiple-scattering error {multi:.4} not below half the single-only error {single_only:.4} \
+                "{}: multiple-scattering error {multi:.4} not below {MULTI_FRACTION} x the single-only error {single_only:.4} \
                  and {MULTI_CEILING}",
                 scene.name
             ));

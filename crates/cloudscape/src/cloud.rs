@@ -715,10 +715,11 @@ struct Switches {
     host_surface: bool,
     slice_view: bool,
     upsample: bool,
+    multiple_scattering: bool,
 }
 
 impl Switches {
-    fn constants(&self) -> [(&'static str, f64); 7] {
+    fn constants(&self) -> [(&'static str, f64); 8] {
         let f = |b: bool| if b { 1.0 } else { 0.0 };
         [
             ("LIGHT_VOLUME", f(self.light_volume)),
@@ -728,6 +729,7 @@ impl Switches {
             ("HOST_SURFACE", f(self.host_surface)),
             ("SLICE_VIEW", f(self.slice_view)),
             ("UPSAMPLE", f(self.upsample)),
+            ("MULTIPLE_SCATTERING", f(self.multiple_scattering)),
         ]
     }
 }
@@ -1185,6 +1187,7 @@ impl CloudPass {
             skipping: u.use_skipping != 0,
             shadow_map,
             marched_lights: !lv || marched_lights,
+            multiple_scattering: u.ms_octaves > 1,
             ..Default::default()
         };
         let composite = Switches {

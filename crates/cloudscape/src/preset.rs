@@ -174,10 +174,11 @@ pub enum LightingMode {
 
 /// Multiple scattering after Wrenninge, *Oz: The Great and Volumetric* (SIGGRAPH 2013 talk):
 /// the in-scattered light is a sum of `octaves` single-scattering terms; octave `i` has its
-/// contribution scaled by `contribution^i`, the light ray's extinction by `extinction^i` and
-/// the phase eccentricity g by `eccentricity^i`. One octave is single scattering. Energy is
-/// conserved when `contribution <= extinction`. The defaults were fitted against path-traced
-/// references (see `tools/reference/`).
+/// scattering scaled by `contribution^i`, its extinction (along the view ray and toward the
+/// lights) by `extinction^i` and the phase eccentricity g by `eccentricity^i`, so the higher
+/// octaves reach deeper and spread wider, as multiply scattered light does. One octave is single
+/// scattering; energy is conserved when `contribution <= extinction`. The defaults were fitted
+/// against path-traced references (`tools/reference/`, `cargo run --example validate -- --sweep`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MultipleScattering {
@@ -193,7 +194,7 @@ pub struct MultipleScattering {
 
 impl Default for MultipleScattering {
     fn default() -> Self {
-        Self { octaves: 1, contribution: 0.5, extinction: 0.5, eccentricity: 0.5 }
+        Self { octaves: 1, contribution: 0.4, extinction: 0.4, eccentricity: 0.5 }
     }
 }
 
@@ -205,7 +206,7 @@ impl MultipleScattering {
 
     /// The defaults with `octaves` octaves.
     pub fn on() -> Self {
-        Self { octaves: 4, ..Self::default() }
+        Self { octaves: 3, ..Self::default() }
     }
 
     /// True when more than one octave is summed.
