@@ -129,7 +129,8 @@ struct CloudUniforms {
     ms_contribution: f32,
     ms_extinction: f32,
     ms_eccentricity: f32,
-    // 1: the sky is the atmosphere's sky-view table; 0: the gradient.
+    // 1: the sky is the atmosphere's sky-view table; 0: the gradient (the pipeline's ATMOSPHERE
+    // switch, for inspection).
     sky_model: u32,
     // Altitude above sea level of world y = 0, meters.
     air_altitude: f32,
@@ -157,6 +158,8 @@ override SLICE_VIEW: bool = false;
 override UPSAMPLE: bool = false;
 // More than one multiple-scattering octave (else the plain single-scattering march).
 override MULTIPLE_SCATTERING: bool = false;
+// The sky is the atmosphere's sky-view table, with aerial perspective (else the gradient).
+override ATMOSPHERE: bool = false;
 
 const NO_SHADOW: u32 = 0xffffffffu;
 
@@ -314,7 +317,7 @@ fn solid_visibility(i: u32, p: vec3<f32>, taps: i32) -> f32 {
 
 // The sky's radiance toward rd, without the sun disk.
 fn sky_light(rd: vec3<f32>) -> vec3<f32> {
-    if u.sky_model == 1u {
+    if ATMOSPHERE {
         // atmosphere.rs: sky_direction() inverted.
         let az = atan2(rd.z, rd.x);
         let el = asin(clamp(rd.y, -1.0, 1.0));
@@ -618,7 +621,7 @@ fn trace_pixel(cp: vec2<u32>) -> CloudOut {
     }
     let m = march_clouds(ro, rd, t_max, blue_noise_at(cp));
     var scattered = m.scattered;
-    if u.sky_model == 1u && m.depth < FAR {
+    if ATMOSPHERE && m.depth < FAR {
         // Aerial perspective: the air in front of the clouds dims them and adds its own light
         // where they hide what is behind.
         let air = air_transmittance(ro, ro + rd * m.depth);
@@ -811,7 +814,7 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
         let albedo = textureLoad(color_tex, pix, 0).rgb;
         let n = normalize(textureLoad(normal_tex, pix, 0).xyz);
         surface = shade_surface(s.pos, n, albedo);
-        if u.sky_model == 1u {
+        if ATMOSPHERE {
             let air = air_transmittance(ro, s.pos);
             surface = surface * air + sky_light(rd) * (1.0 - air);
         }

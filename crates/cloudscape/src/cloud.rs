@@ -716,10 +716,11 @@ struct Switches {
     slice_view: bool,
     upsample: bool,
     multiple_scattering: bool,
+    atmosphere: bool,
 }
 
 impl Switches {
-    fn constants(&self) -> [(&'static str, f64); 8] {
+    fn constants(&self) -> [(&'static str, f64); 9] {
         let f = |b: bool| if b { 1.0 } else { 0.0 };
         [
             ("LIGHT_VOLUME", f(self.light_volume)),
@@ -730,6 +731,7 @@ impl Switches {
             ("SLICE_VIEW", f(self.slice_view)),
             ("UPSAMPLE", f(self.upsample)),
             ("MULTIPLE_SCATTERING", f(self.multiple_scattering)),
+            ("ATMOSPHERE", f(self.atmosphere)),
         ]
     }
 }
@@ -1188,6 +1190,7 @@ impl CloudPass {
             shadow_map,
             marched_lights: !lv || marched_lights,
             multiple_scattering: u.ms_octaves > 1,
+            atmosphere: u.sky_model == 1,
             ..Default::default()
         };
         let composite = Switches {
@@ -1197,6 +1200,7 @@ impl CloudPass {
             host_surface: self.surface_mode == 1,
             slice_view: matches!(params.debug_view, DebugView::DensitySlice(_)),
             upsample: (cw, ch) != (self.width, self.height),
+            atmosphere: u.sky_model == 1,
             ..Default::default()
         };
         self.ensure_pipelines(trace, composite)?;
@@ -1246,7 +1250,7 @@ impl CloudPass {
     }
 
     /// The physical sky of [`SkyModel::Atmosphere`] for these parameters, recomputed (on the
-    /// CPU, a few milliseconds) and uploaded when the sun, the camera's altitude (to 10 m) or the
+    /// CPU, about 65 ms in release) and uploaded when the sun, the camera's altitude (in steps of 100 m or 5%) or the
     /// atmosphere changed; `None` for the other sky models or without a directional light.
     fn update_sky(&mut self, queue: &wgpu::Queue, params: &CloudParams) -> Option<&Sky> {
         if params.sky.model != SkyModel::Atmosphere || params.sky.atmosphere.validate().is_err() {
@@ -1265,7 +1269,13 @@ impl CloudPass {
             params: air.clone(),
             sun_dir: sun.0,
             sun_irradiance: sun.1,
-            camera_altitude: ((air.altitude + camera.y) / 10.0).round() * 10.0,
+            // The sky changes little with the viewer's height: steps of 100 m or 5%, so that a
+            // moving camera does not recompute the table every frame.
+            camera_altitude: {
+                let h = (air.altitude + camera.y).max(0.0);
+                let step = (0.05 * h).max(100.0);
+                (h / step).round() * step
+            },
             cloud_altitude: air.altitude + 0.5 * (params.domain.min[1] + params.domain.max[1]),
         };
         if self.sky.as_ref().map(|s| &s.0) != Some(&key) {
@@ -1473,18 +1483,20 @@ struct SkyKey {
     cloud_altitude: f32,
 }
 
-fn create_sky_table(device: &wgpu::Device) -> (wgpu::Texture, wgpu::TextureView) {
+/// A 2D texture the cloud shader samples, filled by `write_texture`.
+fn create_sampled_2d(
+    device: &wgpu::Device,
+    label: &str,
+    (width, height): (u32, u32),
+    format: wgpu::TextureFormat,
+) -> (wgpu::Texture, wgpu::TextureView) {
     let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("cloudscape sky-view table"),
-        size: wgpu::Extent3d {
-            width: crate::atmosphere::SKY_WIDTH,
-            height: crate::atmosphere::SKY_HEIGHT,
-            depth_or_array_layers: 1,
-        },
+        label: Some(label),
+        size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba16Float,
+        format,
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
@@ -1492,18 +1504,12 @@ fn create_sky_table(device: &wgpu::Device) -> (wgpu::Texture, wgpu::TextureView)
     (texture, view)
 }
 
+fn create_sky_table(device: &wgpu::Device) -> (wgpu::Texture, wgpu::TextureView) {
+    let size = (crate::atmosphere::SKY_WIDTH, crate::atmosphere::SKY_HEIGHT);
+    create_sampled_2d(device, "cloudscape sky-view table", size, wgpu::TextureFormat::Rgba16Float)
+}
+
 fn create_blue_noise(device: &wgpu::Device) -> (wgpu::Texture, wgpu::TextureView) {
     let size = crate::blue_noise::SIZE as u32;
-    let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("cloudscape blue noise"),
-        size: wgpu::Extent3d { width: size, height: size, depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::R32Float,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    });
-    let view = texture.create_view(&Default::default());
-    (texture, view)
+    create_sampled_2d(device, "cloudscape blue noise", (size, size), wgpu::TextureFormat::R32Float)
 }

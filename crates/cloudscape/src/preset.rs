@@ -204,7 +204,7 @@ impl MultipleScattering {
         Self { octaves: 1, ..Self::default() }
     }
 
-    /// The defaults with `octaves` octaves.
+    /// The fitted defaults with 3 octaves (see `tools/reference/`).
     pub fn on() -> Self {
         Self { octaves: 3, ..Self::default() }
     }
