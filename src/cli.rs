@@ -44,7 +44,7 @@ pub struct StillArgs {
     /// Noise seed of the density volume.
     #[arg(long)]
     pub seed: Option<u32>,
-    /// Density grid file (.npy, float32, C order, indexed [z][y][x]) used as the volume in
+    /// Density grid file (.npy, float32, C order, indexed `[z][y][x]`) used as the volume in
     /// place of the generated noise; it fills the domain box.
     #[arg(long)]
     pub density_file: Option<PathBuf>,
