@@ -109,7 +109,10 @@ pub fn reference_quality(quality: &QualityParams, domain: &cloudscape::Domain) -
     }
 }
 
-/// View-ray samples of [`reference_quality`].
+/// View-ray samples of [`reference_quality`]. Together with [`REFERENCE_LIGHT_STEPS`] it stays
+/// under lavapipe's cap on loop iterations (llvmpipe stops a loop after 65535 iterations in one
+/// invocation, counted over all passes of an inner loop): 768 view x 192 light steps exceed it
+/// for the rays that cross the validation blob's core, which then come out up to 20% too dark.
 pub const REFERENCE_PRIMARY_STEPS: u32 = 384;
 /// Light-ray samples of [`reference_quality`].
 pub const REFERENCE_LIGHT_STEPS: u32 = 96;
