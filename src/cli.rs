@@ -110,9 +110,10 @@ pub fn reference_quality(quality: &QualityParams, domain: &cloudscape::Domain) -
 }
 
 /// View-ray samples of [`reference_quality`]. Together with [`REFERENCE_LIGHT_STEPS`] it stays
-/// under lavapipe's cap on loop iterations (llvmpipe stops a loop after 65535 iterations in one
-/// invocation, counted over all passes of an inner loop): 768 view x 192 light steps exceed it
-/// for the rays that cross the validation blob's core, which then come out up to 20% too dark.
+/// under lavapipe's cap on loop iterations (gallivm's `LP_MAX_TGSI_LOOP_ITERATIONS`, 65535 per
+/// invocation; here the light loop's iterations add up over the view ray, as observed): 768
+/// view x 192 light steps exceed it for the rays through the validation blob's core, which then
+/// come out up to 20% too dark. GPUs have no such cap.
 pub const REFERENCE_PRIMARY_STEPS: u32 = 384;
 /// Light-ray samples of [`reference_quality`].
 pub const REFERENCE_LIGHT_STEPS: u32 = 96;
