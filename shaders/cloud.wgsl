@@ -522,11 +522,13 @@ fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> M
                 for (var k = 0u; k < lights; k++) {
                     source += radiance[k] * light_response(od[k], cos_theta[k], b, c);
                 }
-                let sigma_o = sigma * b;
-                let step_o = exp(-sigma_o * dt);
+                let x = sigma * b * dt;
+                let step_o = exp(-x);
                 if u.energy_conserving != 0u {
-                    // Integral over the step of T(s) a^o sigma_s: T a^o albedo (1 - e^(-b sigma dt)) / b.
-                    scattered += octave_t[o] * source * u.albedo * a / max(b, 1.0e-6) * (1.0 - step_o);
+                    // Integral over the step of T(s) a^o sigma_s: T a^o albedo (1 - e^(-x)) / b, with
+                    // x = b sigma dt; its series sigma dt (1 - x / 2) where x is tiny (b -> 0).
+                    let integral = select((1.0 - step_o) / max(b, 1.0e-12), sigma * dt * (1.0 - 0.5 * x), x < 1.0e-3);
+                    scattered += octave_t[o] * source * u.albedo * a * integral;
                 } else {
                     scattered += octave_t[o] * source * u.albedo * a * sigma * dt;
                 }

@@ -20,7 +20,8 @@ pub struct StillArgs {
     /// Preset file (RON); every parameter not given on the command line comes from it.
     #[arg(long)]
     pub preset: Option<PathBuf>,
-    /// Start from the built-in preset whose name contains this (e.g. sunset, physical, stormy).
+    /// Start from a built-in preset: default, report-above, report-below, stormy, physical,
+    /// sunset, physical-below.
     #[arg(long, conflicts_with = "preset")]
     pub builtin: Option<String>,
     /// Write the full preset (with the flags applied) to stdout and exit.
@@ -66,14 +67,15 @@ pub struct StillArgs {
     /// Irradiance of the sun (white) on a plane facing it, linear.
     #[arg(long)]
     pub sun_irradiance: Option<f32>,
-    /// A constant environment of this radiance r,g,b: the background and the ambient light
-    /// (0,0,0: a black background); the sky model is off and no sun disk is drawn.
+    /// A constant environment of this radiance r,g,b: the background and the ambient light, not
+    /// occluded (0,0,0: a black background); the sky model is off and no sun disk is drawn.
     #[arg(long, value_parser = parse_vec3)]
     pub ambient_radiance: Option<[f32; 3]>,
     /// No ground plane.
     #[arg(long)]
     pub no_ground: bool,
-    /// Multiple-scattering approximation: on (the default octaves) or off (single scattering).
+    /// Multiple-scattering approximation: on (the fitted defaults: 3 octaves, a = b = 0.4,
+    /// c = 0.5) or off (single scattering).
     #[arg(long, value_parser = parse_on_off)]
     pub multiple_scattering: Option<bool>,
     /// Quality: reference (steps fine enough to converge, exact light march), or a level:
@@ -138,9 +140,11 @@ impl StillArgs {
     /// The starting preset: `--preset FILE`, or `default`.
     pub fn base_preset(&self, default: Preset) -> Result<Preset, String> {
         if let Some(name) = &self.builtin {
-            let names: Vec<&str> = cloudscape::builtin_presets().into_iter().map(|(n, _)| n).collect();
             return cloudscape::builtin_preset(name).ok_or_else(|| {
-                format!("--builtin {name}: no built-in preset of that name; they are: {}", names.join(", "))
+                format!(
+                    "--builtin {name}: no built-in preset of that key (or several match); the keys are: {}",
+                    cloudscape::builtin::BUILTIN_KEYS.join(", ")
+                )
             });
         }
         match &self.preset {
@@ -188,13 +192,13 @@ impl StillArgs {
             preset.sky.model = SkyModel::Constant;
             preset.sky.constant_radiance = rgb;
             preset.lighting.ambient_strength = 1.0;
+            preset.lighting.ambient_occlusion = 0.0;
         }
         if self.no_ground {
             preset.scene.ground = false;
         }
         if let Some(on) = self.multiple_scattering {
-            preset.lighting.multiple_scattering.octaves =
-                if on { MultipleScattering::on().octaves } else { MultipleScattering::off().octaves };
+            preset.lighting.multiple_scattering = if on { MultipleScattering::on() } else { MultipleScattering::off() };
         }
         if let Some(dir) = self.sun_dir {
             let dir = cloudscape::preset::normalize(dir).ok_or("--sun-dir must not be the zero vector")?;
@@ -219,8 +223,12 @@ impl StillArgs {
                     .into_iter()
                     .find(|l| l.name().eq_ignore_ascii_case(level))
                     .ok_or_else(|| format!("--quality {level}: unknown level"))?;
-                preset.quality =
-                    QualityParams { shadow_map_resolution: preset.quality.shadow_map_resolution, ..level.params() };
+                // A still is one frame: no temporal reuse.
+                preset.quality = QualityParams {
+                    shadow_map_resolution: preset.quality.shadow_map_resolution,
+                    temporal_subset: 1,
+                    ..level.params()
+                };
             }
             None => {}
         }
@@ -252,7 +260,7 @@ impl StillArgs {
         let density_ms = renderer.regenerate_density(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
         let t = renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
         let fmt = |v: Option<f64>| v.map_or("n/a".to_string(), |ms| format!("{ms:.2} ms"));
-        let v = preset.quality.volume_size;
+        let v = renderer.density_pass().size();
         println!("size: {}x{}, volume {}x{}x{}", self.width, self.height, v[0], v[1], v[2]);
         println!("density  : {density_ms:.2} ms (CPU wall time, submit to finish)");
         println!("gbuffer  : {}", fmt(t.gbuffer_ms));

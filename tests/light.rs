@@ -204,12 +204,16 @@ fn a_npy_grid_fills_the_domain_in_z_y_x_order() {
     // Voxel centers: min + (i + 0.5) / n * size. The block spans x 11..15 of 16, y 1..3 of 8, z 1..4 of 12.
     let center = [-800.0 + 13.0 / 16.0 * 1600.0, 400.0 + 2.0 / 8.0 * 800.0, -600.0 + 2.5 / 12.0 * 1200.0];
     let mirrored = [-center[0], center[1], center[2]];
+    let flipped_y = [center[0], 400.0 + 6.0 / 8.0 * 800.0, center[2]];
+    let flipped_z = [center[0], center[1], -center[2]];
     let opacity = |point: [f32; 3]| {
         let (x, y) = project(&p, density.width, density.height, point);
         density.pixels[(y * density.width + x) as usize][0]
     };
     assert!(opacity(center) > 0.9, "the block is not where its voxels are: opacity {}", opacity(center));
-    assert!(opacity(mirrored) < 0.01, "density at the mirrored position: {}", opacity(mirrored));
+    assert!(opacity(mirrored) < 0.01, "density at the x-mirrored position: {}", opacity(mirrored));
+    assert!(opacity(flipped_y) < 0.01, "density at the y-flipped position: {}", opacity(flipped_y));
+    assert!(opacity(flipped_z) < 0.01, "density at the z-flipped position: {}", opacity(flipped_z));
     let covered: f32 = density.pixels.iter().map(|px| px[0]).sum();
     assert!(covered > 20.0, "the block covers too few pixels: {covered}");
 }

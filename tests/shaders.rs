@@ -129,6 +129,8 @@ fn uniform_structs_match_their_wgsl_twins() {
             ambient,
             viewport,
             cloud_viewport,
+            air_rayleigh,
+            air_mie,
             lights,
             light_count,
             primary_steps,
@@ -154,6 +156,17 @@ fn uniform_structs_match_their_wgsl_twins() {
             transmittance_cutoff,
             shadow_texel,
             slice_height,
+            albedo,
+            back_scattering,
+            lobe_blend,
+            powder,
+            ambient_occlusion,
+            ms_octaves,
+            ms_contribution,
+            ms_extinction,
+            ms_eccentricity,
+            sky_model,
+            air_altitude,
         ]
     );
     let volume = validate("cloud_volume", &shaders::cloud_volume_module());

@@ -14,8 +14,8 @@
 //!   noise. Bound: 5%. A wrong convention is far outside it (a mirrored camera, the phase
 //!   function's sign, or the albedo left out each give 15% or more).
 //! - Multiple scattering (ours with the Wrenninge octaves, Mitsuba unbounded depth): an
-//!   approximation; bound: well below the single-scattering-only error, at most half of it,
-//!   and under a fixed ceiling stated per scene below.
+//!   approximation; bound: well below the single-scattering-only error, at most 0.35 of it,
+//!   and under a fixed ceiling (25%).
 
 use cloudscape::DebugView;
 use cloudscape_suite::validation::{load_scenes, mean, preset, reference, relative_error};

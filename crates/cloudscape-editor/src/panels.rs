@@ -384,7 +384,13 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
             "Octaves of the multiple-scattering approximation (Wrenninge); 1 = single scattering",
         );
         c |= slider(ui, &mut ms.contribution, 0.0..=1.0, "ms contribution", "Per-octave contribution factor a");
-        c |= slider(ui, &mut ms.extinction, 0.0..=1.0, "ms extinction", "Per-octave light extinction factor b (>= a)");
+        c |= slider(
+            ui,
+            &mut ms.extinction,
+            0.0..=1.0,
+            "ms extinction",
+            "Per-octave extinction factor b of the view and light rays (>= a)",
+        );
         c |= slider(ui, &mut ms.eccentricity, 0.0..=1.0, "ms eccentricity", "Per-octave phase eccentricity factor c");
         c |= slider(
             ui,

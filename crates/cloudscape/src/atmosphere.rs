@@ -241,6 +241,15 @@ impl Sky {
         Self { table, ambient, sun_transmittance }
     }
 
+    /// The same sky under a sun of irradiance `e` times this one's (radiance is linear in it).
+    pub fn scaled(&self, e: [f32; 3]) -> Sky {
+        Sky {
+            table: self.table.iter().map(|t| [t[0] * e[0], t[1] * e[1], t[2] * e[2], t[3]]).collect(),
+            ambient: [0, 1, 2].map(|c| self.ambient[c] * e[c]),
+            sun_transmittance: self.sun_transmittance,
+        }
+    }
+
     /// The table as rgba16float texels.
     pub fn table_f16(&self) -> Vec<u16> {
         self.table.iter().flatten().map(|v| half::f16::from_f32(*v).to_bits()).collect()

@@ -23,10 +23,23 @@ pub fn builtin_presets() -> Vec<(&'static str, Preset)> {
     ]
 }
 
-/// The built-in preset whose name contains `name` (case-insensitive), e.g. `"sunset"`.
+/// Short keys of the built-in presets, in the order of [`builtin_presets`].
+pub const BUILTIN_KEYS: [&str; 7] =
+    ["default", "report-above", "report-below", "stormy", "physical", "sunset", "physical-below"];
+
+/// The built-in preset of key `name` (see [`BUILTIN_KEYS`]), or else the one whose display name
+/// contains `name` (case-insensitive) when exactly one does; `None` when none or several match.
 pub fn builtin_preset(name: &str) -> Option<Preset> {
     let name = name.to_lowercase();
-    builtin_presets().into_iter().find(|(n, _)| n.to_lowercase().contains(&name)).map(|(_, p)| p)
+    let all = builtin_presets();
+    if let Some(i) = BUILTIN_KEYS.iter().position(|k| *k == name) {
+        return all.into_iter().nth(i).map(|(_, p)| p);
+    }
+    let mut matches = all.into_iter().filter(|(n, _)| n.to_lowercase().contains(&name));
+    match (matches.next(), matches.next()) {
+        (Some((_, p)), None) => Some(p),
+        _ => None,
+    }
 }
 
 /// The default scene in the physical model: extinction in 1/m, albedo 0.99, multiple

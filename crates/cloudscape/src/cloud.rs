@@ -638,7 +638,9 @@ pub struct CloudPass {
     blue_noise_uploaded: bool,
     /// The atmosphere's sky-view table (see [`crate::atmosphere`]), and the sky it holds.
     sky_table: (wgpu::Texture, wgpu::TextureView),
-    sky: Option<(SkyKey, Sky)>,
+    /// What the sky was computed for, the sky per unit of irradiance, the irradiance uploaded,
+    /// and the sky at that irradiance.
+    sky: Option<(SkyKey, Sky, [f32; 3], Sky)>,
     bind_group: Option<wgpu::BindGroup>,
     resolve_groups: Vec<wgpu::BindGroup>,
     composite_groups: Vec<wgpu::BindGroup>,
@@ -1249,9 +1251,11 @@ impl CloudPass {
         Ok(())
     }
 
-    /// The physical sky of [`SkyModel::Atmosphere`] for these parameters, recomputed (on the
-    /// CPU, about 65 ms in release) and uploaded when the sun, the camera's altitude (in steps of 100 m or 5%) or the
-    /// atmosphere changed; `None` for the other sky models or without a directional light.
+    /// The physical sky of [`SkyModel::Atmosphere`] for these parameters: recomputed per unit of
+    /// sun irradiance (on the CPU, about 65 ms in release) when the sun's direction, the camera's
+    /// altitude (in steps of 100 m or 5%) or the atmosphere changed, and scaled and uploaded when
+    /// the sun's irradiance changed too; `None` for the other sky models or without a
+    /// directional light.
     fn update_sky(&mut self, queue: &wgpu::Queue, params: &CloudParams) -> Option<&Sky> {
         if params.sky.model != SkyModel::Atmosphere || params.sky.atmosphere.validate().is_err() {
             return None;
@@ -1268,7 +1272,6 @@ impl CloudPass {
         let key = SkyKey {
             params: air.clone(),
             sun_dir: sun.0,
-            sun_irradiance: sun.1,
             // The sky changes little with the viewer's height: steps of 100 m or 5%, so that a
             // moving camera does not recompute the table every frame.
             camera_altitude: {
@@ -1278,8 +1281,16 @@ impl CloudPass {
             },
             cloud_altitude: air.altitude + 0.5 * (params.domain.min[1] + params.domain.max[1]),
         };
-        if self.sky.as_ref().map(|s| &s.0) != Some(&key) {
-            let sky = Sky::compute(air, key.sun_dir, key.sun_irradiance, key.camera_altitude, key.cloud_altitude);
+        let fresh = self.sky.as_ref().map(|s| &s.0) != Some(&key);
+        if fresh {
+            let unit = Sky::compute(air, key.sun_dir, [1.0; 3], key.camera_altitude, key.cloud_altitude);
+            self.sky = Some((key, unit.clone(), sun.1, unit));
+        }
+        let (_, unit, irradiance, scaled) = self.sky.as_mut()?;
+        if fresh || *irradiance != sun.1 {
+            *irradiance = sun.1;
+            *scaled = unit.scaled(sun.1);
+            let sky = &*scaled;
             let (w, h) = (crate::atmosphere::SKY_WIDTH, crate::atmosphere::SKY_HEIGHT);
             queue.write_texture(
                 self.sky_table.0.as_image_copy(),
@@ -1287,14 +1298,13 @@ impl CloudPass {
                 wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w * 8), rows_per_image: Some(h) },
                 wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
             );
-            self.sky = Some((key, sky));
         }
-        self.sky.as_ref().map(|s| &s.1)
+        self.sky.as_ref().map(|s| &s.3)
     }
 
     /// The physical sky last computed by [`prepare`](Self::prepare) (sky model `Atmosphere`).
     pub fn sky(&self) -> Option<&Sky> {
-        self.sky.as_ref().map(|s| &s.1)
+        self.sky.as_ref().map(|s| &s.3)
     }
 
     fn ensure_pipelines(&mut self, trace: Switches, composite: Switches) -> Result<()> {
@@ -1478,7 +1488,6 @@ impl CloudPass {
 struct SkyKey {
     params: crate::atmosphere::AtmosphereParams,
     sun_dir: [f32; 3],
-    sun_irradiance: [f32; 3],
     camera_altitude: f32,
     cloud_altitude: f32,
 }

@@ -18,6 +18,11 @@
 use crate::error::{Error, Result};
 use std::path::Path;
 
+/// The largest side of a grid (the limit of `quality.volume_size`; the device may allow less).
+pub const MAX_SIDE: u32 = 16384;
+/// The largest density (the volume is stored as half floats).
+pub const MAX_DENSITY: f32 = 65504.0;
+
 /// A density volume given as data.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DensityGrid {
@@ -31,21 +36,21 @@ impl DensityGrid {
     /// A grid from its size and data, checked.
     pub fn new(size: [u32; 3], data: Vec<f32>) -> Result<Self> {
         let bad = |reason: String| Error::InvalidGrid { path: None, reason };
-        if size.contains(&0) {
-            return Err(bad(format!("shape {size:?} has a zero side")));
+        if size.contains(&0) || size.iter().any(|&s| s > MAX_SIDE) {
+            return Err(bad(format!("shape {size:?}: each side must be in 1..={MAX_SIDE}")));
         }
         let n = size.iter().map(|&s| s as u64).product::<u64>();
         if n != data.len() as u64 {
             return Err(bad(format!("shape {size:?} needs {n} values, the data has {}", data.len())));
         }
-        if let Some(i) = data.iter().position(|v| !v.is_finite() || *v < 0.0) {
+        if let Some(i) = data.iter().position(|v| !v.is_finite() || *v < 0.0 || *v > MAX_DENSITY) {
             let (x, y, z) = (
                 i as u64 % size[0] as u64,
                 i as u64 / size[0] as u64 % size[1] as u64,
                 i as u64 / (size[0] as u64 * size[1] as u64),
             );
             return Err(bad(format!(
-                "density [z={z}][y={y}][x={x}] is {}: densities must be finite and non-negative",
+                "density [z={z}][y={y}][x={x}] is {}: densities must be finite, in 0..={MAX_DENSITY}",
                 data[i]
             )));
         }
@@ -132,8 +137,11 @@ impl DensityGrid {
                 reason: format!("shape has {} dimensions: a density grid is 3D, indexed [z][y][x]", dims.len()),
             });
         }
-        if dims.iter().any(|&d| d == 0 || d > u32::MAX as u64) {
-            return Err(Error::InvalidGrid { path: None, reason: format!("shape {dims:?} has a zero or huge side") });
+        if dims.iter().any(|&d| d == 0 || d > MAX_SIDE as u64) {
+            return Err(Error::InvalidGrid {
+                path: None,
+                reason: format!("shape {dims:?}: each side must be in 1..={MAX_SIDE}"),
+            });
         }
         let count = dims.iter().product::<u64>();
         let payload = &bytes[end..];

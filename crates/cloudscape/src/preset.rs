@@ -107,8 +107,8 @@ pub struct DensityParams {
     /// Optional density grid file (`.npy`, float32, indexed `[z][y][x]`) used as the volume in
     /// place of the generated noise; it fills the domain box (voxel centers at
     /// `min + (i + 0.5) / n * (max - min)`, trilinear, clamped to the edge voxel), its shape
-    /// replaces `quality.volume_size`, and the other density fields do not apply. It drifts
-    /// with the wind but does not evolve. See [`crate::grid`].
+    /// replaces `quality.volume_size`, and the other density fields do not apply. It stays in
+    /// place (no wind, no evolution). See [`crate::grid`].
     pub file: Option<PathBuf>,
 }
 
@@ -186,7 +186,7 @@ pub struct MultipleScattering {
     pub octaves: u32,
     /// Contribution factor `a` per octave, in [0, 1].
     pub contribution: f32,
-    /// Light-ray extinction factor `b` per octave, in [0, 1].
+    /// Extinction factor `b` per octave (view and light rays), in [0, 1].
     pub extinction: f32,
     /// Phase eccentricity factor `c` per octave, in [0, 1].
     pub eccentricity: f32,

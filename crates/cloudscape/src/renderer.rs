@@ -492,10 +492,12 @@ impl Renderer {
             self.clouds.invalidate_volume();
         }
         let now = self.animation.time;
+        // A density grid stays in place; generated clouds drift with the wind.
+        let wind = if self.density.has_grid() { [0.0; 3] } else { anim.wind };
         let drift = (now - self.animation.front_time) as f32;
-        params.volume_offset = anim.wind.map(|w| w * drift);
+        params.volume_offset = wind.map(|w| w * drift);
         let dt = self.animation.last_frame.map_or(0.0, |t| (now - t) as f32);
-        params.cloud_motion = anim.wind.map(|w| w * dt);
+        params.cloud_motion = wind.map(|w| w * dt);
         self.animation.last_frame = Some(now);
         self.clouds.prepare(queue, &params)?;
         self.tonemap.prepare(queue, self.preset.output.exposure)?;
