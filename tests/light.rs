@@ -251,3 +251,33 @@ fn bad_density_files_are_clear_errors() {
     p.sky.atmosphere.mie_g = f32::NAN;
     assert!(p.validate().unwrap_err().to_string().contains("sky.atmosphere.mie_g"));
 }
+
+#[test]
+fn switching_density_files_keeps_the_volume_on_error() {
+    let path = std::env::temp_dir().join(format!("cloudscape-switch-{}.npy", std::process::id()));
+    std::fs::write(&path, corner_grid().to_npy()).unwrap();
+    let gpu = gpu();
+    let mut p = physical_preset();
+    p.density.file = Some(path.clone());
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor::new(64, 36)).unwrap();
+    r.set_debug_view(DebugView::Density);
+    let mut frame = |r: &mut Renderer| {
+        r.render(&gpu.device, &gpu.queue).unwrap();
+        r.read_hdr(&gpu.device, &gpu.queue).unwrap().pixels
+    };
+    let grid = frame(&mut r);
+    assert_eq!(r.density_pass().size(), [16, 8, 12]);
+    // A missing file is an error, and the grid stays.
+    let mut bad = p.clone();
+    bad.density.file = Some("/nonexistent/other.npy".into());
+    assert!(r.set_preset(&gpu.device, &gpu.queue, &bad).is_err());
+    assert_eq!(r.preset().density.file, p.density.file);
+    assert_eq!(frame(&mut r), grid);
+    // No file: back to the generated noise at quality.volume_size.
+    let mut noise = p.clone();
+    noise.density.file = None;
+    r.set_preset(&gpu.device, &gpu.queue, &noise).unwrap();
+    assert_eq!(r.density_pass().size(), noise.quality.volume_size);
+    assert_ne!(frame(&mut r), grid);
+    std::fs::remove_file(&path).ok();
+}

@@ -184,8 +184,9 @@ impl Renderer {
                 self.density.set_grid(device, queue, Some(&grid))?;
             }
             None => {
-                self.density.set_grid(device, queue, None)?;
+                // Resize first: on failure the volume still holds the grid it had.
                 self.density.resize(device, self.preset.quality.volume_size)?;
+                self.density.set_grid(device, queue, None)?;
             }
         }
         self.animation.back = None;
@@ -293,8 +294,15 @@ impl Renderer {
             Ok(())
         })();
         if result.is_err() {
+            let grid_changed = old.density.file != self.preset.density.file;
             self.preset = old;
             self.density_dirty = true;
+            if grid_changed {
+                // Best effort: put the old preset's volume back (it loaded before).
+                if self.load_grid(device, queue).is_ok() {
+                    self.rebind(device).ok();
+                }
+            }
         }
         result
     }
