@@ -261,7 +261,7 @@ fn switching_density_files_keeps_the_volume_on_error() {
     p.density.file = Some(path.clone());
     let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor::new(64, 36)).unwrap();
     r.set_debug_view(DebugView::Density);
-    let mut frame = |r: &mut Renderer| {
+    let frame = |r: &mut Renderer| {
         r.render(&gpu.device, &gpu.queue).unwrap();
         r.read_hdr(&gpu.device, &gpu.queue).unwrap().pixels
     };

@@ -10,7 +10,8 @@
 //! azimuth by elevation, with the rows packed toward the horizon) holds the radiance seen from
 //! the camera's altitude in each direction, per unit of sun irradiance at the top of the
 //! atmosphere, times the sun's irradiance; it is rebuilt when the sun, the camera altitude
-//! or the parameters change. The sun's light reaching the clouds is its top-of-atmosphere
+//! or the parameters change, with the sun's transmittance at each sample looked up in a
+//! transmittance table (altitude by elevation) built first, as in Hillaire's transmittance LUT. The sun's light reaching the clouds is its top-of-atmosphere
 //! irradiance times the transmittance of the air from the domain's center toward it, so a
 //! low sun comes out orange and red without hand-tuning. Multiple scattering in the air is
 //! left out (the sky is slightly too dark and saturated near the horizon at sunset).
@@ -210,10 +211,11 @@ impl Sky {
         let sun = glam::Vec3::from(sun_dir).normalize_or(glam::Vec3::Y);
         let mut table = Vec::with_capacity((SKY_WIDTH * SKY_HEIGHT) as usize);
         let steps = 20;
+        let transmittance = TransmittanceTable::new(params);
         for y in 0..SKY_HEIGHT {
             for x in 0..SKY_WIDTH {
                 let d = glam::Vec3::from(sky_direction(x as f32 + 0.5, y as f32 + 0.5));
-                let l = single_scattering(params, r_cam, d, sun, steps);
+                let l = single_scattering(params, &transmittance, r_cam, d, sun, steps);
                 table.push([l[0] * sun_irradiance[0], l[1] * sun_irradiance[1], l[2] * sun_irradiance[2], 1.0]);
             }
         }
@@ -257,7 +259,59 @@ impl Sky {
 }
 
 /// Single-scattered radiance per unit sun irradiance seen from radius r_cam along d.
-fn single_scattering(p: &AtmosphereParams, r_cam: f32, d: glam::Vec3, sun: glam::Vec3, n: u32) -> [f32; 3] {
+/// Transmittance toward the top of the atmosphere by altitude and elevation angle, tabulated
+/// once per sky: altitude rows packed toward the ground (h = (i / (rows - 1))^2 * 100 km),
+/// elevation columns packed toward the horizon like the sky-view table. Bilinear lookups.
+struct TransmittanceTable {
+    values: Vec<[f32; 3]>,
+}
+
+const T_ROWS: usize = 48;
+const T_COLS: usize = 128;
+
+impl TransmittanceTable {
+    fn new(p: &AtmosphereParams) -> Self {
+        let top = TOP_RADIUS - GROUND_RADIUS;
+        let mut values = Vec::with_capacity(T_ROWS * T_COLS);
+        for i in 0..T_ROWS {
+            let a = i as f32 / (T_ROWS - 1) as f32;
+            let h = a * a * top;
+            for j in 0..T_COLS {
+                let s = j as f32 / (T_COLS - 1) as f32 * 2.0 - 1.0;
+                let el = s * s.abs() * std::f32::consts::FRAC_PI_2;
+                values.push(p.transmittance(h, el.sin()));
+            }
+        }
+        Self { values }
+    }
+
+    fn lookup(&self, h: f32, mu: f32) -> [f32; 3] {
+        let top = TOP_RADIUS - GROUND_RADIUS;
+        let y = (h.clamp(0.0, top) / top).sqrt() * (T_ROWS - 1) as f32;
+        let el = mu.clamp(-1.0, 1.0).asin() / std::f32::consts::FRAC_PI_2;
+        let s = el.signum() * el.abs().sqrt();
+        let x = (s * 0.5 + 0.5) * (T_COLS - 1) as f32;
+        let (y0, x0) = ((y as usize).min(T_ROWS - 2), (x as usize).min(T_COLS - 2));
+        let (fy, fx) = (y - y0 as f32, x - x0 as f32);
+        let at = |r: usize, c: usize| self.values[r * T_COLS + c];
+        let mut out = [0.0f32; 3];
+        for (k, o) in out.iter_mut().enumerate() {
+            let top_row = at(y0, x0)[k] * (1.0 - fx) + at(y0, x0 + 1)[k] * fx;
+            let bottom_row = at(y0 + 1, x0)[k] * (1.0 - fx) + at(y0 + 1, x0 + 1)[k] * fx;
+            *o = top_row * (1.0 - fy) + bottom_row * fy;
+        }
+        out
+    }
+}
+
+fn single_scattering(
+    p: &AtmosphereParams,
+    table: &TransmittanceTable,
+    r_cam: f32,
+    d: glam::Vec3,
+    sun: glam::Vec3,
+    n: u32,
+) -> [f32; 3] {
     let mu = d.y;
     let ground = ray_hits_ground(r_cam, mu);
     let t_end = if ground { ray_ground_hit(r_cam, mu) } else { ray_sphere_exit(r_cam, mu, TOP_RADIUS) };
@@ -273,7 +327,7 @@ fn single_scattering(p: &AtmosphereParams, r_cam: f32, d: glam::Vec3, sun: glam:
         let r = x.length();
         let up = x / r;
         let (rs, ms, ext) = p.coefficients(r - GROUND_RADIUS);
-        let ts = p.transmittance(r - GROUND_RADIUS, up.dot(sun));
+        let ts = table.lookup(r - GROUND_RADIUS, up.dot(sun));
         for c in 0..3 {
             let tv = (-(od[c] + 0.5 * ext[c] * dt)).exp();
             l[c] += (rs[c] * pr + ms * pm) * ts[c] * tv * dt;
@@ -285,7 +339,7 @@ fn single_scattering(p: &AtmosphereParams, r_cam: f32, d: glam::Vec3, sun: glam:
         let x = origin + d * t_end;
         let up = x.normalize();
         let cos_sun = up.dot(sun).max(0.0);
-        let ts = p.transmittance(0.0, up.dot(sun));
+        let ts = table.lookup(0.0, up.dot(sun));
         for c in 0..3 {
             l[c] += (-od[c]).exp() * p.ground_albedo / std::f32::consts::PI * cos_sun * ts[c];
         }

@@ -1252,7 +1252,7 @@ impl CloudPass {
     }
 
     /// The physical sky of [`SkyModel::Atmosphere`] for these parameters: recomputed per unit of
-    /// sun irradiance (on the CPU, about 65 ms in release) when the sun's direction, the camera's
+    /// sun irradiance (on the CPU, about 10 ms in release) when the sun's direction, the camera's
     /// altitude (in steps of 100 m or 5%) or the atmosphere changed, and scaled and uploaded when
     /// the sun's irradiance changed too; `None` for the other sky models or without a
     /// directional light.
