@@ -11,8 +11,8 @@
 //!   same integral computed two ways, so what is left is the march's discretization (384 view
 //!   and 96 light steps, trilinear density stored as half floats), Mitsuba's pixel box filter
 //!   against our pixel-center rays at the blob's silhouette, and the reference's Monte Carlo
-//!   noise. Bound: 5%. A wrong convention is far outside it (a mirrored camera, the phase
-//!   function's sign, or the albedo left out each give 15% or more).
+//!   noise. Bound: 5%. A wrong convention is far outside it: the phase function's sign flipped
+//!   gives 98% (toward the sun), the sun mirrored to the other side 168% (side-lit).
 //! - Multiple scattering (ours with the Wrenninge octaves, Mitsuba unbounded depth): an
 //!   approximation; bound: well below the single-scattering-only error, at most 0.35 of it,
 //!   and under a fixed ceiling (25%).
