@@ -92,10 +92,6 @@ fn sweep(gpu: &HeadlessGpu, cases: &mut [Case]) -> Result<(), String> {
     Ok(())
 }
 
-fn tonemapped(img: &LinearImage, exposure: f32) -> Vec<u8> {
-    cloudscape::tonemap::tonemap_image(&img.pixels, exposure)
-}
-
 fn main() -> std::process::ExitCode {
     let args = Args::parse();
     exit_on_error((|| {
@@ -140,7 +136,8 @@ fn main() -> std::process::ExitCode {
                 img.write_exr(out.join(format!("{}_{tag}.exr", case.scene.name))).map_err(|e| e.to_string())?;
             }
             // One row of the picture: ours single, Mitsuba single, ours multi, Mitsuba multi.
-            let tiles = [&single, &case.ref_single, &multi, &case.ref_multi].map(|i| tonemapped(i, args.exposure));
+            let tiles = [&single, &case.ref_single, &multi, &case.ref_multi]
+                .map(|i| cloudscape::tonemap::tonemap_image(&i.pixels, args.exposure));
             for y in 0..h {
                 let mut row = Vec::with_capacity(4 * w * 4);
                 for t in &tiles {

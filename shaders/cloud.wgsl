@@ -438,7 +438,8 @@ fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> M
     let offset = mix(0.5, noise, u.jitter);
     let height = u.domain_max.y - u.domain_min.y;
     var transmittance = 1.0;
-    // The view-ray transmittance of each multiple-scattering octave (octave 0 = transmittance).
+    // The view-ray transmittance of each multiple-scattering octave >= 1 (octave 0's is
+    // `transmittance`).
     var octave_t: array<f32, MAX_OCTAVES>;
     let octaves = select(1u, clamp(u.ms_octaves, 1u, MAX_OCTAVES), MULTIPLE_SCATTERING);
     for (var o = 0u; o < MAX_OCTAVES; o++) {
@@ -474,75 +475,69 @@ fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> M
             let v = saturate((q.y - u.domain_min.y) / height);
             let ambient = u.ambient.rgb * mix(1.0 - u.ambient_occlusion, 1.0, v);
             let step_t = exp(-sigma * dt);
-            if !MULTIPLE_SCATTERING {
-                var source = ambient;
-                for (var k = 0u; k < min(u.light_count, MAX_LIGHTS); k++) {
-                    let l = light_at(k, q);
-                    // Solids cut the light shafts.
-                    let solid = solid_visibility(k, q + u.volume_offset.xyz, 1);
-                    source += l.radiance * light_response(optical_depth(l, q), dot(rd, l.dir), 1.0, 1.0) * solid;
-                }
-                if u.energy_conserving != 0u {
-                    scattered += transmittance * source * u.albedo * (1.0 - step_t);
-                } else {
-                    scattered += transmittance * source * u.albedo * sigma * dt;
-                }
-                let w = transmittance * (1.0 - step_t);
-                depth_sum += w * t;
-                weight_sum += w;
-                transmittance *= step_t;
-                if transmittance < u.transmittance_cutoff {
-                    break;
-                }
-                i += 1u;
-                continue;
-            }
-            // Each light's optical depth, radiance (cut by solids) and phase angle, once.
+            // Octave 0: single scattering of every light, plus the ambient light. Each light's
+            // optical depth, radiance (cut by solids) and phase angle are kept for the
+            // multiple-scattering octaves.
             var od: array<f32, MAX_LIGHTS>;
             var radiance: array<vec3<f32>, MAX_LIGHTS>;
             var cos_theta: array<f32, MAX_LIGHTS>;
             let lights = min(u.light_count, MAX_LIGHTS);
+            var source = ambient;
             for (var k = 0u; k < lights; k++) {
                 let l = light_at(k, q);
-                od[k] = optical_depth(l, q);
-                radiance[k] = l.radiance * solid_visibility(k, q + u.volume_offset.xyz, 1);
-                cos_theta[k] = dot(rd, l.dir);
+                let depth = optical_depth(l, q);
+                // Solids cut the light shafts.
+                let lit = l.radiance * solid_visibility(k, q + u.volume_offset.xyz, 1);
+                let cos_k = dot(rd, l.dir);
+                source += lit * light_response(depth, cos_k, 1.0, 1.0);
+                if MULTIPLE_SCATTERING {
+                    od[k] = depth;
+                    radiance[k] = lit;
+                    cos_theta[k] = cos_k;
+                }
             }
-            // Octave o: scattering a^o sigma_s, extinction b^o sigma_t along the view and light
-            // rays, eccentricity c^o g (Wrenninge). Octave 0 is single scattering plus the
-            // ambient light.
-            var a = 1.0;
-            var b = 1.0;
-            var c = 1.0;
-            for (var o = 0u; o < octaves; o++) {
-                var source = vec3<f32>(0.0);
-                if o == 0u {
-                    source = ambient;
+            if u.energy_conserving != 0u {
+                scattered += transmittance * source * u.albedo * (1.0 - step_t);
+            } else {
+                scattered += transmittance * source * u.albedo * sigma * dt;
+            }
+            // Octaves o >= 1: scattering a^o sigma_s, extinction b^o sigma_t along the view and
+            // light rays (each octave its own view transmittance), eccentricity c^o g (Wrenninge).
+            if MULTIPLE_SCATTERING {
+                var a = 1.0;
+                var b = 1.0;
+                var c = 1.0;
+                for (var o = 1u; o < octaves; o++) {
+                    a *= u.ms_contribution;
+                    b *= u.ms_extinction;
+                    c *= u.ms_eccentricity;
+                    var octave_source = vec3<f32>(0.0);
+                    for (var k = 0u; k < lights; k++) {
+                        octave_source += radiance[k] * light_response(od[k], cos_theta[k], b, c);
+                    }
+                    let x = sigma * b * dt;
+                    let step_o = exp(-x);
+                    if u.energy_conserving != 0u {
+                        // Integral over the step of T(s) a^o sigma_s: T a^o albedo (1 - e^(-x)) / b, with
+                        // x = b sigma dt; its series sigma dt (1 - x / 2) where x is tiny (b -> 0).
+                        let integral = select((1.0 - step_o) / max(b, 1.0e-12), sigma * dt * (1.0 - 0.5 * x), x < 1.0e-3);
+                        scattered += octave_t[o] * octave_source * u.albedo * a * integral;
+                    } else {
+                        scattered += octave_t[o] * octave_source * u.albedo * a * sigma * dt;
+                    }
+                    octave_t[o] *= step_o;
                 }
-                for (var k = 0u; k < lights; k++) {
-                    source += radiance[k] * light_response(od[k], cos_theta[k], b, c);
-                }
-                let x = sigma * b * dt;
-                let step_o = exp(-x);
-                if u.energy_conserving != 0u {
-                    // Integral over the step of T(s) a^o sigma_s: T a^o albedo (1 - e^(-x)) / b, with
-                    // x = b sigma dt; its series sigma dt (1 - x / 2) where x is tiny (b -> 0).
-                    let integral = select((1.0 - step_o) / max(b, 1.0e-12), sigma * dt * (1.0 - 0.5 * x), x < 1.0e-3);
-                    scattered += octave_t[o] * source * u.albedo * a * integral;
-                } else {
-                    scattered += octave_t[o] * source * u.albedo * a * sigma * dt;
-                }
-                octave_t[o] *= step_o;
-                a *= u.ms_contribution;
-                b *= u.ms_extinction;
-                c *= u.ms_eccentricity;
             }
             let w = transmittance * (1.0 - step_t);
             depth_sum += w * t;
             weight_sum += w;
             transmittance *= step_t;
             // Done when the most penetrating octave has no light left to add.
-            if octave_t[octaves - 1u] < u.transmittance_cutoff {
+            if MULTIPLE_SCATTERING {
+                if octave_t[octaves - 1u] < u.transmittance_cutoff {
+                    break;
+                }
+            } else if transmittance < u.transmittance_cutoff {
                 break;
             }
         }

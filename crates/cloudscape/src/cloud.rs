@@ -368,7 +368,7 @@ impl CloudUniforms {
         }
         let atmosphere = params.sky.model == SkyModel::Atmosphere && sky.is_some();
         let air = &params.sky.atmosphere;
-        let cloud_altitude = air.altitude + 0.5 * (params.domain.min[1] + params.domain.max[1]);
+        let cloud_altitude = cloud_altitude(params);
         let mut lights = [GpuLight::default(); MAX_LIGHTS];
         let mut channel = 0;
         for (i, light) in params.lights.iter().enumerate() {
@@ -638,9 +638,7 @@ pub struct CloudPass {
     blue_noise_uploaded: bool,
     /// The atmosphere's sky-view table (see [`crate::atmosphere`]), and the sky it holds.
     sky_table: (wgpu::Texture, wgpu::TextureView),
-    /// What the sky was computed for, the sky per unit of irradiance, the irradiance uploaded,
-    /// and the sky at that irradiance.
-    sky: Option<(SkyKey, Sky, [f32; 3], Sky)>,
+    sky: Option<SkyCache>,
     bind_group: Option<wgpu::BindGroup>,
     resolve_groups: Vec<wgpu::BindGroup>,
     composite_groups: Vec<wgpu::BindGroup>,
@@ -1279,18 +1277,18 @@ impl CloudPass {
                 let step = (0.05 * h).max(100.0);
                 (h / step).round() * step
             },
-            cloud_altitude: air.altitude + 0.5 * (params.domain.min[1] + params.domain.max[1]),
+            cloud_altitude: cloud_altitude(params),
         };
-        let fresh = self.sky.as_ref().map(|s| &s.0) != Some(&key);
+        let fresh = self.sky.as_ref().map(|s| &s.key) != Some(&key);
         if fresh {
             let unit = Sky::compute(air, key.sun_dir, [1.0; 3], key.camera_altitude, key.cloud_altitude);
-            self.sky = Some((key, unit.clone(), sun.1, unit));
+            self.sky = Some(SkyCache { key, scaled: unit.clone(), unit, irradiance: sun.1 });
         }
-        let (_, unit, irradiance, scaled) = self.sky.as_mut()?;
-        if fresh || *irradiance != sun.1 {
-            *irradiance = sun.1;
-            *scaled = unit.scaled(sun.1);
-            let sky = &*scaled;
+        let cache = self.sky.as_mut()?;
+        if fresh || cache.irradiance != sun.1 {
+            cache.irradiance = sun.1;
+            cache.scaled = cache.unit.scaled(sun.1);
+            let sky = &cache.scaled;
             let (w, h) = (crate::atmosphere::SKY_WIDTH, crate::atmosphere::SKY_HEIGHT);
             queue.write_texture(
                 self.sky_table.0.as_image_copy(),
@@ -1299,12 +1297,12 @@ impl CloudPass {
                 wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
             );
         }
-        self.sky.as_ref().map(|s| &s.3)
+        self.sky.as_ref().map(|s| &s.scaled)
     }
 
     /// The physical sky last computed by [`prepare`](Self::prepare) (sky model `Atmosphere`).
     pub fn sky(&self) -> Option<&Sky> {
-        self.sky.as_ref().map(|s| &s.3)
+        self.sky.as_ref().map(|s| &s.scaled)
     }
 
     fn ensure_pipelines(&mut self, trace: Switches, composite: Switches) -> Result<()> {
@@ -1481,6 +1479,20 @@ impl CloudPass {
     pub fn cloud_size(&self) -> (u32, u32) {
         self.plan.cloud_size
     }
+}
+
+/// Altitude above sea level of the domain's center, where the sun's transmittance is taken.
+fn cloud_altitude(params: &CloudParams) -> f32 {
+    params.sky.atmosphere.altitude + 0.5 * (params.domain.min[1] + params.domain.max[1])
+}
+
+/// The physical sky: what it was computed for, per unit of sun irradiance, and at the
+/// irradiance last uploaded.
+struct SkyCache {
+    key: SkyKey,
+    unit: Sky,
+    irradiance: [f32; 3],
+    scaled: Sky,
 }
 
 /// What the physical sky was computed for.
