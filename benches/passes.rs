@@ -4,8 +4,8 @@
 //! `cargo bench --bench passes` renders the default preset (jitter on) along a slow orbit of
 //! the camera (0.25 degrees a frame), for each configuration: 3 warm-up frames, then
 //! `CLOUDSCAPE_BENCH_FRAMES` (default 30) measured frames. It reports the median and p95 of
-//! the GPU time of each pass from timestamp queries (G-buffer, cloud march, resolve + upscale
-//! + composite, tonemap) and of the CPU wall time of the frame; `median_ms` / `p95_ms` are
+//! the GPU time of each pass from timestamp queries (G-buffer, cloud march, resolve, upscale
+//! and composite, tonemap) and of the CPU wall time of the frame; `median_ms` / `p95_ms` are
 //! the cloud work (march + upscale), the figure the interactive target is about. Density
 //! regeneration is timed separately by CPU wall time (submit to completion), because lavapipe
 //! writes a compute pass's end timestamp before its dispatch finishes.
@@ -68,8 +68,10 @@ fn orbit(preset: &mut Preset, frame: usize) {
 }
 
 fn run(gpu: &HeadlessGpu, config: &Config, frames: usize) -> (Vec<[Option<f64>; 4]>, Vec<f64>, LinearImage) {
-    let mut preset = Preset::default();
-    preset.quality = QualityParams { volume_size: [config.volume; 3], ..config.quality.clone() };
+    let mut preset = Preset {
+        quality: QualityParams { volume_size: [config.volume; 3], ..config.quality.clone() },
+        ..Preset::default()
+    };
     let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor::new(config.width, config.height))
         .unwrap_or_else(|e| panic!("{e}"));
     let mut gpu_times = Vec::new();

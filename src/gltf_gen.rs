@@ -51,7 +51,7 @@ pub struct GenModel {
 }
 
 fn push_bytes(bin: &mut Vec<u8>, views: &mut Vec<Value>, bytes: &[u8], target: Option<u32>) -> usize {
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let mut view = json!({ "buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len() });
@@ -112,7 +112,7 @@ impl GenModel {
             materials.push(json!({ "pbrMetallicRoughness": pbr }));
             meshes.push(json!({ "primitives": [primitive] }));
         }
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         let nodes: Vec<Value> = self
@@ -173,7 +173,7 @@ impl GenModel {
 /// A `.glb` file of a glTF JSON document and its binary chunk.
 pub fn glb_from(doc: &Value, bin: &[u8]) -> Vec<u8> {
     let mut json = serde_json::to_vec(doc).expect("JSON of plain values");
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let total = 12 + 8 + json.len() + 8 + bin.len();

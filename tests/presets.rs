@@ -118,3 +118,124 @@ fn builtin_presets_are_valid_and_distinct() {
         }
     }
 }
+
+/// Sets the numeric field at `path` of a preset (every component of a vector) to `value`.
+fn set_field(preset: &mut Preset, path: &str, value: f64) {
+    use cloudscape::preset::param::{Field, Params, Visitor};
+    struct Set<'a>(&'a str, f64, bool);
+    impl Visitor for Set<'_> {
+        fn f32(&mut self, f: Field, v: &mut f32) {
+            if f.path == self.0 {
+                (*v, self.2) = (self.1 as f32, true);
+            }
+        }
+        fn u32(&mut self, f: Field, v: &mut u32) {
+            if f.path == self.0 {
+                (*v, self.2) = (self.1 as u32, true);
+            }
+        }
+        fn vec3(&mut self, f: Field, v: &mut [f32; 3]) {
+            if f.path == self.0 {
+                (*v, self.2) = ([self.1 as f32; 3], true);
+            }
+        }
+        fn uvec3(&mut self, f: Field, v: &mut [u32; 3]) {
+            if f.path == self.0 {
+                (*v, self.2) = ([self.1 as u32; 3], true);
+            }
+        }
+    }
+    let mut set = Set(path, value, false);
+    preset.visit("", &mut set);
+    assert!(set.2, "no numeric field {path}");
+}
+
+/// Every numeric parameter of the preset (its dotted path, declaration, and whether it is an
+/// integer), the nested groups included, and the terrain's (which is `None` by default).
+fn numeric_params() -> Vec<(String, cloudscape::preset::param::Spec, bool)> {
+    use cloudscape::preset::param::{Field, Params, Visitor};
+    struct List(Vec<(String, cloudscape::preset::param::Spec, bool)>);
+    impl List {
+        fn add(&mut self, f: Field, integer: bool) {
+            self.0.push((f.path.to_string(), f.param.spec, integer));
+        }
+    }
+    impl Visitor for List {
+        fn f32(&mut self, f: Field, _: &mut f32) {
+            self.add(f, false)
+        }
+        fn u32(&mut self, f: Field, _: &mut u32) {
+            self.add(f, true)
+        }
+        fn vec3(&mut self, f: Field, _: &mut [f32; 3]) {
+            self.add(f, false)
+        }
+        fn uvec3(&mut self, f: Field, _: &mut [u32; 3]) {
+            self.add(f, true)
+        }
+    }
+    let mut list = List(Vec::new());
+    let mut preset = Preset::default();
+    preset.scene.terrain = Some(Default::default());
+    preset.visit("", &mut list);
+    list.0
+}
+
+#[test]
+fn every_declared_range_is_what_validation_enforces() {
+    // The declaration is the only copy of each range: a value just outside it is rejected with
+    // the field's path, and its ends are accepted (apart from the fields whose valid range also
+    // depends on another field, which have hand-written checks tested above).
+    let params = numeric_params();
+    assert!(params.len() > 60, "only {} numeric parameters found", params.len());
+    let coupled = ["version", "domain.min", "domain.max", "camera.near", "camera.far"];
+    let mut base = Preset::default();
+    base.scene.terrain = Some(Default::default());
+    for (path, spec, integer) in &params {
+        if !coupled.contains(&path.as_str()) {
+            for end in [spec.min, spec.max] {
+                let mut p = base.clone();
+                set_field(&mut p, path, end);
+                p.validate().unwrap_or_else(|e| panic!("{path} = {end} (an end of its range) is rejected: {e}"));
+            }
+        }
+        if path == "version" {
+            continue;
+        }
+        let below = spec.min - spec.min.abs().max(1.0);
+        let above = spec.max + spec.max.abs().max(1.0);
+        for outside in [below, above] {
+            // An unsigned field cannot hold a value below 0 or above u32::MAX.
+            if *integer && !(0.0..=u32::MAX as f64).contains(&outside) {
+                continue;
+            }
+            let mut p = base.clone();
+            set_field(&mut p, path, outside);
+            match p.validate() {
+                Err(Error::InvalidParameter { field, .. }) => {
+                    assert!(field.starts_with(path.as_str()), "{path} = {outside} was reported as {field}")
+                }
+                other => panic!("{path} = {outside} (outside its range) gave {other:?}"),
+            }
+        }
+    }
+}
+
+#[test]
+fn the_readme_parameter_table_is_the_declaration() {
+    // The README's table is generated from the declarations; CLOUDSCAPE_UPDATE_README=1 writes
+    // it after a parameter changes.
+    let path = cloudscape_suite::repo_root().join("README.md");
+    let readme = std::fs::read_to_string(&path).unwrap();
+    let (begin, end) = ("<!-- parameters:begin -->\n", "<!-- parameters:end -->");
+    let a = readme.find(begin).expect("README has no parameters:begin marker") + begin.len();
+    let b = readme.find(end).expect("README has no parameters:end marker");
+    let table = cloudscape::preset::param::parameter_table();
+    if readme[a..b] != table {
+        if std::env::var_os("CLOUDSCAPE_UPDATE_README").is_some() {
+            std::fs::write(&path, format!("{}{}{}", &readme[..a], table, &readme[b..])).unwrap();
+        } else {
+            panic!("the README's parameter table is stale; rerun with CLOUDSCAPE_UPDATE_README=1:\n{table}");
+        }
+    }
+}

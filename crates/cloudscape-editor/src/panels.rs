@@ -1,27 +1,241 @@
 //! The parameter panels: one widget for every preset field, grouped as Density / Noise /
-//! Lighting / Lights / Sky / Quality / Animation / Camera / Scene, each with a tooltip giving its meaning
-//! and unit, and a reset-to-default button per group. Widget ranges are the preset's
-//! validation ranges, so an invalid value cannot be entered.
+//! Lighting / Lights / Sky / Quality / Animation / Camera / Scene, each with a tooltip giving its
+//! meaning, unit and range, and a reset-to-default button per group.
+//!
+//! The widgets are made from the preset's own declaration of each parameter
+//! ([`cloudscape::preset::param`]): the range, unit, widget kind and doc are those that
+//! [`Preset::validate`] checks, so no value the validation accepts is clamped by showing a panel,
+//! and a new parameter gets its widget without an edit here. Only lists (lights, primitives,
+//! models) and choices (modes, models, the temporal subset) are drawn by hand.
 
+use cloudscape::preset::param::{Field, Param, Params, Spec, Visitor, Widget};
 use cloudscape::{Light, LightKind, Preset};
 use egui::Ui;
+use std::fmt::Debug;
 use std::ops::RangeInclusive;
 
 /// The group names, in panel order.
 pub const GROUPS: [&str; 9] =
     ["Density", "Noise", "Lighting", "Lights", "Sky", "Quality", "Animation", "Camera", "Scene"];
 
-fn slider(ui: &mut Ui, value: &mut f32, range: RangeInclusive<f32>, label: &str, tip: &str) -> bool {
-    let log = *range.end() / range.start().max(1.0e-6) > 1000.0 && *range.start() > 0.0;
-    ui.add(egui::Slider::new(value, range).text(label).logarithmic(log).clamping(egui::SliderClamping::Always))
-        .on_hover_text(tip)
-        .changed()
+/// The tooltip of a declared parameter: its doc, unit and range.
+fn tooltip(param: &Param) -> String {
+    let s = param.spec;
+    let mut tip = param.doc_line();
+    if s.is_numeric() {
+        let unit = if s.unit.is_empty() { String::new() } else { format!(" {}", s.unit) };
+        tip.push_str(&format!("\n[{}, {}]{unit}", s.min, s.max));
+    }
+    tip
 }
 
-fn slider_u32(ui: &mut Ui, value: &mut u32, range: RangeInclusive<u32>, label: &str, tip: &str) -> bool {
-    ui.add(egui::Slider::new(value, range).text(label).clamping(egui::SliderClamping::Always))
-        .on_hover_text(tip)
-        .changed()
+fn f32_range(s: &Spec) -> RangeInclusive<f32> {
+    s.min as f32..=s.max as f32
+}
+
+/// Drag speed per pixel: the declared step, or a thousandth of the range (at most 1).
+fn speed(s: &Spec) -> f64 {
+    if s.step > 0.0 {
+        s.step
+    } else {
+        ((s.max - s.min) / 1000.0).clamp(1.0e-3, 1.0)
+    }
+}
+
+/// Draws the widgets of a group's declared parameters (of one editor section), and notes
+/// whether one changed.
+struct Widgets<'a> {
+    ui: &'a mut Ui,
+    changed: bool,
+    /// Only the fields of this sub-heading (`None`: the main list).
+    section: Option<&'static str>,
+    /// Field names shown greyed out (they do not apply in the current mode).
+    disabled: &'a [&'static str],
+    /// Field names drawn by hand instead.
+    skip: &'a [&'static str],
+}
+
+impl Widgets<'_> {
+    fn show(&mut self, field: Field, add: impl FnOnce(&mut Ui, &str, &str) -> bool) {
+        let p = field.param;
+        if p.spec.section != self.section || self.skip.contains(&p.name) {
+            return;
+        }
+        let enabled = !self.disabled.contains(&p.name);
+        let tip = tooltip(p);
+        let changed = self.ui.add_enabled_ui(enabled, |ui| add(ui, field.path, &tip)).inner;
+        self.changed |= changed;
+    }
+}
+
+impl Visitor for Widgets<'_> {
+    fn f32(&mut self, field: Field, value: &mut f32) {
+        let s = field.param.spec;
+        self.show(field, |ui, label, tip| {
+            if s.widget == Widget::Drag {
+                return ui
+                    .add(egui::DragValue::new(value).range(f32_range(&s)).speed(speed(&s)).prefix(format!("{label} ")))
+                    .on_hover_text(tip)
+                    .changed();
+            }
+            let log = s.min > 0.0 && s.max / s.min > 1000.0;
+            ui.add(
+                egui::Slider::new(value, f32_range(&s))
+                    .text(label)
+                    .logarithmic(log)
+                    .clamping(egui::SliderClamping::Always),
+            )
+            .on_hover_text(tip)
+            .changed()
+        });
+    }
+
+    fn u32(&mut self, field: Field, value: &mut u32) {
+        let s = field.param.spec;
+        self.show(field, |ui, label, tip| {
+            let range = s.min as u32..=s.max as u32;
+            if s.widget == Widget::Drag {
+                return ui
+                    .add(egui::DragValue::new(value).range(range).speed(speed(&s)).prefix(format!("{label} ")))
+                    .on_hover_text(tip)
+                    .changed();
+            }
+            ui.add(egui::Slider::new(value, range).text(label).clamping(egui::SliderClamping::Always))
+                .on_hover_text(tip)
+                .changed()
+        });
+    }
+
+    fn bool(&mut self, field: Field, value: &mut bool) {
+        self.show(field, |ui, label, tip| ui.checkbox(value, label).on_hover_text(tip).changed());
+    }
+
+    fn vec3(&mut self, field: Field, value: &mut [f32; 3]) {
+        let s = field.param.spec;
+        self.show(field, |ui, label, tip| match s.widget {
+            Widget::Color => color(ui, value, label, tip),
+            Widget::Radiance => radiance(ui, value, s.max as f32, label, tip),
+            _ => vec3(ui, value, f32_range(&s), speed(&s), label, tip),
+        });
+    }
+
+    fn uvec3(&mut self, field: Field, value: &mut [u32; 3]) {
+        let s = field.param.spec;
+        self.show(field, |ui, label, tip| {
+            ui.horizontal(|ui| {
+                let mut c = false;
+                for v in value.iter_mut() {
+                    c |= ui
+                        .add(egui::DragValue::new(v).range(s.min as u32..=s.max as u32).speed(speed(&s)))
+                        .on_hover_text(tip)
+                        .changed();
+                }
+                ui.label(label).on_hover_text(tip);
+                c
+            })
+            .inner
+        });
+    }
+
+    fn other(&mut self, _: Field, _: &dyn Debug) {}
+}
+
+/// The declared widgets of `group` in `section`, labelled by their path inside the group.
+fn widgets<P: Params>(
+    ui: &mut Ui,
+    group: &mut P,
+    section: Option<&'static str>,
+    disabled: &[&'static str],
+    skip: &[&'static str],
+) -> bool {
+    widgets_at(ui, group, "", section, disabled, skip)
+}
+
+/// [`widgets`] with labels prefixed by `prefix.`.
+fn widgets_at<P: Params>(
+    ui: &mut Ui,
+    group: &mut P,
+    prefix: &str,
+    section: Option<&'static str>,
+    disabled: &[&'static str],
+    skip: &[&'static str],
+) -> bool {
+    let mut w = Widgets { ui, changed: false, section, disabled, skip };
+    group.visit(prefix, &mut w);
+    w.changed
+}
+
+/// A declaration by field name (for the few widgets drawn by hand).
+fn param(params: &'static [Param], name: &str) -> &'static Param {
+    params.iter().find(|p| p.name == name).unwrap_or(&params[0])
+}
+
+/// Resets the fields of one editor section of a group to their defaults (the other sections
+/// keep their values).
+fn reset_section<P: Params + Default>(group: &mut P, section: Option<&'static str>) {
+    #[derive(Clone)]
+    enum V {
+        F(f32),
+        U(u32),
+        B(bool),
+        V3([f32; 3]),
+        U3([u32; 3]),
+    }
+    struct Collect(Vec<V>);
+    impl Visitor for Collect {
+        fn f32(&mut self, _: Field, v: &mut f32) {
+            self.0.push(V::F(*v))
+        }
+        fn u32(&mut self, _: Field, v: &mut u32) {
+            self.0.push(V::U(*v))
+        }
+        fn bool(&mut self, _: Field, v: &mut bool) {
+            self.0.push(V::B(*v))
+        }
+        fn vec3(&mut self, _: Field, v: &mut [f32; 3]) {
+            self.0.push(V::V3(*v))
+        }
+        fn uvec3(&mut self, _: Field, v: &mut [u32; 3]) {
+            self.0.push(V::U3(*v))
+        }
+    }
+    struct Apply(std::vec::IntoIter<V>, Option<&'static str>);
+    impl Apply {
+        fn next(&mut self, field: Field) -> Option<V> {
+            let v = self.0.next();
+            v.filter(|_| field.param.spec.section == self.1)
+        }
+    }
+    impl Visitor for Apply {
+        fn f32(&mut self, f: Field, v: &mut f32) {
+            if let Some(V::F(d)) = self.next(f) {
+                *v = d
+            }
+        }
+        fn u32(&mut self, f: Field, v: &mut u32) {
+            if let Some(V::U(d)) = self.next(f) {
+                *v = d
+            }
+        }
+        fn bool(&mut self, f: Field, v: &mut bool) {
+            if let Some(V::B(d)) = self.next(f) {
+                *v = d
+            }
+        }
+        fn vec3(&mut self, f: Field, v: &mut [f32; 3]) {
+            if let Some(V::V3(d)) = self.next(f) {
+                *v = d
+            }
+        }
+        fn uvec3(&mut self, f: Field, v: &mut [u32; 3]) {
+            if let Some(V::U3(d)) = self.next(f) {
+                *v = d
+            }
+        }
+    }
+    let mut defaults = Collect(Vec::new());
+    P::default().visit("", &mut defaults);
+    group.visit("", &mut Apply(defaults.0.into_iter(), section));
 }
 
 fn vec3(ui: &mut Ui, value: &mut [f32; 3], range: RangeInclusive<f32>, speed: f64, label: &str, tip: &str) -> bool {
@@ -45,7 +259,7 @@ fn color(ui: &mut Ui, value: &mut [f32; 3], label: &str, tip: &str) -> bool {
 }
 
 /// HDR colors (sky radiance) may exceed 1: a color picker for the hue plus a scale.
-fn radiance(ui: &mut Ui, value: &mut [f32; 3], label: &str, tip: &str) -> bool {
+fn radiance(ui: &mut Ui, value: &mut [f32; 3], max: f32, label: &str, tip: &str) -> bool {
     let mut changed = false;
     ui.horizontal(|ui| {
         let peak = value.iter().copied().fold(0.0f32, f32::max).max(1.0e-6);
@@ -54,11 +268,11 @@ fn radiance(ui: &mut Ui, value: &mut [f32; 3], label: &str, tip: &str) -> bool {
         if ui.color_edit_button_rgb(&mut hue).on_hover_text(tip).changed() {
             changed = true;
         }
-        if ui.add(egui::DragValue::new(&mut scale).range(0.0..=100.0).speed(0.01)).on_hover_text(tip).changed() {
+        if ui.add(egui::DragValue::new(&mut scale).range(0.0..=max).speed(0.01)).on_hover_text(tip).changed() {
             changed = true;
         }
         if changed {
-            *value = hue.map(|c| (c * scale).clamp(0.0, 1.0e5));
+            *value = hue.map(|c| (c * scale).clamp(0.0, max));
         }
         ui.label(label).on_hover_text(tip);
     });
@@ -86,13 +300,14 @@ fn path_field(ui: &mut Ui, value: &mut Option<std::path::PathBuf>, label: &str, 
 }
 
 /// One of a few choices as radio buttons in a row.
-fn choice<T: PartialEq + Copy>(ui: &mut Ui, value: &mut T, options: &[(T, &str)], label: &str, tip: &str) -> bool {
+fn choice<T: PartialEq + Copy>(ui: &mut Ui, value: &mut T, options: &[(T, &str)], param: &Param) -> bool {
     let mut changed = false;
+    let tip = tooltip(param);
     ui.horizontal(|ui| {
         for (option, name) in options {
-            changed |= ui.radio_value(value, *option, *name).on_hover_text(tip).changed();
+            changed |= ui.radio_value(value, *option, *name).on_hover_text(&tip).changed();
         }
-        ui.label(label).on_hover_text(tip);
+        ui.label(param.name).on_hover_text(&tip);
     });
     changed
 }
@@ -109,101 +324,26 @@ fn group(ui: &mut Ui, name: &str, open: bool, body: impl FnOnce(&mut Ui) -> bool
 
 /// Every parameter of `preset`; returns true when one changed.
 pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
+    use cloudscape::{DensityParams, LightingMode, LightingParams, QualityParams, SkyModel, SkyParams};
     let d = Preset::default();
     let mut changed = false;
 
     let mut density = preset.density.clone();
     let mut domain = preset.domain;
     let c = group(ui, "Density", true, |ui| {
-        let p = &mut density;
-        let mut c = false;
-        c |= slider(
-            ui,
-            &mut p.density_max,
-            0.0..=100.0,
-            "density_max",
-            "Density at the cloud cores (dimensionless); scales the whole volume",
-        );
-        c |= slider(
-            ui,
-            &mut p.coverage,
-            0.0..=1.0,
-            "coverage",
-            "Fraction of the sky the coverage map lets clouds into (0 clear, 1 overcast)",
-        );
-        c |= slider(
-            ui,
-            &mut p.coverage_frequency,
-            0.01..=256.0,
-            "coverage_frequency",
-            "Features of the 2D coverage map across the domain",
-        );
-        c |= slider(
-            ui,
-            &mut p.alpha,
-            0.05..=16.0,
-            "alpha",
-            "Exponent of the height factor 1 - |h|: larger rounds the clouds more",
-        );
-        c |= slider(
-            ui,
-            &mut p.cloud_type,
-            0.0..=3.0,
-            "cloud_type",
-            "Vertical profile: 0 stratus, 1 stratocumulus, 2 cumulus, 3 cumulonimbus; fractions blend",
-        );
-        c |= slider(
-            ui,
-            &mut p.detail_strength,
-            0.0..=2.0,
-            "detail_strength",
-            "How much of the detail noise is subtracted from the shape",
-        );
-        c |= ui
-            .add(egui::DragValue::new(&mut p.seed).prefix("seed "))
-            .on_hover_text("Noise seed: the same seed gives the same volume")
-            .changed();
-        c |= path_field(
-            ui,
-            &mut p.weather_map,
-            "weather_map",
-            "Weather map PNG: red = coverage, green = cloud type; empty for the noise coverage",
-        );
-        c |= path_field(
-            ui,
-            &mut p.file,
-            "density file",
-            "Density grid (.npy, float32, [z][y][x]) used as the volume in place of the noise; it fills the \
-             domain box and its shape replaces the volume size; empty for the noise",
-        );
-        c |= vec3(ui, &mut domain.min, -1.0e6..=1.0e6, 10.0, "domain.min", "Lower corner of the cloud box, meters");
-        c |= vec3(
-            ui,
-            &mut domain.max,
-            -1.0e6..=1.0e6,
-            10.0,
-            "domain.max",
-            "Upper corner of the cloud box, meters (above min on every axis)",
-        );
+        let mut c = widgets(ui, &mut density, None, &[], &[]);
+        let params = DensityParams::PARAMS;
+        c |= path_field(ui, &mut density.weather_map, "weather_map", &tooltip(param(params, "weather_map")));
+        c |= path_field(ui, &mut density.file, "density file", &tooltip(param(params, "file")));
+        c |= widgets(ui, &mut domain, None, &[], &[]);
         for a in 0..3 {
             domain.max[a] = domain.max[a].max(domain.min[a] + 1.0);
         }
         c
     });
     if c.1 {
-        let d2 = Preset::default();
-        {
-            density.density_max = d2.density.density_max;
-            density.coverage = d2.density.coverage;
-            density.coverage_frequency = d2.density.coverage_frequency;
-            density.alpha = d2.density.alpha;
-            density.cloud_type = d2.density.cloud_type;
-            density.detail_strength = d2.density.detail_strength;
-            density.seed = d2.density.seed;
-            density.weather_map = None;
-            density.file = None;
-            domain = d2.domain;
-        }
+        reset_section(&mut density, None);
+        domain = d.domain;
     }
     if c.0 || c.1 {
         preset.density = density;
@@ -212,95 +352,9 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     }
 
     let mut noise = preset.density.clone();
-    let c = group(ui, "Noise", false, |ui| {
-        let p = &mut noise;
-        let mut c = false;
-        c |= slider_u32(ui, &mut p.octaves, 1..=10, "octaves", "fBm octaves of the base shape");
-        c |= slider(
-            ui,
-            &mut p.frequency,
-            0.01..=256.0,
-            "frequency",
-            "Base-shape features across the domain's larger horizontal side",
-        );
-        c |= slider(
-            ui,
-            &mut p.gain,
-            0.0..=1.0,
-            "gain",
-            "Amplitude factor from one octave to the next (the report's 0.7)",
-        );
-        c |= slider(
-            ui,
-            &mut p.lacunarity,
-            1.0..=4.0,
-            "lacunarity",
-            "Frequency factor from one octave to the next (the report's 2.58)",
-        );
-        c |= vec3(
-            ui,
-            &mut p.octave_offset,
-            -1000.0..=1000.0,
-            0.01,
-            "octave_offset",
-            "Noise offset per octave index (noise units)",
-        );
-        c |= slider(
-            ui,
-            &mut p.detail_frequency,
-            0.01..=1024.0,
-            "detail_frequency",
-            "Frequency of the subtracted detail noise",
-        );
-        c |= slider_u32(
-            ui,
-            &mut p.detail_octaves,
-            0..=8,
-            "detail_octaves",
-            "Octaves of the detail noise (0 turns it off)",
-        );
-        c |= slider(
-            ui,
-            &mut p.worley_mix,
-            0.0..=1.0,
-            "worley_mix",
-            "Base shape from simplex fBm (0) to inverted Worley fBm (1)",
-        );
-        c |= slider(ui, &mut p.worley_frequency, 0.01..=256.0, "worley_frequency", "Worley cells across the domain");
-        c |= slider(
-            ui,
-            &mut p.curl_strength,
-            0.0..=4.0,
-            "curl_strength",
-            "Curl-noise displacement of the detail lookup (detail-noise units)",
-        );
-        c |= slider(ui, &mut p.curl_frequency, 0.01..=256.0, "curl_frequency", "Curl-noise features across the domain");
-        c |= vec3(
-            ui,
-            &mut p.wind_offset,
-            -10000.0..=10000.0,
-            0.005,
-            "wind_offset",
-            "Translation of the noise (noise units; 1 = the domain's width)",
-        );
-        c
-    });
+    let c = group(ui, "Noise", false, |ui| widgets(ui, &mut noise, Some("Noise"), &[], &[]));
     if c.1 {
-        {
-            let d2 = Preset::default().density;
-            noise = cloudscape::DensityParams {
-                seed: noise.seed,
-                coverage: noise.coverage,
-                coverage_frequency: noise.coverage_frequency,
-                alpha: noise.alpha,
-                cloud_type: noise.cloud_type,
-                detail_strength: noise.detail_strength,
-                density_max: noise.density_max,
-                weather_map: noise.weather_map.clone(),
-                file: noise.file.clone(),
-                ..d2
-            };
-        }
+        reset_section(&mut noise, Some("Noise"));
     }
     if c.0 || c.1 {
         preset.density = noise;
@@ -308,124 +362,26 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     }
 
     let mut lighting = preset.lighting.clone();
-    let mut exposure = preset.output.exposure;
+    let mut output = preset.output.clone();
     let c = group(ui, "Lighting", true, |ui| {
-        let p = &mut lighting;
-        let mut c = false;
-        use cloudscape::LightingMode;
-        c |= choice(
+        let mut c = choice(
             ui,
-            &mut p.mode,
+            &mut lighting.mode,
             &[(LightingMode::Artistic, "Artistic"), (LightingMode::Physical, "Physical")],
-            "mode",
-            "Artistic: the report's separate view and light absorption; Physical: one extinction in 1/m and an albedo",
+            param(LightingParams::PARAMS, "mode"),
         );
-        let artistic = p.mode == LightingMode::Artistic;
-        ui.add_enabled_ui(artistic, |ui| {
-            c |= slider(
-                ui,
-                &mut p.cloud_absorption,
-                0.0..=10.0,
-                "cloud_absorption",
-                "Artistic: extinction of view rays, per meter at density 1 (Beer's law)",
-            );
-            c |= slider(
-                ui,
-                &mut p.light_absorption,
-                0.0..=10.0,
-                "light_absorption",
-                "Artistic: extinction of light rays and cloud shadows, per meter at density 1",
-            );
-            c |= slider(
-                ui,
-                &mut p.powder,
-                0.0..=1.0,
-                "powder",
-                "Artistic: Beer-Powder strength (Horizon Zero Dawn), darkens the edges facing the light",
-            );
-        });
-        ui.add_enabled_ui(!artistic, |ui| {
-            c |= slider(
-                ui,
-                &mut p.extinction,
-                0.0..=10.0,
-                "extinction",
-                "Physical: extinction sigma_t in 1/m at density 1, view and light rays",
-            );
-            c |= slider(
-                ui,
-                &mut p.albedo,
-                0.0..=1.0,
-                "albedo",
-                "Physical: single-scattering albedo (about 0.99 for water clouds)",
-            );
-        });
-        c |= slider(
-            ui,
-            &mut p.forward_scattering,
-            -0.99..=0.99,
-            "forward_scattering",
-            "Henyey-Greenstein g of the forward lobe: > 0 scatters forward (silver lining toward the sun)",
-        );
-        c |= slider(
-            ui,
-            &mut p.back_scattering,
-            -0.99..=0.99,
-            "back_scattering",
-            "Henyey-Greenstein g of the second (backward) lobe",
-        );
-        c |= slider(ui, &mut p.lobe_blend, 0.0..=1.0, "lobe_blend", "Weight of the backward lobe (0 = single lobe)");
-        let ms = &mut p.multiple_scattering;
-        c |= slider_u32(
-            ui,
-            &mut ms.octaves,
-            1..=8,
-            "multiple_scattering.octaves",
-            "Octaves of the multiple-scattering approximation (Wrenninge); 1 = single scattering",
-        );
-        c |= slider(ui, &mut ms.contribution, 0.0..=1.0, "ms contribution", "Per-octave contribution factor a");
-        c |= slider(
-            ui,
-            &mut ms.extinction,
-            0.0..=1.0,
-            "ms extinction",
-            "Per-octave extinction factor b of the view and light rays (>= a)",
-        );
-        c |= slider(ui, &mut ms.eccentricity, 0.0..=1.0, "ms eccentricity", "Per-octave phase eccentricity factor c");
-        c |= slider(
-            ui,
-            &mut p.ambient_occlusion,
-            0.0..=1.0,
-            "ambient_occlusion",
-            "Height-based occlusion of the ambient light at the bottom of the clouds",
-        );
-        c |= slider(
-            ui,
-            &mut p.ambient_strength,
-            0.0..=100.0,
-            "ambient_strength",
-            "Scale of the sky's ambient light on clouds and solids",
-        );
-        c |= ui
-            .checkbox(&mut p.energy_conserving, "energy_conserving")
-            .on_hover_text("Analytic in-scattering per step (Hillaire 2016) instead of the report's density * step sum")
-            .changed();
-        c |= slider(
-            ui,
-            &mut exposure,
-            0.0..=1.0e4,
-            "exposure",
-            "Linear exposure before the tonemap (display only; EXR is unexposed)",
-        );
+        let disabled = lighting.unused_fields();
+        c |= widgets(ui, &mut lighting, None, disabled, &[]);
+        c |= widgets(ui, &mut output, None, &[], &[]);
         c
     });
     if c.1 {
         lighting = d.lighting.clone();
-        exposure = d.output.exposure;
+        output = d.output.clone();
     }
     if c.0 || c.1 {
         preset.lighting = lighting;
-        preset.output.exposure = exposure;
+        preset.output = output;
         changed = true;
     }
 
@@ -441,70 +397,13 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
 
     let mut sky = preset.sky.clone();
     let c = group(ui, "Sky", false, |ui| {
-        let mut c = false;
-        use cloudscape::SkyModel;
-        c |= choice(
+        let mut c = choice(
             ui,
             &mut sky.model,
             &[(SkyModel::Gradient, "Gradient"), (SkyModel::Atmosphere, "Atmosphere"), (SkyModel::Constant, "Constant")],
-            "model",
-            "Gradient colors, a physical atmosphere lit by the sun (Rayleigh, Mie, ozone), or a constant environment",
+            param(SkyParams::PARAMS, "model"),
         );
-        c |= radiance(
-            ui,
-            &mut sky.constant_radiance,
-            "constant_radiance",
-            "Constant model: the environment's radiance in every direction (background and ambient light)",
-        );
-        let a = &mut sky.atmosphere;
-        c |= slider(ui, &mut a.altitude, -500.0..=50_000.0, "atmosphere.altitude", "Altitude of world y = 0, meters");
-        c |= slider(
-            ui,
-            &mut a.rayleigh,
-            0.0..=10.0,
-            "atmosphere.rayleigh",
-            "Rayleigh scattering multiplier (clear air = 1)",
-        );
-        c |= slider(ui, &mut a.mie, 0.0..=100.0, "atmosphere.mie", "Mie (haze) multiplier; larger is hazier");
-        c |=
-            slider(ui, &mut a.mie_g, 0.0..=0.99, "atmosphere.mie_g", "Mie phase asymmetry g (the halo around the sun)");
-        c |= slider(ui, &mut a.ozone, 0.0..=10.0, "atmosphere.ozone", "Ozone absorption multiplier");
-        c |= slider(
-            ui,
-            &mut a.ground_albedo,
-            0.0..=1.0,
-            "atmosphere.ground_albedo",
-            "Planet ground albedo below the horizon",
-        );
-        c |= slider(
-            ui,
-            &mut a.aerial_perspective,
-            0.0..=10.0,
-            "atmosphere.aerial_perspective",
-            "Strength of the haze between the camera and the clouds or solids (0 off, 1 physical)",
-        );
-        c |= radiance(ui, &mut sky.zenith, "zenith", "Sky radiance straight up (linear; the number scales it)");
-        c |= radiance(ui, &mut sky.horizon, "horizon", "Sky radiance at the horizon (linear)");
-        c |= radiance(
-            ui,
-            &mut sky.below_horizon,
-            "below_horizon",
-            "Radiance below the horizon where there is no ground (linear)",
-        );
-        c |= slider(
-            ui,
-            &mut sky.sun_disk_degrees,
-            0.0..=20.0,
-            "sun_disk_degrees",
-            "Angular diameter of the sun disk in degrees (0 hides it)",
-        );
-        c |= slider(
-            ui,
-            &mut sky.sun_disk_intensity,
-            0.0..=1.0e6,
-            "sun_disk_intensity",
-            "Radiance of the sun disk per unit of the light's irradiance",
-        );
+        c |= widgets(ui, &mut sky, None, &[], &[]);
         c
     });
     if c.0 || c.1 {
@@ -524,68 +423,13 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
                 }
             }
         });
-        ui.horizontal(|ui| {
-            for v in q.volume_size.iter_mut() {
-                c |= ui
-                    .add(egui::DragValue::new(v).range(1..=512))
-                    .on_hover_text("Density voxels on this axis")
-                    .changed();
-            }
-            ui.label("volume_size").on_hover_text("Density volume size in voxels (x, y, z)");
-        });
-        c |= slider_u32(
-            ui,
-            &mut q.primary_steps,
-            1..=4096,
-            "primary_steps",
-            "Samples along each view ray inside the domain",
-        );
-        c |= slider_u32(ui, &mut q.light_steps, 0..=256, "light_steps", "Samples along each light ray");
-        c |= slider(ui, &mut q.light_march_distance, 1.0..=1.0e6, "light_march_distance", "Longest light ray, meters");
-        c |= slider(
-            ui,
-            &mut q.jitter,
-            0.0..=1.0,
-            "jitter",
-            "Per-pixel offset of the samples (0 none, 1 a full step); hides banding",
-        );
-        c |= slider(
-            ui,
-            &mut q.transmittance_cutoff,
-            0.0..=1.0,
-            "transmittance_cutoff",
-            "The view march stops below this transmittance",
-        );
-        c |= slider_u32(
-            ui,
-            &mut q.shadow_map_resolution,
-            0..=8192,
-            "shadow_map_resolution",
-            "The sun's shadow map of the solids, texels per side (0 = off)",
-        );
-        c |= ui
-            .checkbox(&mut q.light_volume, "light_volume")
-            .on_hover_text("Precompute the optical depth toward the directional lights into a 3D texture (off: a light march at every sample, the exact reference)")
-            .changed();
-        c |= ui
-            .checkbox(&mut q.empty_space_skipping, "empty_space_skipping")
-            .on_hover_text("Jump over empty cells of a coarse max-density grid (lossless)")
-            .changed();
-        c |= slider(
-            ui,
-            &mut q.resolution_scale,
-            0.25..=1.0,
-            "resolution_scale",
-            "Cloud march resolution as a fraction of the output, upscaled depth-aware (Still mode; the governor sets it in Interactive mode)",
-        );
+        c |= widgets(ui, &mut q, None, &[], &["temporal_subset"]);
+        let tip = tooltip(param(QualityParams::PARAMS, "temporal_subset"));
         ui.horizontal(|ui| {
             for (n, label) in [(1, "all"), (2, "1/4"), (4, "1/16")] {
-                c |= ui
-                    .selectable_value(&mut q.temporal_subset, n, label)
-                    .on_hover_text("Pixels traced per frame; the rest are reprojected from earlier frames")
-                    .changed();
+                c |= ui.selectable_value(&mut q.temporal_subset, n, label).on_hover_text(&tip).changed();
             }
-            ui.label("temporal_subset").on_hover_text("Temporal reprojection: trace one pixel of each n x n block per frame (Still mode; the governor sets it in Interactive mode)");
+            ui.label("temporal_subset").on_hover_text(&tip);
         });
         c
     });
@@ -595,32 +439,7 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     }
 
     let mut anim = preset.animation.clone();
-    let c = group(ui, "Animation", false, |ui| {
-        let mut c = false;
-        c |= vec3(
-            ui,
-            &mut anim.wind,
-            -1000.0..=1000.0,
-            0.5,
-            "wind",
-            "Wind velocity, meters per second: the clouds drift with it",
-        );
-        c |= slider(
-            ui,
-            &mut anim.evolution,
-            -10.0..=10.0,
-            "evolution",
-            "Shape evolution: noise units per second by which finer octaves move (octave i moves i times as far)",
-        );
-        c |= slider_u32(
-            ui,
-            &mut anim.regeneration_frames,
-            1..=64,
-            "regeneration_frames",
-            "Frames over which one regeneration of the volume is spread (1 = all of it every frame)",
-        );
-        c
-    });
+    let c = group(ui, "Animation", false, |ui| widgets(ui, &mut anim, None, &[], &[]));
     if c.0 || c.1 {
         preset.animation = if c.1 { d.animation.clone() } else { anim };
         changed = true;
@@ -628,12 +447,7 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
 
     let mut cam = preset.camera.clone();
     let c = group(ui, "Camera", false, |ui| {
-        let mut c = false;
-        c |= vec3(ui, &mut cam.position, -1.0e6..=1.0e6, 5.0, "position", "Eye position, meters");
-        c |= vec3(ui, &mut cam.target, -1.0e6..=1.0e6, 5.0, "target", "Point looked at, meters");
-        c |= slider(ui, &mut cam.fov_y_degrees, 1.0..=170.0, "fov_y_degrees", "Vertical field of view, degrees");
-        c |= slider(ui, &mut cam.near, 1.0e-3..=1.0e4, "near", "Near clip plane, meters");
-        c |= slider(ui, &mut cam.far, 10.0..=1.0e9, "far", "Far clip plane, meters");
+        let c = widgets(ui, &mut cam, None, &[], &[]);
         cam.far = cam.far.max(cam.near * 1.01);
         ui.horizontal(|ui| {
             let text = crate::camera::readout(&cam);
@@ -687,25 +501,28 @@ fn lights_panel(ui: &mut Ui, lights: &mut Vec<Light>) -> bool {
             match &mut light.kind {
                 LightKind::Directional { direction } => {
                     let mut d = *direction;
-                    if vec3(ui, &mut d, -1.0..=1.0, 0.01, "direction", "Toward the light (normalized; not zero)") {
-                        if cloudscape::preset::normalize(d).is_some() {
-                            *direction = d;
-                            changed = true;
-                        }
+                    if vec3(ui, &mut d, -1.0..=1.0, 0.01, "direction", "Toward the light (normalized; not zero)")
+                        && cloudscape::preset::normalize(d).is_some()
+                    {
+                        *direction = d;
+                        changed = true;
                     }
                 }
                 LightKind::Point { position } => {
-                    changed |= vec3(ui, position, -1.0e6..=1.0e6, 5.0, "position", "Light position, meters");
+                    let s = Light::POSITION;
+                    changed |= vec3(ui, position, f32_range(&s), speed(&s), "position", "Light position, meters");
                 }
             }
             changed |= color(ui, &mut light.color, "color", "Linear color of the light");
-            changed |= slider(
-                ui,
-                &mut light.intensity,
-                0.0..=1.0e9,
-                "intensity",
-                "Directional: irradiance facing the light. Point: radiant intensity (W/sr)",
-            );
+            changed |= ui
+                .add(
+                    egui::Slider::new(&mut light.intensity, f32_range(&Light::INTENSITY))
+                        .text("intensity")
+                        .logarithmic(true)
+                        .clamping(egui::SliderClamping::Always),
+                )
+                .on_hover_text("Directional: irradiance facing the light. Point: radiant intensity (W/sr)")
+                .changed();
         });
     }
     if let Some(i) = remove {
@@ -728,10 +545,7 @@ fn lights_panel(ui: &mut Ui, lights: &mut Vec<Light>) -> bool {
 
 fn scene_panel(ui: &mut Ui, scene: &mut cloudscape::SceneParams) -> bool {
     let mut c = false;
-    c |= ui.checkbox(&mut scene.ground, "ground").on_hover_text("Draw the ground plane").changed();
-    c |= slider(ui, &mut scene.ground_height, -1.0e4..=1.0e4, "ground_height", "Height of the ground plane, meters");
-    c |= slider(ui, &mut scene.ground_size, 1.0..=1.0e7, "ground_size", "Side of the ground plane, meters");
-    c |= color(ui, &mut scene.ground_albedo, "ground_albedo", "Linear albedo of the ground");
+    c |= widgets(ui, scene, None, &[], &[]);
     ui.label("primitives").on_hover_text("Boxes and spheres standing in the scene");
     let mut remove = None;
     for (i, p) in scene.primitives.iter_mut().enumerate() {
@@ -763,7 +577,15 @@ fn scene_panel(ui: &mut Ui, scene: &mut cloudscape::SceneParams) -> bool {
                     );
                 }
                 cloudscape::Shape::Sphere { radius } => {
-                    c |= slider(ui, radius, 1.0e-3..=1.0e5, "radius", "Sphere radius, meters");
+                    c |= ui
+                        .add(
+                            egui::Slider::new(radius, 1.0e-3..=1.0e5)
+                                .text("radius")
+                                .logarithmic(true)
+                                .clamping(egui::SliderClamping::Never),
+                        )
+                        .on_hover_text("Sphere radius, meters")
+                        .changed();
                 }
             }
             c |= vec3(ui, &mut p.position, -1.0e6..=1.0e6, 1.0, "position", "Center, meters");
@@ -824,17 +646,7 @@ fn scene_panel(ui: &mut Ui, scene: &mut cloudscape::SceneParams) -> bool {
         c = true;
     }
     if let Some(t) = &mut scene.terrain {
-        c |= slider(ui, &mut t.size, 1.0..=1.0e6, "terrain size", "Side of the terrain, meters");
-        c |= slider_u32(ui, &mut t.resolution, 2..=1024, "terrain resolution", "Vertices per side");
-        c |= slider(ui, &mut t.amplitude, 0.0..=1.0e5, "terrain amplitude", "Height of the ridges, meters");
-        c |= slider(ui, &mut t.frequency, 0.01..=256.0, "terrain frequency", "Ridges across the terrain");
-        c |= slider_u32(ui, &mut t.octaves, 1..=10, "terrain octaves", "Octaves of ridged noise");
-        c |= slider(ui, &mut t.base_height, -1.0e5..=1.0e5, "terrain base_height", "Height of the valleys, meters");
-        c |= ui
-            .add(egui::DragValue::new(&mut t.seed).prefix("terrain seed "))
-            .on_hover_text("Noise seed of the terrain")
-            .changed();
-        c |= color(ui, &mut t.albedo, "terrain albedo", "Linear albedo of the terrain");
+        c |= widgets_at(ui, t, "terrain", None, &[], &[]);
     }
     c
 }

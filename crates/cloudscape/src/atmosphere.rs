@@ -20,8 +20,7 @@
 //! `cloud.wgsl` with the same coefficients: `L * T + sky * (1 - T)`, `T` the transmittance of
 //! a straight path through the exponential profile at the path's mean altitude.
 
-use crate::error::{check_f32, Result};
-use serde::{Deserialize, Serialize};
+pub use crate::preset::AtmosphereParams;
 
 /// Ground radius, meters.
 pub const GROUND_RADIUS: f32 = 6_360_000.0;
@@ -45,54 +44,7 @@ pub const SKY_WIDTH: u32 = 96;
 /// Height (elevation, -90 to +90 degrees) of the sky-view table.
 pub const SKY_HEIGHT: u32 = 48;
 
-/// Parameters of the physical atmosphere ([`SkyModel::Atmosphere`](crate::preset::SkyModel)).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct AtmosphereParams {
-    /// Altitude above sea level of the world's y = 0, meters.
-    pub altitude: f32,
-    /// Multiplier of the Rayleigh scattering (1 = clear air).
-    pub rayleigh: f32,
-    /// Multiplier of the Mie (aerosol) scattering and absorption (1 = Hillaire's clear day;
-    /// larger is hazier).
-    pub mie: f32,
-    /// Mie phase asymmetry g (the bright halo around the sun).
-    pub mie_g: f32,
-    /// Multiplier of the ozone absorption (what keeps the sky blue at twilight).
-    pub ozone: f32,
-    /// Albedo of the planet's ground, seen below the horizon.
-    pub ground_albedo: f32,
-    /// Strength of aerial perspective on the clouds and solids (0 off, 1 physical).
-    pub aerial_perspective: f32,
-}
-
-impl Default for AtmosphereParams {
-    fn default() -> Self {
-        Self {
-            altitude: 0.0,
-            rayleigh: 1.0,
-            mie: 1.0,
-            mie_g: 0.8,
-            ozone: 1.0,
-            ground_albedo: 0.1,
-            aerial_perspective: 1.0,
-        }
-    }
-}
-
 impl AtmosphereParams {
-    /// Rejects NaN and out-of-range values, naming the field.
-    pub fn validate(&self) -> Result<()> {
-        check_f32("sky.atmosphere.altitude", self.altitude, -500.0, 50_000.0)?;
-        check_f32("sky.atmosphere.rayleigh", self.rayleigh, 0.0, 10.0)?;
-        check_f32("sky.atmosphere.mie", self.mie, 0.0, 100.0)?;
-        check_f32("sky.atmosphere.mie_g", self.mie_g, 0.0, 0.99)?;
-        check_f32("sky.atmosphere.ozone", self.ozone, 0.0, 10.0)?;
-        check_f32("sky.atmosphere.ground_albedo", self.ground_albedo, 0.0, 1.0)?;
-        check_f32("sky.atmosphere.aerial_perspective", self.aerial_perspective, 0.0, 10.0)?;
-        Ok(())
-    }
-
     fn rayleigh_scattering(&self) -> [f32; 3] {
         RAYLEIGH_SCATTERING.map(|b| b * self.rayleigh)
     }

@@ -69,10 +69,8 @@ fn generate() -> Vec<f32> {
         }
     }
     let mut energy = Energy::new();
-    for i in 0..n {
-        if on[i] {
-            energy.splat(i, 1.0);
-        }
+    for (i, _) in on.iter().enumerate().filter(|(_, on)| **on) {
+        energy.splat(i, 1.0);
     }
     // Relax: move the tightest cluster into the largest void until it stays put.
     for _ in 0..n {

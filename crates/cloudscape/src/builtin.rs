@@ -46,15 +46,17 @@ pub fn builtin_preset(name: &str) -> Option<Preset> {
 /// scattering, a dual-lobe phase (strong forward peak, some back-scattering), the atmosphere's
 /// sky, sun color and aerial perspective.
 pub fn physical() -> Preset {
-    let mut p = Preset::default();
-    p.lighting = LightingParams {
-        extinction: 0.04,
-        albedo: 0.99,
-        forward_scattering: 0.8,
-        back_scattering: -0.3,
-        lobe_blend: 0.25,
-        ambient_strength: 1.0,
-        ..LightingParams::physical()
+    let mut p = Preset {
+        lighting: LightingParams {
+            extinction: 0.04,
+            albedo: 0.99,
+            forward_scattering: 0.8,
+            back_scattering: -0.3,
+            lobe_blend: 0.25,
+            ambient_strength: 1.0,
+            ..LightingParams::physical()
+        },
+        ..Preset::default()
     };
     p.sky.model = SkyModel::Atmosphere;
     p.lights = vec![Light::directional([-0.35, 0.5, 0.75], [1.0, 1.0, 1.0], 16.0)];

@@ -178,150 +178,156 @@ impl CloudParams {
     }
 }
 
-/// One light for the shader. Twin of `GpuLight` in `shaders/cloud.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct GpuLight {
-    /// Direction toward the light (w = 0) or position (w = 1).
-    pub vector: [f32; 4],
-    /// Color times intensity (rgb); w: light-volume channel or -1.
-    pub radiance: [f32; 4],
+crate::gpu::uniforms! {
+    /// One light for the shader. Twin of `GpuLight` in `shaders/cloud.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct GpuLight {
+        /// Direction toward the light (w = 0) or position (w = 1).
+        pub vector: [f32; 4],
+        /// Color times intensity (rgb); w: light-volume channel or -1.
+        pub radiance: [f32; 4],
+    }
 }
 
-/// Uniforms of the cloud shader. Twin of `CloudUniforms` in `shaders/cloud.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct CloudUniforms {
-    /// Inverse of projection times view.
-    pub inv_view_proj: [[f32; 4]; 4],
-    /// World to shadow-map clip space.
-    pub shadow_view_proj: [[f32; 4]; 4],
-    /// The previous frame's projection times view.
-    pub prev_view_proj: [[f32; 4]; 4],
-    /// Camera position, meters.
-    pub camera_pos: [f32; 4],
-    /// Domain lower corner.
-    pub domain_min: [f32; 4],
-    /// Domain upper corner.
-    pub domain_max: [f32; 4],
-    /// Drift of the volume, meters (xyz).
-    pub volume_offset: [f32; 4],
-    /// Cloud motion since the previous frame, meters (xyz).
-    pub cloud_motion: [f32; 4],
-    /// Sky radiance at the zenith.
-    pub sky_zenith: [f32; 4],
-    /// Sky radiance at the horizon.
-    pub sky_horizon: [f32; 4],
-    /// Sky radiance below the horizon.
-    pub sky_ground: [f32; 4],
-    /// Ambient radiance.
-    pub ambient: [f32; 4],
-    /// Output width, height, 1/width, 1/height.
-    pub viewport: [f32; 4],
-    /// Cloud-buffer width, height, 1/width, 1/height.
-    pub cloud_viewport: [f32; 4],
-    /// Aerial perspective: Rayleigh extinction at sea level (rgb, 1/m, times the strength),
-    /// w = scale height in meters.
-    pub air_rayleigh: [f32; 4],
-    /// Aerial perspective: Mie extinction at sea level (rgb, 1/m, times the strength), w = scale
-    /// height in meters.
-    pub air_mie: [f32; 4],
-    /// The lights.
-    pub lights: [GpuLight; MAX_LIGHTS],
-    /// Number of lights in use.
-    pub light_count: u32,
-    /// Samples per view ray.
-    pub primary_steps: u32,
-    /// Samples per light ray.
-    pub light_steps: u32,
-    /// 0 = G-buffer, 1 = host color (the pipeline's `HOST_SURFACE` switch, for inspection).
-    pub surface_mode: u32,
-    /// See [`DebugView`].
-    pub debug_view: u32,
-    /// 1 = analytic step integral.
-    pub energy_conserving: u32,
-    /// 1 = sky gradient behind the clouds.
-    pub draw_sky: u32,
-    /// Index of the light with the shadow map, or `u32::MAX`.
-    pub shadow_light: u32,
-    /// Temporal subset n, this frame's pixel in the block (x, y), history flags.
-    pub temporal: [u32; 4],
-    /// 1 = look directional lights up in the light volume.
-    pub use_light_volume: u32,
-    /// 1 = empty-space skipping.
-    pub use_skipping: u32,
-    /// Edge of a max-grid cell in voxels.
-    pub grid_cell: u32,
-    /// Padding.
-    pub _pad0: u32,
-    /// Extinction of view rays per meter at density 1.
-    pub cloud_absorption: f32,
-    /// Extinction of light rays per meter at density 1.
-    pub light_absorption: f32,
-    /// Henyey-Greenstein g.
-    pub forward_scattering: f32,
-    /// Jitter amount.
-    pub jitter: f32,
-    /// Longest light ray, meters.
-    pub light_march_distance: f32,
-    /// Depth value of empty pixels.
-    pub background_depth: f32,
-    /// Cosine of the sun disk's angular radius.
-    pub sun_disk_cos: f32,
-    /// Sun disk radiance factor.
-    pub sun_disk_intensity: f32,
-    /// Host mode cloud shadow strength.
-    pub host_shadow: f32,
-    /// Early termination threshold.
-    pub transmittance_cutoff: f32,
-    /// One shadow-map texel in uv units.
-    pub shadow_texel: f32,
-    /// Height fraction of [`DebugView::DensitySlice`].
-    pub slice_height: f32,
-    /// Single-scattering albedo.
-    pub albedo: f32,
-    /// Henyey-Greenstein g of the backward lobe.
-    pub back_scattering: f32,
-    /// Weight of the backward lobe.
-    pub lobe_blend: f32,
-    /// Beer-Powder strength.
-    pub powder: f32,
-    /// Ambient occlusion at the bottom of the domain.
-    pub ambient_occlusion: f32,
-    /// Multiple-scattering octaves (1 = single scattering).
-    pub ms_octaves: u32,
-    /// Per-octave contribution factor.
-    pub ms_contribution: f32,
-    /// Per-octave extinction factor.
-    pub ms_extinction: f32,
-    /// Per-octave eccentricity factor.
-    pub ms_eccentricity: f32,
-    /// 0 = gradient (constant: a flat gradient), 1 = the atmosphere's sky-view table.
-    pub sky_model: u32,
-    /// Altitude above sea level of world y = 0, meters (aerial perspective).
-    pub air_altitude: f32,
-    /// Padding.
-    pub _pad1: u32,
+crate::gpu::uniforms! {
+    /// Uniforms of the cloud shader. Twin of `CloudUniforms` in `shaders/cloud.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct CloudUniforms {
+        /// Inverse of projection times view.
+        pub inv_view_proj: [[f32; 4]; 4],
+        /// World to shadow-map clip space.
+        pub shadow_view_proj: [[f32; 4]; 4],
+        /// The previous frame's projection times view.
+        pub prev_view_proj: [[f32; 4]; 4],
+        /// Camera position, meters.
+        pub camera_pos: [f32; 4],
+        /// Domain lower corner.
+        pub domain_min: [f32; 4],
+        /// Domain upper corner.
+        pub domain_max: [f32; 4],
+        /// Drift of the volume, meters (xyz).
+        pub volume_offset: [f32; 4],
+        /// Cloud motion since the previous frame, meters (xyz).
+        pub cloud_motion: [f32; 4],
+        /// Sky radiance at the zenith.
+        pub sky_zenith: [f32; 4],
+        /// Sky radiance at the horizon.
+        pub sky_horizon: [f32; 4],
+        /// Sky radiance below the horizon.
+        pub sky_ground: [f32; 4],
+        /// Ambient radiance.
+        pub ambient: [f32; 4],
+        /// Output width, height, 1/width, 1/height.
+        pub viewport: [f32; 4],
+        /// Cloud-buffer width, height, 1/width, 1/height.
+        pub cloud_viewport: [f32; 4],
+        /// Aerial perspective: Rayleigh extinction at sea level (rgb, 1/m, times the strength),
+        /// w = scale height in meters.
+        pub air_rayleigh: [f32; 4],
+        /// Aerial perspective: Mie extinction at sea level (rgb, 1/m, times the strength), w = scale
+        /// height in meters.
+        pub air_mie: [f32; 4],
+        /// The lights.
+        pub lights: [GpuLight; MAX_LIGHTS],
+        /// Number of lights in use.
+        pub light_count: u32,
+        /// Samples per view ray.
+        pub primary_steps: u32,
+        /// Samples per light ray.
+        pub light_steps: u32,
+        /// 0 = G-buffer, 1 = host color (the pipeline's `HOST_SURFACE` switch, for inspection).
+        pub surface_mode: u32,
+        /// See [`DebugView`].
+        pub debug_view: u32,
+        /// 1 = analytic step integral.
+        pub energy_conserving: u32,
+        /// 1 = sky gradient behind the clouds.
+        pub draw_sky: u32,
+        /// Index of the light with the shadow map, or `u32::MAX`.
+        pub shadow_light: u32,
+        /// Temporal subset n, this frame's pixel in the block (x, y), history flags.
+        pub temporal: [u32; 4],
+        /// 1 = look directional lights up in the light volume.
+        pub use_light_volume: u32,
+        /// 1 = empty-space skipping.
+        pub use_skipping: u32,
+        /// Edge of a max-grid cell in voxels.
+        pub grid_cell: u32,
+        /// Padding.
+        pub _pad0: u32,
+        /// Extinction of view rays per meter at density 1.
+        pub cloud_absorption: f32,
+        /// Extinction of light rays per meter at density 1.
+        pub light_absorption: f32,
+        /// Henyey-Greenstein g.
+        pub forward_scattering: f32,
+        /// Jitter amount.
+        pub jitter: f32,
+        /// Longest light ray, meters.
+        pub light_march_distance: f32,
+        /// Depth value of empty pixels.
+        pub background_depth: f32,
+        /// Cosine of the sun disk's angular radius.
+        pub sun_disk_cos: f32,
+        /// Sun disk radiance factor.
+        pub sun_disk_intensity: f32,
+        /// Host mode cloud shadow strength.
+        pub host_shadow: f32,
+        /// Early termination threshold.
+        pub transmittance_cutoff: f32,
+        /// One shadow-map texel in uv units.
+        pub shadow_texel: f32,
+        /// Height fraction of [`DebugView::DensitySlice`].
+        pub slice_height: f32,
+        /// Single-scattering albedo.
+        pub albedo: f32,
+        /// Henyey-Greenstein g of the backward lobe.
+        pub back_scattering: f32,
+        /// Weight of the backward lobe.
+        pub lobe_blend: f32,
+        /// Beer-Powder strength.
+        pub powder: f32,
+        /// Ambient occlusion at the bottom of the domain.
+        pub ambient_occlusion: f32,
+        /// Multiple-scattering octaves (1 = single scattering).
+        pub ms_octaves: u32,
+        /// Per-octave contribution factor.
+        pub ms_contribution: f32,
+        /// Per-octave extinction factor.
+        pub ms_extinction: f32,
+        /// Per-octave eccentricity factor.
+        pub ms_eccentricity: f32,
+        /// 0 = gradient (constant: a flat gradient), 1 = the atmosphere's sky-view table.
+        pub sky_model: u32,
+        /// Altitude above sea level of world y = 0, meters (aerial perspective).
+        pub air_altitude: f32,
+        /// Padding.
+        pub _pad1: u32,
+    }
 }
 
-/// Uniforms of the volume preprocessing. Twin of `VolumeUniforms` in `shaders/cloud_volume.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct VolumeUniforms {
-    /// Domain lower corner.
-    pub domain_min: [f32; 4],
-    /// Domain upper corner.
-    pub domain_max: [f32; 4],
-    /// Direction toward directional light k (xyz), w = 1 when used.
-    pub light_dirs: [[f32; 4]; 4],
-    /// Samples per light ray.
-    pub light_steps: u32,
-    /// Edge of a max-grid cell in voxels.
-    pub grid_cell: u32,
-    /// Longest light ray, meters.
-    pub light_march_distance: f32,
-    /// Padding.
-    pub _pad: u32,
+crate::gpu::uniforms! {
+    /// Uniforms of the volume preprocessing. Twin of `VolumeUniforms` in `shaders/cloud_volume.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct VolumeUniforms {
+        /// Domain lower corner.
+        pub domain_min: [f32; 4],
+        /// Domain upper corner.
+        pub domain_max: [f32; 4],
+        /// Direction toward directional light k (xyz), w = 1 when used.
+        pub light_dirs: [[f32; 4]; 4],
+        /// Samples per light ray.
+        pub light_steps: u32,
+        /// Edge of a max-grid cell in voxels.
+        pub grid_cell: u32,
+        /// Longest light ray, meters.
+        pub light_march_distance: f32,
+        /// Padding.
+        pub _pad: u32,
+    }
 }
 
 /// Directional lights with a light-volume channel.
@@ -748,13 +754,15 @@ fn cached_pipeline<'a>(
     formats: &[wgpu::TextureFormat],
     switches: Switches,
 ) -> Result<&'a wgpu::RenderPipeline> {
-    if !cache.contains_key(&switches) {
-        let pipeline = catch(device, &format!("compiling {label}"), || {
-            fullscreen_pipeline_with(device, label, module, layout, entry, formats, &switches.constants())
-        })?;
-        cache.insert(switches, pipeline);
+    match cache.entry(switches) {
+        std::collections::hash_map::Entry::Occupied(e) => Ok(e.into_mut()),
+        std::collections::hash_map::Entry::Vacant(e) => {
+            let pipeline = catch(device, &format!("compiling {label}"), || {
+                fullscreen_pipeline_with(device, label, module, layout, entry, formats, &switches.constants())
+            })?;
+            Ok(e.insert(pipeline))
+        }
     }
-    Ok(&cache[&switches])
 }
 
 fn texture_entry(binding: u32, view: &wgpu::TextureView) -> wgpu::BindGroupEntry<'_> {
@@ -1258,10 +1266,8 @@ impl CloudPass {
         if params.sky.model != SkyModel::Atmosphere || params.sky.atmosphere.validate().is_err() {
             return None;
         }
-        let sun = params.lights.iter().find_map(|l| match l.kind {
-            LightKind::Directional { direction } => normalize(direction).map(|d| (d, l.color.map(|c| c * l.intensity))),
-            LightKind::Point { .. } => None,
-        })?;
+        let sun = crate::preset::sun(&params.lights)?;
+        let sun = (sun.direction, sun.irradiance);
         let camera = params.view.inverse().w_axis;
         if !camera.is_finite() || !sun.1.iter().all(|c| c.is_finite()) {
             return None;

@@ -35,62 +35,64 @@ impl Default for DensityDescriptor {
     }
 }
 
-/// Uniforms of the density shader. Twin of `DensityUniforms` in `shaders/density.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct DensityUniforms {
-    /// Domain lower corner, meters (xyz).
-    pub domain_min: [f32; 4],
-    /// Domain size, meters (xyz).
-    pub domain_size: [f32; 4],
-    /// Per-octave noise offset (xyz).
-    pub octave_offset: [f32; 4],
-    /// Noise offset derived from the seed (xyz).
-    pub seed_offset: [f32; 4],
-    /// Wind translation in noise units (xyz).
-    pub wind_offset: [f32; 4],
-    /// Volume size in voxels (xyz); w: row stride of the GL fallback buffer, in u32 words.
-    pub size: [u32; 4],
-    /// Base fBm octaves.
-    pub octaves: u32,
-    /// Detail fBm octaves.
-    pub detail_octaves: u32,
-    /// 1 when a weather map replaces the noise coverage.
-    pub use_weather_map: u32,
-    /// The seed, for the Worley hash.
-    pub seed: u32,
-    /// See [`DensityParams::frequency`].
-    pub frequency: f32,
-    /// See [`DensityParams::gain`].
-    pub gain: f32,
-    /// See [`DensityParams::lacunarity`].
-    pub lacunarity: f32,
-    /// See [`DensityParams::coverage`].
-    pub coverage: f32,
-    /// See [`DensityParams::coverage_frequency`].
-    pub coverage_frequency: f32,
-    /// See [`DensityParams::alpha`].
-    pub alpha: f32,
-    /// See [`DensityParams::detail_frequency`].
-    pub detail_frequency: f32,
-    /// See [`DensityParams::detail_strength`].
-    pub detail_strength: f32,
-    /// See [`DensityParams::density_max`].
-    pub density_max: f32,
-    /// See [`DensityParams::worley_mix`].
-    pub worley_mix: f32,
-    /// See [`DensityParams::worley_frequency`].
-    pub worley_frequency: f32,
-    /// See [`DensityParams::curl_strength`].
-    pub curl_strength: f32,
-    /// See [`DensityParams::curl_frequency`].
-    pub curl_frequency: f32,
-    /// See [`DensityParams::cloud_type`].
-    pub cloud_type: f32,
-    /// First z slice this dispatch writes.
-    pub z_begin: u32,
-    /// One past the last z slice this dispatch writes.
-    pub z_end: u32,
+crate::gpu::uniforms! {
+    /// Uniforms of the density shader. Twin of `DensityUniforms` in `shaders/density.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct DensityUniforms {
+        /// Domain lower corner, meters (xyz).
+        pub domain_min: [f32; 4],
+        /// Domain size, meters (xyz).
+        pub domain_size: [f32; 4],
+        /// Per-octave noise offset (xyz).
+        pub octave_offset: [f32; 4],
+        /// Noise offset derived from the seed (xyz).
+        pub seed_offset: [f32; 4],
+        /// Wind translation in noise units (xyz).
+        pub wind_offset: [f32; 4],
+        /// Volume size in voxels (xyz); w: row stride of the GL fallback buffer, in u32 words.
+        pub size: [u32; 4],
+        /// Base fBm octaves.
+        pub octaves: u32,
+        /// Detail fBm octaves.
+        pub detail_octaves: u32,
+        /// 1 when a weather map replaces the noise coverage.
+        pub use_weather_map: u32,
+        /// The seed, for the Worley hash.
+        pub seed: u32,
+        /// See [`DensityParams::frequency`].
+        pub frequency: f32,
+        /// See [`DensityParams::gain`].
+        pub gain: f32,
+        /// See [`DensityParams::lacunarity`].
+        pub lacunarity: f32,
+        /// See [`DensityParams::coverage`].
+        pub coverage: f32,
+        /// See [`DensityParams::coverage_frequency`].
+        pub coverage_frequency: f32,
+        /// See [`DensityParams::alpha`].
+        pub alpha: f32,
+        /// See [`DensityParams::detail_frequency`].
+        pub detail_frequency: f32,
+        /// See [`DensityParams::detail_strength`].
+        pub detail_strength: f32,
+        /// See [`DensityParams::density_max`].
+        pub density_max: f32,
+        /// See [`DensityParams::worley_mix`].
+        pub worley_mix: f32,
+        /// See [`DensityParams::worley_frequency`].
+        pub worley_frequency: f32,
+        /// See [`DensityParams::curl_strength`].
+        pub curl_strength: f32,
+        /// See [`DensityParams::curl_frequency`].
+        pub curl_frequency: f32,
+        /// See [`DensityParams::cloud_type`].
+        pub cloud_type: f32,
+        /// First z slice this dispatch writes.
+        pub z_begin: u32,
+        /// One past the last z slice this dispatch writes.
+        pub z_end: u32,
+    }
 }
 
 /// Bytes per row of the GL fallback buffer: 8 bytes per texel, padded for buffer-to-texture copies.
@@ -98,26 +100,11 @@ fn padded_row_bytes(width: u32) -> u32 {
     (width * 8).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
 }
 
-/// Maps a seed to a noise-space offset in [0, 256)^3 (SplitMix64 mixing).
-pub(crate) fn seed_offset(seed: u32) -> [f32; 3] {
-    let mut state = seed as u64 ^ 0x9E37_79B9_7F4A_7C15;
-    let mut next = || {
-        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        // 16 bits of integer part and 8 of fraction keep f32 noise coordinates exact enough.
-        ((z >> 40) as f32) / 65536.0
-    };
-    [next(), next(), next()]
-}
-
 impl DensityUniforms {
     /// Packs the parameters for the shader.
     pub fn new(params: &DensityParams, domain: &Domain, size: [u32; 3], use_weather_map: bool) -> Self {
         let row_words = padded_row_bytes(size[0]) / 4;
-        let o = seed_offset(params.seed);
+        let o = crate::noise::seed_offset(params.seed);
         let s = domain.size();
         Self {
             domain_min: [domain.min[0], domain.min[1], domain.min[2], 0.0],

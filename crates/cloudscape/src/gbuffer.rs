@@ -81,7 +81,7 @@ impl Mesh {
                 return fail(format!("base color texture of {}x{} has {} bytes", t.width, t.height, t.rgba8.len()));
             }
         }
-        if self.indices.len() % 3 != 0 {
+        if !self.indices.len().is_multiple_of(3) {
             return fail(format!("{} indices is not a multiple of 3", self.indices.len()));
         }
         if let Some(i) = self.indices.iter().find(|&&i| i as usize >= self.positions.len()) {
@@ -271,24 +271,28 @@ pub struct GBufferDescriptor {
     pub height: u32,
 }
 
-/// Camera uniforms of the G-buffer shader. Twin of `CameraUniforms` in `shaders/gbuffer.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct CameraUniforms {
-    /// Projection times view.
-    pub view_proj: [[f32; 4]; 4],
+crate::gpu::uniforms! {
+    /// Camera uniforms of the G-buffer shader. Twin of `CameraUniforms` in `shaders/gbuffer.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct CameraUniforms {
+        /// Projection times view.
+        pub view_proj: [[f32; 4]; 4],
+    }
 }
 
-/// Per-instance uniforms. Twin of `InstanceUniforms` in `shaders/gbuffer.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct InstanceUniforms {
-    /// Model-to-world transform.
-    pub model: [[f32; 4]; 4],
-    /// Inverse transpose of `model`.
-    pub normal_matrix: [[f32; 4]; 4],
-    /// Linear albedo (rgb).
-    pub albedo: [f32; 4],
+crate::gpu::uniforms! {
+    /// Per-instance uniforms. Twin of `InstanceUniforms` in `shaders/gbuffer.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct InstanceUniforms {
+        /// Model-to-world transform.
+        pub model: [[f32; 4]; 4],
+        /// Inverse transpose of `model`.
+        pub normal_matrix: [[f32; 4]; 4],
+        /// Linear albedo (rgb).
+        pub albedo: [f32; 4],
+    }
 }
 
 /// Bytes per vertex: position, normal, uv (8 floats). GPU meshes handed to
@@ -521,7 +525,7 @@ impl GBufferPass {
                 reason: "the vertex buffer needs VERTEX usage and the index buffer INDEX usage".into(),
             });
         }
-        if index_count as u64 * 4 > indices.size() || index_count % 3 != 0 {
+        if index_count as u64 * 4 > indices.size() || !index_count.is_multiple_of(3) {
             return Err(Error::InvalidMesh {
                 name: "gpu mesh".into(),
                 reason: format!("{index_count} indices in a {}-byte index buffer", indices.size()),

@@ -357,3 +357,28 @@ pub fn f16_to_f32(h: u16) -> f32 {
     };
     f32::from_bits(bits)
 }
+
+/// Declares a `#[repr(C)]` uniform struct, the twin of a WGSL struct of the same name, with
+/// the list of its members and byte offsets (`MEMBERS`) that the layout test compares with
+/// the WGSL, member by member: adding a field here and in the shader needs no test edit.
+macro_rules! uniforms {
+    (
+        $(#[$meta:meta])*
+        $vis:vis struct $name:ident {
+            $( $(#[$fmeta:meta])* $fvis:vis $field:ident : $ty:ty ),* $(,)?
+        }
+    ) => {
+        $(#[$meta])*
+        $vis struct $name {
+            $( $(#[$fmeta])* $fvis $field: $ty, )*
+        }
+
+        impl $name {
+            /// Every member and its byte offset, in order (for the layout test).
+            #[allow(dead_code)]
+            pub(crate) const MEMBERS: &'static [(&'static str, usize)] =
+                &[ $( (stringify!($field), std::mem::offset_of!($name, $field)), )* ];
+        }
+    };
+}
+pub(crate) use uniforms;

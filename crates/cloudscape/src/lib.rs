@@ -60,6 +60,7 @@ pub mod gpu;
 pub mod grid;
 pub mod image_io;
 pub mod model;
+mod noise;
 pub mod preset;
 pub mod renderer;
 pub mod shaders;
@@ -67,7 +68,7 @@ pub mod shadow;
 pub mod terrain;
 pub mod tonemap;
 
-pub use atmosphere::{AtmosphereParams, Sky};
+pub use atmosphere::Sky;
 pub use builtin::{builtin_preset, builtin_presets};
 pub use cloud::{
     CloudDescriptor, CloudParams, CloudPass, CloudStage, CloudSurface, CloudTimestamps, DebugView, ShadowParams,
@@ -82,11 +83,11 @@ pub use grid::DensityGrid;
 pub use image_io::LinearImage;
 pub use model::{load_gltf, load_gltf_bytes, Model, ModelPart};
 pub use preset::{
-    AnimationParams, CameraParams, DensityParams, Domain, Light, LightKind, LightingMode, LightingParams, ModelParams,
-    MultipleScattering, OutputParams, Preset, Primitive, QualityLevel, QualityParams, SceneParams, Shape, SkyModel,
-    SkyParams, MAX_LIGHTS, PRESET_VERSION,
+    AnimationParams, AtmosphereParams, CameraParams, DensityParams, Domain, Light, LightKind, LightingMode,
+    LightingParams, ModelParams, MultipleScattering, OutputParams, Preset, Primitive, QualityLevel, QualityParams,
+    SceneParams, Shape, SkyModel, SkyParams, Sun, TerrainParams, MAX_LIGHTS, PRESET_VERSION,
 };
 pub use renderer::{density_at_time, FrameTimings, Renderer, RendererDescriptor, LDR_FORMAT};
 pub use shadow::{ShadowDescriptor, ShadowPass};
-pub use terrain::{TerrainDescriptor, TerrainParams, TerrainPass};
+pub use terrain::{TerrainDescriptor, TerrainPass};
 pub use tonemap::{TonemapDescriptor, TonemapPass};

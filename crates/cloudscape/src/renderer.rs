@@ -8,7 +8,7 @@ use crate::error::Result;
 use crate::gbuffer::{GBufferDescriptor, GBufferPass, Material, Mesh, MeshInstance};
 use crate::gpu::{catch, read_rgba16f, read_texture, render_target};
 use crate::image_io::LinearImage;
-use crate::preset::{LightKind, Preset, SceneParams, Shape};
+use crate::preset::{Preset, SceneParams, Shape};
 use crate::shadow::{ShadowDescriptor, ShadowPass};
 use crate::terrain::{TerrainDescriptor, TerrainPass};
 use crate::tonemap::{TonemapDescriptor, TonemapPass};
@@ -117,8 +117,8 @@ pub fn density_at_time(preset: &Preset, t: f64) -> crate::preset::DensityParams 
         d.wind_offset[i] = (d.wind_offset[i] as f64 - a.wind[i] as f64 * t / scale) as f32;
     }
     const EVOLUTION_DIR: [f64; 3] = [0.31, 0.93, 0.19];
-    for i in 0..3 {
-        d.octave_offset[i] = (d.octave_offset[i] as f64 + a.evolution as f64 * t * EVOLUTION_DIR[i]) as f32;
+    for (offset, dir) in d.octave_offset.iter_mut().zip(EVOLUTION_DIR) {
+        *offset = (*offset as f64 + a.evolution as f64 * t * dir) as f32;
     }
     d
 }
@@ -441,12 +441,7 @@ impl Renderer {
         }
         self.gbuffer.prepare(queue, params.view, params.proj)?;
         if let Some(shadow) = &mut self.shadow {
-            // The sun: the first directional light.
-            let sun = self.preset.lights.iter().enumerate().find_map(|(i, l)| match l.kind {
-                LightKind::Directional { direction } => Some((i, Vec3::from(direction))),
-                LightKind::Point { .. } => None,
-            });
-            match sun {
+            match self.preset.sun().map(|s| (s.index, Vec3::from(s.direction))) {
                 Some((i, dir)) => {
                     shadow.prepare(queue, dir, self.gbuffer.caster_bounds());
                     params.shadow = shadow.light_view_proj().map(|view_proj| ShadowParams {

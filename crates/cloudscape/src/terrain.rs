@@ -3,62 +3,14 @@
 //! ([`GBufferPass::add_gpu_mesh`](crate::GBufferPass::add_gpu_mesh)). The report's idea 4.2.
 //! See `shaders/terrain.wgsl`.
 
-use crate::error::{check_f32, check_u32, Result};
+use crate::error::{check_u32, Result};
 use crate::gbuffer::{Bounds, VERTEX_STRIDE};
 use crate::gpu::{catch, uniform_buffer};
 use glam::Vec3;
-use serde::{Deserialize, Serialize};
 
-/// Terrain shape; the preset's `scene.terrain`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TerrainParams {
-    /// Side of the square terrain, meters (centred on the origin).
-    pub size: f32,
-    /// Vertices per side (2..=1024); a creation option of the [`TerrainPass`].
-    pub resolution: u32,
-    /// Height of the highest ridges above `base_height`, meters.
-    pub amplitude: f32,
-    /// Ridges across the terrain.
-    pub frequency: f32,
-    /// Octaves of ridged noise (1..=10).
-    pub octaves: u32,
-    /// Noise seed.
-    pub seed: u32,
-    /// Height of the valleys, meters.
-    pub base_height: f32,
-    /// Linear albedo.
-    pub albedo: [f32; 3],
-}
-
-impl Default for TerrainParams {
-    fn default() -> Self {
-        Self {
-            size: 12000.0,
-            resolution: 256,
-            amplitude: 900.0,
-            frequency: 3.0,
-            octaves: 6,
-            seed: 3,
-            base_height: 0.0,
-            albedo: [0.09, 0.085, 0.06],
-        }
-    }
-}
+pub use crate::preset::TerrainParams;
 
 impl TerrainParams {
-    /// Rejects NaN and out-of-range values, naming the field.
-    pub fn validate(&self) -> Result<()> {
-        check_f32("scene.terrain.size", self.size, 1.0, 1.0e6)?;
-        check_u32("scene.terrain.resolution", self.resolution, 2, 1024)?;
-        check_f32("scene.terrain.amplitude", self.amplitude, 0.0, 1.0e5)?;
-        check_f32("scene.terrain.frequency", self.frequency, 0.01, 256.0)?;
-        check_u32("scene.terrain.octaves", self.octaves, 1, 10)?;
-        check_f32("scene.terrain.base_height", self.base_height, -1.0e5, 1.0e5)?;
-        crate::error::check_vec3("scene.terrain.albedo", self.albedo, 0.0, 1.0)?;
-        Ok(())
-    }
-
     /// Bounds of the generated mesh (heights are within base_height..base_height + amplitude).
     pub fn bounds(&self) -> Bounds {
         let h = self.size * 0.5;
@@ -66,26 +18,28 @@ impl TerrainParams {
     }
 }
 
-/// Uniforms of the terrain shader. Twin of `TerrainUniforms` in `shaders/terrain.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct TerrainUniforms {
-    /// Noise offset from the seed.
-    pub seed_offset: [f32; 4],
-    /// Vertices per side.
-    pub resolution: u32,
-    /// Octaves.
-    pub octaves: u32,
-    /// Padding.
-    pub _pad: [u32; 2],
-    /// Side, meters.
-    pub size: f32,
-    /// Ridge height, meters.
-    pub amplitude: f32,
-    /// Ridges across the terrain.
-    pub frequency: f32,
-    /// Valley height, meters.
-    pub base_height: f32,
+crate::gpu::uniforms! {
+    /// Uniforms of the terrain shader. Twin of `TerrainUniforms` in `shaders/terrain.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct TerrainUniforms {
+        /// Noise offset from the seed.
+        pub seed_offset: [f32; 4],
+        /// Vertices per side.
+        pub resolution: u32,
+        /// Octaves.
+        pub octaves: u32,
+        /// Padding.
+        pub _pad: [u32; 2],
+        /// Side, meters.
+        pub size: f32,
+        /// Ridge height, meters.
+        pub amplitude: f32,
+        /// Ridges across the terrain.
+        pub frequency: f32,
+        /// Valley height, meters.
+        pub base_height: f32,
+    }
 }
 
 /// Creation options of a [`TerrainPass`].
@@ -167,7 +121,7 @@ impl TerrainPass {
                 expected: format!("{} (the TerrainPass's; create a new one to change it)", self.resolution),
             });
         }
-        let o = crate::density::seed_offset(params.seed);
+        let o = crate::noise::seed_offset(params.seed);
         let u = TerrainUniforms {
             seed_offset: [o[0], o[1], o[2], 0.0],
             resolution: self.resolution,

@@ -16,16 +16,18 @@ pub struct TonemapDescriptor {
     pub target_format: wgpu::TextureFormat,
 }
 
-/// Uniforms of the tonemap shader. Twin of `TonemapUniforms` in `shaders/tonemap.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct TonemapUniforms {
-    /// Linear exposure multiplier.
-    pub exposure: f32,
-    /// 1 when the shader must apply the sRGB curve itself (non-sRGB target).
-    pub encode_srgb: u32,
-    /// Padding.
-    pub _pad: [u32; 2],
+crate::gpu::uniforms! {
+    /// Uniforms of the tonemap shader. Twin of `TonemapUniforms` in `shaders/tonemap.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct TonemapUniforms {
+        /// Linear exposure multiplier.
+        pub exposure: f32,
+        /// 1 when the shader must apply the sRGB curve itself (non-sRGB target).
+        pub encode_srgb: u32,
+        /// Padding.
+        pub _pad: [u32; 2],
+    }
 }
 
 /// Draws a tonemapped copy of an HDR texture into a target.

@@ -1,0 +1,248 @@
+//! Light transport through the clouds, and the lights.
+
+use super::density::BIG;
+use super::param::{flag, group, invalid, other, other_value, range, Widget};
+use crate::error::{check_f32, check_vec3, Result};
+use serde::{Deserialize, Serialize};
+
+crate::params! {
+    /// Light transport through the clouds.
+    ///
+    /// Two modes ([`LightingMode`]): the report's artistic parameters (separate view and light
+    /// absorption, albedo 1), or physical units (one extinction coefficient in 1/m and a
+    /// single-scattering albedo). Both share the phase function, the multiple-scattering
+    /// approximation and the ambient light.
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    pub struct LightingParams {
+        /// Artistic (the report's parameters) or physical units.
+        pub mode: LightingMode = LightingMode::Artistic, other("`Artistic` or `Physical`");
+        /// Artistic mode: extinction coefficient of the view rays, per meter at density 1 (Beer's
+        /// law). Not used in the physical mode.
+        pub cloud_absorption: f32 = 0.04, range(0.0, 10.0).unit("1/m");
+        /// Artistic mode: extinction coefficient of the light rays (toward the lights and for cloud
+        /// shadows), per meter at density 1. Lower than `cloud_absorption` brightens cloud
+        /// interiors, the report's stand-in for multiple scattering. Not used in the physical mode.
+        pub light_absorption: f32 = 0.03, range(0.0, 10.0).unit("1/m");
+        /// Physical mode: extinction coefficient `sigma_t` in 1/m at density 1, for view and light
+        /// rays alike (water clouds: about 0.02 to 0.1 1/m). Not used in the artistic mode.
+        pub extinction: f32 = 0.04, range(0.0, 10.0).unit("1/m");
+        /// Physical mode: single-scattering albedo `sigma_s / sigma_t` (about 0.99 for water
+        /// clouds); the rest is absorbed. The artistic mode scatters everything (albedo 1).
+        pub albedo: f32 = 0.99, range(0.0, 1.0);
+        /// Henyey-Greenstein asymmetry g of the forward lobe, in (-1, 1): > 0 scatters forward, a
+        /// bright silver lining toward the sun.
+        pub forward_scattering: f32 = 0.6, range(-0.99, 0.99);
+        /// Asymmetry g of the second (backward) lobe of the dual-lobe phase, in (-1, 1); usually
+        /// negative.
+        pub back_scattering: f32 = -0.3, range(-0.99, 0.99);
+        /// Weight of the backward lobe, 0 (single-lobe Henyey-Greenstein) to 1.
+        pub lobe_blend: f32 = 0.0, range(0.0, 1.0);
+        /// Multiple scattering approximated by octaves of single scattering (Wrenninge).
+        pub multiple_scattering: MultipleScattering = MultipleScattering::default(), group();
+        /// Artistic mode: strength of Horizon Zero Dawn's Beer-Powder term `1 - exp(-2 tau)`, which
+        /// darkens the edges facing the light (0 = off, 1 = full). Not used in the physical mode.
+        pub powder: f32 = 0.0, range(0.0, 1.0);
+        /// Scale of the ambient sky light inside the clouds and on solids.
+        pub ambient_strength: f32 = 0.6, range(0.0, 100.0);
+        /// Height-based occlusion of the ambient light inside the clouds: at the bottom of the
+        /// domain the ambient light is `1 - ambient_occlusion` of that at the top.
+        pub ambient_occlusion: f32 = 0.5, range(0.0, 1.0);
+        /// Integrate in-scattering analytically over each step (Hillaire 2016) instead of the
+        /// report's `density * step` sum; converges with fewer steps.
+        pub energy_conserving: bool = true, flag();
+    }
+}
+
+/// Which parameters set the extinction and the scattering.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LightingMode {
+    /// The report's parameters: `cloud_absorption` for view rays, `light_absorption` for light
+    /// rays, everything scattered (albedo 1), the Beer-Powder option.
+    #[default]
+    Artistic,
+    /// Physical units: `extinction` (1/m) for every ray, `albedo`, no Beer-Powder term. With the
+    /// lights' intensities as irradiance and the sky as radiance, the output is radiance in the
+    /// same unit.
+    Physical,
+}
+other_value!(LightingMode);
+
+crate::params! {
+    /// Multiple scattering after Wrenninge, *Oz: The Great and Volumetric* (SIGGRAPH 2013 talk):
+    /// the in-scattered light is a sum of `octaves` single-scattering terms; octave `i` has its
+    /// scattering scaled by `contribution^i`, its extinction (along the view ray and toward the
+    /// lights) by `extinction^i` and the phase eccentricity g by `eccentricity^i`, so the higher
+    /// octaves reach deeper and spread wider, as multiply scattered light does. One octave is single
+    /// scattering; energy is conserved when `contribution <= extinction`. The defaults were fitted
+    /// against path-traced references (`tools/reference/`, `cargo run --example validate -- --sweep`).
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    pub struct MultipleScattering {
+        /// Number of octaves, 1 (single scattering) to 8; the physical presets use 3.
+        pub octaves: u32 = 1, range(1.0, 8.0);
+        /// Contribution factor `a` per octave (scattering).
+        pub contribution: f32 = 0.4, range(0.0, 1.0);
+        /// Extinction factor `b` per octave (view and light rays).
+        pub extinction: f32 = 0.4, range(0.0, 1.0);
+        /// Phase eccentricity factor `c` per octave.
+        pub eccentricity: f32 = 0.5, range(0.0, 1.0);
+    }
+}
+
+impl MultipleScattering {
+    /// Single scattering only.
+    pub fn off() -> Self {
+        Self { octaves: 1, ..Self::default() }
+    }
+
+    /// The fitted defaults with 3 octaves (see `tools/reference/`).
+    pub fn on() -> Self {
+        Self { octaves: 3, ..Self::default() }
+    }
+
+    /// True when more than one octave is summed.
+    pub fn is_on(&self) -> bool {
+        self.octaves > 1
+    }
+}
+
+impl LightingParams {
+    /// Rejects NaN and out-of-range values, naming the field.
+    pub fn validate(&self) -> Result<()> {
+        super::param::check(self, "lighting")?;
+        super::param::check(&self.multiple_scattering, "lighting.multiple_scattering")
+    }
+
+    /// Extinction per meter at density 1 of the view rays, of the light rays, and the
+    /// single-scattering albedo, in the current mode.
+    pub fn coefficients(&self) -> (f32, f32, f32) {
+        match self.mode {
+            LightingMode::Artistic => (self.cloud_absorption, self.light_absorption, 1.0),
+            LightingMode::Physical => (self.extinction, self.extinction, self.albedo),
+        }
+    }
+
+    /// The Beer-Powder strength in the current mode (0 in the physical mode).
+    pub fn powder_strength(&self) -> f32 {
+        match self.mode {
+            LightingMode::Artistic => self.powder,
+            LightingMode::Physical => 0.0,
+        }
+    }
+
+    /// Physical units with multiple scattering on: the defaults of the physical mode.
+    pub fn physical() -> Self {
+        Self { mode: LightingMode::Physical, multiple_scattering: MultipleScattering::on(), ..Self::default() }
+    }
+
+    /// The fields that do not apply in the current mode (the editor hides them).
+    pub fn unused_fields(&self) -> &'static [&'static str] {
+        match self.mode {
+            LightingMode::Artistic => &["extinction", "albedo"],
+            LightingMode::Physical => &["cloud_absorption", "light_absorption", "powder"],
+        }
+    }
+}
+
+/// A light source.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Light {
+    /// Directional or point.
+    pub kind: LightKind,
+    /// Linear RGB color, each channel in [0, 1] (intensity is separate).
+    #[serde(default = "white")]
+    pub color: [f32; 3],
+    /// Directional: irradiance on a plane facing the light. Point: radiant intensity (watts
+    /// per steradian, divided by the squared distance in meters).
+    pub intensity: f32,
+}
+
+fn white() -> [f32; 3] {
+    [1.0, 1.0, 1.0]
+}
+
+/// Where a light is.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum LightKind {
+    /// Infinitely far away, like the sun.
+    Directional {
+        /// Points from the scene toward the light; normalized on use; must not be zero.
+        direction: [f32; 3],
+    },
+    /// A point in the scene.
+    Point {
+        /// Position in meters.
+        position: [f32; 3],
+    },
+}
+
+/// The sun of a light list: the first directional light with a usable direction. Every part of
+/// Cloudscape that needs "the sun" (the physical sky, the shadow map, the light through the
+/// air) asks this one function.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sun {
+    /// Index in the light list.
+    pub index: usize,
+    /// Unit vector toward the sun.
+    pub direction: [f32; 3],
+    /// `color * intensity`: the irradiance on a plane facing the sun (above the air).
+    pub irradiance: [f32; 3],
+}
+
+/// The sun of `lights` (see [`Sun`]); `None` without a directional light.
+pub fn sun(lights: &[Light]) -> Option<Sun> {
+    lights.iter().enumerate().find_map(|(index, l)| match l.kind {
+        LightKind::Directional { direction } => {
+            normalize(direction).map(|direction| Sun { index, direction, irradiance: l.color.map(|c| c * l.intensity) })
+        }
+        LightKind::Point { .. } => None,
+    })
+}
+
+impl Light {
+    /// A directional light (the sun); `direction` points toward it.
+    pub fn directional(direction: [f32; 3], color: [f32; 3], intensity: f32) -> Self {
+        Self { kind: LightKind::Directional { direction }, color, intensity }
+    }
+
+    /// A point light at `position`.
+    pub fn point(position: [f32; 3], color: [f32; 3], intensity: f32) -> Self {
+        Self { kind: LightKind::Point { position }, color, intensity }
+    }
+
+    /// The valid ranges of a light's fields (the editor's widgets read them).
+    pub const COLOR: super::param::Spec = range(0.0, 1.0).widget(Widget::Color);
+    /// See [`COLOR`](Self::COLOR).
+    pub const INTENSITY: super::param::Spec = range(0.0, 1.0e9);
+    /// See [`COLOR`](Self::COLOR).
+    pub const POSITION: super::param::Spec = range(-BIG, BIG).unit("m").step(5.0);
+
+    /// Rejects NaN, negative colors and zero directions; `index` names the light.
+    pub fn validate(&self, index: usize) -> Result<()> {
+        let field = |name: &str| format!("lights[{index}].{name}");
+        let (c, i, p) = (Self::COLOR, Self::INTENSITY, Self::POSITION);
+        check_vec3(&field("color"), self.color, c.min as f32, c.max as f32)?;
+        check_f32(&field("intensity"), self.intensity, i.min as f32, i.max as f32)?;
+        match &self.kind {
+            LightKind::Directional { direction } => {
+                check_vec3(&field("direction"), *direction, p.min as f32, p.max as f32)?;
+                normalize(*direction).ok_or_else(|| {
+                    invalid(field("direction"), format!("{direction:?}"), "a non-zero vector pointing toward the light")
+                })?;
+            }
+            LightKind::Point { position } => check_vec3(&field("position"), *position, p.min as f32, p.max as f32)?,
+        }
+        Ok(())
+    }
+}
+
+/// Normalizes a vector; `None` for zero, tiny or non-finite vectors.
+pub fn normalize(v: [f32; 3]) -> Option<[f32; 3]> {
+    let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if len.is_finite() && len > 1.0e-6 {
+        Some([v[0] / len, v[1] / len, v[2] / len])
+    } else {
+        None
+    }
+}

@@ -1,0 +1,128 @@
+//! Sample counts, resolution and the accelerations of the march; the quality levels.
+
+use super::param::{flag, invalid, range, Widget};
+use crate::error::Result;
+use serde::{Deserialize, Serialize};
+
+crate::params! {
+    /// Sample counts and resolution.
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    pub struct QualityParams {
+        /// Density volume size in voxels (x, y, z); each side up to the device's 3D texture limit
+        /// (checked when the [`DensityPass`](crate::DensityPass) is created).
+        pub volume_size: [u32; 3] = [128, 128, 128], range(1.0, 16384.0).widget(Widget::Drag).step(1.0);
+        /// Samples along each view ray inside the domain.
+        pub primary_steps: u32 = 64, range(1.0, 4096.0);
+        /// Samples along each light ray.
+        pub light_steps: u32 = 6, range(0.0, 256.0);
+        /// Longest light ray.
+        pub light_march_distance: f32 = 800.0, range(1.0, 1.0e6).unit("m");
+        /// Per-pixel jitter of the sample positions (0 = none, 1 = a full step); hides banding.
+        pub jitter: f32 = 1.0, range(0.0, 1.0);
+        /// The view march stops once the transmittance falls below this.
+        pub transmittance_cutoff: f32 = 0.01, range(0.0, 1.0);
+        /// Side of the sun's shadow map of the solids in texels (0 turns solid shadows off).
+        pub shadow_map_resolution: u32 = 2048, range(0.0, 8192.0);
+        /// Light volume: the optical depth toward each of the first four directional lights is
+        /// precomputed into a 3D texture (half the density resolution, at least 64 a side) once per
+        /// density or light change, and looked up at every sample. `false` marches toward the light
+        /// at every sample (the exact reference mode). Point lights are always marched.
+        pub light_volume: bool = true, flag();
+        /// Empty-space skipping: a coarse grid of the maximum density (8^3 voxels a cell) lets
+        /// view rays jump over empty cells. Lossless: the samples taken are the same as without it.
+        pub empty_space_skipping: bool = true, flag();
+        /// Cloud march resolution as a fraction of the output size; the clouds are upscaled with
+        /// depth-aware weights so that their edges stay sharp against solids.
+        pub resolution_scale: f32 = 1.0, range(0.25, 1.0);
+        /// Temporal reprojection: each frame marches one pixel of every `n x n` block (1 = off,
+        /// 2 = a quarter, 4 = a sixteenth of the pixels), in Bayer order, and reprojects the
+        /// others from the previous frames with the camera and cloud motion, clamped to the fresh
+        /// neighbours. With a still camera and static clouds the image converges to the image
+        /// without it after `n * n` frames. 1, 2 or 4.
+        pub temporal_subset: u32 = 1, range(1.0, 4.0);
+    }
+}
+
+impl QualityParams {
+    /// Rejects NaN and out-of-range values, naming the field. The volume size is checked
+    /// against the device when the [`DensityPass`](crate::DensityPass) is created.
+    pub fn validate(&self) -> Result<()> {
+        if ![1, 2, 4].contains(&self.temporal_subset) {
+            return Err(invalid(
+                "quality.temporal_subset",
+                self.temporal_subset.to_string(),
+                "1 (off), 2 (a quarter of the pixels per frame) or 4 (a sixteenth)",
+            ));
+        }
+        super::param::check(self, "quality")
+    }
+
+    /// The exact reference mode: a light march at every sample, no empty-space skipping, full
+    /// resolution, no temporal reuse (other fields as given). Reference tests render in it.
+    pub fn reference(self) -> Self {
+        Self { light_volume: false, empty_space_skipping: false, resolution_scale: 1.0, temporal_subset: 1, ..self }
+    }
+
+    /// The naive configuration the benchmark compares against: [`reference`](Self::reference)
+    /// and no early termination either (every ray takes all its steps).
+    pub fn naive(self) -> Self {
+        Self { transmittance_cutoff: 0.0, ..self.reference() }
+    }
+
+    /// True when the image is built over several frames (temporal reprojection on).
+    pub fn is_interactive(&self) -> bool {
+        self.temporal_subset > 1
+    }
+}
+
+/// Quality levels: complete [`QualityParams`] from cheap to expensive. Every level uses the
+/// light volume and empty-space skipping; [`QualityParams::reference`] is the exact mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum QualityLevel {
+    /// 64^3 volume, 32 steps, half resolution, 1/16 of the pixels per frame.
+    Low,
+    /// 128^3 volume, 48 steps, half resolution, 1/4 of the pixels per frame.
+    Medium,
+    /// 128^3 volume, 64 steps, full resolution, no temporal reuse (the default).
+    High,
+    /// 192^3 volume, 128 steps, 8 light steps, full resolution.
+    Ultra,
+}
+
+impl QualityLevel {
+    /// Every level, cheap to expensive.
+    pub const ALL: [QualityLevel; 4] =
+        [QualityLevel::Low, QualityLevel::Medium, QualityLevel::High, QualityLevel::Ultra];
+
+    /// The parameters of this level.
+    pub fn params(self) -> QualityParams {
+        let base = QualityParams::default();
+        match self {
+            QualityLevel::Low => QualityParams {
+                volume_size: [64, 64, 64],
+                primary_steps: 32,
+                light_steps: 4,
+                resolution_scale: 0.5,
+                temporal_subset: 4,
+                ..base
+            },
+            QualityLevel::Medium => {
+                QualityParams { primary_steps: 48, resolution_scale: 0.5, temporal_subset: 2, ..base }
+            }
+            QualityLevel::High => base,
+            QualityLevel::Ultra => {
+                QualityParams { volume_size: [192, 192, 192], primary_steps: 128, light_steps: 8, ..base }
+            }
+        }
+    }
+
+    /// The level's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            QualityLevel::Low => "Low",
+            QualityLevel::Medium => "Medium",
+            QualityLevel::High => "High",
+            QualityLevel::Ultra => "Ultra",
+        }
+    }
+}
