@@ -17,7 +17,7 @@
 //! - `still`: light volume + empty-space skipping + early termination, full or half
 //!   resolution, no temporal reuse;
 //! - `interactive`: the same at half resolution with temporal reprojection (1/4 or 1/16 of
-//!   the pixels traced per frame), the camera moving.
+//!   the pixels marched per frame), the camera moving.
 //!
 //! Each configuration's last frame is compared with the naive configuration's last frame at
 //! the same camera (FLIP mean on the fixed tonemap). The table is printed as markdown and

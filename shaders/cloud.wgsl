@@ -31,10 +31,10 @@
 //   samples it does take are exactly those of the plain march. Early termination once the
 //   transmittance falls below `transmittance_cutoff`.
 // - Three fragment passes:
-//   fs_trace     marches at the cloud-buffer resolution (a fraction of the output), or, with
+//   fs_march     marches at the cloud-buffer resolution (a fraction of the output), or, with
 //                temporal reprojection, one pixel of every n x n block in Bayer order
 //                (Schneider 2015 renders 1/16 of the pixels per frame); blue-noise ray jitter.
-//   fs_resolve   temporal reprojection: fresh pixels are taken as traced, the others are
+//   fs_resolve   temporal reprojection: fresh pixels are taken as marched, the others are
 //                fetched from the history at their previous screen position (camera and cloud
 //                motion) and clamped to the range of the fresh neighbours (Karis, "High
 //                Quality Temporal Supersampling", SIGGRAPH 2014) to hold ghosting down.
@@ -169,7 +169,7 @@ const DEBUG_STEPS: u32 = 3u;
 
 // The history holds last frame's clouds.
 const HISTORY_VALID: u32 = 1u;
-// Nothing moved since the last frame: the history is exact where it was traced.
+// Nothing moved since the last frame: the history is exact where it was marched.
 const HISTORY_STILL: u32 = 2u;
 
 // Cloud distance stored for pixels without clouds, and surface distance of the background.
@@ -195,7 +195,7 @@ const FAR: f32 = 1.0e8;
 // The atmosphere's radiance by world azimuth (x) and elevation (y, packed toward the horizon).
 @group(0) @binding(11) var sky_table: texture_2d<f32>;
 
-// fs_resolve: this frame's traced pixels and the history. fs_composite: the clouds.
+// fs_resolve: this frame's marched pixels and the history. fs_composite: the clouds.
 // color: rgb = in-scattered light, a = transmittance. aux: x = distance to the surface,
 // y = transmittance-weighted distance to the clouds (FAR without clouds), both as log2 of
 // meters (rgba16float everywhere, the GL backend included, keeps about 1% precision).
@@ -606,7 +606,7 @@ fn aux_of(surface_t: f32, cloud_t: f32) -> vec4<f32> {
 }
 
 // Marches cloud-buffer pixel `cp`.
-fn trace_pixel(cp: vec2<u32>) -> CloudOut {
+fn march_pixel(cp: vec2<u32>) -> CloudOut {
     var out: CloudOut;
     let ndc = ndc_of(vec2<f32>(cp) + 0.5, u.cloud_viewport.zw);
     let ro = u.camera_pos.xyz;
@@ -639,7 +639,7 @@ fn trace_pixel(cp: vec2<u32>) -> CloudOut {
 
 // One pixel of each n x n block of the cloud buffer (all of them when n = 1).
 @fragment
-fn fs_trace(@builtin(position) frag: vec4<f32>) -> CloudOut {
+fn fs_march(@builtin(position) frag: vec4<f32>) -> CloudOut {
     let n = u.temporal.x;
     let cp = vec2<u32>(frag.xy) * n + u.temporal.yz;
     if any(vec2<f32>(cp) >= u.cloud_viewport.xy) {
@@ -648,7 +648,7 @@ fn fs_trace(@builtin(position) frag: vec4<f32>) -> CloudOut {
         out.aux = aux_of(FAR, FAR);
         return out;
     }
-    return trace_pixel(cp);
+    return march_pixel(cp);
 }
 
 fn fresh_max() -> vec2<i32> {
@@ -673,7 +673,7 @@ fn fs_resolve(@builtin(position) frag: vec4<f32>) -> CloudOut {
     let block = cp / n;
     let fresh_hi = fresh_max();
     if all(cp % n == u.temporal.yz) {
-        // Traced this frame.
+        // Marched this frame.
         out.color = textureLoad(fresh_color, vec2<i32>(block), 0);
         out.aux = textureLoad(fresh_aux, vec2<i32>(block), 0);
         return out;
@@ -686,7 +686,7 @@ fn fs_resolve(@builtin(position) frag: vec4<f32>) -> CloudOut {
         out.aux = vec4<f32>(encode_distance(s.t), textureLoad(history_aux, vec2<i32>(cp), 0).y, 0.0, 0.0);
         return out;
     }
-    // Range of the four traced neighbours around this pixel for clamping, and the nearest
+    // Range of the four marched neighbours around this pixel for clamping, and the nearest
     // one's cloud distance for reprojecting.
     let center = min(vec2<i32>(block), fresh_hi);
     let side = select(vec2<i32>(-1), vec2<i32>(1), cp % n > u.temporal.yz);

@@ -167,7 +167,7 @@ fn temporal_reprojection_with_a_still_camera_converges_to_the_still_image() {
         let mut p = still.clone();
         p.quality.temporal_subset = subset;
         let frames = (subset * subset) as usize;
-        // After one Bayer cycle every pixel has been traced once.
+        // After one Bayer cycle every pixel has been marched once.
         let converged = render_frames(&p, 2 * frames, |_, _| 0.0);
         // Tolerance: once converged, each pixel is the very sample the still mode takes.
         compare(&format!("temporal_{subset}_converged"), &converged, &expected, 0.001, 0.001);

@@ -25,7 +25,7 @@
 //! - **Reduced resolution** (`resolution_scale`): the march runs at a fraction of the output
 //!   and the clouds are upsampled with depth-aware weights.
 //! - **Temporal reprojection** (`temporal_subset`): one pixel of each 2x2 or 4x4 block is
-//!   traced per frame in Bayer order; the others are reprojected from the history with the
+//!   marched per frame in Bayer order; the others are reprojected from the history with the
 //!   camera and cloud motion and clamped to their fresh neighbours. A still camera converges to
 //!   the image without it in `n * n` frames.
 //!
@@ -38,16 +38,34 @@
 //! After the density volume's contents change, call [`CloudPass::invalidate_volume`].
 //! See `shaders/cloud.wgsl`.
 
+mod pipelines;
+mod sky;
+mod temporal;
+mod uniforms;
+mod volumes;
+
+pub use temporal::bayer_offset;
+use uniforms::Frame;
+#[cfg(test)]
+pub(crate) use uniforms::GpuLight;
+pub(crate) use uniforms::{CloudUniforms, VolumeUniforms};
+
 use crate::atmosphere::Sky;
 use crate::error::{Error, Result};
 use crate::gbuffer::GBufferPass;
 use crate::gpu::{
-    catch, check_target_size, fullscreen_pipeline_with, linear_sampler, placeholder_view, render_target, uniform_buffer,
+    bgl_sampler, bgl_texture, bgl_uniform, catch, check_target_size, create_sampled_2d, fullscreen_pipeline_with,
+    linear_sampler, placeholder_view, render_target, storage_3d, texture_entry, uniform_buffer,
 };
 use crate::preset::{
     normalize, Domain, LightKind, LightingParams, Preset, QualityParams, SkyModel, SkyParams, MAX_LIGHTS,
 };
 use glam::Mat4;
+use pipelines::{cached_pipeline, Features, PipelineKey};
+use sky::{create_sky_table, SkyCache};
+use temporal::{Scene, Temporal};
+use uniforms::GRID_CELL;
+use volumes::{create_3d, Volumes, GRID_FORMAT, LIGHT_VOLUME_FORMAT};
 
 /// Format of the HDR output.
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
@@ -102,7 +120,7 @@ pub enum DebugView {
 
 impl DebugView {
     /// The shader's code for the view.
-    fn code(self) -> u32 {
+    pub(crate) fn code(self) -> u32 {
         match self {
             DebugView::Final => 0,
             DebugView::Density => 1,
@@ -178,357 +196,6 @@ impl CloudParams {
     }
 }
 
-crate::gpu::uniforms! {
-    /// One light for the shader. Twin of `GpuLight` in `shaders/cloud.wgsl`.
-    #[repr(C)]
-    #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-    pub(crate) struct GpuLight {
-        /// Direction toward the light (w = 0) or position (w = 1).
-        pub vector: [f32; 4],
-        /// Color times intensity (rgb); w: light-volume channel or -1.
-        pub radiance: [f32; 4],
-    }
-}
-
-crate::gpu::uniforms! {
-    /// Uniforms of the cloud shader. Twin of `CloudUniforms` in `shaders/cloud.wgsl`.
-    #[repr(C)]
-    #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-    pub(crate) struct CloudUniforms {
-        /// Inverse of projection times view.
-        pub inv_view_proj: [[f32; 4]; 4],
-        /// World to shadow-map clip space.
-        pub shadow_view_proj: [[f32; 4]; 4],
-        /// The previous frame's projection times view.
-        pub prev_view_proj: [[f32; 4]; 4],
-        /// Camera position, meters.
-        pub camera_pos: [f32; 4],
-        /// Domain lower corner.
-        pub domain_min: [f32; 4],
-        /// Domain upper corner.
-        pub domain_max: [f32; 4],
-        /// Drift of the volume, meters (xyz).
-        pub volume_offset: [f32; 4],
-        /// Cloud motion since the previous frame, meters (xyz).
-        pub cloud_motion: [f32; 4],
-        /// Sky radiance at the zenith.
-        pub sky_zenith: [f32; 4],
-        /// Sky radiance at the horizon.
-        pub sky_horizon: [f32; 4],
-        /// Sky radiance below the horizon.
-        pub sky_ground: [f32; 4],
-        /// Ambient radiance.
-        pub ambient: [f32; 4],
-        /// Output width, height, 1/width, 1/height.
-        pub viewport: [f32; 4],
-        /// Cloud-buffer width, height, 1/width, 1/height.
-        pub cloud_viewport: [f32; 4],
-        /// Aerial perspective: Rayleigh extinction at sea level (rgb, 1/m, times the strength),
-        /// w = scale height in meters.
-        pub air_rayleigh: [f32; 4],
-        /// Aerial perspective: Mie extinction at sea level (rgb, 1/m, times the strength), w = scale
-        /// height in meters.
-        pub air_mie: [f32; 4],
-        /// The lights.
-        pub lights: [GpuLight; MAX_LIGHTS],
-        /// Number of lights in use.
-        pub light_count: u32,
-        /// Samples per view ray.
-        pub primary_steps: u32,
-        /// Samples per light ray.
-        pub light_steps: u32,
-        /// 0 = G-buffer, 1 = host color (the pipeline's `HOST_SURFACE` switch, for inspection).
-        pub surface_mode: u32,
-        /// See [`DebugView`].
-        pub debug_view: u32,
-        /// 1 = analytic step integral.
-        pub energy_conserving: u32,
-        /// 1 = sky gradient behind the clouds.
-        pub draw_sky: u32,
-        /// Index of the light with the shadow map, or `u32::MAX`.
-        pub shadow_light: u32,
-        /// Temporal subset n, this frame's pixel in the block (x, y), history flags.
-        pub temporal: [u32; 4],
-        /// 1 = look directional lights up in the light volume.
-        pub use_light_volume: u32,
-        /// 1 = empty-space skipping.
-        pub use_skipping: u32,
-        /// Edge of a max-grid cell in voxels.
-        pub grid_cell: u32,
-        /// Padding.
-        pub _pad0: u32,
-        /// Extinction of view rays per meter at density 1.
-        pub cloud_absorption: f32,
-        /// Extinction of light rays per meter at density 1.
-        pub light_absorption: f32,
-        /// Henyey-Greenstein g.
-        pub forward_scattering: f32,
-        /// Jitter amount.
-        pub jitter: f32,
-        /// Longest light ray, meters.
-        pub light_march_distance: f32,
-        /// Depth value of empty pixels.
-        pub background_depth: f32,
-        /// Cosine of the sun disk's angular radius.
-        pub sun_disk_cos: f32,
-        /// Sun disk radiance factor.
-        pub sun_disk_intensity: f32,
-        /// Host mode cloud shadow strength.
-        pub host_shadow: f32,
-        /// Early termination threshold.
-        pub transmittance_cutoff: f32,
-        /// One shadow-map texel in uv units.
-        pub shadow_texel: f32,
-        /// Height fraction of [`DebugView::DensitySlice`].
-        pub slice_height: f32,
-        /// Single-scattering albedo.
-        pub albedo: f32,
-        /// Henyey-Greenstein g of the backward lobe.
-        pub back_scattering: f32,
-        /// Weight of the backward lobe.
-        pub lobe_blend: f32,
-        /// Beer-Powder strength.
-        pub powder: f32,
-        /// Ambient occlusion at the bottom of the domain.
-        pub ambient_occlusion: f32,
-        /// Multiple-scattering octaves (1 = single scattering).
-        pub ms_octaves: u32,
-        /// Per-octave contribution factor.
-        pub ms_contribution: f32,
-        /// Per-octave extinction factor.
-        pub ms_extinction: f32,
-        /// Per-octave eccentricity factor.
-        pub ms_eccentricity: f32,
-        /// 0 = gradient (constant: a flat gradient), 1 = the atmosphere's sky-view table.
-        pub sky_model: u32,
-        /// Altitude above sea level of world y = 0, meters (aerial perspective).
-        pub air_altitude: f32,
-        /// Padding.
-        pub _pad1: u32,
-    }
-}
-
-crate::gpu::uniforms! {
-    /// Uniforms of the volume preprocessing. Twin of `VolumeUniforms` in `shaders/cloud_volume.wgsl`.
-    #[repr(C)]
-    #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-    pub(crate) struct VolumeUniforms {
-        /// Domain lower corner.
-        pub domain_min: [f32; 4],
-        /// Domain upper corner.
-        pub domain_max: [f32; 4],
-        /// Direction toward directional light k (xyz), w = 1 when used.
-        pub light_dirs: [[f32; 4]; 4],
-        /// Samples per light ray.
-        pub light_steps: u32,
-        /// Edge of a max-grid cell in voxels.
-        pub grid_cell: u32,
-        /// Longest light ray, meters.
-        pub light_march_distance: f32,
-        /// Padding.
-        pub _pad: u32,
-    }
-}
-
-/// Directional lights with a light-volume channel.
-pub const LIGHT_VOLUME_CHANNELS: usize = 4;
-/// Edge of a max-grid cell in density voxels.
-pub const GRID_CELL: u32 = 8;
-
-impl CloudUniforms {
-    /// Packs the parameters for the shader; validates them first.
-    ///
-    /// `sky` is the physical sky of [`SkyModel::Atmosphere`] (computed by the caller for the
-    /// first directional light); without it that model renders the gradient.
-    pub fn new(
-        params: &CloudParams,
-        width: u32,
-        height: u32,
-        surface_mode: u32,
-        background_depth: f32,
-        sky: Option<&Sky>,
-    ) -> Result<Self> {
-        params.domain.validate()?;
-        params.lighting.validate()?;
-        params.sky.validate()?;
-        params.quality.validate()?;
-        crate::error::check_f32("host_shadow", params.host_shadow, 0.0, 1.0)?;
-        crate::error::check_vec3("volume_offset", params.volume_offset, -1.0e7, 1.0e7)?;
-        crate::error::check_vec3("cloud_motion", params.cloud_motion, -1.0e7, 1.0e7)?;
-        if params.lights.len() > MAX_LIGHTS {
-            return Err(Error::InvalidParameter {
-                field: "lights".into(),
-                value: format!("{} lights", params.lights.len()),
-                expected: format!("at most {MAX_LIGHTS} lights"),
-            });
-        }
-        let view_proj = params.proj * params.view;
-        let inv_view_proj = view_proj.inverse();
-        let camera = params.view.inverse().w_axis;
-        if !inv_view_proj.is_finite() || !camera.is_finite() {
-            return Err(Error::InvalidParameter {
-                field: "camera".into(),
-                value: "a singular or non-finite view or projection matrix".into(),
-                expected: "invertible, finite matrices".into(),
-            });
-        }
-        let atmosphere = params.sky.model == SkyModel::Atmosphere && sky.is_some();
-        let air = &params.sky.atmosphere;
-        let cloud_altitude = cloud_altitude(params);
-        let mut lights = [GpuLight::default(); MAX_LIGHTS];
-        let mut channel = 0;
-        for (i, light) in params.lights.iter().enumerate() {
-            light.validate(i)?;
-            let mut r = [
-                light.color[0] * light.intensity,
-                light.color[1] * light.intensity,
-                light.color[2] * light.intensity,
-                -1.0,
-            ];
-            let vector = match light.kind {
-                LightKind::Directional { direction } => {
-                    if channel < LIGHT_VOLUME_CHANNELS {
-                        r[3] = channel as f32;
-                        channel += 1;
-                    }
-                    let d = normalize(direction).unwrap_or([0.0, 1.0, 0.0]);
-                    if atmosphere {
-                        // The sun's light through the air, at the domain's center.
-                        let t = params.sky.atmosphere.transmittance(cloud_altitude, d[1]);
-                        for c in 0..3 {
-                            r[c] *= t[c];
-                        }
-                    }
-                    [d[0], d[1], d[2], 0.0]
-                }
-                LightKind::Point { position } => [position[0], position[1], position[2], 1.0],
-            };
-            lights[i] = GpuLight { vector, radiance: r };
-        }
-        let v4 = |v: [f32; 3]| [v[0], v[1], v[2], 0.0];
-        let q = &params.quality;
-        let sky_params = &params.sky;
-        let constant = sky_params.model == SkyModel::Constant;
-        let gradient = if constant {
-            [sky_params.constant_radiance; 3]
-        } else {
-            [sky_params.zenith, sky_params.horizon, sky_params.below_horizon]
-        };
-        let ambient = match sky {
-            Some(sky) if atmosphere => sky.ambient,
-            _ => sky_params.ambient(),
-        };
-        let (view_extinction, light_extinction, albedo) = params.lighting.coefficients();
-        let ms = &params.lighting.multiple_scattering;
-        let ap = if atmosphere { air.aerial_perspective } else { 0.0 };
-        let rayleigh = crate::atmosphere::RAYLEIGH_SCATTERING.map(|b| b * air.rayleigh * ap);
-        let mie = (crate::atmosphere::MIE_SCATTERING + crate::atmosphere::MIE_ABSORPTION) * air.mie * ap;
-        Ok(Self {
-            inv_view_proj: inv_view_proj.to_cols_array_2d(),
-            shadow_view_proj: params.shadow.map_or(Mat4::IDENTITY, |s| s.view_proj).to_cols_array_2d(),
-            prev_view_proj: view_proj.to_cols_array_2d(),
-            camera_pos: [camera.x, camera.y, camera.z, 1.0],
-            domain_min: v4(params.domain.min),
-            domain_max: v4(params.domain.max),
-            volume_offset: v4(params.volume_offset),
-            cloud_motion: v4(params.cloud_motion),
-            sky_zenith: v4(gradient[0]),
-            sky_horizon: v4(gradient[1]),
-            sky_ground: v4(gradient[2]),
-            ambient: v4(ambient.map(|a| a * params.lighting.ambient_strength)),
-            viewport: [width as f32, height as f32, 1.0 / width as f32, 1.0 / height as f32],
-            cloud_viewport: [width as f32, height as f32, 1.0 / width as f32, 1.0 / height as f32],
-            air_rayleigh: [rayleigh[0], rayleigh[1], rayleigh[2], crate::atmosphere::RAYLEIGH_HEIGHT],
-            air_mie: [mie, mie, mie, crate::atmosphere::MIE_HEIGHT],
-            lights,
-            light_count: params.lights.len() as u32,
-            primary_steps: q.primary_steps,
-            light_steps: q.light_steps,
-            surface_mode,
-            debug_view: params.debug_view.code(),
-            energy_conserving: params.lighting.energy_conserving as u32,
-            draw_sky: params.draw_sky as u32,
-            shadow_light: match params.shadow {
-                Some(s) if s.light < params.lights.len() && s.view_proj.is_finite() => s.light as u32,
-                _ => u32::MAX,
-            },
-            temporal: [1, 0, 0, 0],
-            use_light_volume: q.light_volume as u32,
-            use_skipping: q.empty_space_skipping as u32,
-            grid_cell: GRID_CELL,
-            _pad0: 0,
-            cloud_absorption: view_extinction,
-            light_absorption: light_extinction,
-            forward_scattering: params.lighting.forward_scattering,
-            jitter: q.jitter,
-            light_march_distance: q.light_march_distance,
-            background_depth,
-            sun_disk_cos: if params.sky.sun_disk_degrees > 0.0 && !constant {
-                (params.sky.sun_disk_degrees.to_radians() * 0.5).cos()
-            } else {
-                2.0
-            },
-            sun_disk_intensity: params.sky.sun_disk_intensity,
-            host_shadow: params.host_shadow,
-            transmittance_cutoff: q.transmittance_cutoff,
-            shadow_texel: params.shadow.map_or(0.0, |s| 1.0 / s.resolution.max(1) as f32),
-            slice_height: match params.debug_view {
-                DebugView::DensitySlice(h) if h.is_finite() => h.clamp(0.0, 1.0),
-                _ => 0.5,
-            },
-            albedo,
-            back_scattering: params.lighting.back_scattering,
-            lobe_blend: params.lighting.lobe_blend,
-            powder: params.lighting.powder_strength(),
-            ambient_occlusion: params.lighting.ambient_occlusion,
-            ms_octaves: ms.octaves,
-            ms_contribution: ms.contribution,
-            ms_extinction: ms.extinction,
-            ms_eccentricity: ms.eccentricity,
-            sky_model: atmosphere as u32,
-            air_altitude: air.altitude,
-            _pad1: 0,
-        })
-    }
-
-    /// The uniforms of the volume preprocessing that go with these.
-    fn volume(&self) -> VolumeUniforms {
-        let mut light_dirs = [[0.0; 4]; 4];
-        for light in &self.lights[..self.light_count as usize] {
-            if light.radiance[3] >= 0.0 {
-                let c = light.radiance[3] as usize;
-                light_dirs[c] = [light.vector[0], light.vector[1], light.vector[2], 1.0];
-            }
-        }
-        VolumeUniforms {
-            domain_min: self.domain_min,
-            domain_max: self.domain_max,
-            light_dirs,
-            light_steps: self.light_steps,
-            grid_cell: GRID_CELL,
-            light_march_distance: self.light_march_distance,
-            _pad: 0,
-        }
-    }
-}
-
-/// The pixel of an `n x n` block traced on frame `frame`: the blocks' pixels in the order of
-/// the Bayer (ordered dithering) matrix, so each frame's pixels are spread evenly.
-pub fn bayer_offset(n: u32, frame: u64) -> [u32; 2] {
-    const BAYER2: [[u32; 2]; 4] = [[0, 0], [1, 1], [1, 0], [0, 1]];
-    match n {
-        2 => BAYER2[(frame % 4) as usize],
-        4 => {
-            // Index i of the 4x4 Bayer matrix: coarse 2x2 order, then the fine one.
-            let i = (frame % 16) as usize;
-            let coarse = BAYER2[i % 4];
-            let fine = BAYER2[i / 4];
-            [coarse[0] * 2 + fine[0], coarse[1] * 2 + fine[1]]
-        }
-        _ => [0, 0],
-    }
-}
-
 /// The stages of a cloud frame, in the order they run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CloudStage {
@@ -559,37 +226,22 @@ pub struct CloudTimestamps<'a> {
     pub upscale: (u32, u32),
 }
 
-/// The per-frame state of the temporal reprojection.
-#[derive(Default)]
-struct Temporal {
-    frame: u64,
-    prev_view_proj: Option<Mat4>,
-    /// Cloud buffer size, subset and debug view of the last frame: a change resets the history.
-    key: Option<(u32, u32, u32, u32)>,
-    /// The last frame's uniforms with the camera and temporal fields zeroed.
-    last_scene: Option<CloudUniforms>,
-    /// Frames since anything but the frame offset changed.
-    frames_unchanged: u64,
-    /// History buffer written last frame.
-    history: usize,
-}
-
 /// What `record` does this frame (decided by `prepare`).
 #[derive(Clone, Copy, Default)]
 struct Plan {
-    trace: Switches,
-    composite: Switches,
+    march: PipelineKey,
+    composite: PipelineKey,
     run_volume: bool,
     cloud_size: (u32, u32),
-    trace_size: (u32, u32),
+    march_size: (u32, u32),
     subset: u32,
     /// History written this frame (when subset > 1).
     history: usize,
 }
 
 struct Targets {
-    trace_color: (wgpu::Texture, wgpu::TextureView),
-    trace_aux: (wgpu::Texture, wgpu::TextureView),
+    march_color: (wgpu::Texture, wgpu::TextureView),
+    march_aux: (wgpu::Texture, wgpu::TextureView),
     history_color: [(wgpu::Texture, wgpu::TextureView); 2],
     history_aux: [(wgpu::Texture, wgpu::TextureView); 2],
     output: Output,
@@ -600,18 +252,9 @@ struct Output {
     view: wgpu::TextureView,
 }
 
-struct Volumes {
-    light: (wgpu::Texture, wgpu::TextureView),
-    grid: (wgpu::Texture, wgpu::TextureView),
-    bind_group: Option<wgpu::BindGroup>,
-}
-
 /// Format of the cloud buffers' auxiliary target (log2 of the surface and cloud distances):
 /// renderable on every backend, GL included.
 const AUX_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
-const LIGHT_VOLUME_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
-const GRID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
-
 /// Ray-marches the clouds into an HDR target.
 ///
 /// Order of calls: [`new`](Self::new), [`bind`](Self::bind) the density and the surface,
@@ -622,11 +265,11 @@ pub struct CloudPass {
     /// For compiling the specialized pipelines on first use (a handle; the host owns the device).
     device: wgpu::Device,
     module: wgpu::ShaderModule,
-    trace_layout: wgpu::PipelineLayout,
+    march_layout: wgpu::PipelineLayout,
     composite_layout_pl: wgpu::PipelineLayout,
     /// March and composite pipelines by the switches they are compiled for.
-    trace_pipelines: std::collections::HashMap<Switches, wgpu::RenderPipeline>,
-    composite_pipelines: std::collections::HashMap<Switches, wgpu::RenderPipeline>,
+    march_pipelines: std::collections::HashMap<PipelineKey, wgpu::RenderPipeline>,
+    composite_pipelines: std::collections::HashMap<PipelineKey, wgpu::RenderPipeline>,
     resolve: wgpu::RenderPipeline,
     light_volume_pipeline: wgpu::ComputePipeline,
     grid_pipeline: wgpu::ComputePipeline,
@@ -652,6 +295,8 @@ pub struct CloudPass {
     /// The light volume and grid need recomputing.
     volume_dirty: bool,
     last_volume: Option<VolumeUniforms>,
+    /// The last parameters that passed validation (camera neutralized).
+    validated: Option<CloudParams>,
     /// wgpu's GL backend binds one slice of a 3D storage texture: no light volume or grid there.
     volumes_supported: bool,
     surface_mode: u32,
@@ -663,139 +308,13 @@ pub struct CloudPass {
     height: u32,
 }
 
-fn bgl_texture(
-    binding: u32,
-    sample_type: wgpu::TextureSampleType,
-    view_dimension: wgpu::TextureViewDimension,
-) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Texture { sample_type, view_dimension, multisampled: false },
-        count: None,
-    }
-}
-
-fn bgl_uniform(binding: u32, size: usize) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
-            has_dynamic_offset: false,
-            min_binding_size: wgpu::BufferSize::new(size as u64),
-        },
-        count: None,
-    }
-}
-
-fn bgl_sampler(binding: u32, ty: wgpu::SamplerBindingType) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Sampler(ty),
-        count: None,
-    }
-}
-
-fn storage_3d(binding: u32, format: wgpu::TextureFormat) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::StorageTexture {
-            access: wgpu::StorageTextureAccess::WriteOnly,
-            format,
-            view_dimension: wgpu::TextureViewDimension::D3,
-        },
-        count: None,
-    }
-}
-
-/// The override constants a pipeline is specialized for (see the top of `shaders/cloud.wgsl`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-struct Switches {
-    light_volume: bool,
-    skipping: bool,
-    shadow_map: bool,
-    marched_lights: bool,
-    host_surface: bool,
-    slice_view: bool,
-    upsample: bool,
-    multiple_scattering: bool,
-    atmosphere: bool,
-}
-
-impl Switches {
-    fn constants(&self) -> [(&'static str, f64); 9] {
-        let f = |b: bool| if b { 1.0 } else { 0.0 };
-        [
-            ("LIGHT_VOLUME", f(self.light_volume)),
-            ("SKIPPING", f(self.skipping)),
-            ("SHADOW_MAP", f(self.shadow_map)),
-            ("MARCHED_LIGHTS", f(self.marched_lights)),
-            ("HOST_SURFACE", f(self.host_surface)),
-            ("SLICE_VIEW", f(self.slice_view)),
-            ("UPSAMPLE", f(self.upsample)),
-            ("MULTIPLE_SCATTERING", f(self.multiple_scattering)),
-            ("ATMOSPHERE", f(self.atmosphere)),
-        ]
-    }
-}
-
-/// The pipeline of fragment entry `entry` compiled for `switches`, from `cache` or compiled now.
-#[allow(clippy::too_many_arguments)]
-fn cached_pipeline<'a>(
-    cache: &'a mut std::collections::HashMap<Switches, wgpu::RenderPipeline>,
-    device: &wgpu::Device,
-    module: &wgpu::ShaderModule,
-    layout: &wgpu::PipelineLayout,
-    label: &str,
-    entry: &str,
-    formats: &[wgpu::TextureFormat],
-    switches: Switches,
-) -> Result<&'a wgpu::RenderPipeline> {
-    match cache.entry(switches) {
-        std::collections::hash_map::Entry::Occupied(e) => Ok(e.into_mut()),
-        std::collections::hash_map::Entry::Vacant(e) => {
-            let pipeline = catch(device, &format!("compiling {label}"), || {
-                fullscreen_pipeline_with(device, label, module, layout, entry, formats, &switches.constants())
-            })?;
-            Ok(e.insert(pipeline))
-        }
-    }
-}
-
-fn texture_entry(binding: u32, view: &wgpu::TextureView) -> wgpu::BindGroupEntry<'_> {
-    wgpu::BindGroupEntry { binding, resource: wgpu::BindingResource::TextureView(view) }
-}
-
-fn create_3d(
-    device: &wgpu::Device,
-    label: &str,
-    size: [u32; 3],
-    format: wgpu::TextureFormat,
-) -> (wgpu::Texture, wgpu::TextureView) {
-    let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: size[2] },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D3,
-        format,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::STORAGE_BINDING,
-        view_formats: &[],
-    });
-    let view = texture.create_view(&Default::default());
-    (texture, view)
-}
-
 fn create_targets(device: &wgpu::Device, width: u32, height: u32) -> Targets {
     let color = |label| render_target(device, label, width, height, HDR_FORMAT);
     let aux = |label| render_target(device, label, width, height, AUX_FORMAT);
     let (texture, view) = render_target(device, "cloudscape cloud hdr output", width, height, HDR_FORMAT);
     Targets {
-        trace_color: color("cloudscape cloud trace color"),
-        trace_aux: aux("cloudscape cloud trace aux"),
+        march_color: color("cloudscape cloud march color"),
+        march_aux: aux("cloudscape cloud march aux"),
         history_color: [color("cloudscape cloud history color 0"), color("cloudscape cloud history color 1")],
         history_aux: [aux("cloudscape cloud history aux 0"), aux("cloudscape cloud history aux 1")],
         output: Output { texture, view },
@@ -866,7 +385,7 @@ impl CloudPass {
                     immediate_size: 0,
                 })
             };
-            let trace_layout = pipeline_layout("cloudscape cloud trace pipeline layout", &[Some(&layout)]);
+            let march_layout = pipeline_layout("cloudscape cloud march pipeline layout", &[Some(&layout)]);
             let resolve_layout_pl =
                 pipeline_layout("cloudscape cloud resolve pipeline layout", &[Some(&layout), Some(&resolve_layout)]);
             let composite_layout_pl = pipeline_layout(
@@ -880,7 +399,7 @@ impl CloudPass {
                 &resolve_layout_pl,
                 "fs_resolve",
                 &[HDR_FORMAT, AUX_FORMAT],
-                &Switches::default().constants(),
+                &PipelineKey::default().constants(),
             );
             let compute = |label: &str, entry: &str| {
                 let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -926,9 +445,9 @@ impl CloudPass {
             Self {
                 device: device.clone(),
                 module,
-                trace_layout,
+                march_layout,
                 composite_layout_pl,
-                trace_pipelines: Default::default(),
+                march_pipelines: Default::default(),
                 composite_pipelines: Default::default(),
                 resolve,
                 light_volume_pipeline,
@@ -953,6 +472,7 @@ impl CloudPass {
                 volumes: None,
                 volume_dirty: true,
                 last_volume: None,
+                validated: None,
                 volumes_supported,
                 surface_mode: 0,
                 background_depth: 1.0,
@@ -1075,8 +595,8 @@ impl CloudPass {
                         label: Some("cloudscape cloud resolve bind group"),
                         layout: &self.resolve_layout,
                         entries: &[
-                            texture_entry(0, &t.trace_color.1),
-                            texture_entry(1, &t.trace_aux.1),
+                            texture_entry(0, &t.march_color.1),
+                            texture_entry(1, &t.march_aux.1),
                             texture_entry(2, &t.history_color[i].1),
                             texture_entry(3, &t.history_aux[i].1),
                         ],
@@ -1084,7 +604,7 @@ impl CloudPass {
                 })
                 .collect();
             let sources = [
-                (&t.trace_color.1, &t.trace_aux.1),
+                (&t.march_color.1, &t.march_aux.1),
                 (&t.history_color[0].1, &t.history_aux[0].1),
                 (&t.history_color[1].1, &t.history_aux[1].1),
             ];
@@ -1146,10 +666,16 @@ impl CloudPass {
     }
 
     /// Validates the parameters and uploads them for the next [`record`](Self::record).
+    ///
+    /// The parameters are validated when they differ from the last validated ones (apart
+    /// from the camera, whose matrices are checked every frame).
     pub fn prepare(&mut self, queue: &wgpu::Queue, params: &CloudParams) -> Result<()> {
-        let (width, height, mode, background) = (self.width, self.height, self.surface_mode, self.background_depth);
-        let sky = self.update_sky(queue, params);
-        let mut u = CloudUniforms::new(params, width, height, mode, background, sky)?;
+        let scene = Scene::new(params, self.surface_mode, self.background_depth);
+        if self.validated.as_ref() != Some(&scene.params) {
+            uniforms::validate(params)?;
+            self.validated = Some(scene.params.clone());
+        }
+        uniforms::check_camera(params)?;
         if !self.blue_noise_uploaded {
             let size = crate::blue_noise::SIZE as u32;
             queue.write_texture(
@@ -1160,6 +686,9 @@ impl CloudPass {
             );
             self.blue_noise_uploaded = true;
         }
+        let volumes_supported = self.volumes_supported;
+        let sky = self.update_sky(queue, params).is_some();
+        let features = Features::new(params, volumes_supported, sky);
         let q = &params.quality;
         // Cloud buffer size (dynamic resolution inside the full-size targets).
         let cw = ((self.width as f32 * q.resolution_scale).ceil() as u32).clamp(1, self.width);
@@ -1168,154 +697,61 @@ impl CloudPass {
         while subset > 1 && (subset > cw || subset > ch) {
             subset /= 2;
         }
-        if !self.volumes_supported {
-            u.use_light_volume = 0;
-            u.use_skipping = 0;
-        }
-        u.cloud_viewport = [cw as f32, ch as f32, 1.0 / cw as f32, 1.0 / ch as f32];
-        let view_proj = params.proj * params.view;
 
         // The light volume and grid: rebuilt when the density or what they depend on changed.
-        let volume = u.volume();
-        let needs_volume = u.use_light_volume != 0 || u.use_skipping != 0;
+        let volume = uniforms::pack_volume(params);
         if self.last_volume != Some(volume) {
             self.volume_dirty = true;
             self.last_volume = Some(volume);
         }
-        let run_volume = needs_volume && self.volume_dirty;
+        let run_volume = (features.light_volume || features.skipping) && self.volume_dirty;
         if run_volume {
             queue.write_buffer(&self.volume_uniforms, 0, bytemuck::bytes_of(&volume));
             self.volume_dirty = false;
         }
 
         // The pipelines specialized for this frame's features, compiled on first use.
-        let marched_lights = u.lights[..u.light_count as usize].iter().any(|l| l.radiance[3] < 0.0);
-        let lv = u.use_light_volume != 0;
-        let shadow_map = u.shadow_light != u32::MAX;
-        let trace = Switches {
-            light_volume: lv,
-            skipping: u.use_skipping != 0,
-            shadow_map,
-            marched_lights: !lv || marched_lights,
-            multiple_scattering: u.ms_octaves > 1,
-            atmosphere: u.sky_model == 1,
-            ..Default::default()
+        let march = PipelineKey::march(&features);
+        let composite = PipelineKey::composite(
+            &features,
+            self.surface_mode == 1,
+            matches!(params.debug_view, DebugView::DensitySlice(_)),
+            (cw, ch) != (self.width, self.height),
+        );
+        self.ensure_pipelines(march, composite)?;
+
+        let view_proj = params.proj * params.view;
+        let key = (cw, ch, subset, params.debug_view.code());
+        let temporal = self.temporal.advance(key, scene, view_proj, params.cloud_motion, run_volume);
+        let frame = Frame {
+            width: self.width,
+            height: self.height,
+            cloud_size: (cw, ch),
+            surface_mode: self.surface_mode,
+            background_depth: self.background_depth,
+            sky: self.sky.as_ref().map(|s| &s.scaled).filter(|_| sky),
+            features,
+            temporal,
         };
-        let composite = Switches {
-            light_volume: lv,
-            shadow_map,
-            marched_lights: !lv || marched_lights,
-            host_surface: self.surface_mode == 1,
-            slice_view: matches!(params.debug_view, DebugView::DensitySlice(_)),
-            upsample: (cw, ch) != (self.width, self.height),
-            atmosphere: u.sky_model == 1,
-            ..Default::default()
-        };
-        self.ensure_pipelines(trace, composite)?;
-        // Temporal state.
-        let t = &mut self.temporal;
-        let key = (cw, ch, subset, u.debug_view);
-        let mut scene = u;
-        scene.inv_view_proj = [[0.0; 4]; 4];
-        scene.prev_view_proj = [[0.0; 4]; 4];
-        scene.camera_pos = [0.0; 4];
-        scene.cloud_motion = [0.0; 4];
-        let moved = t.prev_view_proj != Some(view_proj) || params.cloud_motion != [0.0; 3];
-        if t.key != Some(key) || t.last_scene.is_none() {
-            t.frame = 0;
-            t.frames_unchanged = 0;
-            t.prev_view_proj = None;
-        } else if moved || t.last_scene != Some(scene) || run_volume {
-            t.frames_unchanged = 0;
-        } else {
-            t.frames_unchanged += 1;
-        }
-        let history_valid = t.prev_view_proj.is_some();
-        // Still: nothing has changed for a whole Bayer cycle, so every pixel of the history is
-        // exact and it is taken as is.
-        let still = history_valid && t.frames_unchanged >= (subset * subset) as u64;
-        let offset = bayer_offset(subset, t.frame);
-        let flags = history_valid as u32 | (still as u32) << 1;
-        u.temporal = [subset, offset[0], offset[1], flags];
-        u.prev_view_proj = t.prev_view_proj.unwrap_or(view_proj).to_cols_array_2d();
-        let history = if subset > 1 { 1 - t.history } else { t.history };
+        let u = uniforms::pack(params, &frame);
         queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
         self.plan = Plan {
-            trace,
+            march,
             composite,
             run_volume,
             cloud_size: (cw, ch),
-            trace_size: (cw.div_ceil(subset), ch.div_ceil(subset)),
+            march_size: (cw.div_ceil(subset), ch.div_ceil(subset)),
             subset,
-            history,
+            history: temporal.history,
         };
-        t.history = history;
-        t.key = Some(key);
-        t.last_scene = Some(scene);
-        t.prev_view_proj = Some(view_proj);
-        t.frame += 1;
         Ok(())
     }
 
-    /// The physical sky of [`SkyModel::Atmosphere`] for these parameters: recomputed per unit of
-    /// sun irradiance (on the CPU, about 10 ms in release) when the sun's direction, the camera's
-    /// altitude (in steps of 100 m or 5%) or the atmosphere changed, and scaled and uploaded when
-    /// the sun's irradiance changed too; `None` for the other sky models or without a
-    /// directional light.
-    fn update_sky(&mut self, queue: &wgpu::Queue, params: &CloudParams) -> Option<&Sky> {
-        if params.sky.model != SkyModel::Atmosphere || params.sky.atmosphere.validate().is_err() {
-            return None;
-        }
-        let sun = crate::preset::sun(&params.lights)?;
-        let sun = (sun.direction, sun.irradiance);
-        let camera = params.view.inverse().w_axis;
-        if !camera.is_finite() || !sun.1.iter().all(|c| c.is_finite()) {
-            return None;
-        }
-        let air = &params.sky.atmosphere;
-        let key = SkyKey {
-            params: air.clone(),
-            sun_dir: sun.0,
-            // The sky changes little with the viewer's height: steps of 100 m or 5%, so that a
-            // moving camera does not recompute the table every frame.
-            camera_altitude: {
-                let h = (air.altitude + camera.y).max(0.0);
-                let step = (0.05 * h).max(100.0);
-                (h / step).round() * step
-            },
-            cloud_altitude: cloud_altitude(params),
-        };
-        let fresh = self.sky.as_ref().map(|s| &s.key) != Some(&key);
-        if fresh {
-            let unit = Sky::compute(air, key.sun_dir, [1.0; 3], key.camera_altitude, key.cloud_altitude);
-            self.sky = Some(SkyCache { key, scaled: unit.clone(), unit, irradiance: sun.1 });
-        }
-        let cache = self.sky.as_mut()?;
-        if fresh || cache.irradiance != sun.1 {
-            cache.irradiance = sun.1;
-            cache.scaled = cache.unit.scaled(sun.1);
-            let sky = &cache.scaled;
-            let (w, h) = (crate::atmosphere::SKY_WIDTH, crate::atmosphere::SKY_HEIGHT);
-            queue.write_texture(
-                self.sky_table.0.as_image_copy(),
-                bytemuck::cast_slice(&sky.table_f16()),
-                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w * 8), rows_per_image: Some(h) },
-                wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
-            );
-        }
-        self.sky.as_ref().map(|s| &s.scaled)
-    }
-
-    /// The physical sky last computed by [`prepare`](Self::prepare) (sky model `Atmosphere`).
-    pub fn sky(&self) -> Option<&Sky> {
-        self.sky.as_ref().map(|s| &s.scaled)
-    }
-
-    fn ensure_pipelines(&mut self, trace: Switches, composite: Switches) -> Result<()> {
+    fn ensure_pipelines(&mut self, march: PipelineKey, composite: PipelineKey) -> Result<()> {
         let (device, module) = (&self.device, &self.module);
-        let trace_targets = [HDR_FORMAT, AUX_FORMAT];
-        let (label, layout) = ("cloudscape cloud trace pipeline", &self.trace_layout);
-        cached_pipeline(&mut self.trace_pipelines, device, module, layout, label, "fs_trace", &trace_targets, trace)?;
+        let march_targets = [HDR_FORMAT, AUX_FORMAT];
+        let (label, layout) = ("cloudscape cloud march pipeline", &self.march_layout);
+        cached_pipeline(&mut self.march_pipelines, device, module, layout, label, "fs_march", &march_targets, march)?;
         let (label, layout) = ("cloudscape cloud composite pipeline", &self.composite_layout_pl);
         cached_pipeline(
             &mut self.composite_pipelines,
@@ -1408,17 +844,17 @@ impl CloudPass {
         };
         if stages.contains(&CloudStage::March) {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("cloudscape cloud trace pass"),
-                color_attachments: &[attach(&t.trace_color.1), attach(&t.trace_aux.1)],
+                label: Some("cloudscape cloud march pass"),
+                color_attachments: &[attach(&t.march_color.1), attach(&t.march_aux.1)],
                 depth_stencil_attachment: None,
                 timestamp_writes: ts(timestamps.map(|s| s.march.0), timestamps.map(|s| s.march.1)),
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            let (w, h) = plan.trace_size;
+            let (w, h) = plan.march_size;
             pass.set_viewport(0.0, 0.0, w as f32, h as f32, 0.0, 1.0);
             pass.set_scissor_rect(0, 0, w, h);
-            let Some(pipeline) = self.trace_pipelines.get(&plan.trace) else {
+            let Some(pipeline) = self.march_pipelines.get(&plan.march) else {
                 return Err(not_prepared());
             };
             pass.set_pipeline(pipeline);
@@ -1485,55 +921,6 @@ impl CloudPass {
     pub fn cloud_size(&self) -> (u32, u32) {
         self.plan.cloud_size
     }
-}
-
-/// Altitude above sea level of the domain's center, where the sun's transmittance is taken.
-fn cloud_altitude(params: &CloudParams) -> f32 {
-    params.sky.atmosphere.altitude + 0.5 * (params.domain.min[1] + params.domain.max[1])
-}
-
-/// The physical sky: what it was computed for, per unit of sun irradiance, and at the
-/// irradiance last uploaded.
-struct SkyCache {
-    key: SkyKey,
-    unit: Sky,
-    irradiance: [f32; 3],
-    scaled: Sky,
-}
-
-/// What the physical sky was computed for.
-#[derive(Clone, Debug, PartialEq)]
-struct SkyKey {
-    params: crate::atmosphere::AtmosphereParams,
-    sun_dir: [f32; 3],
-    camera_altitude: f32,
-    cloud_altitude: f32,
-}
-
-/// A 2D texture the cloud shader samples, filled by `write_texture`.
-fn create_sampled_2d(
-    device: &wgpu::Device,
-    label: &str,
-    (width, height): (u32, u32),
-    format: wgpu::TextureFormat,
-) -> (wgpu::Texture, wgpu::TextureView) {
-    let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    });
-    let view = texture.create_view(&Default::default());
-    (texture, view)
-}
-
-fn create_sky_table(device: &wgpu::Device) -> (wgpu::Texture, wgpu::TextureView) {
-    let size = (crate::atmosphere::SKY_WIDTH, crate::atmosphere::SKY_HEIGHT);
-    create_sampled_2d(device, "cloudscape sky-view table", size, wgpu::TextureFormat::Rgba16Float)
 }
 
 fn create_blue_noise(device: &wgpu::Device) -> (wgpu::Texture, wgpu::TextureView) {

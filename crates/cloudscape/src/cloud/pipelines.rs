@@ -1,0 +1,133 @@
+//! The pipeline specialization: the WGSL override constants a march or composite pipeline is
+//! compiled for, named in a [`PipelineKey`] built from the frame's parameters, and the cache
+//! of compiled pipelines (software rasterizers run both sides of a branch, so a feature that a
+//! frame does not use must not be in its pipeline at all).
+
+use super::uniforms::LIGHT_VOLUME_CHANNELS;
+use super::*;
+
+/// What a frame uses, decided once from its parameters and the pass's state: the packing of
+/// the uniforms and the pipeline keys both read it (nothing is derived back from packed
+/// integers).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) struct Features {
+    /// Directional lights are looked up in the light volume.
+    pub(super) light_volume: bool,
+    /// Empty-space skipping over the max grid.
+    pub(super) skipping: bool,
+    /// Index of the light whose shadow map of the solids is bound and valid.
+    pub(super) shadow_light: Option<usize>,
+    /// Some light is marched at every sample: a point light, a directional light beyond the
+    /// light volume's channels, or every light without the light volume.
+    pub(super) marched_lights: bool,
+    /// More than one Wrenninge octave.
+    pub(super) multiple_scattering: bool,
+    /// The physical sky's table is in use.
+    pub(super) atmosphere: bool,
+}
+
+impl Features {
+    /// The features of a frame with `params`; `volumes_supported` is false on wgpu's GL
+    /// backend, `sky` says whether the physical sky was computed for this frame.
+    pub(super) fn new(params: &CloudParams, volumes_supported: bool, sky: bool) -> Self {
+        let q = &params.quality;
+        let light_volume = q.light_volume && volumes_supported;
+        let directional = params.lights.iter().filter(|l| matches!(l.kind, LightKind::Directional { .. })).count();
+        let points = params.lights.len() - directional;
+        let without_channel = points > 0 || directional > LIGHT_VOLUME_CHANNELS;
+        Self {
+            light_volume,
+            skipping: q.empty_space_skipping && volumes_supported,
+            shadow_light: params
+                .shadow
+                .filter(|s| s.light < params.lights.len() && s.view_proj.is_finite())
+                .map(|s| s.light),
+            marched_lights: !light_volume || without_channel,
+            multiple_scattering: params.lighting.multiple_scattering.is_on(),
+            atmosphere: params.sky.model == SkyModel::Atmosphere && sky,
+        }
+    }
+}
+
+/// The override constants a pipeline is specialized for (see the top of `shaders/cloud.wgsl`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub(super) struct PipelineKey {
+    pub(super) light_volume: bool,
+    pub(super) skipping: bool,
+    pub(super) shadow_map: bool,
+    pub(super) marched_lights: bool,
+    pub(super) host_surface: bool,
+    pub(super) slice_view: bool,
+    pub(super) upsample: bool,
+    pub(super) multiple_scattering: bool,
+    pub(super) atmosphere: bool,
+}
+
+impl PipelineKey {
+    /// The march pipeline of a frame.
+    pub(super) fn march(f: &Features) -> Self {
+        Self {
+            light_volume: f.light_volume,
+            skipping: f.skipping,
+            shadow_map: f.shadow_light.is_some(),
+            marched_lights: f.marched_lights,
+            multiple_scattering: f.multiple_scattering,
+            atmosphere: f.atmosphere,
+            ..Self::default()
+        }
+    }
+
+    /// The composite pipeline of a frame: over the host's surface or the G-buffer, with the
+    /// density-slice view, upsampling when the clouds were marched below the output size.
+    pub(super) fn composite(f: &Features, host_surface: bool, slice_view: bool, upsample: bool) -> Self {
+        Self {
+            light_volume: f.light_volume,
+            shadow_map: f.shadow_light.is_some(),
+            marched_lights: f.marched_lights,
+            host_surface,
+            slice_view,
+            upsample,
+            atmosphere: f.atmosphere,
+            ..Self::default()
+        }
+    }
+
+    /// The WGSL override constants.
+    pub(super) fn constants(&self) -> [(&'static str, f64); 9] {
+        let f = |b: bool| if b { 1.0 } else { 0.0 };
+        [
+            ("LIGHT_VOLUME", f(self.light_volume)),
+            ("SKIPPING", f(self.skipping)),
+            ("SHADOW_MAP", f(self.shadow_map)),
+            ("MARCHED_LIGHTS", f(self.marched_lights)),
+            ("HOST_SURFACE", f(self.host_surface)),
+            ("SLICE_VIEW", f(self.slice_view)),
+            ("UPSAMPLE", f(self.upsample)),
+            ("MULTIPLE_SCATTERING", f(self.multiple_scattering)),
+            ("ATMOSPHERE", f(self.atmosphere)),
+        ]
+    }
+}
+
+/// The pipeline of fragment entry `entry` compiled for `key`, from `cache` or compiled now.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn cached_pipeline<'a>(
+    cache: &'a mut std::collections::HashMap<PipelineKey, wgpu::RenderPipeline>,
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::PipelineLayout,
+    label: &str,
+    entry: &str,
+    formats: &[wgpu::TextureFormat],
+    key: PipelineKey,
+) -> Result<&'a wgpu::RenderPipeline> {
+    match cache.entry(key) {
+        std::collections::hash_map::Entry::Occupied(e) => Ok(e.into_mut()),
+        std::collections::hash_map::Entry::Vacant(e) => {
+            let pipeline = catch(device, &format!("compiling {label}"), || {
+                fullscreen_pipeline_with(device, label, module, layout, entry, formats, &key.constants())
+            })?;
+            Ok(e.insert(pipeline))
+        }
+    }
+}

@@ -1,0 +1,364 @@
+//! The cloud shader's uniforms, twins of the WGSL structs `GpuLight`, `CloudUniforms`
+//! (`shaders/cloud.wgsl`) and `VolumeUniforms` (`shaders/cloud_volume.wgsl`), and their packing
+//! from the [`CloudParams`].
+
+use super::pipelines::Features;
+use super::temporal::TemporalFrame;
+use super::*;
+
+crate::gpu::uniforms! {
+    /// One light for the shader. Twin of `GpuLight` in `shaders/cloud.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct GpuLight {
+        /// Direction toward the light (w = 0) or position (w = 1).
+        pub vector: [f32; 4],
+        /// Color times intensity (rgb); w: light-volume channel or -1.
+        pub radiance: [f32; 4],
+    }
+}
+
+crate::gpu::uniforms! {
+    /// Uniforms of the cloud shader. Twin of `CloudUniforms` in `shaders/cloud.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct CloudUniforms {
+        /// Inverse of projection times view.
+        pub inv_view_proj: [[f32; 4]; 4],
+        /// World to shadow-map clip space.
+        pub shadow_view_proj: [[f32; 4]; 4],
+        /// The previous frame's projection times view.
+        pub prev_view_proj: [[f32; 4]; 4],
+        /// Camera position, meters.
+        pub camera_pos: [f32; 4],
+        /// Domain lower corner.
+        pub domain_min: [f32; 4],
+        /// Domain upper corner.
+        pub domain_max: [f32; 4],
+        /// Drift of the volume, meters (xyz).
+        pub volume_offset: [f32; 4],
+        /// Cloud motion since the previous frame, meters (xyz).
+        pub cloud_motion: [f32; 4],
+        /// Sky radiance at the zenith.
+        pub sky_zenith: [f32; 4],
+        /// Sky radiance at the horizon.
+        pub sky_horizon: [f32; 4],
+        /// Sky radiance below the horizon.
+        pub sky_ground: [f32; 4],
+        /// Ambient radiance.
+        pub ambient: [f32; 4],
+        /// Output width, height, 1/width, 1/height.
+        pub viewport: [f32; 4],
+        /// Cloud-buffer width, height, 1/width, 1/height.
+        pub cloud_viewport: [f32; 4],
+        /// Aerial perspective: Rayleigh extinction at sea level (rgb, 1/m, times the strength),
+        /// w = scale height in meters.
+        pub air_rayleigh: [f32; 4],
+        /// Aerial perspective: Mie extinction at sea level (rgb, 1/m, times the strength), w = scale
+        /// height in meters.
+        pub air_mie: [f32; 4],
+        /// The lights.
+        pub lights: [GpuLight; MAX_LIGHTS],
+        /// Number of lights in use.
+        pub light_count: u32,
+        /// Samples per view ray.
+        pub primary_steps: u32,
+        /// Samples per light ray.
+        pub light_steps: u32,
+        /// 0 = G-buffer, 1 = host color (the pipeline's `HOST_SURFACE` switch, for inspection).
+        pub surface_mode: u32,
+        /// See [`DebugView`].
+        pub debug_view: u32,
+        /// 1 = analytic step integral.
+        pub energy_conserving: u32,
+        /// 1 = sky gradient behind the clouds.
+        pub draw_sky: u32,
+        /// Index of the light with the shadow map, or `u32::MAX`.
+        pub shadow_light: u32,
+        /// Temporal subset n, this frame's pixel in the block (x, y), history flags.
+        pub temporal: [u32; 4],
+        /// 1 = look directional lights up in the light volume.
+        pub use_light_volume: u32,
+        /// 1 = empty-space skipping.
+        pub use_skipping: u32,
+        /// Edge of a max-grid cell in voxels.
+        pub grid_cell: u32,
+        /// Padding.
+        pub _pad0: u32,
+        /// Extinction of view rays per meter at density 1.
+        pub cloud_absorption: f32,
+        /// Extinction of light rays per meter at density 1.
+        pub light_absorption: f32,
+        /// Henyey-Greenstein g.
+        pub forward_scattering: f32,
+        /// Jitter amount.
+        pub jitter: f32,
+        /// Longest light ray, meters.
+        pub light_march_distance: f32,
+        /// Depth value of empty pixels.
+        pub background_depth: f32,
+        /// Cosine of the sun disk's angular radius.
+        pub sun_disk_cos: f32,
+        /// Sun disk radiance factor.
+        pub sun_disk_intensity: f32,
+        /// Host mode cloud shadow strength.
+        pub host_shadow: f32,
+        /// Early termination threshold.
+        pub transmittance_cutoff: f32,
+        /// One shadow-map texel in uv units.
+        pub shadow_texel: f32,
+        /// Height fraction of [`DebugView::DensitySlice`].
+        pub slice_height: f32,
+        /// Single-scattering albedo.
+        pub albedo: f32,
+        /// Henyey-Greenstein g of the backward lobe.
+        pub back_scattering: f32,
+        /// Weight of the backward lobe.
+        pub lobe_blend: f32,
+        /// Beer-Powder strength.
+        pub powder: f32,
+        /// Ambient occlusion at the bottom of the domain.
+        pub ambient_occlusion: f32,
+        /// Multiple-scattering octaves (1 = single scattering).
+        pub ms_octaves: u32,
+        /// Per-octave contribution factor.
+        pub ms_contribution: f32,
+        /// Per-octave extinction factor.
+        pub ms_extinction: f32,
+        /// Per-octave eccentricity factor.
+        pub ms_eccentricity: f32,
+        /// 0 = gradient (constant: a flat gradient), 1 = the atmosphere's sky-view table.
+        pub sky_model: u32,
+        /// Altitude above sea level of world y = 0, meters (aerial perspective).
+        pub air_altitude: f32,
+        /// Padding.
+        pub _pad1: u32,
+    }
+}
+
+crate::gpu::uniforms! {
+    /// Uniforms of the volume preprocessing. Twin of `VolumeUniforms` in `shaders/cloud_volume.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct VolumeUniforms {
+        /// Domain lower corner.
+        pub domain_min: [f32; 4],
+        /// Domain upper corner.
+        pub domain_max: [f32; 4],
+        /// Direction toward directional light k (xyz), w = 1 when used.
+        pub light_dirs: [[f32; 4]; 4],
+        /// Samples per light ray.
+        pub light_steps: u32,
+        /// Edge of a max-grid cell in voxels.
+        pub grid_cell: u32,
+        /// Longest light ray, meters.
+        pub light_march_distance: f32,
+        /// Padding.
+        pub _pad: u32,
+    }
+}
+
+/// Directional lights with a light-volume channel.
+pub const LIGHT_VOLUME_CHANNELS: usize = 4;
+/// Edge of a max-grid cell in density voxels.
+pub const GRID_CELL: u32 = 8;
+
+/// Everything a frame's uniforms depend on besides its [`CloudParams`].
+pub(super) struct Frame<'a> {
+    /// Output size.
+    pub(super) width: u32,
+    pub(super) height: u32,
+    /// Size of the cloud buffer (the output times the resolution scale).
+    pub(super) cloud_size: (u32, u32),
+    /// 0 = G-buffer, 1 = host surface.
+    pub(super) surface_mode: u32,
+    /// Depth of empty pixels.
+    pub(super) background_depth: f32,
+    /// The physical sky, when [`Features::atmosphere`].
+    pub(super) sky: Option<&'a Sky>,
+    pub(super) features: Features,
+    pub(super) temporal: TemporalFrame,
+}
+
+/// Checks the per-frame parameters that a [`Preset`] does not hold (the groups it does hold are
+/// checked by their own `validate`): the host shadow, the drift and the light count.
+pub(super) fn validate(params: &CloudParams) -> Result<()> {
+    params.domain.validate()?;
+    params.lighting.validate()?;
+    params.sky.validate()?;
+    params.quality.validate()?;
+    crate::error::check_f32("host_shadow", params.host_shadow, 0.0, 1.0)?;
+    crate::error::check_vec3("volume_offset", params.volume_offset, -1.0e7, 1.0e7)?;
+    crate::error::check_vec3("cloud_motion", params.cloud_motion, -1.0e7, 1.0e7)?;
+    if params.lights.len() > MAX_LIGHTS {
+        return Err(Error::InvalidParameter {
+            field: "lights".into(),
+            value: format!("{} lights", params.lights.len()),
+            expected: format!("at most {MAX_LIGHTS} lights"),
+        });
+    }
+    for (i, light) in params.lights.iter().enumerate() {
+        light.validate(i)?;
+    }
+    Ok(())
+}
+
+/// Checks the camera matrices (every frame: they change every frame).
+pub(super) fn check_camera(params: &CloudParams) -> Result<()> {
+    let inv_view_proj = (params.proj * params.view).inverse();
+    let camera = params.view.inverse().w_axis;
+    if !inv_view_proj.is_finite() || !camera.is_finite() {
+        return Err(Error::InvalidParameter {
+            field: "camera".into(),
+            value: "a singular or non-finite view or projection matrix".into(),
+            expected: "invertible, finite matrices".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Packs a frame's parameters (already [`validate`]d, camera [`check_camera`]ed) for the
+/// shader.
+pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
+    let (width, height, sky, f) = (frame.width, frame.height, frame.sky, &frame.features);
+    let (cw, ch) = frame.cloud_size;
+    let view_proj = params.proj * params.view;
+    let inv_view_proj = view_proj.inverse();
+    let camera = params.view.inverse().w_axis;
+    let atmosphere = f.atmosphere;
+    let air = &params.sky.atmosphere;
+    let cloud_altitude = sky::cloud_altitude(params);
+    let mut lights = [GpuLight::default(); MAX_LIGHTS];
+    let mut channel = 0;
+    for (i, light) in params.lights.iter().enumerate() {
+        let mut r = [
+            light.color[0] * light.intensity,
+            light.color[1] * light.intensity,
+            light.color[2] * light.intensity,
+            -1.0,
+        ];
+        let vector = match light.kind {
+            LightKind::Directional { direction } => {
+                if channel < LIGHT_VOLUME_CHANNELS {
+                    r[3] = channel as f32;
+                    channel += 1;
+                }
+                let d = normalize(direction).unwrap_or([0.0, 1.0, 0.0]);
+                if atmosphere {
+                    // The sun's light through the air, at the domain's center.
+                    let t = params.sky.atmosphere.transmittance(cloud_altitude, d[1]);
+                    for c in 0..3 {
+                        r[c] *= t[c];
+                    }
+                }
+                [d[0], d[1], d[2], 0.0]
+            }
+            LightKind::Point { position } => [position[0], position[1], position[2], 1.0],
+        };
+        lights[i] = GpuLight { vector, radiance: r };
+    }
+    let v4 = |v: [f32; 3]| [v[0], v[1], v[2], 0.0];
+    let q = &params.quality;
+    let sky_params = &params.sky;
+    let constant = sky_params.model == SkyModel::Constant;
+    let gradient = if constant {
+        [sky_params.constant_radiance; 3]
+    } else {
+        [sky_params.zenith, sky_params.horizon, sky_params.below_horizon]
+    };
+    let ambient = match sky {
+        Some(sky) if atmosphere => sky.ambient,
+        _ => sky_params.ambient(),
+    };
+    let (view_extinction, light_extinction, albedo) = params.lighting.coefficients();
+    let ms = &params.lighting.multiple_scattering;
+    let ap = if atmosphere { air.aerial_perspective } else { 0.0 };
+    let rayleigh = crate::atmosphere::RAYLEIGH_SCATTERING.map(|b| b * air.rayleigh * ap);
+    let mie = (crate::atmosphere::MIE_SCATTERING + crate::atmosphere::MIE_ABSORPTION) * air.mie * ap;
+    CloudUniforms {
+        inv_view_proj: inv_view_proj.to_cols_array_2d(),
+        shadow_view_proj: params.shadow.map_or(Mat4::IDENTITY, |s| s.view_proj).to_cols_array_2d(),
+        prev_view_proj: frame.temporal.prev_view_proj.to_cols_array_2d(),
+        camera_pos: [camera.x, camera.y, camera.z, 1.0],
+        domain_min: v4(params.domain.min),
+        domain_max: v4(params.domain.max),
+        volume_offset: v4(params.volume_offset),
+        cloud_motion: v4(params.cloud_motion),
+        sky_zenith: v4(gradient[0]),
+        sky_horizon: v4(gradient[1]),
+        sky_ground: v4(gradient[2]),
+        ambient: v4(ambient.map(|a| a * params.lighting.ambient_strength)),
+        viewport: [width as f32, height as f32, 1.0 / width as f32, 1.0 / height as f32],
+        cloud_viewport: [cw as f32, ch as f32, 1.0 / cw as f32, 1.0 / ch as f32],
+        air_rayleigh: [rayleigh[0], rayleigh[1], rayleigh[2], crate::atmosphere::RAYLEIGH_HEIGHT],
+        air_mie: [mie, mie, mie, crate::atmosphere::MIE_HEIGHT],
+        lights,
+        light_count: params.lights.len() as u32,
+        primary_steps: q.primary_steps,
+        light_steps: q.light_steps,
+        surface_mode: frame.surface_mode,
+        debug_view: params.debug_view.code(),
+        energy_conserving: params.lighting.energy_conserving as u32,
+        draw_sky: params.draw_sky as u32,
+        shadow_light: f.shadow_light.map_or(u32::MAX, |i| i as u32),
+        temporal: frame.temporal.uniforms,
+        use_light_volume: f.light_volume as u32,
+        use_skipping: f.skipping as u32,
+        grid_cell: GRID_CELL,
+        _pad0: 0,
+        cloud_absorption: view_extinction,
+        light_absorption: light_extinction,
+        forward_scattering: params.lighting.forward_scattering,
+        jitter: q.jitter,
+        light_march_distance: q.light_march_distance,
+        background_depth: frame.background_depth,
+        sun_disk_cos: if params.sky.sun_disk_degrees > 0.0 && !constant {
+            (params.sky.sun_disk_degrees.to_radians() * 0.5).cos()
+        } else {
+            2.0
+        },
+        sun_disk_intensity: params.sky.sun_disk_intensity,
+        host_shadow: params.host_shadow,
+        transmittance_cutoff: q.transmittance_cutoff,
+        shadow_texel: params.shadow.map_or(0.0, |s| 1.0 / s.resolution.max(1) as f32),
+        slice_height: match params.debug_view {
+            DebugView::DensitySlice(h) if h.is_finite() => h.clamp(0.0, 1.0),
+            _ => 0.5,
+        },
+        albedo,
+        back_scattering: params.lighting.back_scattering,
+        lobe_blend: params.lighting.lobe_blend,
+        powder: params.lighting.powder_strength(),
+        ambient_occlusion: params.lighting.ambient_occlusion,
+        ms_octaves: ms.octaves,
+        ms_contribution: ms.contribution,
+        ms_extinction: ms.extinction,
+        ms_eccentricity: ms.eccentricity,
+        sky_model: atmosphere as u32,
+        air_altitude: air.altitude,
+        _pad1: 0,
+    }
+}
+
+/// The uniforms of the light volume and max-grid prepass: the domain, the directions of the
+/// first [`LIGHT_VOLUME_CHANNELS`] directional lights (one channel each), the light march.
+pub(super) fn pack_volume(params: &CloudParams) -> VolumeUniforms {
+    let mut light_dirs = [[0.0; 4]; 4];
+    let directional = params.lights.iter().filter_map(|l| match l.kind {
+        LightKind::Directional { direction } => Some(normalize(direction).unwrap_or([0.0, 1.0, 0.0])),
+        LightKind::Point { .. } => None,
+    });
+    for (slot, d) in light_dirs.iter_mut().zip(directional) {
+        *slot = [d[0], d[1], d[2], 1.0];
+    }
+    let v4 = |v: [f32; 3]| [v[0], v[1], v[2], 0.0];
+    VolumeUniforms {
+        domain_min: v4(params.domain.min),
+        domain_max: v4(params.domain.max),
+        light_dirs,
+        light_steps: params.quality.light_steps,
+        grid_cell: GRID_CELL,
+        light_march_distance: params.quality.light_march_distance,
+        _pad: 0,
+    }
+}

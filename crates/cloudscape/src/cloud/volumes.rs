@@ -1,0 +1,33 @@
+//! The light volume (optical depth toward the first four directional lights, at half the
+//! density resolution, at least 64 a side) and the max-density grid of empty-space skipping
+//! (8^3-voxel cells), both computed by `shaders/cloud_volume.wgsl` after the density or the
+//! lights change.
+
+pub(super) struct Volumes {
+    pub(super) light: (wgpu::Texture, wgpu::TextureView),
+    pub(super) grid: (wgpu::Texture, wgpu::TextureView),
+    pub(super) bind_group: Option<wgpu::BindGroup>,
+}
+
+pub(super) const LIGHT_VOLUME_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+pub(super) const GRID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+
+pub(super) fn create_3d(
+    device: &wgpu::Device,
+    label: &str,
+    size: [u32; 3],
+    format: wgpu::TextureFormat,
+) -> (wgpu::Texture, wgpu::TextureView) {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: size[2] },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D3,
+        format,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::STORAGE_BINDING,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&Default::default());
+    (texture, view)
+}
