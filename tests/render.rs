@@ -228,7 +228,8 @@ fn bad_input_gives_clear_errors_not_panics() {
     assert!(err.to_string().contains("not a depth format"), "{err}");
     // Recording before anything is bound is an error too.
     let mut encoder = device.create_command_encoder(&Default::default());
-    assert!(clouds.record(&mut encoder).is_err());
+    let err = clouds.record(&mut encoder).unwrap_err();
+    assert!(matches!(err, Error::CallOrder { call: "CloudPass::record", .. }), "{err}");
 
     assert!(gpu.uncaptured.lock().unwrap().is_empty(), "uncaptured wgpu errors: {:?}", gpu.uncaptured.lock().unwrap());
 }
@@ -243,4 +244,40 @@ fn the_reference_tolerance_catches_a_small_change_of_the_look() {
     let (diff, _) = cloudscape_suite::difference(&changed, &base);
     eprintln!("light_absorption x1.2: FLIP {:.4}, relative RMSE {:.4}", diff.flip_mean, diff.rel_rmse);
     assert!(diff.flip_mean > TOL.flip_mean || diff.rel_rmse > TOL.rel_rmse, "{diff:?} is within {TOL:?}");
+}
+
+#[test]
+fn the_renderer_records_into_the_hosts_encoder_and_never_waits_for_timings() {
+    // The pass shape: prepare, record into the host's encoder, the host submits, read_timings
+    // polls. The image is the blocking render()'s, and the timings come back without a wait.
+    let preset = test_preset();
+    let gpu = gpu();
+    let (device, queue) = (&gpu.device, &gpu.queue);
+    let desc = RendererDescriptor::new(64, 36);
+    let mut blocking = Renderer::new(device, queue, &preset, &desc).unwrap();
+    blocking.render(device, queue).unwrap();
+    let expected = blocking.read_hdr(device, queue).unwrap();
+
+    let mut r = Renderer::new(device, queue, &preset, &desc).unwrap();
+    let mut encoder = device.create_command_encoder(&Default::default());
+    let err = r.record(device, &mut encoder).unwrap_err();
+    assert!(matches!(err, Error::CallOrder { call: "Renderer::record", .. }), "{err}");
+    r.prepare(device, queue).unwrap();
+    r.record(device, &mut encoder).unwrap();
+    queue.submit([encoder.finish()]);
+    let mut timings = r.read_timings(device).unwrap();
+    for _ in 0..200 {
+        if timings.is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        timings = r.read_timings(device).unwrap();
+    }
+    let timings = timings.expect("the frame's timings came back");
+    if device.features().contains(wgpu::Features::TIMESTAMP_QUERY) {
+        assert!(timings.clouds_ms.is_some(), "{timings:?}");
+    }
+    assert!(r.read_timings(device).unwrap().is_none(), "a frame's timings are returned once");
+    let image = r.read_hdr(device, queue).unwrap();
+    assert_eq!(image.pixels, expected.pixels, "record + submit differs from render()");
 }

@@ -522,7 +522,7 @@ impl EditorApp {
                 }
                 let size = (scaled.x as u32, scaled.y as u32);
                 let texture = self.viewport.update(rs, &shown, debug, size, self.time);
-                if self.viewport.rendered && self.mode == RenderMode::Interactive {
+                if self.viewport.fresh_timings && self.mode == RenderMode::Interactive {
                     let t = &self.viewport.timings;
                     let ms = match (t.clouds_ms, t.upscale_ms) {
                         (Some(a), b) => a + b.unwrap_or(0.0),

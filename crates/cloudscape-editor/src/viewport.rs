@@ -20,8 +20,11 @@ pub struct Viewport {
     /// True when the last `update` rendered a frame.
     pub rendered: bool,
     time: f64,
-    /// GPU timings of the last render.
+    /// GPU timings of the latest frame whose timestamps came back (they arrive a frame or two
+    /// after the frame: the viewport never waits for the GPU).
     pub timings: FrameTimings,
+    /// True when `timings` came back during the last `update`.
+    pub fresh_timings: bool,
     /// Wall time of the last density regeneration (submit to finish), milliseconds.
     pub density_ms: Option<f64>,
     /// The last error (a bad preset value the renderer refused), shown in the UI.
@@ -42,6 +45,14 @@ impl Viewport {
         time: f64,
     ) -> Option<egui::TextureId> {
         self.rendered = false;
+        self.fresh_timings = false;
+        if let Some(r) = &mut self.renderer {
+            // The timestamps of earlier frames, if they are back (never waits).
+            if let Ok(Some(t)) = r.read_timings(&rs.device) {
+                self.timings = t;
+                self.fresh_timings = true;
+            }
+        }
         let size = (size.0.max(1), size.1.max(1));
         let wanted = (preset.clone(), debug, size, time.to_bits());
         let changed = self.shown.as_ref() != Some(&wanted);
@@ -111,7 +122,17 @@ impl Viewport {
             self.density_ms = Some(r.regenerate_density(device, queue)?);
         }
         r.set_debug_view(debug);
-        self.timings = r.render(device, queue)?;
+        // Recorded into our own encoder and submitted without waiting for the GPU: egui draws
+        // the texture after it on the same queue.
+        r.prepare(device, queue)?;
+        let mut encoder =
+            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cloudscape viewport") });
+        r.record(device, &mut encoder)?;
+        queue.submit([encoder.finish()]);
+        if let Some(t) = r.read_timings(device)? {
+            self.timings = t;
+            self.fresh_timings = true;
+        }
         self.frames += 1;
         if rebind || self.texture.is_none() {
             let mut egui_renderer = rs.renderer.write();

@@ -183,16 +183,16 @@ fn interactive_mode_is_the_default_and_the_governor_follows_the_budget() {
             h.run();
         }
     };
-    // A generous budget: the governor climbs (one rung per few frames) ...
+    // An impossible budget sends the governor to the bottom (one rung per few frames) ...
+    h.state_mut().governor.set_budget(0.01);
+    frames(&mut h, 24);
+    assert_eq!(h.state().governor.level(), 0);
+    // ... and a generous one makes it climb. (The timings arrive a frame or two late: the
+    // viewport never waits for the GPU.)
     h.state_mut().governor.set_budget(1.0e5);
-    let start = h.state().governor.level();
     frames(&mut h, 16);
     let high = h.state().governor.level();
-    assert!(high > start, "level {high} did not rise from {start}");
-    // ... and an impossible one sends it to the bottom.
-    h.state_mut().governor.set_budget(0.01);
-    frames(&mut h, 8);
-    assert_eq!(h.state().governor.level(), 0);
+    assert!(high > 0, "level {high} did not rise from 0");
 }
 
 #[test]

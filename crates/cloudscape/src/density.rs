@@ -13,7 +13,10 @@
 //! voxels are stored into the volume, which is cleared first by a render-pass clear per slice.
 
 use crate::error::{Error, Result};
-use crate::gpu::{catch, linear_sampler, placeholder_view, uniform_buffer};
+use crate::gpu::{
+    bgl_sampler, bgl_storage_buffer, bgl_texture, bgl_uniform, catch, linear_sampler, placeholder_view, storage_3d,
+    texture_entry, uniform_buffer,
+};
 use crate::preset::{DensityParams, Domain};
 use std::path::Path;
 
@@ -187,55 +190,10 @@ impl DensityPass {
             let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape density bind group layout"),
                 entries: &[
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 0,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Uniform,
-                            has_dynamic_offset: false,
-                            min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<DensityUniforms>() as u64),
-                        },
-                        count: None,
-                    },
-                    if use_buffer {
-                        wgpu::BindGroupLayoutEntry {
-                            binding: 4,
-                            visibility: wgpu::ShaderStages::COMPUTE,
-                            ty: wgpu::BindingType::Buffer {
-                                ty: wgpu::BufferBindingType::Storage { read_only: false },
-                                has_dynamic_offset: false,
-                                min_binding_size: None,
-                            },
-                            count: None,
-                        }
-                    } else {
-                        wgpu::BindGroupLayoutEntry {
-                            binding: 1,
-                            visibility: wgpu::ShaderStages::COMPUTE,
-                            ty: wgpu::BindingType::StorageTexture {
-                                access: wgpu::StorageTextureAccess::WriteOnly,
-                                format: DENSITY_FORMAT,
-                                view_dimension: wgpu::TextureViewDimension::D3,
-                            },
-                            count: None,
-                        }
-                    },
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 2,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Texture {
-                            sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                            view_dimension: wgpu::TextureViewDimension::D2,
-                            multisampled: false,
-                        },
-                        count: None,
-                    },
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 3,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                        count: None,
-                    },
+                    bgl_uniform(0, std::mem::size_of::<DensityUniforms>()),
+                    if use_buffer { bgl_storage_buffer(4) } else { storage_3d(1, DENSITY_FORMAT) },
+                    bgl_texture(2, wgpu::TextureSampleType::Float { filterable: true }, wgpu::TextureViewDimension::D2),
+                    bgl_sampler(3, wgpu::SamplerBindingType::Filtering),
                 ],
             });
             let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -526,7 +484,7 @@ fn create_bind_group(
 ) -> wgpu::BindGroup {
     let output = match staging {
         Some(buffer) => wgpu::BindGroupEntry { binding: 4, resource: buffer.as_entire_binding() },
-        None => wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(volume) },
+        None => texture_entry(1, volume),
     };
     device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("cloudscape density bind group"),
@@ -534,7 +492,7 @@ fn create_bind_group(
         entries: &[
             wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() },
             output,
-            wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(weather) },
+            texture_entry(2, weather),
             wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::Sampler(sampler) },
         ],
     })

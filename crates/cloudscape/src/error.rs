@@ -7,7 +7,10 @@ use std::path::PathBuf;
 /// Invalid input is always reported through this type: no Cloudscape call panics on user
 /// input, and wgpu validation errors raised while creating resources are captured in an
 /// error scope and returned as [`Error::Wgpu`].
+///
+/// New variants may be added in minor releases: match with a wildcard arm.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A parameter is NaN, infinite or out of its valid range.
     #[error("invalid parameter `{field}` = {value}: expected {expected}")]
@@ -104,6 +107,15 @@ pub enum Error {
     /// Reading a result back from the GPU failed.
     #[error("GPU readback failed: {0}")]
     Readback(String),
+    /// A pass was used out of order: `call` needs `needs` first (e.g. `CloudPass::record`
+    /// before any `CloudPass::bind`).
+    #[error("`{call}` called before `{needs}`")]
+    CallOrder {
+        /// The call that was made too early.
+        call: &'static str,
+        /// The call that must come first.
+        needs: &'static str,
+    },
     /// A file could not be read or written.
     #[error("{}: {source}", path.display())]
     Io {

@@ -421,6 +421,20 @@ pub(crate) fn bgl_sampler(binding: u32, ty: wgpu::SamplerBindingType) -> wgpu::B
     }
 }
 
+/// A bind group layout entry: a read-write storage buffer (compute).
+pub(crate) fn bgl_storage_buffer(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: false },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
 /// A bind group layout entry: a write-only 3D storage texture (compute).
 pub(crate) fn storage_3d(binding: u32, format: wgpu::TextureFormat) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {

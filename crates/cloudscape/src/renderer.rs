@@ -1,5 +1,7 @@
-//! `Renderer`: the three passes and the tonemap wired together for a [`Preset`], with GPU
-//! timings. The still renderer, the tests and the editor use it; an embedding app can use it
+//! `Renderer`: every pass (density, terrain, G-buffer, shadow map, clouds, tonemap) wired
+//! together for a [`Preset`], with GPU timings, in the passes' own shape: `prepare(queue)`,
+//! `record(encoder)` into the host's encoder, and `read_timings()` after the host's submit,
+//! which never waits; `render()` does all three and waits. The still renderer, the tests and the editor use it; an embedding app can use it
 //! too, or drive the passes one by one (see `examples/embed.rs`).
 
 use crate::cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, CloudTimestamps, DebugView, ShadowParams};
@@ -56,15 +58,74 @@ pub struct FrameTimings {
     pub cpu_ms: f64,
 }
 
-#[derive(Clone)]
+/// The timestamp slots of a frame: pass `slot` writes its begin at query `2 * slot` and its
+/// end at `2 * slot + 1`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Slot {
+    Density = 0,
+    GBuffer = 1,
+    March = 2,
+    Tonemap = 3,
+    Shadow = 4,
+    Upscale = 5,
+}
+
+impl Slot {
+    const COUNT: u32 = 6;
+
+    fn begin(self) -> u32 {
+        2 * self as u32
+    }
+
+    fn end(self) -> u32 {
+        2 * self as u32 + 1
+    }
+}
+
+const QUERY_COUNT: u32 = 2 * Slot::COUNT;
+/// Frames whose timestamps may be in flight at once (a ring of readback buffers).
+const READBACKS: usize = 3;
+
+/// Where a readback buffer of the ring is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum ReadState {
+    /// Free for the next frame.
+    Idle,
+    /// Recorded into an encoder; the host submits it.
+    Recorded,
+    /// Submitted and asked to map.
+    Mapping,
+}
+
+/// One frame's timestamps on their way back.
+struct Readback {
+    buffer: wgpu::Buffer,
+    state: ReadState,
+    /// Set by the map callback.
+    mapped: std::sync::Arc<std::sync::Mutex<Option<std::result::Result<(), wgpu::BufferAsyncError>>>>,
+    /// What the frame ran: density regenerated, shadow map drawn.
+    density: bool,
+    shadow: bool,
+    /// CPU time of `prepare` + `record`, milliseconds.
+    cpu_ms: f64,
+}
+
 struct Timer {
     queries: wgpu::QuerySet,
     resolve: wgpu::Buffer,
-    readback: wgpu::Buffer,
+    ring: Vec<Readback>,
     period_ns: f64,
 }
 
-const QUERY_COUNT: u32 = 12;
+/// What [`Renderer::prepare`] decided for [`Renderer::record`].
+#[derive(Clone, Copy, Debug, Default)]
+struct FramePlan {
+    /// Record a density pass: on the back volume (`true`) or the shown one.
+    density: Option<bool>,
+    /// `prepare` ran since the last `record`.
+    prepared: bool,
+    start: Option<std::time::Instant>,
+}
 
 /// The full frame: DensityPass -> GBufferPass -> CloudPass -> TonemapPass.
 pub struct Renderer {
@@ -89,6 +150,9 @@ pub struct Renderer {
     /// The shadow map's light matrix when it was last drawn; `None` = draw it again (the
     /// solids and the sun are static between scene edits, so the map is reused).
     shadow_drawn: Option<Mat4>,
+    plan: FramePlan,
+    /// The timings of the last frame whose timestamps came back, not yet read.
+    last_timings: Option<FrameTimings>,
 }
 
 /// Time and the second volume of an animated preset.
@@ -154,6 +218,8 @@ impl Renderer {
             models: Default::default(),
             animation: AnimationState::default(),
             shadow_drawn: None,
+            plan: FramePlan::default(),
+            last_timings: None,
         };
         renderer.load_weather(device, queue)?;
         if renderer.preset.density.file.is_some() {
@@ -426,8 +492,28 @@ impl Renderer {
         Ok(Some((density_at_time(&self.preset, self.animation.back_time), slab, frames, true)))
     }
 
-    /// Renders one frame and waits for the GPU; returns the timings.
+    /// Renders one frame and waits for the GPU; returns its timings. A convenience over
+    /// [`prepare`](Self::prepare), [`record`](Self::record) into a new encoder, a submit, and a
+    /// blocking wait for the frame's timestamps.
     pub fn render(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<FrameTimings> {
+        let start = std::time::Instant::now();
+        self.prepare(device, queue)?;
+        let mut encoder =
+            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cloudscape frame") });
+        self.record(device, &mut encoder)?;
+        catch(device, "submitting a frame", || queue.submit([encoder.finish()]))?;
+        // Ask for this frame's timestamps, wait for the GPU, and take them.
+        self.read_timings(device)?;
+        device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
+        let mut timings = self.read_timings(device)?.unwrap_or_default();
+        timings.cpu_ms = start.elapsed().as_secs_f64() * 1.0e3;
+        Ok(timings)
+    }
+
+    /// Validates and uploads everything the next [`record`](Self::record) draws: the density
+    /// work of this frame (a regeneration, or a slab of an animated one), the camera, the
+    /// shadow map's light, the clouds and the tonemap. Writes only through `queue`.
+    pub fn prepare(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<()> {
         let start = std::time::Instant::now();
         let (width, height) = self.clouds.size();
         let mut params = CloudParams::from_preset(&self.preset, width as f32 / height as f32);
@@ -453,32 +539,10 @@ impl Renderer {
                 None => shadow.prepare(queue, Vec3::Y, crate::gbuffer::Bounds::EMPTY),
             }
         }
-
-        let timer = self.timer.clone();
-        let timer = timer.as_ref();
-        let ts = |i: u32| {
-            timer.map(|t| wgpu::RenderPassTimestampWrites {
-                query_set: &t.queries,
-                beginning_of_pass_write_index: Some(2 * i),
-                end_of_pass_write_index: Some(2 * i + 1),
-            })
-        };
-        let mut encoder =
-            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cloudscape frame") });
-        let regenerate = density_work.is_some();
-        if let Some((_, _, _, back)) = &density_work {
-            let writes = timer.map(|t| wgpu::ComputePassTimestampWrites {
-                query_set: &t.queries,
-                beginning_of_pass_write_index: Some(0),
-                end_of_pass_write_index: Some(1),
-            });
-            let pass = self.density_target(*back);
-            catch(device, "generating the density volume", || pass.record_timed(&mut encoder, writes))?;
-        }
         // Show the finished volume this very frame.
-        let anim = self.preset.animation.clone();
-        if let Some((_, _, _, back)) = &density_work {
-            if !*back {
+        let mut density = density_work.as_ref().map(|w| w.3);
+        if let Some(back) = density {
+            if !back {
                 self.animation.front_time = self.animation.time;
                 self.clouds.invalidate_volume();
             } else {
@@ -489,6 +553,8 @@ impl Renderer {
             if let Some(back) = self.animation.back.as_mut() {
                 std::mem::swap(&mut self.density, back);
             }
+            // The slab just prepared completes the volume that is now the shown one.
+            density = Some(false);
             self.animation.front_time = self.animation.back_time;
             self.animation.next_slab = 0;
             self.rebind(device)?;
@@ -496,7 +562,7 @@ impl Renderer {
         }
         let now = self.animation.time;
         // A density grid stays in place; generated clouds drift with the wind.
-        let wind = if self.density.has_grid() { [0.0; 3] } else { anim.wind };
+        let wind = if self.density.has_grid() { [0.0; 3] } else { self.preset.animation.wind };
         let drift = (now - self.animation.front_time) as f32;
         params.volume_offset = wind.map(|w| w * drift);
         let dt = self.animation.last_frame.map_or(0.0, |t| (now - t) as f32);
@@ -504,49 +570,120 @@ impl Renderer {
         self.animation.last_frame = Some(now);
         self.clouds.prepare(queue, &params)?;
         self.tonemap.prepare(queue, self.preset.output.exposure)?;
+        self.plan = FramePlan { density, prepared: true, start: Some(start) };
+        Ok(())
+    }
 
-        catch(device, "rendering a frame", || -> Result<()> {
-            self.gbuffer.record_timed(&mut encoder, ts(1));
+    /// Records the frame [`prepare`](Self::prepare)d into the host's encoder: density, G-buffer,
+    /// shadow map, clouds, tonemap, and the copy of the GPU timestamps (when the device has
+    /// them). The host submits the encoder, then may call [`read_timings`](Self::read_timings).
+    pub fn record(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder) -> Result<()> {
+        if !self.plan.prepared {
+            return Err(crate::Error::CallOrder { call: "Renderer::record", needs: "Renderer::prepare" });
+        }
+        let plan = self.plan;
+        self.plan.prepared = false;
+        let slot = self.timer.as_ref().and_then(|t| t.ring.iter().position(|r| r.state == ReadState::Idle));
+        let timer = self.timer.as_ref().filter(|_| slot.is_some());
+        let ts = |s: Slot| {
+            timer.map(|t| wgpu::RenderPassTimestampWrites {
+                query_set: &t.queries,
+                beginning_of_pass_write_index: Some(s.begin()),
+                end_of_pass_write_index: Some(s.end()),
+            })
+        };
+        if let Some(back) = plan.density {
+            let writes = timer.map(|t| wgpu::ComputePassTimestampWrites {
+                query_set: &t.queries,
+                beginning_of_pass_write_index: Some(Slot::Density.begin()),
+                end_of_pass_write_index: Some(Slot::Density.end()),
+            });
+            let pass = self.density_target(back);
+            catch(device, "generating the density volume", || pass.record_timed(encoder, writes))?;
+        }
+        let drawn = self.shadow.as_ref().and_then(|s| s.light_view_proj());
+        let draw_shadow = drawn.is_some() && self.shadow_drawn != drawn;
+        catch(device, "recording a frame", || -> Result<()> {
+            self.gbuffer.record_timed(encoder, ts(Slot::GBuffer));
             if let Some(shadow) = &self.shadow {
                 // Only when there are casters, and only when they or the sun changed.
-                if let Some(m) = shadow.light_view_proj() {
-                    if self.shadow_drawn != Some(m) {
-                        shadow.record_timed(&mut encoder, &self.gbuffer, ts(4));
-                    }
+                if draw_shadow {
+                    shadow.record_timed(encoder, &self.gbuffer, ts(Slot::Shadow));
                 }
             }
-            let cloud_ts = timer.map(|t| CloudTimestamps { query_set: &t.queries, march: (4, 5), upscale: (10, 11) });
-            self.clouds.record_timed(&mut encoder, cloud_ts)?;
-            self.tonemap.record_timed(&mut encoder, &self.ldr_view, ts(3));
-            if let Some(t) = timer {
+            let cloud_ts = timer.map(|t| CloudTimestamps {
+                query_set: &t.queries,
+                march: (Slot::March.begin(), Slot::March.end()),
+                upscale: (Slot::Upscale.begin(), Slot::Upscale.end()),
+            });
+            self.clouds.record_timed(encoder, cloud_ts)?;
+            self.tonemap.record_timed(encoder, &self.ldr_view, ts(Slot::Tonemap));
+            if let (Some(t), Some(i)) = (timer, slot) {
                 encoder.resolve_query_set(&t.queries, 0..QUERY_COUNT, &t.resolve, 0);
-                encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.readback, 0, QUERY_COUNT as u64 * 8);
+                encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.ring[i].buffer, 0, QUERY_COUNT as u64 * 8);
             }
-            queue.submit([encoder.finish()]);
             Ok(())
         })??;
         self.density_dirty = false;
-        let mut timings = FrameTimings::default();
-        if let Some(t) = timer {
-            let ticks = read_buffer_u64(device, &t.readback)?;
-            let ms = |i: usize| {
-                let (a, b) = (ticks[2 * i], ticks[2 * i + 1]);
-                (b > a).then(|| (b - a) as f64 * t.period_ns / 1.0e6)
-            };
-            timings.density_ms = if regenerate { ms(0) } else { None };
-            timings.gbuffer_ms = ms(1);
-            timings.clouds_ms = ms(2);
-            timings.tonemap_ms = ms(3);
-            let drawn = self.shadow.as_ref().and_then(|s| s.light_view_proj());
-            timings.shadow_ms = if drawn.is_some() && self.shadow_drawn != drawn { ms(4) } else { None };
-            self.shadow_drawn = drawn;
-            timings.upscale_ms = ms(5);
-        } else {
-            device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
-            self.shadow_drawn = self.shadow.as_ref().and_then(|s| s.light_view_proj());
+        self.shadow_drawn = drawn;
+        let cpu_ms = plan.start.map_or(0.0, |s| s.elapsed().as_secs_f64() * 1.0e3);
+        if let (Some(t), Some(i)) = (self.timer.as_mut(), slot) {
+            let r = &mut t.ring[i];
+            (r.state, r.density, r.shadow, r.cpu_ms) =
+                (ReadState::Recorded, plan.density.is_some(), draw_shadow, cpu_ms);
         }
-        timings.cpu_ms = start.elapsed().as_secs_f64() * 1.0e3;
-        Ok(timings)
+        if self.timer.is_none() {
+            self.last_timings = Some(FrameTimings { cpu_ms, ..Default::default() });
+        }
+        Ok(())
+    }
+
+    /// The GPU timings of the latest frame whose timestamps came back since the last call,
+    /// without waiting: call it after submitting the encoder given to [`record`](Self::record)
+    /// (it asks wgpu to map that frame's timestamps and polls the device once). `None` when no
+    /// frame's timestamps arrived since the last call; without `TIMESTAMP_QUERY`, the CPU time
+    /// of the last recorded frame only. `cpu_ms` is the CPU time of `prepare` and `record` (the
+    /// whole blocking frame with [`render`](Self::render)).
+    pub fn read_timings(&mut self, device: &wgpu::Device) -> Result<Option<FrameTimings>> {
+        let Some(t) = self.timer.as_mut() else {
+            return Ok(self.last_timings.take());
+        };
+        for r in t.ring.iter_mut().filter(|r| r.state == ReadState::Recorded) {
+            let mapped = r.mapped.clone();
+            *mapped.lock().map_err(|e| crate::Error::Readback(e.to_string()))? = None;
+            r.buffer.map_async(wgpu::MapMode::Read, .., move |result| {
+                if let Ok(mut m) = mapped.lock() {
+                    *m = Some(result);
+                }
+            });
+            r.state = ReadState::Mapping;
+        }
+        device.poll(wgpu::PollType::Poll).map_err(|e| crate::Error::Readback(e.to_string()))?;
+        let period = t.period_ns;
+        for r in t.ring.iter_mut().filter(|r| r.state == ReadState::Mapping) {
+            let done = r.mapped.lock().map_err(|e| crate::Error::Readback(e.to_string()))?.take();
+            let Some(result) = done else { continue };
+            result.map_err(|e| crate::Error::Readback(e.to_string()))?;
+            let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(
+                &r.buffer.get_mapped_range(..).map_err(|e| crate::Error::Readback(format!("{e:?}")))?,
+            );
+            r.buffer.unmap();
+            r.state = ReadState::Idle;
+            let ms = |s: Slot| {
+                let (a, b) = (ticks[s.begin() as usize], ticks[s.end() as usize]);
+                (b > a).then(|| (b - a) as f64 * period / 1.0e6)
+            };
+            self.last_timings = Some(FrameTimings {
+                density_ms: if r.density { ms(Slot::Density) } else { None },
+                gbuffer_ms: ms(Slot::GBuffer),
+                shadow_ms: if r.shadow { ms(Slot::Shadow) } else { None },
+                clouds_ms: ms(Slot::March),
+                upscale_ms: ms(Slot::Upscale),
+                tonemap_ms: ms(Slot::Tonemap),
+                cpu_ms: r.cpu_ms,
+            });
+        }
+        Ok(self.last_timings.take())
     }
 
     /// The linear HDR image of the last frame.
@@ -629,6 +766,19 @@ fn create_ldr(
 
 fn create_timer(device: &wgpu::Device, queue: &wgpu::Queue) -> Timer {
     let size = QUERY_COUNT as u64 * 8;
+    let readback = |i: usize| Readback {
+        buffer: device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(&format!("cloudscape timestamp readback {i}")),
+            size,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        }),
+        state: ReadState::Idle,
+        mapped: Default::default(),
+        density: false,
+        shadow: false,
+        cpu_ms: 0.0,
+    };
     Timer {
         queries: device.create_query_set(&wgpu::QuerySetDescriptor {
             label: Some("cloudscape timestamps"),
@@ -641,16 +791,7 @@ fn create_timer(device: &wgpu::Device, queue: &wgpu::Queue) -> Timer {
             usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         }),
-        readback: device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("cloudscape timestamp readback"),
-            size,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        }),
+        ring: (0..READBACKS).map(readback).collect(),
         period_ns: queue.get_timestamp_period() as f64,
     }
-}
-
-fn read_buffer_u64(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u64>> {
-    Ok(bytemuck::pod_collect_to_vec(&crate::gpu::map_read(device, buffer)?))
 }

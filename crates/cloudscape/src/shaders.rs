@@ -12,8 +12,14 @@ pub const NOISE: &str = include_str!("../shaders/noise.wgsl");
 pub const DENSITY: &str = include_str!("../shaders/density.wgsl");
 /// The GBufferPass vertex and fragment shaders (standalone).
 pub const GBUFFER: &str = include_str!("../shaders/gbuffer.wgsl");
-/// The CloudPass fullscreen ray-march (needs COMMON).
+/// The CloudPass's uniforms, switches, group-0 bindings and shared helpers (needs COMMON).
 pub const CLOUD: &str = include_str!("../shaders/cloud.wgsl");
+/// The CloudPass's lights, sky, phase and multiple-scattering model (needs COMMON, CLOUD).
+pub const CLOUD_LIGHT: &str = include_str!("../shaders/cloud_light.wgsl");
+/// The CloudPass's view-ray march and `fs_march` (needs COMMON, CLOUD, CLOUD_LIGHT).
+pub const CLOUD_MARCH: &str = include_str!("../shaders/cloud_march.wgsl");
+/// The CloudPass's `fs_resolve` and `fs_composite` (needs COMMON, CLOUD, CLOUD_LIGHT).
+pub const CLOUD_COMPOSITE: &str = include_str!("../shaders/cloud_composite.wgsl");
 /// The CloudPass light volume and empty-space grid (needs COMMON).
 pub const CLOUD_VOLUME: &str = include_str!("../shaders/cloud_volume.wgsl");
 /// The tonemap pass (needs COMMON).
@@ -29,6 +35,9 @@ pub const FILES: &[(&str, &str)] = &[
     ("density.wgsl", DENSITY),
     ("gbuffer.wgsl", GBUFFER),
     ("cloud.wgsl", CLOUD),
+    ("cloud_light.wgsl", CLOUD_LIGHT),
+    ("cloud_march.wgsl", CLOUD_MARCH),
+    ("cloud_composite.wgsl", CLOUD_COMPOSITE),
     ("cloud_volume.wgsl", CLOUD_VOLUME),
     ("tonemap.wgsl", TONEMAP),
     ("terrain.wgsl", TERRAIN),
@@ -46,7 +55,7 @@ pub fn gbuffer_module() -> String {
 
 /// The complete module of the CloudPass.
 pub fn cloud_module() -> String {
-    [COMMON, CLOUD].join("\n")
+    [COMMON, CLOUD, CLOUD_LIGHT, CLOUD_MARCH, CLOUD_COMPOSITE].join("\n")
 }
 
 /// The complete module of the CloudPass volume preprocessing.

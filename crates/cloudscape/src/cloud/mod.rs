@@ -793,14 +793,9 @@ impl CloudPass {
         timestamps: Option<CloudTimestamps<'_>>,
         stages: &[CloudStage],
     ) -> Result<()> {
-        let not_bound = || Error::IncompatibleTexture {
-            name: "cloud pass inputs",
-            reason: "nothing bound: call CloudPass::bind after new and resize".into(),
-        };
-        let not_prepared = || Error::IncompatibleTexture {
-            name: "cloud pass pipelines",
-            reason: "call CloudPass::prepare before record".into(),
-        };
+        let not_bound =
+            || Error::CallOrder { call: "CloudPass::record", needs: "CloudPass::bind (after new and resize)" };
+        let not_prepared = || Error::CallOrder { call: "CloudPass::record", needs: "CloudPass::prepare" };
         let bind_group = self.bind_group.as_ref().ok_or_else(not_bound)?;
         let volumes = self.volumes.as_ref().ok_or_else(not_bound)?;
         let plan = self.plan;

@@ -1,0 +1,182 @@
+// Cloudscape CloudPass, resolve and composite (see cloud.wgsl for the whole algorithm and the
+// order of the files): fs_resolve reprojects the history (Karis 2014's neighbourhood clamp) at
+// the cloud-buffer resolution; fs_composite upsamples the clouds depth-aware to the output,
+// lights the solids or draws the sky, and composites surface * transmittance + in-scattering.
+// Requires common.wgsl, cloud.wgsl and cloud_light.wgsl.
+
+// fs_resolve: this frame's marched pixels and the history. fs_composite: the clouds.
+// color: rgb = in-scattered light, a = transmittance. aux: x = distance to the surface,
+// y = transmittance-weighted distance to the clouds (FAR without clouds), both as log2 of
+// meters (rgba16float everywhere, the GL backend included, keeps about 1% precision).
+@group(1) @binding(0) var fresh_color: texture_2d<f32>;
+@group(1) @binding(1) var fresh_aux: texture_2d<f32>;
+@group(1) @binding(2) var history_color: texture_2d<f32>;
+@group(1) @binding(3) var history_aux: texture_2d<f32>;
+
+fn fresh_max() -> vec2<i32> {
+    let n = u.temporal.x;
+    return vec2<i32>((vec2<u32>(u.cloud_viewport.xy) + n - 1u - u.temporal.yz) / n) - 1;
+}
+
+// Bilinear fetch from the history buffer at cloud-buffer position xy (pixel units); the
+// history is allocated at the output size and used in part.
+fn history_bilinear(xy: vec2<f32>) -> vec4<f32> {
+    let full = vec2<f32>(textureDimensions(history_color));
+    let p = clamp(xy, vec2<f32>(0.5), u.cloud_viewport.xy - 0.5);
+    return textureSampleLevel(history_color, density_sampler, p / full, 0.0);
+}
+
+// Temporal reprojection at the cloud-buffer resolution.
+@fragment
+fn fs_resolve(@builtin(position) frag: vec4<f32>) -> CloudOut {
+    var out: CloudOut;
+    let cp = vec2<u32>(frag.xy);
+    let n = u.temporal.x;
+    let block = cp / n;
+    let fresh_hi = fresh_max();
+    if all(cp % n == u.temporal.yz) {
+        // Marched this frame.
+        out.color = textureLoad(fresh_color, vec2<i32>(block), 0);
+        out.aux = textureLoad(fresh_aux, vec2<i32>(block), 0);
+        return out;
+    }
+    let flags = u.temporal.w;
+    let ndc = ndc_of(vec2<f32>(cp) + 0.5, u.cloud_viewport.zw);
+    let s = surface_at(output_pixel(cp), ndc);
+    if (flags & HISTORY_STILL) != 0u {
+        out.color = textureLoad(history_color, vec2<i32>(cp), 0);
+        out.aux = vec4<f32>(encode_distance(s.t), textureLoad(history_aux, vec2<i32>(cp), 0).y, 0.0, 0.0);
+        return out;
+    }
+    // Range of the four marched neighbours around this pixel for clamping, and the nearest
+    // one's cloud distance for reprojecting.
+    let center = min(vec2<i32>(block), fresh_hi);
+    let side = select(vec2<i32>(-1), vec2<i32>(1), cp % n > u.temporal.yz);
+    var lo = vec4<f32>(1.0e30);
+    var hi = vec4<f32>(-1.0e30);
+    for (var k = 0; k < 4; k++) {
+        let o = vec2<i32>(k & 1, k >> 1u) * side;
+        let c = textureLoad(fresh_color, clamp(center + o, vec2<i32>(0), fresh_hi), 0);
+        lo = min(lo, c);
+        hi = max(hi, c);
+    }
+    let nearest = textureLoad(fresh_color, center, 0);
+    let cloud_t = decode_distance(textureLoad(fresh_aux, center, 0).y);
+    if (flags & HISTORY_VALID) == 0u {
+        out.color = nearest;
+        out.aux = aux_of(s.t, cloud_t);
+        return out;
+    }
+    let ro = u.camera_pos.xyz;
+    let rd = normalize(unproject(ndc, 0.5) - ro);
+    // Reproject the clouds' point, or the surface where the ray sees no cloud.
+    let t = min(min(cloud_t, s.t), FAR * 0.5);
+    let world = ro + rd * t - u.cloud_motion.xyz;
+    let clip = u.prev_view_proj * vec4<f32>(world, 1.0);
+    let prev_ndc = clip.xy / clip.w;
+    let prev_xy = vec2<f32>(prev_ndc.x * 0.5 + 0.5, 0.5 - prev_ndc.y * 0.5) * u.cloud_viewport.xy;
+    if clip.w <= 0.0 || any(prev_xy < vec2<f32>(0.0)) || any(prev_xy > u.cloud_viewport.xy) {
+        out.color = nearest;
+        out.aux = aux_of(s.t, cloud_t);
+        return out;
+    }
+    let history = history_bilinear(prev_xy);
+    out.color = clamp(history, lo, hi);
+    out.aux = aux_of(s.t, cloud_t);
+    return out;
+}
+
+// Depth-aware upsampling of the cloud buffer to output pixel `pix` whose surface lies at
+// distance t: bilinear weights where the four nearest cloud texels see the same surface (log2
+// distances within 0.05, about 3.5%); at depth edges, bilinear weights times a weight that
+// falls with the difference of the surface distances, or the closest-depth texel when none
+// matches. One gather and four loads either way (both paths run on SIMD rasterizers).
+fn upsample_clouds(pix: vec2<i32>, t: f32) -> vec4<f32> {
+    if !UPSAMPLE {
+        return textureLoad(fresh_color, pix, 0);
+    }
+    let full = vec2<f32>(textureDimensions(fresh_color));
+    let p = (vec2<f32>(pix) + 0.5) * u.cloud_viewport.xy * u.viewport.zw;
+    let pc = clamp(p, vec2<f32>(0.5), u.cloud_viewport.xy - 0.5);
+    // Surface distances of the 2 x 2 texels, in gather order (-,+) (+,+) (+,-) (-,-).
+    let d = textureGather(0, fresh_aux, density_sampler, pc / full);
+    let diff = abs(d - vec4<f32>(encode_distance(t)));
+    let edge = any(diff >= vec4<f32>(0.05));
+    let q = pc - 0.5;
+    let i = vec2<i32>(floor(q));
+    let f = q - floor(q);
+    let hi = vec2<i32>(u.cloud_viewport.xy) - 1;
+    let offsets = array<vec2<i32>, 4>(vec2<i32>(0, 1), vec2<i32>(1, 1), vec2<i32>(1, 0), vec2<i32>(0, 0));
+    var sum = vec4<f32>(0.0);
+    var wsum = 0.0;
+    var best = vec4<f32>(0.0, 0.0, 0.0, 1.0);
+    var best_diff = 1.0e30;
+    for (var k = 0; k < 4; k++) {
+        let o = offsets[k];
+        let color = textureLoad(fresh_color, clamp(i + o, vec2<i32>(0), hi), 0);
+        var w = select(1.0 - f.x, f.x, o.x == 1) * select(1.0 - f.y, f.y, o.y == 1);
+        if edge {
+            w = w / (1.0e-3 + diff[k] * diff[k] * 100.0);
+        }
+        sum += color * w;
+        wsum += w;
+        if diff[k] < best_diff {
+            best_diff = diff[k];
+            best = color;
+        }
+    }
+    if edge && best_diff > 0.1 {
+        // No texel sees the same surface: take the closest one rather than a blend.
+        return best;
+    }
+    return sum / max(wsum, 1.0e-8);
+}
+
+@fragment
+fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
+    let pix = vec2<i32>(frag.xy);
+    let ndc = ndc_of(frag.xy, u.viewport.zw);
+    let ro = u.camera_pos.xyz;
+    let rd = normalize(unproject(ndc, 0.5) - ro);
+
+    if SLICE_VIEW {
+        let uvw = vec3<f32>(frag.x * u.viewport.z, u.slice_height, frag.y * u.viewport.w);
+        let d = textureSampleLevel(density_tex, density_sampler, uvw, 0.0).r;
+        return vec4<f32>(vec3<f32>(d), 1.0);
+    }
+    let s = surface_at(pix, ndc);
+    let clouds = upsample_clouds(pix, s.t);
+    if u.debug_view == DEBUG_DENSITY || u.debug_view == DEBUG_TRANSMITTANCE {
+        return vec4<f32>(clouds.rgb, 1.0);
+    }
+    if u.debug_view == DEBUG_STEPS {
+        // Alpha: the samples taken as a fraction of primary_steps.
+        return clouds;
+    }
+
+    var surface: vec3<f32>;
+    if HOST_SURFACE {
+        surface = textureLoad(color_tex, pix, 0).rgb;
+        if !s.background && u.host_shadow > 0.0 && u.light_count > 0u {
+            let q = s.pos - u.volume_offset.xyz;
+            let l = light_at(0u, q);
+            let od = optical_depth(l, q);
+            surface *= mix(1.0, exp(-od * u.light_absorption) * solid_visibility(0u, s.pos, 3), u.host_shadow);
+        }
+    } else if s.background {
+        if u.draw_sky != 0u {
+            surface = sky_radiance(rd);
+        } else {
+            surface = vec3<f32>(0.0);
+        }
+    } else {
+        let albedo = textureLoad(color_tex, pix, 0).rgb;
+        let n = normalize(textureLoad(normal_tex, pix, 0).xyz);
+        surface = shade_surface(s.pos, n, albedo);
+        if ATMOSPHERE {
+            let air = air_transmittance(ro, s.pos);
+            surface = surface * air + sky_light(rd) * (1.0 - air);
+        }
+    }
+    return vec4<f32>(surface * clouds.a + clouds.rgb, 1.0);
+}

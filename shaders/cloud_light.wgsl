@@ -1,0 +1,224 @@
+// Cloudscape CloudPass, lighting and sky (see cloud.wgsl for the whole algorithm and the
+// order of the files): the lights seen from a sample, their optical depth from a light march
+// or the light volume, the solids' shadow map, the sky's radiance and aerial perspective, the
+// lighting of solids, the dual-lobe Henyey-Greenstein phase, and the multiple-scattering model
+// (Wrenninge, "Oz: The Great and Volumetric", SIGGRAPH 2013 talk) behind one function,
+// `multiple_scattering`, that another model can replace.
+// Requires common.wgsl and cloud.wgsl.
+
+struct LightSample {
+    dir: vec3<f32>,
+    radiance: vec3<f32>,
+    max_dist: f32,
+    channel: i32,
+}
+
+// Light `i` seen from the volume-space point q.
+fn light_at(i: u32, q: vec3<f32>) -> LightSample {
+    let light = u.lights[i];
+    var s: LightSample;
+    s.channel = i32(light.radiance.w);
+    if light.vector.w < 0.5 {
+        s.dir = light.vector.xyz;
+        s.radiance = light.radiance.rgb;
+        s.max_dist = INF;
+    } else {
+        let to_light = light.vector.xyz - (q + u.volume_offset.xyz);
+        let d2 = max(dot(to_light, to_light), 1.0e-4);
+        let d = sqrt(d2);
+        s.dir = to_light / d;
+        s.radiance = light.radiance.rgb / d2;
+        s.max_dist = d;
+        s.channel = -1;
+    }
+    return s;
+}
+
+// Optical depth (integral of density, before the absorption factor) from q toward a light,
+// over the part of the ray inside the domain, at most `light_march_distance` long.
+fn light_optical_depth(q: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32 {
+    let r = ray_box(q, dir, u.domain_min.xyz, u.domain_max.xyz);
+    let t0 = max(r.x, 0.0);
+    let t1 = min(min(r.y, max_dist), t0 + u.light_march_distance);
+    if t1 <= t0 || u.light_steps == 0u {
+        return 0.0;
+    }
+    let dt = (t1 - t0) / f32(u.light_steps);
+    var sum = 0.0;
+    for (var j = 0u; j < u.light_steps; j++) {
+        sum += sample_density(q + dir * (t0 + (f32(j) + 0.5) * dt));
+    }
+    return sum * dt;
+}
+
+// The same optical depth, from the light volume when it holds this light: points outside
+// the domain look it up where their light ray enters the domain.
+fn optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
+    if !LIGHT_VOLUME {
+        return light_optical_depth(q, l.dir, l.max_dist);
+    }
+    if MARCHED_LIGHTS && l.channel < 0 {
+        return light_optical_depth(q, l.dir, l.max_dist);
+    }
+    let r = ray_box(q, l.dir, u.domain_min.xyz, u.domain_max.xyz);
+    if r.y <= max(r.x, 0.0) {
+        return 0.0;
+    }
+    let entry = q + l.dir * max(r.x, 0.0);
+    let od = textureSampleLevel(light_volume, density_sampler, volume_uvw(entry), 0.0);
+    return od[l.channel];
+}
+
+// Fraction of light `i` that solids let through to the world point p (1 = lit), from the
+// shadow map, with `taps` x `taps` percentage-closer filtering on top of the hardware's 2x2.
+fn solid_visibility(i: u32, p: vec3<f32>, taps: i32) -> f32 {
+    if !SHADOW_MAP || i != u.shadow_light {
+        return 1.0;
+    }
+    let c = u.shadow_view_proj * vec4<f32>(p, 1.0);
+    let ndc = c.xyz / c.w;
+    let uv = vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
+    if any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0)) || ndc.z < 0.0 {
+        return 1.0;
+    }
+    let z = min(ndc.z, 1.0) - 1.0e-4;
+    var sum = 0.0;
+    let half = f32(taps - 1) * 0.5;
+    for (var y = 0; y < taps; y++) {
+        for (var x = 0; x < taps; x++) {
+            let o = (vec2<f32>(f32(x), f32(y)) - half) * u.shadow_texel;
+            sum += textureSampleCompareLevel(shadow_map, shadow_sampler, uv + o, z);
+        }
+    }
+    return sum / f32(taps * taps);
+}
+
+// The sky's radiance toward rd, without the sun disk.
+fn sky_light(rd: vec3<f32>) -> vec3<f32> {
+    if ATMOSPHERE {
+        // atmosphere.rs: sky_direction() inverted.
+        let az = atan2(rd.z, rd.x);
+        let el = asin(clamp(rd.y, -1.0, 1.0));
+        let s = sign(el) * sqrt(abs(el) / (0.5 * PI));
+        let uv = vec2<f32>((az + PI) / (2.0 * PI), 0.5 + 0.5 * s);
+        return textureSampleLevel(sky_table, density_sampler, uv, 0.0).rgb;
+    }
+    if rd.y >= 0.0 {
+        return mix(u.sky_horizon.rgb, u.sky_zenith.rgb, sqrt(rd.y));
+    }
+    return mix(u.sky_horizon.rgb, u.sky_ground.rgb, saturate(-rd.y * 8.0));
+}
+
+// Transmittance of the air between world points a and b (1 without aerial perspective).
+fn air_transmittance(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+    let h = max(0.5 * (a.y + b.y) + u.air_altitude, 0.0);
+    let sigma = u.air_rayleigh.rgb * exp(-h / u.air_rayleigh.w) + u.air_mie.rgb * exp(-h / u.air_mie.w);
+    return exp(-sigma * distance(a, b));
+}
+
+// The background: the sky and the sun disks.
+fn sky_radiance(rd: vec3<f32>) -> vec3<f32> {
+    var c = sky_light(rd);
+    for (var i = 0u; i < min(u.light_count, MAX_LIGHTS); i++) {
+        let light = u.lights[i];
+        if light.vector.w < 0.5 && dot(rd, light.vector.xyz) > u.sun_disk_cos {
+            c += light.radiance.rgb * u.sun_disk_intensity;
+        }
+    }
+    return c;
+}
+
+// Lambert diffuse from every light, shadowed by the clouds (light volume or light march),
+// plus ambient sky light.
+fn shade_surface(p: vec3<f32>, n: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
+    var c = albedo * u.ambient.rgb;
+    let q = p - u.volume_offset.xyz;
+    for (var i = 0u; i < min(u.light_count, MAX_LIGHTS); i++) {
+        let l = light_at(i, q);
+        let ndl = dot(n, l.dir);
+        if ndl > 0.0 {
+            let od = optical_depth(l, q);
+            let solid = solid_visibility(i, p + n * 0.05, 3);
+            c += albedo / PI * l.radiance * ndl * exp(-od * u.light_absorption) * solid;
+        }
+    }
+    return c;
+}
+
+// Dual-lobe Henyey-Greenstein phase with both eccentricities scaled by `scale`.
+fn phase(cos_theta: f32, scale: f32) -> f32 {
+    let forward = henyey_greenstein(cos_theta, u.forward_scattering * scale);
+    if u.lobe_blend <= 0.0 {
+        return forward;
+    }
+    return mix(forward, henyey_greenstein(cos_theta, u.back_scattering * scale), u.lobe_blend);
+}
+
+// Light of octave `o` (factors b^o and c^o given) arriving at a sample through optical depth
+// `od` (density integral) toward a light, per unit of the light's radiance, scattered toward
+// the viewer: Beer's law times the phase, and the Beer-Powder option.
+fn light_response(od: f32, cos_theta: f32, b: f32, c: f32) -> f32 {
+    let tau = od * u.light_absorption;
+    var r = phase(cos_theta, c) * exp(-b * tau);
+    if u.powder > 0.0 {
+        r *= mix(1.0, 2.0 * (1.0 - exp(-2.0 * tau)), u.powder);
+    }
+    return r;
+}
+
+const MAX_OCTAVES: u32 = 8u;
+
+// The lights at one sample as octave 0 (single scattering) saw them: for each of the first
+// `count` lights, the optical depth toward it (density integral, before the extinction
+// factor), its radiance after the solids, and the cosine of the angle between the view ray and
+// the direction toward it.
+struct SampleLights {
+    count: u32,
+    od: array<f32, MAX_LIGHTS>,
+    radiance: array<vec3<f32>, MAX_LIGHTS>,
+    cos_theta: array<f32, MAX_LIGHTS>,
+}
+
+// The multiple-scattering model, for one step of the view march.
+// In: the sample's extinction `sigma` (1/m, view rays) over a step of `dt` meters, the lights
+// as octave 0 saw them, `octaves` (>= 1; 1 = single scattering only), and `octave_t`, the
+// view-ray transmittance of each octave o >= 1 from the camera to this step.
+// Out: the radiance that octaves o >= 1 scatter toward the camera over this step (octave 0 is
+// the march's own); `octave_t` advanced past the step. The march stops once
+// `octave_t[octaves - 1]` falls below the cutoff.
+// This model (Wrenninge 2013): octave o scatters a^o sigma_s, is extinguished by b^o sigma_t
+// along the view and light rays (each octave its own view transmittance), with the phase
+// eccentricity c^o g.
+fn multiple_scattering(
+    sigma: f32,
+    dt: f32,
+    lights: ptr<function, SampleLights>,
+    octave_t: ptr<function, array<f32, MAX_OCTAVES>>,
+    octaves: u32,
+) -> vec3<f32> {
+    var scattered = vec3<f32>(0.0);
+    var a = 1.0;
+    var b = 1.0;
+    var c = 1.0;
+    for (var o = 1u; o < octaves; o++) {
+        a *= u.ms_contribution;
+        b *= u.ms_extinction;
+        c *= u.ms_eccentricity;
+        var octave_source = vec3<f32>(0.0);
+        for (var k = 0u; k < (*lights).count; k++) {
+            octave_source += (*lights).radiance[k] * light_response((*lights).od[k], (*lights).cos_theta[k], b, c);
+        }
+        let x = sigma * b * dt;
+        let step_o = exp(-x);
+        if u.energy_conserving != 0u {
+            // Integral over the step of T(s) a^o sigma_s: T a^o albedo (1 - e^(-x)) / b, with
+            // x = b sigma dt; its series sigma dt (1 - x / 2) where x is tiny (b -> 0).
+            let integral = select((1.0 - step_o) / max(b, 1.0e-12), sigma * dt * (1.0 - 0.5 * x), x < 1.0e-3);
+            scattered += (*octave_t)[o] * octave_source * u.albedo * a * integral;
+        } else {
+            scattered += (*octave_t)[o] * octave_source * u.albedo * a * sigma * dt;
+        }
+        (*octave_t)[o] *= step_o;
+    }
+    return scattered;
+}
