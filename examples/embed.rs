@@ -167,7 +167,7 @@ pub fn render_embedded(
     queue.submit([encoder.finish()]);
 
     let read = |t: &wgpu::Texture| -> cloudscape::Result<cloudscape::LinearImage> {
-        let pixels = cloudscape::gpu::read_rgba16f(device, queue, t)?;
+        let pixels = cloudscape::read_rgba16f(device, queue, t)?;
         Ok(cloudscape::LinearImage { width, height, pixels })
     };
     Ok(EmbedFrame { host: read(&color)?, composited: read(clouds.output())? })
@@ -180,8 +180,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let adapter = pollster::block_on(instance.request_adapter(&Default::default()))?;
     let (device, queue) = pollster::block_on(adapter.request_device(&Default::default()))?;
     let frame = render_embedded(&device, &queue, 640, 360)?;
-    let rgba = cloudscape::tonemap::tonemap_image(&frame.composited.pixels, 1.0);
-    cloudscape::image_io::write_png("embed.png", 640, 360, &rgba)?;
+    let rgba = cloudscape::tonemap_image(&frame.composited.pixels, 1.0);
+    cloudscape::write_png("embed.png", 640, 360, &rgba)?;
     println!("adapter: {}\nwrote embed.png", adapter.get_info().name);
     Ok(())
 }

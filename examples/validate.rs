@@ -137,7 +137,7 @@ fn main() -> std::process::ExitCode {
             }
             // One row of the picture: ours single, Mitsuba single, ours multi, Mitsuba multi.
             let tiles = [&single, &case.ref_single, &multi, &case.ref_multi]
-                .map(|i| cloudscape::tonemap::tonemap_image(&i.pixels, args.exposure));
+                .map(|i| cloudscape::tonemap_image(&i.pixels, args.exposure));
             for y in 0..h {
                 let mut row = Vec::with_capacity(4 * w * 4);
                 for t in &tiles {
@@ -148,8 +148,7 @@ fn main() -> std::process::ExitCode {
         }
         if let Some(path) = &args.picture {
             let rgba: Vec<u8> = rows.concat();
-            cloudscape::image_io::write_png(path, 4 * all.width, rows.len() as u32, &rgba)
-                .map_err(|e| e.to_string())?;
+            cloudscape::write_png(path, 4 * all.width, rows.len() as u32, &rgba).map_err(|e| e.to_string())?;
             println!("wrote {}", path.display());
         }
         Ok(())

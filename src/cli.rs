@@ -143,7 +143,7 @@ impl StillArgs {
             return cloudscape::builtin_preset(name).ok_or_else(|| {
                 format!(
                     "--builtin {name}: no built-in preset of that key (or several match); the keys are: {}",
-                    cloudscape::builtin::BUILTIN_KEYS.join(", ")
+                    cloudscape::BUILTIN_KEYS.join(", ")
                 )
             });
         }
@@ -201,7 +201,7 @@ impl StillArgs {
             preset.lighting.multiple_scattering = if on { MultipleScattering::on() } else { MultipleScattering::off() };
         }
         if let Some(dir) = self.sun_dir {
-            let dir = cloudscape::preset::normalize(dir).ok_or("--sun-dir must not be the zero vector")?;
+            let dir = cloudscape::normalize(dir).ok_or("--sun-dir must not be the zero vector")?;
             match preset.lights.iter_mut().find(|l| matches!(l.kind, LightKind::Directional { .. })) {
                 Some(sun) => sun.kind = LightKind::Directional { direction: dir },
                 None => preset.lights.push(cloudscape::Light::directional(dir, [1.0, 0.95, 0.88], 14.0)),
@@ -275,7 +275,7 @@ impl StillArgs {
                 hdr.write_exr(&out).map_err(|e| e.to_string())?;
             } else {
                 let ldr = renderer.read_ldr(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
-                cloudscape::image_io::write_png(&out, self.width, self.height, &ldr).map_err(|e| e.to_string())?;
+                cloudscape::write_png(&out, self.width, self.height, &ldr).map_err(|e| e.to_string())?;
             }
             println!("wrote {}", out.display());
         }

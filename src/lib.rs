@@ -5,7 +5,7 @@
 //! Renders are compared with linear EXR references in `tests/references/` by two metrics:
 //! - **FLIP** (NVIDIA's perceptual difference, the `nv-flip` crate, at its default 67 pixels
 //!   per degree) of both images passed through the fixed display mapping
-//!   [`cloudscape::tonemap::tonemap_pixel`] at exposure 1: ACES fit (Narkowicz 2015), then sRGB.
+//!   [`cloudscape::tonemap_pixel`] at exposure 1: ACES fit (Narkowicz 2015), then sRGB.
 //!   The mean FLIP over the image is compared with the test's tolerance.
 //! - **Relative RMSE** of the linear RGB values: `sqrt(mean((a - b)^2)) / sqrt(mean(b^2))`.
 //!
@@ -90,7 +90,7 @@ pub struct Difference {
 }
 
 fn flip_image(img: &LinearImage) -> nv_flip::FlipImageRgb8 {
-    let rgba = cloudscape::tonemap::tonemap_image(&img.pixels, 1.0);
+    let rgba = cloudscape::tonemap_image(&img.pixels, 1.0);
     let rgb: Vec<u8> = rgba.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
     nv_flip::FlipImageRgb8::with_data(img.width, img.height, &rgb)
 }
@@ -120,7 +120,7 @@ pub fn difference(test: &LinearImage, reference: &LinearImage) -> (Difference, V
 
 fn write_png_rgb(path: &Path, w: u32, h: u32, rgb: &[u8]) {
     let rgba: Vec<u8> = rgb.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect();
-    cloudscape::image_io::write_png(path, w, h, &rgba).unwrap_or_else(|e| panic!("{e}"));
+    cloudscape::write_png(path, w, h, &rgba).unwrap_or_else(|e| panic!("{e}"));
 }
 
 /// Writes a linear image as a tonemapped PNG (for looking at).
@@ -128,8 +128,8 @@ pub fn write_preview(path: &Path, img: &LinearImage) {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).ok();
     }
-    let rgba = cloudscape::tonemap::tonemap_image(&img.pixels, 1.0);
-    cloudscape::image_io::write_png(path, img.width, img.height, &rgba).unwrap_or_else(|e| panic!("{e}"));
+    let rgba = cloudscape::tonemap_image(&img.pixels, 1.0);
+    cloudscape::write_png(path, img.width, img.height, &rgba).unwrap_or_else(|e| panic!("{e}"));
 }
 
 /// Compares `actual` with `tests/references/<name>.exr` within `tol` (see the module docs).

@@ -9,7 +9,7 @@ fn volume(gpu: &HeadlessGpu) -> Vec<f32> {
     let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor::new(16, 16)).unwrap();
     r.regenerate_density(&gpu.device, &gpu.queue).unwrap();
     let bytes = r.read_density(&gpu.device, &gpu.queue).unwrap();
-    bytemuck::cast_slice::<u8, u16>(&bytes).chunks(4).map(|t| cloudscape::gpu::f16_to_f32(t[0])).collect()
+    bytemuck::cast_slice::<u8, u16>(&bytes).chunks(4).map(|t| cloudscape::f16_to_f32(t[0])).collect()
 }
 
 #[test]
@@ -18,8 +18,7 @@ fn gl_backend_generates_the_same_volume() {
         backends: wgpu::Backends::GL,
         ..wgpu::InstanceDescriptor::new_without_display_handle()
     });
-    let Some(adapter) = cloudscape::gpu::block_on(instance.enumerate_adapters(wgpu::Backends::GL)).into_iter().next()
-    else {
+    let Some(adapter) = cloudscape::block_on(instance.enumerate_adapters(wgpu::Backends::GL)).into_iter().next() else {
         eprintln!("skipped: no GL adapter on this machine");
         return;
     };

@@ -121,7 +121,7 @@ fn builtin_presets_are_valid_and_distinct() {
 
 /// Sets the numeric field at `path` of a preset (every component of a vector) to `value`.
 fn set_field(preset: &mut Preset, path: &str, value: f64) {
-    use cloudscape::preset::param::{Field, Params, Visitor};
+    use cloudscape::param::{Field, Params, Visitor};
     struct Set<'a>(&'a str, f64, bool);
     impl Visitor for Set<'_> {
         fn f32(&mut self, f: Field, v: &mut f32) {
@@ -152,9 +152,9 @@ fn set_field(preset: &mut Preset, path: &str, value: f64) {
 
 /// Every numeric parameter of the preset (its dotted path, declaration, and whether it is an
 /// integer), the nested groups included, and the terrain's (which is `None` by default).
-fn numeric_params() -> Vec<(String, cloudscape::preset::param::Spec, bool)> {
-    use cloudscape::preset::param::{Field, Params, Visitor};
-    struct List(Vec<(String, cloudscape::preset::param::Spec, bool)>);
+fn numeric_params() -> Vec<(String, cloudscape::param::Spec, bool)> {
+    use cloudscape::param::{Field, Params, Visitor};
+    struct List(Vec<(String, cloudscape::param::Spec, bool)>);
     impl List {
         fn add(&mut self, f: Field, integer: bool) {
             self.0.push((f.path.to_string(), f.param.spec, integer));
@@ -230,7 +230,7 @@ fn the_readme_parameter_table_is_the_declaration() {
     let (begin, end) = ("<!-- parameters:begin -->\n", "<!-- parameters:end -->");
     let a = readme.find(begin).expect("README has no parameters:begin marker") + begin.len();
     let b = readme.find(end).expect("README has no parameters:end marker");
-    let table = cloudscape::preset::param::parameter_table();
+    let table = cloudscape::param::parameter_table();
     if readme[a..b] != table {
         if std::env::var_os("CLOUDSCAPE_UPDATE_README").is_some() {
             std::fs::write(&path, format!("{}{}{}", &readme[..a], table, &readme[b..])).unwrap();

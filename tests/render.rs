@@ -120,7 +120,7 @@ fn ground_under_a_cloud_is_darker_than_open_ground() {
         }
     }
     let path = std::env::temp_dir().join(format!("cloudscape-weather-{}.png", std::process::id()));
-    cloudscape::image_io::write_png(&path, w, h, &rgba).unwrap();
+    cloudscape::write_png(&path, w, h, &rgba).unwrap();
     let mut p = test_preset();
     p.density.weather_map = Some(path.clone());
     p.lights = vec![Light::directional([0.0, 1.0, 0.0], [1.0, 1.0, 1.0], 14.0)];
@@ -153,7 +153,7 @@ fn the_same_seed_gives_the_same_volume() {
     assert!(a != c, "seeds 1 and 2 give the same volume");
     // The volume is not empty (else the comparison above means little).
     let halves: &[u16] = bytemuck::cast_slice(&a);
-    assert!(halves.chunks(4).filter(|t| cloudscape::gpu::f16_to_f32(t[0]) > 0.05).count() > 100);
+    assert!(halves.chunks(4).filter(|t| cloudscape::f16_to_f32(t[0]) > 0.05).count() > 100);
 }
 
 #[test]

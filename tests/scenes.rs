@@ -98,7 +98,7 @@ fn inside_the_cloud_transmittance_falls_with_distance() {
     // A thick, even layer around the camera: a weather map of full coverage (red 255) and
     // cumulonimbus type (green 255), no erosion.
     let map = std::env::temp_dir().join(format!("cloudscape-overcast-{}.png", std::process::id()));
-    cloudscape::image_io::write_png(&map, 4, 4, &[255, 255, 0, 255].repeat(16)).unwrap();
+    cloudscape::write_png(&map, 4, 4, &[255, 255, 0, 255].repeat(16)).unwrap();
     p.density.weather_map = Some(map.clone());
     p.density.worley_mix = 0.0;
     p.density.detail_strength = 0.0;
@@ -154,7 +154,7 @@ fn the_terrain_mesh_has_the_requested_shape() {
     terrain.record(&mut encoder);
     encoder.copy_buffer_to_buffer(terrain.vertex_buffer(), 0, &readback, 0, readback.size());
     gpu.queue.submit([encoder.finish()]);
-    let bytes = cloudscape::gpu::map_read(&gpu.device, &readback).unwrap();
+    let bytes = cloudscape::map_read(&gpu.device, &readback).unwrap();
     let v: &[f32] = bytemuck::cast_slice(&bytes);
     let b = params.bounds();
     let heights: Vec<f32> = v.chunks(8).map(|c| c[1]).collect();

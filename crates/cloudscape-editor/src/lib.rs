@@ -354,7 +354,7 @@ impl EditorApp {
             let hdr = r.read_hdr(device, queue).map_err(|e| e.to_string())?;
             hdr.write_exr(&exr).map_err(|e| e.to_string())?;
             let ldr = r.read_ldr(device, queue).map_err(|e| e.to_string())?;
-            cloudscape::image_io::write_png(&png, hdr.width, hdr.height, &ldr).map_err(|e| e.to_string())?;
+            cloudscape::write_png(&png, hdr.width, hdr.height, &ldr).map_err(|e| e.to_string())?;
             Ok((hdr.width, hdr.height))
         };
         // The still renderer's path, at the chosen size or the viewport's full pixel size.
@@ -413,7 +413,7 @@ impl EditorApp {
                         format!(
                             "interactive: level {}/{}, scale {:.2}, 1/{} px, {:.0}% steps, budget {:.0} ms",
                             self.governor.level(),
-                            cloudscape::governor::LADDER.len() - 1,
+                            cloudscape::GOVERNOR_LADDER.len() - 1,
                             r.resolution_scale,
                             r.temporal_subset * r.temporal_subset,
                             r.steps_fraction * 100.0,
@@ -588,7 +588,7 @@ impl EditorApp {
                 if let Some(image) = shot {
                     let [w, h] = image.size;
                     let bytes: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
-                    if let Err(e) = cloudscape::image_io::write_png(&path, w as u32, h as u32, &bytes) {
+                    if let Err(e) = cloudscape::write_png(&path, w as u32, h as u32, &bytes) {
                         eprintln!("screenshot: {e}");
                     }
                     println!("wrote {}", path.display());

@@ -3,12 +3,12 @@
 //! meaning, unit and range, and a reset-to-default button per group.
 //!
 //! The widgets are made from the preset's own declaration of each parameter
-//! ([`cloudscape::preset::param`]): the range, unit, widget kind and doc are those that
+//! ([`cloudscape::param`]): the range, unit, widget kind and doc are those that
 //! [`Preset::validate`] checks, so no value the validation accepts is clamped by showing a panel,
 //! and a new parameter gets its widget without an edit here. Only lists (lights, primitives,
 //! models) and choices (modes, models, the temporal subset) are drawn by hand.
 
-use cloudscape::preset::param::{Field, Param, Params, Spec, Visitor, Widget};
+use cloudscape::param::{Field, Param, Params, Spec, Visitor, Widget};
 use cloudscape::{Light, LightKind, Preset};
 use egui::Ui;
 use std::fmt::Debug;
@@ -502,7 +502,7 @@ fn lights_panel(ui: &mut Ui, lights: &mut Vec<Light>) -> bool {
                 LightKind::Directional { direction } => {
                     let mut d = *direction;
                     if vec3(ui, &mut d, -1.0..=1.0, 0.01, "direction", "Toward the light (normalized; not zero)")
-                        && cloudscape::preset::normalize(d).is_some()
+                        && cloudscape::normalize(d).is_some()
                     {
                         *direction = d;
                         changed = true;

@@ -3,7 +3,7 @@
 //!
 //! The model and its constants are those of Hillaire, *A Scalable and Production Ready Sky and
 //! Atmosphere Rendering Technique* (EGSR 2020), after Bruneton & Neyret (2008): an Earth of
-//! radius 6360 km with a 100 km atmosphere; Rayleigh scattering `(5.802, 13.558, 33.1)e-6 /m`
+//! radius 6360 km (`planet_radius`) with a 100 km atmosphere; Rayleigh scattering `(5.802, 13.558, 33.1)e-6 /m`
 //! with an 8 km scale height; Mie scattering `3.996e-6 /m` and absorption `0.444e-6 /m` with a
 //! 1.2 km scale height and a Cornette-Shanks phase; ozone absorption `(0.650, 1.881, 0.085)e-6 /m`
 //! in a tent 30 km wide around 25 km. The sky-view table (like Hillaire's sky-view LUT: world
@@ -22,10 +22,8 @@
 
 pub use crate::preset::AtmosphereParams;
 
-/// Ground radius, meters.
-pub const GROUND_RADIUS: f32 = 6_360_000.0;
-/// Radius of the top of the atmosphere, meters.
-pub const TOP_RADIUS: f32 = 6_460_000.0;
+/// Thickness of the atmosphere above the ground, meters (its top is at `planet_radius` plus this).
+pub const ATMOSPHERE_HEIGHT: f32 = 100_000.0;
 /// Rayleigh scattering at sea level, 1/m (linear RGB).
 pub const RAYLEIGH_SCATTERING: [f32; 3] = [5.802e-6, 13.558e-6, 33.1e-6];
 /// Rayleigh scale height, meters.
@@ -45,6 +43,11 @@ pub const SKY_WIDTH: u32 = 96;
 pub const SKY_HEIGHT: u32 = 48;
 
 impl AtmosphereParams {
+    /// Radius of the top of the atmosphere, meters.
+    pub fn top_radius(&self) -> f32 {
+        self.planet_radius + ATMOSPHERE_HEIGHT
+    }
+
     fn rayleigh_scattering(&self) -> [f32; 3] {
         RAYLEIGH_SCATTERING.map(|b| b * self.rayleigh)
     }
@@ -64,11 +67,11 @@ impl AtmosphereParams {
     /// Transmittance of the air from altitude `h` (meters above sea level) toward a direction
     /// whose cosine with the local zenith is `mu`: zero when the ray hits the ground.
     pub fn transmittance(&self, h: f32, mu: f32) -> [f32; 3] {
-        let r = GROUND_RADIUS + h.max(0.0);
-        if ray_hits_ground(r, mu) {
+        let r = self.planet_radius + h.max(0.0);
+        if ray_hits_ground(r, mu, self.planet_radius) {
             return [0.0; 3];
         }
-        let t_top = ray_sphere_exit(r, mu, TOP_RADIUS);
+        let t_top = ray_sphere_exit(r, mu, self.top_radius());
         let od = self.optical_depth(r, mu, t_top, 16);
         od.map(|x| (-x).exp())
     }
@@ -79,7 +82,7 @@ impl AtmosphereParams {
         let mut od = [0.0f32; 3];
         for i in 0..n {
             let (t, dt) = quadratic_step(i, n, t_end);
-            let h = radius_at(r, mu, t) - GROUND_RADIUS;
+            let h = radius_at(r, mu, t) - self.planet_radius;
             let (_, _, ext) = self.coefficients(h);
             for c in 0..3 {
                 od[c] += ext[c] * dt;
@@ -101,8 +104,8 @@ fn radius_at(r: f32, mu: f32, t: f32) -> f32 {
     (r * r + t * t + 2.0 * r * mu * t).max(0.0).sqrt()
 }
 
-fn ray_hits_ground(r: f32, mu: f32) -> bool {
-    mu < 0.0 && r * r * (mu * mu - 1.0) + GROUND_RADIUS * GROUND_RADIUS >= 0.0
+fn ray_hits_ground(r: f32, mu: f32, ground: f32) -> bool {
+    mu < 0.0 && r * r * (mu * mu - 1.0) + ground * ground >= 0.0
 }
 
 fn ray_sphere_exit(r: f32, mu: f32, radius: f32) -> f32 {
@@ -110,8 +113,8 @@ fn ray_sphere_exit(r: f32, mu: f32, radius: f32) -> f32 {
     (-r * mu + disc.sqrt()).max(0.0)
 }
 
-fn ray_ground_hit(r: f32, mu: f32) -> f32 {
-    let disc = (r * r * (mu * mu - 1.0) + GROUND_RADIUS * GROUND_RADIUS).max(0.0);
+fn ray_ground_hit(r: f32, mu: f32, ground: f32) -> f32 {
+    let disc = (r * r * (mu * mu - 1.0) + ground * ground).max(0.0);
     (-r * mu - disc.sqrt()).max(0.0)
 }
 
@@ -158,8 +161,8 @@ impl Sky {
         camera_altitude: f32,
         cloud_altitude: f32,
     ) -> Self {
-        let h_cam = camera_altitude.clamp(1.0, TOP_RADIUS - GROUND_RADIUS - 1000.0);
-        let r_cam = GROUND_RADIUS + h_cam;
+        let h_cam = camera_altitude.clamp(1.0, ATMOSPHERE_HEIGHT - 1000.0);
+        let r_cam = params.planet_radius + h_cam;
         let sun = glam::Vec3::from(sun_dir).normalize_or(glam::Vec3::Y);
         let mut table = Vec::with_capacity((SKY_WIDTH * SKY_HEIGHT) as usize);
         let steps = 20;
@@ -223,7 +226,7 @@ const T_COLS: usize = 128;
 
 impl TransmittanceTable {
     fn new(p: &AtmosphereParams) -> Self {
-        let top = TOP_RADIUS - GROUND_RADIUS;
+        let top = ATMOSPHERE_HEIGHT;
         let mut values = Vec::with_capacity(T_ROWS * T_COLS);
         for i in 0..T_ROWS {
             let a = i as f32 / (T_ROWS - 1) as f32;
@@ -238,7 +241,7 @@ impl TransmittanceTable {
     }
 
     fn lookup(&self, h: f32, mu: f32) -> [f32; 3] {
-        let top = TOP_RADIUS - GROUND_RADIUS;
+        let top = ATMOSPHERE_HEIGHT;
         let y = (h.clamp(0.0, top) / top).sqrt() * (T_ROWS - 1) as f32;
         let el = mu.clamp(-1.0, 1.0).asin() / std::f32::consts::FRAC_PI_2;
         let s = el.signum() * el.abs().sqrt();
@@ -265,8 +268,9 @@ fn single_scattering(
     n: u32,
 ) -> [f32; 3] {
     let mu = d.y;
-    let ground = ray_hits_ground(r_cam, mu);
-    let t_end = if ground { ray_ground_hit(r_cam, mu) } else { ray_sphere_exit(r_cam, mu, TOP_RADIUS) };
+    let ground = ray_hits_ground(r_cam, mu, p.planet_radius);
+    let t_end =
+        if ground { ray_ground_hit(r_cam, mu, p.planet_radius) } else { ray_sphere_exit(r_cam, mu, p.top_radius()) };
     let cos = d.dot(sun);
     let pr = rayleigh_phase(cos);
     let pm = mie_phase(cos, p.mie_g);
@@ -278,8 +282,8 @@ fn single_scattering(
         let x = origin + d * t;
         let r = x.length();
         let up = x / r;
-        let (rs, ms, ext) = p.coefficients(r - GROUND_RADIUS);
-        let ts = table.lookup(r - GROUND_RADIUS, up.dot(sun));
+        let (rs, ms, ext) = p.coefficients(r - p.planet_radius);
+        let ts = table.lookup(r - p.planet_radius, up.dot(sun));
         for c in 0..3 {
             let tv = (-(od[c] + 0.5 * ext[c] * dt)).exp();
             l[c] += (rs[c] * pr + ms * pm) * ts[c] * tv * dt;
@@ -343,6 +347,23 @@ mod tests {
         assert!((up[1] - 1.0).abs() < 1e-5);
         let horizon = sky_direction(SKY_WIDTH as f32 / 2.0, SKY_HEIGHT as f32 / 2.0);
         assert!(horizon[1].abs() < 1e-5 && (horizon[0] - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_planet_radius_sets_where_the_ground_hides_the_sky() {
+        // From 20 km up, 5 degrees below eye level: the Earth's ground (its horizon dips 4.5
+        // degrees there), but open sky over a 200 km planet (whose horizon dips 25 degrees).
+        let earth = AtmosphereParams::default();
+        let small = AtmosphereParams { planet_radius: 200_000.0, ..earth.clone() };
+        let mu = (-5.0f32).to_radians().sin();
+        assert_eq!(earth.transmittance(20_000.0, mu), [0.0; 3]);
+        assert!(small.transmittance(20_000.0, mu)[0] > 0.1, "{:?}", small.transmittance(20_000.0, mu));
+        // And the sky table sees it: the row 5 degrees down is the ground's on Earth.
+        let (a, b) = (
+            Sky::compute(&earth, sun(30.0), [1.0; 3], 20_000.0, 1000.0),
+            Sky::compute(&small, sun(30.0), [1.0; 3], 20_000.0, 1000.0),
+        );
+        assert_ne!(a.table, b.table);
     }
 
     #[test]

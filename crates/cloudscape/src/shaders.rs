@@ -28,7 +28,8 @@ pub const TONEMAP: &str = include_str!("../shaders/tonemap.wgsl");
 /// The TerrainPass compute shader (needs COMMON and NOISE).
 pub const TERRAIN: &str = include_str!("../shaders/terrain.wgsl");
 
-/// Every shader file by name, as it is on disk (for tests and tools).
+/// Every shader file by name, as it is on disk (for the tests).
+#[cfg(test)]
 pub const FILES: &[(&str, &str)] = &[
     ("common.wgsl", COMMON),
     ("noise.wgsl", NOISE),
@@ -74,6 +75,7 @@ pub fn terrain_module() -> String {
 }
 
 /// Every composed pass module by name.
+#[cfg(test)]
 pub fn modules() -> Vec<(&'static str, String)> {
     vec![
         ("density", density_module()),

@@ -36,7 +36,7 @@
 //! upsampling, slice view) and compiled on first use: software rasterizers run both sides of
 //! a branch with masked lanes, so code behind a runtime switch would still cost.
 //! After the density volume's contents change, call [`CloudPass::invalidate_volume`].
-//! See `shaders/cloud.wgsl`.
+//! See `shaders/cloud.wgsl` (and `cloud_light.wgsl`, `cloud_march.wgsl`, `cloud_composite.wgsl`).
 
 mod pipelines;
 mod sky;
@@ -265,18 +265,18 @@ pub struct CloudPass {
     /// For compiling the specialized pipelines on first use (a handle; the host owns the device).
     device: wgpu::Device,
     module: wgpu::ShaderModule,
-    march_layout: wgpu::PipelineLayout,
-    composite_layout_pl: wgpu::PipelineLayout,
+    march_pipeline_layout: wgpu::PipelineLayout,
+    composite_pipeline_layout: wgpu::PipelineLayout,
     /// March and composite pipelines by the switches they are compiled for.
     march_pipelines: std::collections::HashMap<PipelineKey, wgpu::RenderPipeline>,
     composite_pipelines: std::collections::HashMap<PipelineKey, wgpu::RenderPipeline>,
     resolve: wgpu::RenderPipeline,
     light_volume_pipeline: wgpu::ComputePipeline,
     grid_pipeline: wgpu::ComputePipeline,
-    layout: wgpu::BindGroupLayout,
-    resolve_layout: wgpu::BindGroupLayout,
-    composite_layout: wgpu::BindGroupLayout,
-    volume_layout: wgpu::BindGroupLayout,
+    group_layout: wgpu::BindGroupLayout,
+    resolve_group_layout: wgpu::BindGroupLayout,
+    composite_group_layout: wgpu::BindGroupLayout,
+    volume_group_layout: wgpu::BindGroupLayout,
     uniforms: wgpu::Buffer,
     volume_uniforms: wgpu::Buffer,
     sampler: wgpu::Sampler,
@@ -285,7 +285,7 @@ pub struct CloudPass {
     shadow_sampler: wgpu::Sampler,
     blue_noise: (wgpu::Texture, wgpu::TextureView),
     blue_noise_uploaded: bool,
-    /// The atmosphere's sky-view table (see [`crate::atmosphere`]), and the sky it holds.
+    /// The atmosphere's sky-view table (see [`crate::Sky`]), and the sky it holds.
     sky_table: (wgpu::Texture, wgpu::TextureView),
     sky: Option<SkyCache>,
     bind_group: Option<wgpu::BindGroup>,
@@ -338,7 +338,7 @@ impl CloudPass {
             use wgpu::TextureViewDimension::{D2, D3};
             let filterable = wgpu::TextureSampleType::Float { filterable: true };
             let unfilterable = wgpu::TextureSampleType::Float { filterable: false };
-            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            let group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud bind group layout"),
                 entries: &[
                     bgl_uniform(0, std::mem::size_of::<CloudUniforms>()),
@@ -355,7 +355,7 @@ impl CloudPass {
                     bgl_texture(11, filterable, D2),
                 ],
             });
-            let resolve_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            let resolve_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud resolve bind group layout"),
                 entries: &[
                     bgl_texture(0, unfilterable, D2),
@@ -364,11 +364,11 @@ impl CloudPass {
                     bgl_texture(3, unfilterable, D2),
                 ],
             });
-            let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            let composite_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud composite bind group layout"),
                 entries: &[bgl_texture(0, filterable, D2), bgl_texture(1, filterable, D2)],
             });
-            let volume_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            let volume_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud volume bind group layout"),
                 entries: &[
                     bgl_uniform(0, std::mem::size_of::<VolumeUniforms>()),
@@ -385,18 +385,21 @@ impl CloudPass {
                     immediate_size: 0,
                 })
             };
-            let march_layout = pipeline_layout("cloudscape cloud march pipeline layout", &[Some(&layout)]);
-            let resolve_layout_pl =
-                pipeline_layout("cloudscape cloud resolve pipeline layout", &[Some(&layout), Some(&resolve_layout)]);
-            let composite_layout_pl = pipeline_layout(
+            let march_pipeline_layout =
+                pipeline_layout("cloudscape cloud march pipeline layout", &[Some(&group_layout)]);
+            let resolve_pipeline_layout = pipeline_layout(
+                "cloudscape cloud resolve pipeline layout",
+                &[Some(&group_layout), Some(&resolve_group_layout)],
+            );
+            let composite_pipeline_layout = pipeline_layout(
                 "cloudscape cloud composite pipeline layout",
-                &[Some(&layout), Some(&composite_layout)],
+                &[Some(&group_layout), Some(&composite_group_layout)],
             );
             let resolve = fullscreen_pipeline_with(
                 device,
                 "cloudscape cloud resolve pipeline",
                 &module,
-                &resolve_layout_pl,
+                &resolve_pipeline_layout,
                 "fs_resolve",
                 &[HDR_FORMAT, AUX_FORMAT],
                 &PipelineKey::default().constants(),
@@ -404,7 +407,7 @@ impl CloudPass {
             let compute = |label: &str, entry: &str| {
                 let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                     label: Some(label),
-                    bind_group_layouts: &[Some(&volume_layout)],
+                    bind_group_layouts: &[Some(&volume_group_layout)],
                     immediate_size: 0,
                 });
                 device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -445,17 +448,17 @@ impl CloudPass {
             Self {
                 device: device.clone(),
                 module,
-                march_layout,
-                composite_layout_pl,
+                march_pipeline_layout,
+                composite_pipeline_layout,
                 march_pipelines: Default::default(),
                 composite_pipelines: Default::default(),
                 resolve,
                 light_volume_pipeline,
                 grid_pipeline,
-                layout,
-                resolve_layout,
-                composite_layout,
-                volume_layout,
+                group_layout,
+                resolve_group_layout,
+                composite_group_layout,
+                volume_group_layout,
                 uniforms,
                 volume_uniforms,
                 sampler,
@@ -559,7 +562,7 @@ impl CloudPass {
             let volume_group = self.volumes_supported.then(|| {
                 device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("cloudscape cloud volume bind group"),
-                    layout: &self.volume_layout,
+                    layout: &self.volume_group_layout,
                     entries: &[
                         wgpu::BindGroupEntry { binding: 0, resource: self.volume_uniforms.as_entire_binding() },
                         texture_entry(1, density),
@@ -571,7 +574,7 @@ impl CloudPass {
             });
             self.bind_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("cloudscape cloud bind group"),
-                layout: &self.layout,
+                layout: &self.group_layout,
                 entries: &[
                     wgpu::BindGroupEntry { binding: 0, resource: self.uniforms.as_entire_binding() },
                     texture_entry(1, density),
@@ -593,7 +596,7 @@ impl CloudPass {
                 .map(|i| {
                     device.create_bind_group(&wgpu::BindGroupDescriptor {
                         label: Some("cloudscape cloud resolve bind group"),
-                        layout: &self.resolve_layout,
+                        layout: &self.resolve_group_layout,
                         entries: &[
                             texture_entry(0, &t.march_color.1),
                             texture_entry(1, &t.march_aux.1),
@@ -613,7 +616,7 @@ impl CloudPass {
                 .map(|(c, a)| {
                     device.create_bind_group(&wgpu::BindGroupDescriptor {
                         label: Some("cloudscape cloud composite bind group"),
-                        layout: &self.composite_layout,
+                        layout: &self.composite_group_layout,
                         entries: &[texture_entry(0, c), texture_entry(1, a)],
                     })
                 })
@@ -750,9 +753,9 @@ impl CloudPass {
     fn ensure_pipelines(&mut self, march: PipelineKey, composite: PipelineKey) -> Result<()> {
         let (device, module) = (&self.device, &self.module);
         let march_targets = [HDR_FORMAT, AUX_FORMAT];
-        let (label, layout) = ("cloudscape cloud march pipeline", &self.march_layout);
+        let (label, layout) = ("cloudscape cloud march pipeline", &self.march_pipeline_layout);
         cached_pipeline(&mut self.march_pipelines, device, module, layout, label, "fs_march", &march_targets, march)?;
-        let (label, layout) = ("cloudscape cloud composite pipeline", &self.composite_layout_pl);
+        let (label, layout) = ("cloudscape cloud composite pipeline", &self.composite_pipeline_layout);
         cached_pipeline(
             &mut self.composite_pipelines,
             device,

@@ -1,4 +1,4 @@
-//! The physical sky of the cloud pass: the sky-view table of [`crate::atmosphere`], computed
+//! The physical sky of the cloud pass: the sky-view table of [`crate::Sky`], computed
 //! on the CPU per unit of sun irradiance when the sun, the camera's altitude (in 100 m or 5%
 //! steps) or the atmosphere change, rescaled when only the sun's irradiance changes, and
 //! uploaded to the texture the march samples.

@@ -37,7 +37,7 @@ pub enum SkyModel {
     Gradient,
     /// A physical atmosphere (Rayleigh, Mie and ozone) lit by the sun ([`crate::Preset::sun`]):
     /// the sky color, the sun's color through the air, and aerial perspective follow the sun's
-    /// elevation (see [`crate::atmosphere`]).
+    /// elevation (see [`crate::Sky`]).
     Atmosphere,
     /// A constant environment of `constant_radiance`: the background, the ambient light, and no
     /// sun disk (the setting of the path-traced validation scenes).
@@ -47,11 +47,14 @@ other_value!(SkyModel);
 
 crate::params! {
     /// Parameters of the physical atmosphere ([`SkyModel::Atmosphere`]); the physics is in
-    /// [`crate::atmosphere`].
+    /// [`crate::Sky`].
     #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
     pub struct AtmosphereParams {
         /// Altitude above sea level of the world's y = 0.
         pub altitude: f32 = 0.0, range(-500.0, 50_000.0).unit("m");
+        /// Radius of the planet (Earth's by default, Hillaire 2020); the atmosphere is 100 km
+        /// thick above it. A smaller planet drops the horizon below eye level sooner with altitude.
+        pub planet_radius: f32 = 6_360_000.0, range(100_000.0, 1.0e9).unit("m");
         /// Multiplier of the Rayleigh scattering (1 = clear air).
         pub rayleigh: f32 = 1.0, range(0.0, 10.0);
         /// Multiplier of the Mie (aerosol) scattering and absorption (1 = Hillaire's clear day;
