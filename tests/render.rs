@@ -255,7 +255,9 @@ fn the_renderer_records_into_the_hosts_encoder_and_never_waits_for_timings() {
     let (device, queue) = (&gpu.device, &gpu.queue);
     let desc = RendererDescriptor::new(64, 36);
     let mut blocking = Renderer::new(device, queue, &preset, &desc).unwrap();
-    blocking.render(device, queue).unwrap();
+    let t = blocking.render(device, queue).unwrap();
+    let timestamps = device.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+    assert!(!timestamps || (t.clouds_ms.is_some() && t.gbuffer_ms.is_some()), "render() lost its timings: {t:?}");
     let expected = blocking.read_hdr(device, queue).unwrap();
 
     let mut r = Renderer::new(device, queue, &preset, &desc).unwrap();
@@ -274,7 +276,7 @@ fn the_renderer_records_into_the_hosts_encoder_and_never_waits_for_timings() {
         timings = r.read_timings(device).unwrap();
     }
     let timings = timings.expect("the frame's timings came back");
-    if device.features().contains(wgpu::Features::TIMESTAMP_QUERY) {
+    if timestamps {
         assert!(timings.clouds_ms.is_some(), "{timings:?}");
     }
     assert!(r.read_timings(device).unwrap().is_none(), "a frame's timings are returned once");

@@ -391,7 +391,7 @@ impl EditorApp {
                     ui.label(f(v));
                     ui.end_row();
                 }
-                ui.label("render (CPU)");
+                ui.label("prepare + record (CPU)");
                 ui.label(format!("{:.1} ms", t.cpu_ms));
                 ui.end_row();
                 ui.label("UI frame (CPU)");

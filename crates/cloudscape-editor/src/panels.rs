@@ -49,19 +49,19 @@ struct Widgets<'a> {
     changed: bool,
     /// Only the fields of this sub-heading (`None`: the main list).
     section: Option<&'static str>,
-    /// Field names shown greyed out (they do not apply in the current mode).
+    /// Paths (inside the group) shown greyed out: they do not apply in the current mode.
     disabled: &'a [&'static str],
-    /// Field names drawn by hand instead.
+    /// Paths (inside the group) drawn by hand instead.
     skip: &'a [&'static str],
 }
 
 impl Widgets<'_> {
     fn show(&mut self, field: Field, add: impl FnOnce(&mut Ui, &str, &str) -> bool) {
         let p = field.param;
-        if p.spec.section != self.section || self.skip.contains(&p.name) {
+        if p.spec.section != self.section || self.skip.contains(&field.path) {
             return;
         }
-        let enabled = !self.disabled.contains(&p.name);
+        let enabled = !self.disabled.contains(&field.path);
         let tip = tooltip(p);
         let changed = self.ui.add_enabled_ui(enabled, |ui| add(ui, field.path, &tip)).inner;
         self.changed |= changed;
@@ -335,7 +335,7 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
         let params = DensityParams::PARAMS;
         c |= path_field(ui, &mut density.weather_map, "weather_map", &tooltip(param(params, "weather_map")));
         c |= path_field(ui, &mut density.file, "density file", &tooltip(param(params, "file")));
-        c |= widgets(ui, &mut domain, None, &[], &[]);
+        c |= widgets_at(ui, &mut domain, "domain", None, &[], &[]);
         for a in 0..3 {
             domain.max[a] = domain.max[a].max(domain.min[a] + 1.0);
         }
@@ -343,6 +343,7 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     });
     if c.1 {
         reset_section(&mut density, None);
+        (density.weather_map, density.file) = (None, None);
         domain = d.domain;
     }
     if c.0 || c.1 {

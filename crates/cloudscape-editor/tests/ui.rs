@@ -212,3 +212,21 @@ fn playing_an_animated_preset_moves_the_clouds() {
     h.step();
     assert!(h.state().time > t, "Play advances the time");
 }
+
+#[test]
+fn the_multiple_scattering_factors_stay_editable_in_the_artistic_mode() {
+    // The artistic mode greys out the physical `extinction`, not the octaves' own `extinction`.
+    let mut h = harness_sized(700.0, 3600.0);
+    h.state_mut().render_scale = 0.25;
+    h.run();
+    assert_eq!(h.state().preset.lighting.mode, cloudscape::LightingMode::Artistic);
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "multiple_scattering.extinction").set_value_accesskit(0.7);
+    h.run();
+    assert!((h.state().preset.lighting.multiple_scattering.extinction - 0.7).abs() < 1e-6);
+    // The physical mode's extinction is shown greyed out.
+    use egui_kittest::kittest::NodeT;
+    let physical = h.get_by_role_and_label(egui::accesskit::Role::Slider, "extinction");
+    assert!(physical.accesskit_node().is_disabled(), "the physical extinction is editable in the artistic mode");
+    let octave = h.get_by_role_and_label(egui::accesskit::Role::Slider, "multiple_scattering.extinction");
+    assert!(!octave.accesskit_node().is_disabled());
+}

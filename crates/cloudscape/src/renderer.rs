@@ -108,6 +108,8 @@ struct Readback {
     shadow: bool,
     /// CPU time of `prepare` + `record`, milliseconds.
     cpu_ms: f64,
+    /// Which frame (counted by `record`) the timestamps are of.
+    frame: u64,
 }
 
 struct Timer {
@@ -115,6 +117,10 @@ struct Timer {
     resolve: wgpu::Buffer,
     ring: Vec<Readback>,
     period_ns: f64,
+    /// Frames recorded so far.
+    frames: u64,
+    /// The frame of the newest timings read back.
+    newest: Option<u64>,
 }
 
 /// What [`Renderer::prepare`] decided for [`Renderer::record`].
@@ -334,6 +340,8 @@ impl Renderer {
     /// it changed. On error the current preset stays in place.
     pub fn set_preset(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, preset: &Preset) -> Result<()> {
         preset.validate()?;
+        // A frame prepared for the old preset is not recorded (`record` asks for `prepare`).
+        self.plan.prepared = false;
         let old = std::mem::replace(&mut self.preset, preset.clone());
         let result = (|| {
             if old.density.file != preset.density.file || old.quality.volume_size != preset.quality.volume_size {
@@ -417,6 +425,7 @@ impl Renderer {
     /// Resizes every target. A 0x0 size is an error and leaves the renderer as it was.
     pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> Result<()> {
         crate::gpu::check_target_size(device, width, height)?;
+        self.plan.prepared = false;
         self.gbuffer.resize(device, width, height)?;
         self.clouds.resize(device, width, height)?;
         let (ldr, view) = create_ldr(device, width, height, self.ldr.format())?;
@@ -503,9 +512,10 @@ impl Renderer {
         self.record(device, &mut encoder)?;
         catch(device, "submitting a frame", || queue.submit([encoder.finish()]))?;
         // Ask for this frame's timestamps, wait for the GPU, and take them.
-        self.read_timings(device)?;
+        // (The GPU may be done already: then the first call has them.)
+        let early = self.read_timings(device)?;
         device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
-        let mut timings = self.read_timings(device)?.unwrap_or_default();
+        let mut timings = self.read_timings(device)?.or(early).unwrap_or_default();
         timings.cpu_ms = start.elapsed().as_secs_f64() * 1.0e3;
         Ok(timings)
     }
@@ -570,6 +580,8 @@ impl Renderer {
         self.animation.last_frame = Some(now);
         self.clouds.prepare(queue, &params)?;
         self.tonemap.prepare(queue, self.preset.output.exposure)?;
+        // The density work is in the plan now (a later `set_preset` marks it dirty again).
+        self.density_dirty = false;
         self.plan = FramePlan { density, prepared: true, start: Some(start) };
         Ok(())
     }
@@ -624,13 +636,15 @@ impl Renderer {
             }
             Ok(())
         })??;
-        self.density_dirty = false;
         self.shadow_drawn = drawn;
         let cpu_ms = plan.start.map_or(0.0, |s| s.elapsed().as_secs_f64() * 1.0e3);
-        if let (Some(t), Some(i)) = (self.timer.as_mut(), slot) {
-            let r = &mut t.ring[i];
-            (r.state, r.density, r.shadow, r.cpu_ms) =
-                (ReadState::Recorded, plan.density.is_some(), draw_shadow, cpu_ms);
+        if let Some(t) = self.timer.as_mut() {
+            t.frames += 1;
+            if let Some(i) = slot {
+                let r = &mut t.ring[i];
+                (r.state, r.density, r.shadow, r.cpu_ms, r.frame) =
+                    (ReadState::Recorded, plan.density.is_some(), draw_shadow, cpu_ms, t.frames);
+            }
         }
         if self.timer.is_none() {
             self.last_timings = Some(FrameTimings { cpu_ms, ..Default::default() });
@@ -660,6 +674,7 @@ impl Renderer {
         }
         device.poll(wgpu::PollType::Poll).map_err(|e| crate::Error::Readback(e.to_string()))?;
         let period = t.period_ns;
+        let newest = &mut t.newest;
         for r in t.ring.iter_mut().filter(|r| r.state == ReadState::Mapping) {
             let done = r.mapped.lock().map_err(|e| crate::Error::Readback(e.to_string()))?.take();
             let Some(result) = done else { continue };
@@ -669,6 +684,10 @@ impl Renderer {
             );
             r.buffer.unmap();
             r.state = ReadState::Idle;
+            if newest.is_some_and(|n| n > r.frame) {
+                continue; // a later frame's timings came back already
+            }
+            *newest = Some(r.frame);
             let ms = |s: Slot| {
                 let (a, b) = (ticks[s.begin() as usize], ticks[s.end() as usize]);
                 (b > a).then(|| (b - a) as f64 * period / 1.0e6)
@@ -778,6 +797,7 @@ fn create_timer(device: &wgpu::Device, queue: &wgpu::Queue) -> Timer {
         density: false,
         shadow: false,
         cpu_ms: 0.0,
+        frame: 0,
     };
     Timer {
         queries: device.create_query_set(&wgpu::QuerySetDescriptor {
@@ -793,5 +813,7 @@ fn create_timer(device: &wgpu::Device, queue: &wgpu::Queue) -> Timer {
         }),
         ring: (0..READBACKS).map(readback).collect(),
         period_ns: queue.get_timestamp_period() as f64,
+        frames: 0,
+        newest: None,
     }
 }

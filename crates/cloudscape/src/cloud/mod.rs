@@ -678,7 +678,7 @@ impl CloudPass {
             uniforms::validate(params)?;
             self.validated = Some(scene.params.clone());
         }
-        uniforms::check_camera(params)?;
+        uniforms::check_per_frame(params)?;
         if !self.blue_noise_uploaded {
             let size = crate::blue_noise::SIZE as u32;
             queue.write_texture(

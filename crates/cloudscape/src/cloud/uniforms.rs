@@ -189,7 +189,6 @@ pub(super) fn validate(params: &CloudParams) -> Result<()> {
     params.quality.validate()?;
     crate::error::check_f32("host_shadow", params.host_shadow, 0.0, 1.0)?;
     crate::error::check_vec3("volume_offset", params.volume_offset, -1.0e7, 1.0e7)?;
-    crate::error::check_vec3("cloud_motion", params.cloud_motion, -1.0e7, 1.0e7)?;
     if params.lights.len() > MAX_LIGHTS {
         return Err(Error::InvalidParameter {
             field: "lights".into(),
@@ -203,8 +202,9 @@ pub(super) fn validate(params: &CloudParams) -> Result<()> {
     Ok(())
 }
 
-/// Checks the camera matrices (every frame: they change every frame).
-pub(super) fn check_camera(params: &CloudParams) -> Result<()> {
+/// Checks what changes every frame: the camera matrices and the cloud motion.
+pub(super) fn check_per_frame(params: &CloudParams) -> Result<()> {
+    crate::error::check_vec3("cloud_motion", params.cloud_motion, -1.0e7, 1.0e7)?;
     let inv_view_proj = (params.proj * params.view).inverse();
     let camera = params.view.inverse().w_axis;
     if !inv_view_proj.is_finite() || !camera.is_finite() {
@@ -217,7 +217,7 @@ pub(super) fn check_camera(params: &CloudParams) -> Result<()> {
     Ok(())
 }
 
-/// Packs a frame's parameters (already [`validate`]d, camera [`check_camera`]ed) for the
+/// Packs a frame's parameters (already [`validate`]d, and [`check_per_frame`]) for the
 /// shader.
 pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
     let (width, height, sky, f) = (frame.width, frame.height, frame.sky, &frame.features);

@@ -108,8 +108,7 @@ impl MultipleScattering {
 impl LightingParams {
     /// Rejects NaN and out-of-range values, naming the field.
     pub fn validate(&self) -> Result<()> {
-        super::param::check(self, "lighting")?;
-        super::param::check(&self.multiple_scattering, "lighting.multiple_scattering")
+        super::param::check(self, "lighting")
     }
 
     /// Extinction per meter at density 1 of the view rays, of the light rays, and the
@@ -134,7 +133,7 @@ impl LightingParams {
         Self { mode: LightingMode::Physical, multiple_scattering: MultipleScattering::on(), ..Self::default() }
     }
 
-    /// The fields that do not apply in the current mode (the editor hides them).
+    /// The fields that do not apply in the current mode (the editor greys them out).
     pub fn unused_fields(&self) -> &'static [&'static str] {
         match self.mode {
             LightingMode::Artistic => &["extinction", "albedo"],

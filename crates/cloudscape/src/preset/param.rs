@@ -232,8 +232,8 @@ macro_rules! params {
 
         impl $name {
             /// The declaration of every field, in order.
-            pub const PARAMS: &'static [$crate::preset::param::Param] = &[
-                $( $crate::preset::param::Param {
+            pub const PARAMS: &'static [$crate::param::Param] = &[
+                $( $crate::param::Param {
                     name: stringify!($field),
                     doc: concat!($( $doc, "\n", )*),
                     spec: $spec,
@@ -241,23 +241,23 @@ macro_rules! params {
             ];
         }
 
-        impl $crate::preset::param::Params for $name {
-            fn visit(&mut self, prefix: &str, visitor: &mut dyn $crate::preset::param::Visitor) {
+        impl $crate::param::Params for $name {
+            fn visit(&mut self, prefix: &str, visitor: &mut dyn $crate::param::Visitor) {
                 let mut params = Self::PARAMS.iter();
                 $(
                     if let Some(param) = params.next() {
-                        let path = $crate::preset::param::join(prefix, stringify!($field));
-                        let field = $crate::preset::param::Field { path: &path, param };
-                        $crate::preset::param::Value::accept(&mut self.$field, field, visitor);
+                        let path = $crate::param::join(prefix, stringify!($field));
+                        let field = $crate::param::Field { path: &path, param };
+                        $crate::param::Value::accept(&mut self.$field, field, visitor);
                     }
                 )*
             }
         }
 
-        impl $crate::preset::param::Value for $name {
-            fn accept(&mut self, field: $crate::preset::param::Field, visitor: &mut dyn $crate::preset::param::Visitor) {
+        impl $crate::param::Value for $name {
+            fn accept(&mut self, field: $crate::param::Field, visitor: &mut dyn $crate::param::Visitor) {
                 if visitor.enter(field) {
-                    $crate::preset::param::Params::visit(self, field.path, visitor);
+                    $crate::param::Params::visit(self, field.path, visitor);
                     visitor.leave(field);
                 }
             }
@@ -269,8 +269,8 @@ pub use params;
 /// Implements [`Value`] as [`Visitor::other`] for a choice enum.
 macro_rules! other_value {
     ($($ty:ty),* $(,)?) => {
-        $(impl $crate::preset::param::Value for $ty {
-            fn accept(&mut self, field: $crate::preset::param::Field, visitor: &mut dyn $crate::preset::param::Visitor) {
+        $(impl $crate::param::Value for $ty {
+            fn accept(&mut self, field: $crate::param::Field, visitor: &mut dyn $crate::param::Visitor) {
                 visitor.other(field, self)
             }
         })*
@@ -278,8 +278,8 @@ macro_rules! other_value {
 }
 pub(crate) use other_value;
 
-/// Checks every numeric parameter of a group against its declared range; the error names
-/// the first bad field by its dotted path.
+/// Checks every numeric parameter of a group, its nested groups included, against its declared
+/// range, in declaration order; the error names the first bad field by its dotted path.
 pub fn check<P: Params + Clone>(group: &P, prefix: &str) -> Result<()> {
     struct Checker(Result<()>);
     impl Checker {
@@ -311,8 +311,8 @@ pub fn check<P: Params + Clone>(group: &P, prefix: &str) -> Result<()> {
             }
         }
         fn enter(&mut self, _: Field) -> bool {
-            // Nested groups check themselves (their `validate` adds the hand-written checks).
-            false
+            // Nested groups are checked in declaration order, as fields of this group.
+            true
         }
     }
     let mut checker = Checker(Ok(()));

@@ -47,14 +47,19 @@ impl QualityParams {
     /// Rejects NaN and out-of-range values, naming the field. The volume size is checked
     /// against the device when the [`DensityPass`](crate::DensityPass) is created.
     pub fn validate(&self) -> Result<()> {
-        if ![1, 2, 4].contains(&self.temporal_subset) {
-            return Err(invalid(
+        let subset = || {
+            invalid(
                 "quality.temporal_subset",
                 self.temporal_subset.to_string(),
                 "1 (off), 2 (a quarter of the pixels per frame) or 4 (a sixteenth)",
-            ));
+            )
+        };
+        match super::param::check(self, "quality") {
+            Err(crate::Error::InvalidParameter { field, .. }) if field == "quality.temporal_subset" => Err(subset()),
+            Err(e) => Err(e),
+            Ok(()) if ![1, 2, 4].contains(&self.temporal_subset) => Err(subset()),
+            Ok(()) => Ok(()),
         }
-        super::param::check(self, "quality")
     }
 
     /// The exact reference mode: a light march at every sample, no empty-space skipping, full

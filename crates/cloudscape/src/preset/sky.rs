@@ -81,8 +81,7 @@ impl AtmosphereParams {
 impl SkyParams {
     /// Rejects NaN and out-of-range values, naming the field.
     pub fn validate(&self) -> Result<()> {
-        super::param::check(self, "sky")?;
-        self.atmosphere.validate()
+        super::param::check(self, "sky")
     }
 
     /// Ambient radiance for solids and clouds of the gradient and constant models: the mean of

@@ -55,8 +55,14 @@ crate::params! {
 impl CameraParams {
     /// Rejects NaN, a target equal to the position, and bad planes or field of view.
     pub fn validate(&self) -> Result<()> {
-        super::param::check(self, "camera")?;
-        check_f32("camera.far", self.far, self.near * 1.001, Self::PARAMS[4].spec.max as f32)?;
+        // The eye, the target and the field of view first, then the near plane and the far plane
+        // beyond it (the far plane's valid range starts at the near plane).
+        let mut first = self.clone();
+        (first.near, first.far) = (Self::default().near, Self::default().far);
+        super::param::check(&first, "camera")?;
+        let (near, far) = (Self::PARAMS[3].spec, Self::PARAMS[4].spec);
+        check_f32("camera.near", self.near, near.min as f32, near.max as f32)?;
+        check_f32("camera.far", self.far, self.near * 1.001, far.max as f32)?;
         let forward =
             [self.target[0] - self.position[0], self.target[1] - self.position[1], self.target[2] - self.position[2]];
         let target = format!("{:?}", self.target);
