@@ -202,16 +202,16 @@ impl StillArgs {
         }
         if let Some(dir) = self.sun_dir {
             let dir = cloudscape::normalize(dir).ok_or("--sun-dir must not be the zero vector")?;
-            match preset.lights.iter_mut().find(|l| matches!(l.kind, LightKind::Directional { .. })) {
-                Some(sun) => sun.kind = LightKind::Directional { direction: dir },
+            match preset.sun().map(|s| s.index) {
+                Some(i) => preset.lights[i].kind = LightKind::Directional { direction: dir },
                 None => preset.lights.push(cloudscape::Light::directional(dir, [1.0, 0.95, 0.88], 14.0)),
             }
         }
         if let Some(e) = self.sun_irradiance {
-            match preset.lights.iter_mut().find(|l| matches!(l.kind, LightKind::Directional { .. })) {
-                Some(sun) => {
-                    sun.intensity = e;
-                    sun.color = [1.0; 3];
+            match preset.sun().map(|s| s.index) {
+                Some(i) => {
+                    preset.lights[i].intensity = e;
+                    preset.lights[i].color = [1.0; 3];
                 }
                 None => return Err("--sun-irradiance: the preset has no directional light (add --sun-dir)".into()),
             }
@@ -258,7 +258,16 @@ impl StillArgs {
         let desc = RendererDescriptor::new(self.width, self.height);
         let mut renderer = Renderer::new(&gpu.device, &gpu.queue, preset, &desc).map_err(|e| e.to_string())?;
         let density_ms = renderer.regenerate_density(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
-        let t = renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+        // With a temporal subset n each frame marches 1/n² of the pixels. After n² unchanged
+        // frames the history is taken as exact, and one more Bayer cycle replaces the pixels
+        // clamped before that: 2n² frames give the image of the subset off, exactly (the
+        // timings are the last frame's).
+        let n = preset.quality.temporal_subset.max(1);
+        let frames = if n > 1 { 2 * n * n } else { 1 };
+        let mut t = renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+        for _ in 1..frames {
+            t = renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+        }
         let fmt = |v: Option<f64>| v.map_or("n/a".to_string(), |ms| format!("{ms:.2} ms"));
         let v = renderer.density_pass().size();
         println!("size: {}x{}, volume {}x{}x{}", self.width, self.height, v[0], v[1], v[2]);

@@ -283,3 +283,28 @@ fn the_renderer_records_into_the_hosts_encoder_and_never_waits_for_timings() {
     let image = r.read_hdr(device, queue).unwrap();
     assert_eq!(image.pixels, expected.pixels, "record + submit differs from render()");
 }
+
+#[test]
+fn a_still_of_a_preset_with_a_temporal_subset_is_the_whole_image() {
+    // A preset at Low quality marches 1/16 of the pixels a frame; the still renderer must write
+    // the converged image (the image with the subset off), not one frame of it.
+    use clap::Parser;
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        still: cloudscape_suite::cli::StillArgs,
+    }
+    let mut preset = test_preset();
+    preset.quality = cloudscape::QualityLevel::Low.params();
+    let out = std::env::temp_dir().join(format!("cloudscape-still-subset-{}.exr", std::process::id()));
+    let cli = Cli::parse_from(["still", "--width", "96", "--height", "54", "--out", out.to_str().unwrap()]);
+    cli.still.render(&preset, "subset").unwrap();
+    let still = LinearImage::read_exr(&out).unwrap();
+    std::fs::remove_file(&out).ok();
+    let mut whole = preset.clone();
+    whole.quality.temporal_subset = 1;
+    let expected = cloudscape_suite::render_sized(&whole, DebugView::Final, 96, 54);
+    // The suite's metric and the tolerance of tests/accel.rs's converged reprojection.
+    let (d, _) = cloudscape_suite::difference(&still, &expected);
+    assert!(d.rel_rmse < 1.0e-3 && d.flip_mean < 1.0e-3, "the still is not the converged image: {d:?}");
+}

@@ -40,11 +40,21 @@ pub struct EditorOptions {
     pub still: bool,
     /// Viewport resolution as a fraction of its pixels.
     pub render_scale: f32,
+    /// Set when a scripted run (`frames`, `screenshot`) fails: the binary then exits non-zero.
+    pub failed: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl Default for EditorOptions {
     fn default() -> Self {
-        Self { preset: None, frames: None, screenshot: None, budget_ms: 33.0, still: false, render_scale: 0.5 }
+        Self {
+            preset: None,
+            frames: None,
+            screenshot: None,
+            budget_ms: 33.0,
+            still: false,
+            render_scale: 0.5,
+            failed: Default::default(),
+        }
     }
 }
 
@@ -77,8 +87,11 @@ pub struct EditorApp {
     /// The preset being edited: the source of truth of every parameter.
     pub preset: Preset,
     undoer: Undoer<Preset>,
-    /// The preset file path field.
+    /// The preset file path field (Open and Save As use it).
     pub preset_path: String,
+    /// The file the preset was last opened from or saved to (Save writes it); `None` until
+    /// then, when Save writes the path in the field.
+    pub current_file: Option<String>,
     /// The last message, and whether it is an error.
     pub status: Option<(String, bool)>,
     /// The viewport.
@@ -135,6 +148,7 @@ impl EditorApp {
             preset: Preset::default(),
             undoer: Undoer::default(),
             preset_path: "cloudscape.ron".into(),
+            current_file: None,
             status: None,
             viewport: Viewport::default(),
             camera_mode: CameraMode::Orbit,
@@ -171,16 +185,32 @@ impl EditorApp {
         match Preset::load(self.preset_path.trim()) {
             Ok(p) => {
                 self.preset = p;
+                self.current_file = Some(self.preset_path.trim().to_string());
                 self.status = Some((format!("opened {}", self.preset_path), false));
             }
             Err(e) => self.status = Some((e.to_string(), true)),
         }
     }
 
-    /// Saves the preset to `preset_path`.
+    /// Save: writes the preset to the file it was opened from or last saved to (the path in
+    /// the field when there is none yet).
     pub fn save_preset(&mut self) {
-        self.status = Some(match self.preset.save(self.preset_path.trim()) {
-            Ok(()) => (format!("saved {}", self.preset_path), false),
+        let path = self.current_file.clone().unwrap_or_else(|| self.preset_path.trim().to_string());
+        self.write_preset(path);
+    }
+
+    /// Save As: writes the preset to the path in the field, which becomes the current file.
+    pub fn save_preset_as(&mut self) {
+        self.write_preset(self.preset_path.trim().to_string());
+    }
+
+    fn write_preset(&mut self, path: String) {
+        self.status = Some(match self.preset.save(&path) {
+            Ok(()) => {
+                let message = format!("saved {path}");
+                self.current_file = Some(path);
+                (message, false)
+            }
             Err(e) => (e.to_string(), true),
         });
     }
@@ -236,11 +266,16 @@ impl EditorApp {
                 if ui.button("Open").on_hover_text("Load the preset file").clicked() {
                     self.open_preset();
                 }
-                if ui.button("Save").on_hover_text("Write the preset file").clicked() {
+                let current = self.current_file.clone().unwrap_or_else(|| self.preset_path.trim().to_string());
+                if ui.button("Save").on_hover_text(format!("Write the preset to {current}")).clicked() {
                     self.save_preset();
                 }
-                if ui.button("Save As").on_hover_text("Write the preset to the path in the file field").clicked() {
-                    self.save_preset();
+                if ui
+                    .button("Save As")
+                    .on_hover_text("Write the preset to the path in the file field, which Save then writes")
+                    .clicked()
+                {
+                    self.save_preset_as();
                 }
             });
             ui.horizontal_wrapped(|ui| {
@@ -366,7 +401,16 @@ impl EditorApp {
         let desc = cloudscape::RendererDescriptor::new(w, h);
         let mut r = cloudscape::Renderer::new(device, queue, &self.preset, &desc).map_err(|e| e.to_string())?;
         r.set_debug_view(self.debug_view());
-        r.render(device, queue).map_err(|e| e.to_string())?;
+        // At the animation's time, and converged: with a temporal subset n, each frame marches
+        // 1/n² of the pixels. After n² unchanged frames the history is taken as exact, and one
+        // more Bayer cycle replaces the pixels clamped before that: 2n² frames give the image
+        // of the subset off, exactly.
+        r.set_time(self.time);
+        let n = self.preset.quality.temporal_subset.max(1);
+        let frames = if n > 1 { 2 * n * n } else { 1 };
+        for _ in 0..frames {
+            r.render(device, queue).map_err(|e| e.to_string())?;
+        }
         let (w, h) = write(&r)?;
         Ok(format!("wrote {exr} and {png} ({w}x{h})"))
     }
@@ -588,10 +632,13 @@ impl EditorApp {
                 if let Some(image) = shot {
                     let [w, h] = image.size;
                     let bytes: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
-                    if let Err(e) = cloudscape::write_png(&path, w as u32, h as u32, &bytes) {
-                        eprintln!("screenshot: {e}");
+                    match cloudscape::write_png(&path, w as u32, h as u32, &bytes) {
+                        Ok(()) => println!("wrote {}", path.display()),
+                        Err(e) => {
+                            eprintln!("error: screenshot: {e}");
+                            self.options.failed.store(true, std::sync::atomic::Ordering::SeqCst);
+                        }
                     }
-                    println!("wrote {}", path.display());
                     ctx.send_viewport_cmd(egui::ViewportCommand::Close);
                 } else if !self.screenshot_requested {
                     self.screenshot_requested = true;

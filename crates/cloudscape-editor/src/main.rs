@@ -46,6 +46,12 @@ fn main() -> std::process::ExitCode {
         eprintln!("error: --budget-ms must be a positive number of milliseconds, got {}", args.budget_ms);
         return std::process::ExitCode::FAILURE;
     }
+    for (name, v) in [("--width", args.width), ("--height", args.height)] {
+        if !(v.is_finite() && (200.0..=16384.0).contains(&v)) {
+            eprintln!("error: {name} must be a window size in points between 200 and 16384, got {v}");
+            return std::process::ExitCode::FAILURE;
+        }
+    }
     if !(0.25..=1.0).contains(&args.render_scale) {
         eprintln!("error: --render-scale must be between 0.25 and 1, got {}", args.render_scale);
         return std::process::ExitCode::FAILURE;
@@ -69,7 +75,9 @@ fn main() -> std::process::ExitCode {
         },
         ..Default::default()
     };
+    let failed = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let editor = EditorOptions {
+        failed: failed.clone(),
         preset: args.preset,
         frames: args.frames,
         screenshot: args.screenshot,
@@ -80,6 +88,7 @@ fn main() -> std::process::ExitCode {
     let result =
         eframe::run_native("Cloudscape editor", options, Box::new(move |cc| Ok(Box::new(EditorApp::new(cc, editor)))));
     match result {
+        Ok(()) if failed.load(std::sync::atomic::Ordering::SeqCst) => std::process::ExitCode::FAILURE,
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

@@ -230,3 +230,74 @@ fn the_multiple_scattering_factors_stay_editable_in_the_artistic_mode() {
     let octave = h.get_by_role_and_label(egui::accesskit::Role::Slider, "multiple_scattering.extinction");
     assert!(!octave.accesskit_node().is_disabled());
 }
+
+#[test]
+fn save_writes_the_current_file_and_save_as_the_field() {
+    let mut h = harness();
+    h.run();
+    let (a, b) = (temp("save-a.ron"), temp("save-b.ron"));
+    std::fs::remove_file(&b).ok();
+    let app = h.state_mut();
+    app.preset_path = a.display().to_string();
+    app.save_preset_as();
+    assert!(a.exists(), "Save As wrote nothing");
+    // Another path in the field: Save still writes the current file, Save As the new one.
+    app.preset.density.seed = 77;
+    app.preset_path = b.display().to_string();
+    app.save_preset();
+    assert!(!b.exists(), "Save wrote the field's path instead of the current file");
+    assert_eq!(cloudscape::Preset::load(&a).unwrap().density.seed, 77);
+    app.save_preset_as();
+    assert_eq!(cloudscape::Preset::load(&b).unwrap().density.seed, 77);
+    assert_eq!(app.current_file.as_deref(), Some(b.display().to_string().as_str()));
+    std::fs::remove_file(&a).ok();
+    std::fs::remove_file(&b).ok();
+}
+
+#[test]
+fn the_screenshot_is_converged_and_at_the_animation_time() {
+    // Low quality marches 1/16 of the pixels a frame: the screenshot must be the whole image,
+    // at the editor's time (the wind has moved the clouds), the image of a still render.
+    let mut h = harness();
+    h.state_mut().render_scale = 0.25;
+    h.run();
+    let app = h.state_mut();
+    app.preset.quality = cloudscape::QualityLevel::Low.params();
+    app.preset.animation.wind = [60.0, 0.0, 0.0];
+    app.time = 30.0;
+    app.shot_size = [96, 54];
+    app.shot_path = temp("shot").display().to_string();
+    let rs = app.render_state.clone().expect("a wgpu render state");
+    app.screenshot(&rs).expect("the screenshot is written");
+    let shot = cloudscape::LinearImage::read_exr(format!("{}.exr", app.shot_path)).unwrap();
+    let expected = |time: f64| {
+        let mut preset = app.preset.clone();
+        preset.quality.temporal_subset = 1;
+        let desc = cloudscape::RendererDescriptor::new(96, 54);
+        let mut r = cloudscape::Renderer::new(&rs.device, &rs.queue, &preset, &desc).unwrap();
+        r.set_time(time);
+        r.render(&rs.device, &rs.queue).unwrap();
+        r.read_hdr(&rs.device, &rs.queue).unwrap()
+    };
+    // Relative RMSE, with radiance clamped at 4 so that the sun disk does not hide the clouds
+    // (the tolerance of tests/accel.rs's converged temporal reprojection, 0.001).
+    let rel_rmse = |a: &cloudscape::LinearImage, b: &cloudscape::LinearImage| {
+        let (mut num, mut den) = (0.0f64, 0.0f64);
+        for (x, y) in a.pixels.iter().zip(&b.pixels) {
+            for c in 0..3 {
+                let (x, y) = (x[c].min(4.0) as f64, y[c].min(4.0) as f64);
+                num += (x - y) * (x - y);
+                den += y * y;
+            }
+        }
+        (num / den.max(1e-12)).sqrt()
+    };
+    let at_time = expected(30.0);
+    let e = rel_rmse(&shot, &at_time);
+    assert!(e < 1.0e-3, "the screenshot is not the converged image: relative RMSE {e}");
+    let e0 = rel_rmse(&shot, &expected(0.0));
+    assert!(e0 > 1.0e-2, "the screenshot ignores the animation time: relative RMSE {e0} to t = 0");
+    for ext in ["exr", "png"] {
+        std::fs::remove_file(format!("{}.{ext}", app.shot_path)).ok();
+    }
+}
