@@ -59,6 +59,14 @@ impl DensityGrid {
 
     /// Reads a `.npy` file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        Self::load_with_limit(path, MAX_SIDE)
+    }
+
+    /// Reads a `.npy` file whose sides may be at most `max_side` voxels (a device's
+    /// `max_texture_dimension_3d`). The header is read and checked first, against the limit and
+    /// against the file's length, so a grid too large for the device, or a header that claims
+    /// more data than the file holds, is an error before any of the data is read.
+    pub fn load_with_limit(path: impl AsRef<Path>, max_side: u32) -> Result<Self> {
         let path = path.as_ref();
         let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
         let with_path = |e: Error| match e {
@@ -67,7 +75,31 @@ impl DensityGrid {
         };
         match ext.as_str() {
             "npy" => {
-                let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+                let io = |source| Error::Io { path: path.to_path_buf(), source };
+                let mut file = std::fs::File::open(path).map_err(io)?;
+                let length = file.metadata().map_err(io)?.len();
+                // The header: at most 64 KiB of text after the 12-byte preamble.
+                let mut head = Vec::new();
+                std::io::Read::read_to_end(&mut std::io::Read::take(&mut file, 12 + 65536), &mut head).map_err(io)?;
+                let header = Header::parse(&head).map_err(with_path)?;
+                let size = [header.dims[2], header.dims[1], header.dims[0]];
+                if size.iter().any(|&s| s > max_side as u64) {
+                    let requested = size.map(|s| s.min(u32::MAX as u64) as u32);
+                    return Err(Error::VolumeTooLarge { requested, max: max_side });
+                }
+                let needed = header.data_start as u64 + header.count() * header.width as u64;
+                if length < needed {
+                    return Err(with_path(Error::InvalidGrid {
+                        path: None,
+                        reason: format!(
+                            "shape {:?} needs {} bytes of data, the file has {}",
+                            header.dims,
+                            header.count() * header.width as u64,
+                            length.saturating_sub(header.data_start as u64)
+                        ),
+                    }));
+                }
+                let bytes = std::fs::read(path).map_err(io)?;
                 Self::from_npy(&bytes).map_err(with_path)
             }
             "vdb" => Err(Error::InvalidGrid {
@@ -83,6 +115,78 @@ impl DensityGrid {
 
     /// Parses the bytes of a `.npy` file.
     pub fn from_npy(bytes: &[u8]) -> Result<Self> {
+        let header = Header::parse(bytes)?;
+        let (dims, width, end) = (header.dims, header.width, header.data_start);
+        let count = dims.iter().product::<u64>();
+        let payload = &bytes[end..];
+        if (payload.len() as u64) < count * width as u64 {
+            return Err(Error::InvalidGrid {
+                path: None,
+                reason: format!(
+                    "shape {dims:?} needs {} bytes of data, the file has {}",
+                    count * width as u64,
+                    payload.len()
+                ),
+            });
+        }
+        let data: Vec<f32> = if width == 4 {
+            payload.chunks_exact(4).take(count as usize).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+        } else {
+            payload
+                .chunks_exact(8)
+                .take(count as usize)
+                .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])) as f32)
+                .collect()
+        };
+        Self::new([dims[2] as u32, dims[1] as u32, dims[0] as u32], data)
+    }
+
+    /// Writes the grid as a version-1 `.npy` file (float32, shape `(nz, ny, nx)`).
+    pub fn to_npy(&self) -> Vec<u8> {
+        let [x, y, z] = self.size;
+        let mut header = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({z}, {y}, {x}), }}");
+        while (10 + header.len() + 1) % 64 != 0 {
+            header.push(' ');
+        }
+        header.push('\n');
+        let mut out = b"\x93NUMPY\x01\x00".to_vec();
+        out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        out.extend_from_slice(header.as_bytes());
+        for v in &self.data {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        out
+    }
+
+    /// The voxels as `rgba16float` texels (density in red), for a [`DENSITY_FORMAT`] texture.
+    ///
+    /// [`DENSITY_FORMAT`]: crate::DENSITY_FORMAT
+    pub fn texels_f16(&self) -> Vec<u16> {
+        let zero = half::f16::ZERO.to_bits();
+        self.data.iter().flat_map(|v| [half::f16::from_f32(*v).to_bits(), zero, zero, zero]).collect()
+    }
+
+    /// The largest density.
+    pub fn max(&self) -> f32 {
+        self.data.iter().copied().fold(0.0, f32::max)
+    }
+}
+
+/// The header of a `.npy` file: the shape (`[nz, ny, nx]`), the bytes per value and where the
+/// data starts.
+struct Header {
+    dims: [u64; 3],
+    width: usize,
+    data_start: usize,
+}
+
+impl Header {
+    fn count(&self) -> u64 {
+        self.dims.iter().product()
+    }
+
+    /// Parses the header at the start of `bytes` (the data need not follow).
+    fn parse(bytes: &[u8]) -> Result<Self> {
         let bad = |reason: &str| Error::InvalidGrid { path: None, reason: reason.to_string() };
         if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
             return Err(bad("not a .npy file (no \\x93NUMPY magic)"));
@@ -143,58 +247,7 @@ impl DensityGrid {
                 reason: format!("shape {dims:?}: each side must be in 1..={MAX_SIDE}"),
             });
         }
-        let count = dims.iter().product::<u64>();
-        let payload = &bytes[end..];
-        if (payload.len() as u64) < count * width as u64 {
-            return Err(Error::InvalidGrid {
-                path: None,
-                reason: format!(
-                    "shape {dims:?} needs {} bytes of data, the file has {}",
-                    count * width as u64,
-                    payload.len()
-                ),
-            });
-        }
-        let data: Vec<f32> = if width == 4 {
-            payload.chunks_exact(4).take(count as usize).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
-        } else {
-            payload
-                .chunks_exact(8)
-                .take(count as usize)
-                .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])) as f32)
-                .collect()
-        };
-        Self::new([dims[2] as u32, dims[1] as u32, dims[0] as u32], data)
-    }
-
-    /// Writes the grid as a version-1 `.npy` file (float32, shape `(nz, ny, nx)`).
-    pub fn to_npy(&self) -> Vec<u8> {
-        let [x, y, z] = self.size;
-        let mut header = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({z}, {y}, {x}), }}");
-        while (10 + header.len() + 1) % 64 != 0 {
-            header.push(' ');
-        }
-        header.push('\n');
-        let mut out = b"\x93NUMPY\x01\x00".to_vec();
-        out.extend_from_slice(&(header.len() as u16).to_le_bytes());
-        out.extend_from_slice(header.as_bytes());
-        for v in &self.data {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-        out
-    }
-
-    /// The voxels as `rgba16float` texels (density in red), for a [`DENSITY_FORMAT`] texture.
-    ///
-    /// [`DENSITY_FORMAT`]: crate::DENSITY_FORMAT
-    pub fn texels_f16(&self) -> Vec<u16> {
-        let zero = half::f16::ZERO.to_bits();
-        self.data.iter().flat_map(|v| [half::f16::from_f32(*v).to_bits(), zero, zero, zero]).collect()
-    }
-
-    /// The largest density.
-    pub fn max(&self) -> f32 {
-        self.data.iter().copied().fold(0.0, f32::max)
+        Ok(Header { dims: [dims[0], dims[1], dims[2]], width, data_start: end })
     }
 }
 
@@ -212,6 +265,34 @@ mod tests {
         let bytes = g.to_npy();
         let header = String::from_utf8_lossy(&bytes[10..80]);
         assert!(header.contains("(2, 3, 4)"), "{header}");
+    }
+
+    #[test]
+    fn the_header_is_checked_before_the_data_is_read() {
+        // A header alone (no data), written to a file: the checks that need only the header
+        // come first, so a grid over the device limit is that error, not a short-file error,
+        // and a header claiming 40 GB on a tiny file is an error without reading it.
+        let header_only = |shape: [u32; 3]| {
+            let mut bytes = DensityGrid::new([1, 1, 1], vec![0.0]).unwrap().to_npy();
+            bytes.truncate(bytes.len() - 4);
+            let text = String::from_utf8_lossy(&bytes)
+                .replace("(1, 1, 1)", &format!("({}, {}, {})", shape[0], shape[1], shape[2]));
+            let path = std::env::temp_dir().join(format!("cloudscape-header-{}-{}.npy", std::process::id(), shape[0]));
+            let mut out = bytes[..8].to_vec();
+            let header = &text.as_bytes()[10..];
+            out.extend_from_slice(&(header.len() as u16).to_le_bytes());
+            out.extend_from_slice(header);
+            std::fs::write(&path, out).unwrap();
+            path
+        };
+        let over = header_only([64, 8, 8]);
+        let err = DensityGrid::load_with_limit(&over, 32).unwrap_err();
+        assert!(matches!(err, Error::VolumeTooLarge { requested: [8, 8, 64], max: 32 }), "{err}");
+        let huge = header_only([2000, 2000, 2500]);
+        let err = DensityGrid::load_with_limit(&huge, MAX_SIDE).unwrap_err().to_string();
+        assert!(err.contains("needs 40000000") && err.contains(&huge.display().to_string()), "{err}");
+        std::fs::remove_file(over).ok();
+        std::fs::remove_file(huge).ok();
     }
 
     #[test]

@@ -252,7 +252,8 @@ impl Renderer {
     fn load_grid(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<()> {
         match &self.preset.density.file {
             Some(path) => {
-                let grid = crate::grid::DensityGrid::load(path)?;
+                // The header is checked against the device's 3D limit before the data is read.
+                let grid = crate::grid::DensityGrid::load_with_limit(path, device.limits().max_texture_dimension_3d)?;
                 self.density.set_grid(device, queue, Some(&grid))?;
             }
             None => {
