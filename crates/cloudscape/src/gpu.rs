@@ -215,6 +215,29 @@ pub(crate) fn placeholder_view(device: &wgpu::Device, label: &str) -> wgpu::Text
         .create_view(&Default::default())
 }
 
+/// A texture and its default view, single-mip and single-sample.
+pub(crate) fn texture_with_view(
+    device: &wgpu::Device,
+    label: &str,
+    size: wgpu::Extent3d,
+    dimension: wgpu::TextureDimension,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> (wgpu::Texture, wgpu::TextureView) {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension,
+        format,
+        usage,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&Default::default());
+    (texture, view)
+}
+
 /// A 2D render target that can also be sampled and copied out, with its default view.
 pub(crate) fn render_target(
     device: &wgpu::Device,
@@ -223,20 +246,10 @@ pub(crate) fn render_target(
     height: u32,
     format: wgpu::TextureFormat,
 ) -> (wgpu::Texture, wgpu::TextureView) {
-    let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-            | wgpu::TextureUsages::TEXTURE_BINDING
-            | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
-    });
-    let view = texture.create_view(&Default::default());
-    (texture, view)
+    use wgpu::TextureUsages as U;
+    let size = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
+    let usage = U::RENDER_ATTACHMENT | U::TEXTURE_BINDING | U::COPY_SRC;
+    texture_with_view(device, label, size, wgpu::TextureDimension::D2, format, usage)
 }
 
 /// A pipeline that draws the fullscreen triangle of `vs_main` with `fs_main` into one target.
@@ -461,16 +474,7 @@ pub(crate) fn create_sampled_2d(
     (width, height): (u32, u32),
     format: wgpu::TextureFormat,
 ) -> (wgpu::Texture, wgpu::TextureView) {
-    let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    });
-    let view = texture.create_view(&Default::default());
-    (texture, view)
+    let size = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
+    let usage = wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST;
+    texture_with_view(device, label, size, wgpu::TextureDimension::D2, format, usage)
 }

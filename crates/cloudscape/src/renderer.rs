@@ -513,10 +513,9 @@ impl Renderer {
         self.record(device, &mut encoder)?;
         catch(device, "submitting a frame", || queue.submit([encoder.finish()]))?;
         // Ask for this frame's timestamps, wait for the GPU, and take them.
-        // (The GPU may be done already: then the first call has them.)
-        let early = self.read_timings(device)?;
+        self.request_timings()?;
         device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
-        let mut timings = self.read_timings(device)?.or(early).unwrap_or_default();
+        let mut timings = self.read_timings(device)?.unwrap_or_default();
         timings.cpu_ms = start.elapsed().as_secs_f64() * 1.0e3;
         Ok(timings)
     }
@@ -653,16 +652,10 @@ impl Renderer {
         Ok(())
     }
 
-    /// The GPU timings of the latest frame whose timestamps came back since the last call,
-    /// without waiting: call it after submitting the encoder given to [`record`](Self::record)
-    /// (it asks wgpu to map that frame's timestamps and polls the device once). `None` when no
-    /// frame's timestamps arrived since the last call; without `TIMESTAMP_QUERY`, the CPU time
-    /// of the last recorded frame only. `cpu_ms` is the CPU time of `prepare` and `record` (the
-    /// whole blocking frame with [`render`](Self::render)).
-    pub fn read_timings(&mut self, device: &wgpu::Device) -> Result<Option<FrameTimings>> {
-        let Some(t) = self.timer.as_mut() else {
-            return Ok(self.last_timings.take());
-        };
+    /// Asks wgpu to map the timestamps of the frames recorded (and, by now, submitted) since the
+    /// last request.
+    fn request_timings(&mut self) -> Result<()> {
+        let Some(t) = self.timer.as_mut() else { return Ok(()) };
         for r in t.ring.iter_mut().filter(|r| r.state == ReadState::Recorded) {
             let mapped = r.mapped.clone();
             *mapped.lock().map_err(|e| crate::Error::Readback(e.to_string()))? = None;
@@ -673,7 +666,22 @@ impl Renderer {
             });
             r.state = ReadState::Mapping;
         }
+        Ok(())
+    }
+
+    /// The GPU timings of the latest frame whose timestamps came back since the last call,
+    /// without waiting: call it after submitting the encoder given to [`record`](Self::record)
+    /// (it asks wgpu to map that frame's timestamps and polls the device once). `None` when no
+    /// frame's timestamps arrived since the last call; without `TIMESTAMP_QUERY`, the CPU time
+    /// of the last recorded frame only. `cpu_ms` is the CPU time of `prepare` and `record` (the
+    /// whole blocking frame with [`render`](Self::render)).
+    pub fn read_timings(&mut self, device: &wgpu::Device) -> Result<Option<FrameTimings>> {
+        if self.timer.is_none() {
+            return Ok(self.last_timings.take());
+        }
+        self.request_timings()?;
         device.poll(wgpu::PollType::Poll).map_err(|e| crate::Error::Readback(e.to_string()))?;
+        let Some(t) = self.timer.as_mut() else { return Ok(None) };
         let period = t.period_ns;
         let newest = &mut t.newest;
         for r in t.ring.iter_mut().filter(|r| r.state == ReadState::Mapping) {

@@ -189,16 +189,7 @@ pub(super) fn validate(params: &CloudParams) -> Result<()> {
     params.quality.validate()?;
     crate::error::check_f32("host_shadow", params.host_shadow, 0.0, 1.0)?;
     crate::error::check_vec3("volume_offset", params.volume_offset, -1.0e7, 1.0e7)?;
-    if params.lights.len() > MAX_LIGHTS {
-        return Err(Error::InvalidParameter {
-            field: "lights".into(),
-            value: format!("{} lights", params.lights.len()),
-            expected: format!("at most {MAX_LIGHTS} lights"),
-        });
-    }
-    for (i, light) in params.lights.iter().enumerate() {
-        light.validate(i)?;
-    }
+    crate::preset::validate_lights(&params.lights)?;
     Ok(())
 }
 

@@ -236,6 +236,21 @@ impl Light {
     }
 }
 
+/// Checks a light list: at most [`MAX_LIGHTS`](crate::MAX_LIGHTS) lights, each valid.
+pub fn validate_lights(lights: &[Light]) -> Result<()> {
+    if lights.len() > super::MAX_LIGHTS {
+        return Err(invalid(
+            "lights",
+            format!("{} lights", lights.len()),
+            format!("at most {} lights", super::MAX_LIGHTS),
+        ));
+    }
+    for (i, light) in lights.iter().enumerate() {
+        light.validate(i)?;
+    }
+    Ok(())
+}
+
 /// Normalizes a vector; `None` for zero, tiny or non-finite vectors.
 pub fn normalize(v: [f32; 3]) -> Option<[f32; 3]> {
     let len = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();

@@ -24,7 +24,9 @@ mod sky;
 mod view;
 
 pub use density::{DensityParams, Domain};
-pub use lighting::{normalize, sun, Light, LightKind, LightingMode, LightingParams, MultipleScattering, Sun};
+pub use lighting::{
+    normalize, sun, validate_lights, Light, LightKind, LightingMode, LightingParams, MultipleScattering, Sun,
+};
 pub use quality::{QualityLevel, QualityParams};
 pub use scene::{ModelParams, Primitive, SceneParams, Shape, TerrainParams};
 pub use sky::{AtmosphereParams, SkyModel, SkyParams};
@@ -84,16 +86,7 @@ impl Preset {
         self.domain.validate()?;
         self.density.validate()?;
         self.lighting.validate()?;
-        if self.lights.len() > MAX_LIGHTS {
-            return Err(param::invalid(
-                "lights",
-                format!("{} lights", self.lights.len()),
-                format!("at most {MAX_LIGHTS} lights"),
-            ));
-        }
-        for (i, light) in self.lights.iter().enumerate() {
-            light.validate(i)?;
-        }
+        validate_lights(&self.lights)?;
         self.sky.validate()?;
         self.quality.validate()?;
         self.animation.validate()?;
