@@ -119,7 +119,9 @@ pub fn render_embedded(
     });
 
     // --- Cloudscape: density + clouds over the host's color and depth. ---
-    let preset = Preset::default();
+    // The density box (a generated volume; the cloud layers would bind `density.noise()`).
+    let mut preset = Preset::default();
+    preset.layer.enabled = false;
     let density = DensityPass::new(device, &DensityDescriptor { size: [96, 64, 96] })?;
     density.prepare(queue, &preset.density, &preset.domain)?;
     let mut clouds = CloudPass::new(device, &CloudDescriptor { width, height })?;
@@ -127,6 +129,7 @@ pub fn render_embedded(
         device,
         density.view(),
         CloudSurface::Host { color: &color, depth: &depth, background_depth: 1.0 },
+        None,
         None,
     )?;
     let mut params = CloudParams::from_preset(&preset, width as f32 / height as f32);

@@ -45,9 +45,12 @@
 //                final = surface * transmittance + in-scattered light.
 // - The volume may be drifted by `volume_offset` (wind since it was generated): the march
 //   runs in volume space, p - volume_offset.
-// The CloudPass module is common.wgsl and four files, concatenated in this order:
+// - The sky-wide cloud layers (LAYER, the default domain): cloud_layer.wgsl's density over a
+//   curved planet, marched per layer with steps growing with distance (see march_layers).
+// The CloudPass module is common.wgsl and five files, concatenated in this order:
 //   cloud.wgsl            the uniforms, the override switches, the bindings of group 0 and the
 //                         helpers every entry point shares (this file);
+//   cloud_layer.wgsl      the cloud layers' density, light march and bindings 12 to 17;
 //   cloud_light.wgsl      lights, optical depth, solid shadows, the sky, the phase function and
 //                         the multiple-scattering model;
 //   cloud_march.wgsl      the view-ray march and fs_march;
@@ -167,6 +170,8 @@ override UPSAMPLE: bool = false;
 override MULTIPLE_SCATTERING: bool = false;
 // The sky is the atmosphere's sky-view table, with aerial perspective (else the gradient).
 override ATMOSPHERE: bool = false;
+// The clouds are the sky-wide layers of cloud_layer.wgsl (else the density box).
+override LAYER: bool = false;
 
 const NO_SHADOW: u32 = 0xffffffffu;
 
@@ -201,6 +206,9 @@ const FAR: f32 = 1.0e8;
 @group(0) @binding(10) var blue_noise: texture_2d<f32>;
 // The atmosphere's radiance by world azimuth (x) and elevation (y, packed toward the horizon).
 @group(0) @binding(11) var sky_table: texture_2d<f32>;
+// Bindings 12 to 17: the cloud layers (cloud_layer.wgsl). The layers' optical depth toward the
+// sun over a camera-following square (layer_shadow.wgsl).
+@group(0) @binding(18) var layer_shadow: texture_2d<f32>;
 
 
 @vertex

@@ -160,7 +160,12 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
         if !s.background && u.host_shadow > 0.0 && u.light_count > 0u {
             let q = s.pos - u.volume_offset.xyz;
             let l = light_at(0u, q);
-            let od = optical_depth(l, q);
+            var od: f32;
+            if LAYER {
+                od = layer_surface_depth(0u, s.pos, l.dir);
+            } else {
+                od = optical_depth(l, q);
+            }
             surface *= mix(1.0, exp(-od * u.light_absorption) * solid_visibility(0u, s.pos, 3), u.host_shadow);
         }
     } else if s.background {
@@ -169,12 +174,34 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
         } else {
             surface = vec3<f32>(0.0);
         }
+        if LAYER && lu.ground_on != 0u {
+            // The planet's surface beyond the solids, lit and shadowed as they are.
+            let hit = sphere_hits(rd, lu.ground.w);
+            let camera_above = lu.planet.y > lu.ground.w;
+            if camera_above && hit.x > 0.0 {
+                let x = rd * hit.x;
+                let n = normalize(vec3<f32>(x.x, x.y + lu.planet.x + lu.planet.y, x.z));
+                var ground = shade_surface(u.camera_pos.xyz + x, n, lu.ground.rgb);
+                if ATMOSPHERE {
+                    let air = air_transmittance(ro, ro + x);
+                    ground = ground * air + sky_light(rd) * (1.0 - air);
+                } else {
+                    let air = exp(-hit.x / lu.planet.w);
+                    ground = ground * air + sky_light(rd) * (1.0 - air);
+                }
+                surface = ground;
+            }
+        }
     } else {
         let albedo = textureLoad(color_tex, pix, 0).rgb;
         let n = normalize(textureLoad(normal_tex, pix, 0).xyz);
         surface = shade_surface(s.pos, n, albedo);
         if ATMOSPHERE {
             let air = air_transmittance(ro, s.pos);
+            surface = surface * air + sky_light(rd) * (1.0 - air);
+        } else if LAYER {
+            // The layers' haze, as on the clouds.
+            let air = exp(-s.t / lu.planet.w);
             surface = surface * air + sky_light(rd) * (1.0 - air);
         }
     }

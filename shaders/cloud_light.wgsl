@@ -137,12 +137,43 @@ fn shade_surface(p: vec3<f32>, n: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
         let l = light_at(i, q);
         let ndl = dot(n, l.dir);
         if ndl > 0.0 {
-            let od = optical_depth(l, q);
+            var od: f32;
+            if LAYER {
+                od = layer_surface_depth(i, p, l.dir);
+            } else {
+                od = optical_depth(l, q);
+            }
             let solid = solid_visibility(i, p + n * 0.05, 3);
             c += albedo / PI * l.radiance * ndl * exp(-od * u.light_absorption) * solid;
         }
     }
     return c;
+}
+
+// Optical depth through the cloud layers from the world point p toward light `i`: the
+// ground-shadow map where the sun's ray from p crosses the lowest base (0 for other lights
+// and outside the map's far level).
+fn layer_surface_depth(i: u32, p: vec3<f32>, dir: vec3<f32>) -> f32 {
+    if i != lu.shadow_light || dir.y <= 0.01 {
+        return 0.0;
+    }
+    let x = p - u.camera_pos.xyz;
+    let rise = max(lowest_base() - layer_altitude(x), 0.0);
+    let xz = x.xz + dir.xz * (rise / dir.y);
+    let uv = (xz - lu.curl_offset.zw) / (2.0 * lu.shadow_dir.w) + 0.5;
+    let uv_far = (uv - 0.5) / FAR_LEVEL + 0.5;
+    if any(uv_far < vec2<f32>(0.0)) || any(uv_far > vec2<f32>(1.0)) {
+        return 0.0;
+    }
+    // Left half: the near level; right half: the far one. The near level fades into the far
+    // one over its outer tenth.
+    let half_texel = 0.5 / f32(textureDimensions(layer_shadow).y);
+    let near_uv = clamp(uv, vec2<f32>(half_texel), vec2<f32>(1.0 - half_texel));
+    let far_uv = clamp(uv_far, vec2<f32>(half_texel), vec2<f32>(1.0 - half_texel));
+    let near = textureSampleLevel(layer_shadow, density_sampler, vec2<f32>(near_uv.x * 0.5, near_uv.y), 0.0).r;
+    let far = textureSampleLevel(layer_shadow, density_sampler, vec2<f32>(0.5 + far_uv.x * 0.5, far_uv.y), 0.0).r;
+    let edge = max(abs(uv.x - 0.5), abs(uv.y - 0.5)) * 2.0;
+    return mix(near, far, smoothstep(0.9, 1.0, edge));
 }
 
 // Dual-lobe Henyey-Greenstein phase with both eccentricities scaled by `scale`.

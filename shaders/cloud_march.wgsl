@@ -1,5 +1,5 @@
 // Cloudscape CloudPass, the march (see cloud.wgsl for the whole algorithm and the order of the
-// files): a fixed lattice of `primary_steps` samples through the domain, jittered per pixel,
+// files): the box (march_clouds) or the cloud layers (march_layers, cloud_layer.wgsl). Box: a fixed lattice of `primary_steps` samples through the domain, jittered per pixel,
 // with empty-space skipping over the max grid and early termination; single scattering of every
 // light and the ambient light at each sample (the energy-conserving step integral of Hillaire
 // 2016), the higher octaves from `multiple_scattering` (cloud_light.wgsl); and fs_march, one
@@ -35,35 +35,124 @@ fn grid_cell(q: vec3<f32>, ro: vec3<f32>, rd: vec3<f32>) -> Cell {
     return c;
 }
 
+// The running sums of a view march.
+struct MarchState {
+    scattered: vec3<f32>,
+    transmittance: f32,
+    // The view-ray transmittance of each multiple-scattering octave >= 1 (octave 0's is
+    // `transmittance`).
+    octave_t: array<f32, MAX_OCTAVES>,
+    octaves: u32,
+    depth_sum: f32,
+    weight_sum: f32,
+    steps: u32,
+}
+
+fn march_state() -> MarchState {
+    var s: MarchState;
+    s.scattered = vec3<f32>(0.0);
+    s.transmittance = 1.0;
+    for (var o = 0u; o < MAX_OCTAVES; o++) {
+        s.octave_t[o] = 1.0;
+    }
+    s.octaves = select(1u, clamp(u.ms_octaves, 1u, MAX_OCTAVES), MULTIPLE_SCATTERING);
+    s.depth_sum = 0.0;
+    s.weight_sum = 0.0;
+    s.steps = 0u;
+    return s;
+}
+
+// Where a sample is: its volume-space position q (box: the world minus volume_offset; layers:
+// the world), its height fraction v in the box or layer (ambient occlusion), and for the
+// layers, its layer, camera-relative position and altitude.
+struct SamplePoint {
+    q: vec3<f32>,
+    v: f32,
+    layer: u32,
+    x: vec3<f32>,
+    h: f32,
+}
+
+// One step of `dt` at distance t through density > 0: single scattering of every light and the
+// ambient light (the energy-conserving step integral of Hillaire 2016), the higher octaves,
+// the transmittance. Returns true when the march can stop (the most penetrating octave has no
+// light left to add).
+fn scatter_step(s: ptr<function, MarchState>, at: SamplePoint, rd: vec3<f32>, t: f32, dt: f32, density: f32) -> bool {
+    let sigma = density * u.cloud_absorption;
+    // Ambient sky light, occluded toward the cloud base.
+    let ambient = u.ambient.rgb * mix(1.0 - u.ambient_occlusion, 1.0, at.v);
+    let step_t = exp(-sigma * dt);
+    // Octave 0: single scattering of every light, plus the ambient light. Each light's
+    // optical depth, radiance (cut by solids) and phase angle are kept for the
+    // multiple-scattering octaves.
+    var seen: SampleLights;
+    seen.count = min(u.light_count, MAX_LIGHTS);
+    var source = ambient;
+    for (var k = 0u; k < seen.count; k++) {
+        let l = light_at(k, at.q);
+        var depth: f32;
+        if LAYER {
+            depth = layer_light_depth(at.layer, at.x, l.dir, l.max_dist);
+        } else {
+            depth = optical_depth(l, at.q);
+        }
+        // Solids cut the light shafts.
+        let lit = l.radiance * solid_visibility(k, at.q + u.volume_offset.xyz, 1);
+        let cos_k = dot(rd, l.dir);
+        source += lit * light_response(depth, cos_k, 1.0, 1.0);
+        if MULTIPLE_SCATTERING {
+            seen.od[k] = depth;
+            seen.radiance[k] = lit;
+            seen.cos_theta[k] = cos_k;
+        }
+    }
+    let transmittance = (*s).transmittance;
+    if u.energy_conserving != 0u {
+        (*s).scattered += transmittance * source * u.albedo * (1.0 - step_t);
+    } else {
+        (*s).scattered += transmittance * source * u.albedo * sigma * dt;
+    }
+    if MULTIPLE_SCATTERING {
+        var octave_t = (*s).octave_t;
+        (*s).scattered += multiple_scattering(sigma, dt, &seen, &octave_t, (*s).octaves);
+        (*s).octave_t = octave_t;
+    }
+    let w = transmittance * (1.0 - step_t);
+    (*s).depth_sum += w * t;
+    (*s).weight_sum += w;
+    (*s).transmittance = transmittance * step_t;
+    if MULTIPLE_SCATTERING {
+        return (*s).octave_t[(*s).octaves - 1u] < u.transmittance_cutoff;
+    }
+    return (*s).transmittance < u.transmittance_cutoff;
+}
+
+fn march_result(s: MarchState) -> MarchResult {
+    var result: MarchResult;
+    result.scattered = s.scattered;
+    result.transmittance = s.transmittance;
+    result.steps = s.steps;
+    result.depth = FAR;
+    if s.weight_sum > 1.0e-4 {
+        result.depth = s.depth_sum / s.weight_sum;
+    }
+    return result;
+}
+
 // March from the world-space ray origin `ro_world` along rd up to t_max; `noise` in [0, 1)
 // places the samples within their steps.
 fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
-    var result: MarchResult;
-    result.scattered = vec3<f32>(0.0);
-    result.transmittance = 1.0;
-    result.steps = 0u;
-    result.depth = FAR;
+    var s = march_state();
     let ro = ro_world - u.volume_offset.xyz;
     let r = ray_box(ro, rd, u.domain_min.xyz, u.domain_max.xyz);
     let t_enter = max(r.x, 0.0);
     let t_exit = min(r.y, t_max);
     if t_exit <= t_enter || u.primary_steps == 0u {
-        return result;
+        return march_result(s);
     }
     let dt = (t_exit - t_enter) / f32(u.primary_steps);
     let offset = mix(0.5, noise, u.jitter);
     let height = u.domain_max.y - u.domain_min.y;
-    var transmittance = 1.0;
-    // The view-ray transmittance of each multiple-scattering octave >= 1 (octave 0's is
-    // `transmittance`).
-    var octave_t: array<f32, MAX_OCTAVES>;
-    let octaves = select(1u, clamp(u.ms_octaves, 1u, MAX_OCTAVES), MULTIPLE_SCATTERING);
-    for (var o = 0u; o < MAX_OCTAVES; o++) {
-        octave_t[o] = 1.0;
-    }
-    var scattered = vec3<f32>(0.0);
-    var depth_sum = 0.0;
-    var weight_sum = 0.0;
     var i = 0u;
     // End of the occupied grid cell the ray is in: no grid lookups until it leaves it.
     var occupied_until = -1.0;
@@ -84,61 +173,74 @@ fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> M
             occupied_until = cell.exit;
         }
         let density = sample_density(q);
-        result.steps += 1u;
+        s.steps += 1u;
         if density > 1.0e-5 {
-            let sigma = density * u.cloud_absorption;
-            // Ambient sky light, occluded toward the cloud base.
-            let v = saturate((q.y - u.domain_min.y) / height);
-            let ambient = u.ambient.rgb * mix(1.0 - u.ambient_occlusion, 1.0, v);
-            let step_t = exp(-sigma * dt);
-            // Octave 0: single scattering of every light, plus the ambient light. Each light's
-            // optical depth, radiance (cut by solids) and phase angle are kept for the
-            // multiple-scattering octaves.
-            var seen: SampleLights;
-            seen.count = min(u.light_count, MAX_LIGHTS);
-            var source = ambient;
-            for (var k = 0u; k < seen.count; k++) {
-                let l = light_at(k, q);
-                let depth = optical_depth(l, q);
-                // Solids cut the light shafts.
-                let lit = l.radiance * solid_visibility(k, q + u.volume_offset.xyz, 1);
-                let cos_k = dot(rd, l.dir);
-                source += lit * light_response(depth, cos_k, 1.0, 1.0);
-                if MULTIPLE_SCATTERING {
-                    seen.od[k] = depth;
-                    seen.radiance[k] = lit;
-                    seen.cos_theta[k] = cos_k;
-                }
-            }
-            if u.energy_conserving != 0u {
-                scattered += transmittance * source * u.albedo * (1.0 - step_t);
-            } else {
-                scattered += transmittance * source * u.albedo * sigma * dt;
-            }
-            if MULTIPLE_SCATTERING {
-                scattered += multiple_scattering(sigma, dt, &seen, &octave_t, octaves);
-            }
-            let w = transmittance * (1.0 - step_t);
-            depth_sum += w * t;
-            weight_sum += w;
-            transmittance *= step_t;
-            // Done when the most penetrating octave has no light left to add.
-            if MULTIPLE_SCATTERING {
-                if octave_t[octaves - 1u] < u.transmittance_cutoff {
-                    break;
-                }
-            } else if transmittance < u.transmittance_cutoff {
+            var at: SamplePoint;
+            at.q = q;
+            at.v = saturate((q.y - u.domain_min.y) / height);
+            if scatter_step(&s, at, rd, t, dt, density) {
                 break;
             }
         }
         i += 1u;
     }
-    result.scattered = scattered;
-    result.transmittance = transmittance;
-    if weight_sum > 1.0e-4 {
-        result.depth = depth_sum / weight_sum;
+    return march_result(s);
+}
+
+// March through the cloud layers from the camera along rd, up to t_max (a solid) and the
+// layers' max distance. The layers are taken nearest first (upward rays bottom to top,
+// downward rays top to bottom). In each, `steps` samples over the stretch of the ray inside it,
+// at t = enter + L u^p for u = (i + jitter) / steps: uniform (p = 1) through a short stretch,
+// growing with distance (p up to 2) along the grazing stretches toward the horizon, so that
+// near clouds keep fine steps. The density fades out over the last fifth of the max distance,
+// the detail erosion between DETAIL_NEAR and DETAIL_FAR.
+const DETAIL_NEAR: f32 = 15000.0;
+const DETAIL_FAR: f32 = 45000.0;
+
+fn march_layers(rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
+    var s = march_state();
+    let offset = mix(0.5, noise, u.jitter);
+    let count = min(lu.layer_count, MAX_LAYERS);
+    let max_distance = lu.planet.z;
+    var done = false;
+    for (var k = 0u; k < count; k++) {
+        let l = select(count - 1u - k, k, rd.y >= 0.0);
+        let seg = layer_segment(l, rd);
+        let t0 = max(seg.x, 0.0);
+        let t1 = min(min(seg.y, t_max), max_distance);
+        let steps = lu.layers[l].steps.x;
+        if done || t1 <= t0 || steps == 0u {
+            continue;
+        }
+        let lay = lu.layers[l];
+        let span = t1 - t0;
+        let thickness = lay.altitude.y - lay.altitude.x;
+        let p = 1.0 + saturate((span - 2.0 * thickness) / (20.0 * thickness));
+        for (var i = 0u; i < steps; i++) {
+            let a = (f32(i) + offset) / f32(steps);
+            let t = t0 + span * pow(a, p);
+            let dt = span * p * pow(a, p - 1.0) / f32(steps);
+            let x = rd * t;
+            let h = layer_altitude(x);
+            let fade = 1.0 - smoothstep(0.8 * max_distance, max_distance, t);
+            let detail = 1.0 - smoothstep(DETAIL_NEAR, DETAIL_FAR, t);
+            let density = layer_density(l, x, h, detail) * fade;
+            s.steps += 1u;
+            if density > 1.0e-5 {
+                var at: SamplePoint;
+                at.q = u.camera_pos.xyz + x;
+                at.v = saturate((h - lay.altitude.x) * lay.altitude.z);
+                at.layer = l;
+                at.x = x;
+                at.h = h;
+                if scatter_step(&s, at, rd, t, dt, density) {
+                    done = true;
+                    break;
+                }
+            }
+        }
     }
-    return result;
+    return march_result(s);
 }
 
 // Marches cloud-buffer pixel `cp`.
@@ -152,8 +254,18 @@ fn march_pixel(cp: vec2<u32>) -> CloudOut {
     if !s.background {
         t_max = s.t;
     }
-    let m = march_clouds(ro, rd, t_max, blue_noise_at(cp));
+    var m: MarchResult;
+    if LAYER {
+        m = march_layers(rd, t_max, blue_noise_at(cp));
+    } else {
+        m = march_clouds(ro, rd, t_max, blue_noise_at(cp));
+    }
     var scattered = m.scattered;
+    if LAYER && !ATMOSPHERE && m.depth < FAR {
+        // Haze: far clouds fade into the sky's color.
+        let air = exp(-m.depth / lu.planet.w);
+        scattered = scattered * air + sky_light(rd) * (1.0 - air) * (1.0 - m.transmittance);
+    }
     if ATMOSPHERE && m.depth < FAR {
         // Aerial perspective: the air in front of the clouds dims them and adds its own light
         // where they hide what is behind.
@@ -166,7 +278,14 @@ fn march_pixel(cp: vec2<u32>) -> CloudOut {
     } else if u.debug_view == DEBUG_TRANSMITTANCE {
         out.color = vec4<f32>(vec3<f32>(m.transmittance), 0.0);
     } else if u.debug_view == DEBUG_STEPS {
-        let fraction = f32(m.steps) / f32(max(u.primary_steps, 1u));
+        var budget = u.primary_steps;
+        if LAYER {
+            budget = 0u;
+            for (var l = 0u; l < min(lu.layer_count, MAX_LAYERS); l++) {
+                budget += lu.layers[l].steps.x;
+            }
+        }
+        let fraction = f32(m.steps) / f32(max(budget, 1u));
         out.color = vec4<f32>(heatmap(fraction), fraction);
     }
     out.aux = aux_of(s.t, m.depth);

@@ -82,6 +82,16 @@ pub struct StillArgs {
     /// low, medium, high, ultra.
     #[arg(long, value_parser = ["reference", "low", "medium", "high", "ultra"])]
     pub quality: Option<String>,
+    /// Scale every cloud layer's coverage (0 = a clear sky, 1 = as in the preset, up to 2).
+    #[arg(long)]
+    pub coverage: Option<f32>,
+    /// The animation time of the frame, seconds (the layers' wind and evolution).
+    #[arg(long, allow_hyphen_values = true)]
+    pub time: Option<f64>,
+    /// Draw the density box (`domain`) instead of the sky-wide cloud layers; implied by
+    /// --density-file, --domain-min and --domain-max.
+    #[arg(long = "box")]
+    pub box_domain: bool,
 }
 
 /// Parses `on` or `off`.
@@ -176,6 +186,20 @@ impl StillArgs {
         if let Some(v) = self.domain_max {
             preset.domain.max = v;
         }
+        if self.box_domain || self.density_file.is_some() || self.domain_min.is_some() || self.domain_max.is_some() {
+            preset.layer.enabled = false;
+        }
+        if let Some(c) = self.coverage {
+            if !(0.0..=2.0).contains(&c) {
+                return Err(format!("--coverage {c}: expected a scale in 0..=2 (0 = a clear sky)"));
+            }
+            preset.layer.coverage = c;
+        }
+        if let Some(t) = self.time {
+            if !t.is_finite() {
+                return Err(format!("--time {t}: expected a finite number of seconds"));
+            }
+        }
         if let Some(s) = self.sigma_t_scale {
             preset.lighting.mode = LightingMode::Physical;
             preset.lighting.extinction = s;
@@ -257,6 +281,7 @@ impl StillArgs {
         println!("adapter: {}", gpu.adapter_description());
         let desc = RendererDescriptor::new(self.width, self.height);
         let mut renderer = Renderer::new(&gpu.device, &gpu.queue, preset, &desc).map_err(|e| e.to_string())?;
+        renderer.set_time(self.time.unwrap_or(0.0));
         let density_ms = renderer.regenerate_density(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
         // With a temporal subset n each frame marches 1/n² of the pixels. After n² unchanged
         // frames the history is taken as exact, and one more Bayer cycle replaces the pixels
@@ -271,7 +296,8 @@ impl StillArgs {
         let fmt = |v: Option<f64>| v.map_or("n/a".to_string(), |ms| format!("{ms:.2} ms"));
         let v = renderer.density_pass().size();
         println!("size: {}x{}, volume {}x{}x{}", self.width, self.height, v[0], v[1], v[2]);
-        println!("density  : {density_ms:.2} ms (CPU wall time, submit to finish)");
+        let what = if preset.layer.enabled { "layer noise bake" } else { "density" };
+        println!("{what:9}: {density_ms:.2} ms (CPU wall time, submit to finish)");
         println!("gbuffer  : {}", fmt(t.gbuffer_ms));
         println!("shadow   : {}", fmt(t.shadow_ms));
         println!("clouds   : {}", fmt(t.clouds_ms));

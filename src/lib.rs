@@ -48,6 +48,8 @@ pub const TEST_HEIGHT: u32 = 90;
 /// reuse; see [`cloudscape::QualityParams::reference`]).
 pub fn test_preset() -> Preset {
     let mut p = Preset::default();
+    // The box domain: the reference images and the physics tests were made in it.
+    p.layer.enabled = false;
     p.quality = p.quality.reference();
     p.quality.volume_size = [48, 32, 48];
     p.quality.primary_steps = 32;

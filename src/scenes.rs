@@ -41,6 +41,7 @@ pub fn scene_for_model(mut preset: Preset, path: PathBuf) -> Result<Preset, Stri
 /// The default preset with mountains in place of the ground plane and the clouds above them.
 pub fn terrain_preset() -> Preset {
     let mut p = Preset::default();
+    p.layer.enabled = false;
     p.scene.ground = false;
     p.scene.terrain = Some(TerrainParams { amplitude: 700.0, ..TerrainParams::default() });
     p.domain.min = [-4000.0, 900.0, -4000.0];

@@ -116,7 +116,10 @@ pub fn preset(all: &Scenes, scene: &Scene, multiple_scattering: bool) -> Result<
     let flags = still_flags(all, scene, multiple_scattering);
     let args =
         Command::try_parse_from(std::iter::once("still".to_string()).chain(flags)).map_err(|e| e.to_string())?.still;
-    args.apply(args.base_preset(Preset::default())?)
+    // The validation scenes are density boxes.
+    let mut base = Preset::default();
+    base.layer.enabled = false;
+    args.apply(args.base_preset(base)?)
 }
 
 /// A reference image, `<scene>_single.exr` or `<scene>_multi.exr`.

@@ -222,9 +222,9 @@ fn bad_input_gives_clear_errors_not_panics() {
     let small_depth = tex(16, 16, wgpu::TextureFormat::Depth32Float);
     let density = r.density_pass().view().clone();
     let host = |depth| cloudscape::CloudSurface::Host { color: &color, depth, background_depth: 1.0 };
-    let err = clouds.bind(device, &density, host(&small_depth), None).unwrap_err();
+    let err = clouds.bind(device, &density, host(&small_depth), None, None).unwrap_err();
     assert!(matches!(err, Error::IncompatibleTexture { name: "host depth", .. }), "{err}");
-    let err = clouds.bind(device, &density, host(&color), None).unwrap_err();
+    let err = clouds.bind(device, &density, host(&color), None, None).unwrap_err();
     assert!(err.to_string().contains("not a depth format"), "{err}");
     // Recording before anything is bound is an error too.
     let mut encoder = device.create_command_encoder(&Default::default());

@@ -17,6 +17,7 @@ use crate::gpu::{
     bgl_sampler, bgl_storage_buffer, bgl_texture, bgl_uniform, catch, linear_sampler, placeholder_view, storage_3d,
     texture_entry, uniform_buffer,
 };
+use crate::layer_noise::NoiseTextures;
 use crate::preset::{DensityParams, Domain};
 use std::path::Path;
 
@@ -171,6 +172,9 @@ pub struct DensityPass {
     slab: std::cell::Cell<(u32, u32)>,
     /// The volume holds an external grid (see `set_grid`): nothing is generated.
     external: bool,
+    /// The cloud layers' tiling noise textures, once [`enable_noise`](Self::enable_noise) made
+    /// them.
+    noise: Option<NoiseTextures>,
 }
 
 impl DensityPass {
@@ -231,8 +235,44 @@ impl DensityPass {
                 size: desc.size,
                 slab: std::cell::Cell::new((0, desc.size[2])),
                 external: false,
+                noise: None,
             }
         })
+    }
+
+    /// Makes the cloud layers' tiling noise textures (base shape `size`³, see
+    /// [`NoiseTextures`]) when they are not there or have another size. They are baked by
+    /// [`record_noise`](Self::record_noise) after [`prepare_noise`](Self::prepare_noise).
+    /// Returns true when they were (re)made: bind the cloud pass again.
+    pub fn enable_noise(&mut self, device: &wgpu::Device, size: u32) -> Result<bool> {
+        if self.noise.as_ref().is_some_and(|n| n.size() == size) {
+            return Ok(false);
+        }
+        self.noise = Some(NoiseTextures::new(device, size)?);
+        Ok(true)
+    }
+
+    /// The cloud layers' noise textures, when made.
+    pub fn noise(&self) -> Option<&NoiseTextures> {
+        self.noise.as_ref()
+    }
+
+    /// The noise textures, to replace their weather map.
+    pub fn noise_mut(&mut self) -> Option<&mut NoiseTextures> {
+        self.noise.as_mut()
+    }
+
+    /// Uploads the noise bake's parameters (the seed and the weather features across its tile);
+    /// the next [`record_noise`](Self::record_noise) bakes when they changed.
+    pub fn prepare_noise(&mut self, queue: &wgpu::Queue, seed: u32, weather_frequency: u32) {
+        if let Some(n) = &mut self.noise {
+            n.prepare(queue, seed, weather_frequency);
+        }
+    }
+
+    /// Records the noise bake when pending; returns whether it did.
+    pub fn record_noise(&mut self, encoder: &mut wgpu::CommandEncoder) -> bool {
+        self.noise.as_mut().is_some_and(|n| n.record(encoder))
     }
 
     /// Replaces the volume with one of `size` voxels (the contents are undefined until the

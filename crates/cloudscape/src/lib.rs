@@ -81,6 +81,7 @@ mod governor;
 mod gpu;
 mod grid;
 mod image_io;
+mod layer_noise;
 mod model;
 mod noise;
 mod preset;
@@ -106,12 +107,14 @@ pub use governor::{Governor, Rung, LADDER as GOVERNOR_LADDER};
 pub use gpu::{block_on, f16_to_f32, map_read, read_rgba16f, read_texture, HeadlessGpu};
 pub use grid::DensityGrid;
 pub use image_io::{write_png, LinearImage};
+pub use layer_noise::NoiseTextures;
 pub use model::{load_gltf, load_gltf_bytes, Model, ModelPart};
 pub use preset::param;
 pub use preset::{
-    normalize, sun, AnimationParams, AtmosphereParams, CameraParams, DensityParams, Domain, Light, LightKind,
-    LightingMode, LightingParams, ModelParams, MultipleScattering, OutputParams, Preset, Primitive, QualityLevel,
-    QualityParams, SceneParams, Shape, SkyModel, SkyParams, Sun, TerrainParams, MAX_LIGHTS, PRESET_VERSION,
+    normalize, sun, AnimationParams, AtmosphereParams, CameraParams, DensityParams, Domain, Layer, LayerParams, Light,
+    LightKind, LightingMode, LightingParams, ModelParams, MultipleScattering, OutputParams, Preset, Primitive,
+    QualityLevel, QualityParams, SceneParams, Shape, SkyModel, SkyParams, Sun, TerrainParams, MAX_LAYERS, MAX_LIGHTS,
+    PRESET_VERSION,
 };
 pub use renderer::{density_at_time, FrameTimings, Renderer, RendererDescriptor, LDR_FORMAT};
 pub use shadow::{ShadowDescriptor, ShadowPass};

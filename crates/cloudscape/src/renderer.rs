@@ -228,6 +228,7 @@ impl Renderer {
             last_timings: None,
         };
         renderer.load_weather(device, queue)?;
+        renderer.load_layer_noise(device, queue)?;
         if renderer.preset.density.file.is_some() {
             renderer.load_grid(device, queue)?;
         }
@@ -244,6 +245,28 @@ impl Renderer {
         let view = weather.as_ref().map(|t| t.create_view(&Default::default()));
         self.density.set_weather_map(device, view.as_ref())?;
         self._weather = weather;
+        Ok(())
+    }
+
+    /// The cloud layers' noise textures (when the layers are on) and their weather map.
+    fn load_layer_noise(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<()> {
+        if !self.preset.layer.enabled {
+            return Ok(());
+        }
+        self.density.enable_noise(device, self.preset.quality.noise_size)?;
+        let image = match &self.preset.layer.weather_map {
+            Some(path) => Some(crate::NoiseTextures::read_weather_png(path)?),
+            None => None,
+        };
+        let name = self.preset.layer.weather_map.as_ref().map_or(String::new(), |p| p.display().to_string());
+        if let Some(noise) = self.density.noise_mut() {
+            noise.set_weather_image(
+                device,
+                queue,
+                image.as_ref().map(|(side, rgba)| (*side, rgba.as_slice())),
+                &name,
+            )?;
+        }
         Ok(())
     }
 
@@ -332,7 +355,14 @@ impl Renderer {
     }
 
     fn rebind(&mut self, device: &wgpu::Device) -> Result<()> {
-        self.clouds.bind(device, self.density.view(), CloudSurface::GBuffer(&self.gbuffer), self.shadow.as_ref())?;
+        let noise = self.density.noise().filter(|_| self.preset.layer.enabled);
+        self.clouds.bind(
+            device,
+            self.density.view(),
+            CloudSurface::GBuffer(&self.gbuffer),
+            self.shadow.as_ref(),
+            noise,
+        )?;
         self.tonemap.bind(device, self.clouds.output_view())
     }
 
@@ -351,6 +381,13 @@ impl Renderer {
             }
             if old.density.weather_map != preset.density.weather_map {
                 self.load_weather(device, queue)?;
+            }
+            if old.layer.enabled != preset.layer.enabled
+                || old.layer.weather_map != preset.layer.weather_map
+                || old.quality.noise_size != preset.quality.noise_size
+            {
+                self.load_layer_noise(device, queue)?;
+                self.rebind(device)?;
             }
             if old.density != preset.density || old.domain != preset.domain || old.animation != preset.animation {
                 self.density_dirty = true;
@@ -406,7 +443,27 @@ impl Renderer {
     /// Returns the wall time from submit to completion in milliseconds: a measure that does not
     /// depend on timestamp queries (lavapipe writes a compute pass's end timestamp before its
     /// dispatch finishes, so its density timestamps read near zero).
+    ///
+    /// With the cloud layers on there is no volume: the layers' noise textures are baked
+    /// instead, and the time is that of the bake.
     pub fn regenerate_density(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<f64> {
+        if self.preset.layer.enabled {
+            let (seed, frequency) = (self.preset.density.seed, self.preset.layer.weather_frequency);
+            if let Some(noise) = self.density.noise_mut() {
+                noise.invalidate();
+                noise.prepare(queue, seed, frequency);
+            }
+            let start = std::time::Instant::now();
+            let density = &mut self.density;
+            catch(device, "baking the layer noise", || {
+                let mut encoder = device
+                    .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cloudscape noise bake") });
+                density.record_noise(&mut encoder);
+                queue.submit([encoder.finish()]);
+            })?;
+            device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
+            return Ok(start.elapsed().as_secs_f64() * 1.0e3);
+        }
         let params = density_at_time(&self.preset, self.animation.time);
         self.density.prepare(queue, &params, &self.preset.domain)?;
         self.animation.front_time = self.animation.time;
@@ -474,6 +531,12 @@ impl Renderer {
     ) -> Result<Option<(crate::preset::DensityParams, u32, u32, bool)>> {
         let anim = &self.preset.animation;
         let now = self.animation.time;
+        if self.preset.layer.enabled {
+            // The layers are evaluated while marching: no volume to generate.
+            self.animation.back = None;
+            self.animation.next_slab = 0;
+            return Ok(None);
+        }
         if !anim.is_animated() || self.density.has_grid() {
             self.animation.back = None;
             self.animation.next_slab = 0;
@@ -571,10 +634,22 @@ impl Renderer {
             self.clouds.invalidate_volume();
         }
         let now = self.animation.time;
-        // A density grid stays in place; generated clouds drift with the wind.
-        let wind = if self.density.has_grid() { [0.0; 3] } else { self.preset.animation.wind };
+        params.time = now;
+        // A density grid stays in place; generated clouds drift with the wind; the layers move
+        // their noise lookups themselves (temporal reprojection follows the first layer).
+        let layer = self.preset.layer.enabled;
+        let wind = if layer {
+            self.preset.layer.motion_wind(self.preset.animation.wind)
+        } else if self.density.has_grid() {
+            [0.0; 3]
+        } else {
+            self.preset.animation.wind
+        };
         let drift = (now - self.animation.front_time) as f32;
-        params.volume_offset = wind.map(|w| w * drift);
+        params.volume_offset = if layer { [0.0; 3] } else { wind.map(|w| w * drift) };
+        if layer {
+            self.density.prepare_noise(queue, self.preset.density.seed, self.preset.layer.weather_frequency);
+        }
         let dt = self.animation.last_frame.map_or(0.0, |t| (now - t) as f32);
         params.cloud_motion = wind.map(|w| w * dt);
         self.animation.last_frame = Some(now);
@@ -612,6 +687,10 @@ impl Renderer {
             });
             let pass = self.density_target(back);
             catch(device, "generating the density volume", || pass.record_timed(encoder, writes))?;
+        }
+        if self.preset.layer.enabled {
+            let density = &mut self.density;
+            catch(device, "baking the layer noise", || density.record_noise(encoder))?;
         }
         let drawn = self.shadow.as_ref().and_then(|s| s.light_view_proj());
         let draw_shadow = drawn.is_some() && self.shadow_drawn != drawn;

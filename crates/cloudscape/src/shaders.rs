@@ -14,6 +14,12 @@ pub const DENSITY: &str = include_str!("../shaders/density.wgsl");
 pub const GBUFFER: &str = include_str!("../shaders/gbuffer.wgsl");
 /// The CloudPass's uniforms, switches, group-0 bindings and shared helpers (needs COMMON).
 pub const CLOUD: &str = include_str!("../shaders/cloud.wgsl");
+/// The cloud layers' density, light march and bindings (needs COMMON).
+pub const CLOUD_LAYER: &str = include_str!("../shaders/cloud_layer.wgsl");
+/// The cloud layers' ground-shadow map (needs COMMON, CLOUD_LAYER).
+pub const LAYER_SHADOW: &str = include_str!("../shaders/layer_shadow.wgsl");
+/// The cloud layers' tiling noise bake (needs COMMON).
+pub const LAYER_NOISE: &str = include_str!("../shaders/layer_noise.wgsl");
 /// The CloudPass's lights, sky, phase and multiple-scattering model (needs COMMON, CLOUD).
 pub const CLOUD_LIGHT: &str = include_str!("../shaders/cloud_light.wgsl");
 /// The CloudPass's view-ray march and `fs_march` (needs COMMON, CLOUD, CLOUD_LIGHT).
@@ -36,6 +42,9 @@ pub const FILES: &[(&str, &str)] = &[
     ("density.wgsl", DENSITY),
     ("gbuffer.wgsl", GBUFFER),
     ("cloud.wgsl", CLOUD),
+    ("cloud_layer.wgsl", CLOUD_LAYER),
+    ("layer_shadow.wgsl", LAYER_SHADOW),
+    ("layer_noise.wgsl", LAYER_NOISE),
     ("cloud_light.wgsl", CLOUD_LIGHT),
     ("cloud_march.wgsl", CLOUD_MARCH),
     ("cloud_composite.wgsl", CLOUD_COMPOSITE),
@@ -56,7 +65,17 @@ pub fn gbuffer_module() -> String {
 
 /// The complete module of the CloudPass.
 pub fn cloud_module() -> String {
-    [COMMON, CLOUD, CLOUD_LIGHT, CLOUD_MARCH, CLOUD_COMPOSITE].join("\n")
+    [COMMON, CLOUD, CLOUD_LAYER, CLOUD_LIGHT, CLOUD_MARCH, CLOUD_COMPOSITE].join("\n")
+}
+
+/// The complete module of the cloud layers' ground-shadow map.
+pub fn layer_shadow_module() -> String {
+    [COMMON, CLOUD_LAYER, LAYER_SHADOW].join("\n")
+}
+
+/// The complete module of the layer noise bake.
+pub fn layer_noise_module() -> String {
+    [COMMON, LAYER_NOISE].join("\n")
 }
 
 /// The complete module of the CloudPass volume preprocessing.
@@ -82,6 +101,8 @@ pub fn modules() -> Vec<(&'static str, String)> {
         ("gbuffer", gbuffer_module()),
         ("cloud", cloud_module()),
         ("cloud_volume", cloud_volume_module()),
+        ("layer_shadow", layer_shadow_module()),
+        ("layer_noise", layer_noise_module()),
         ("tonemap", tonemap_module()),
         ("terrain", terrain_module()),
     ]
@@ -165,13 +186,16 @@ mod tests {
 
     #[test]
     fn uniform_structs_match_their_wgsl_twins() {
-        use crate::cloud::{CloudUniforms, GpuLight, VolumeUniforms};
+        use crate::cloud::{CloudUniforms, GpuLayer, GpuLight, LayerUniforms, VolumeUniforms};
         use crate::density::DensityUniforms;
         use crate::gbuffer::{CameraUniforms, InstanceUniforms};
+        use crate::layer_noise::NoiseUniforms;
         use crate::terrain::TerrainUniforms;
         use crate::tonemap::TonemapUniforms;
         layout!(validate("density", &density_module()), DensityUniforms);
-        layout!(validate("cloud", &cloud_module()), GpuLight, CloudUniforms);
+        layout!(validate("cloud", &cloud_module()), GpuLight, CloudUniforms, GpuLayer, LayerUniforms);
+        layout!(validate("layer_shadow", &layer_shadow_module()), GpuLayer, LayerUniforms);
+        layout!(validate("layer_noise", &layer_noise_module()), NoiseUniforms);
         layout!(validate("cloud_volume", &cloud_volume_module()), VolumeUniforms);
         layout!(validate("gbuffer", &gbuffer_module()), CameraUniforms, InstanceUniforms);
         layout!(validate("terrain", &terrain_module()), TerrainUniforms);

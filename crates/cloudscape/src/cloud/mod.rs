@@ -38,12 +38,16 @@
 //! After the density volume's contents change, call [`CloudPass::invalidate_volume`].
 //! See `shaders/cloud.wgsl` (and `cloud_light.wgsl`, `cloud_march.wgsl`, `cloud_composite.wgsl`).
 
+mod layer;
 mod pipelines;
 mod sky;
 mod temporal;
 mod uniforms;
 mod volumes;
 
+#[cfg(test)]
+pub(crate) use layer::GpuLayer;
+pub(crate) use layer::LayerUniforms;
 pub use temporal::bayer_offset;
 use uniforms::Frame;
 #[cfg(test)]
@@ -57,10 +61,13 @@ use crate::gpu::{
     bgl_sampler, bgl_texture, bgl_uniform, catch, check_target_size, create_sampled_2d, fullscreen_pipeline_with,
     linear_sampler, placeholder_view, render_target, storage_3d, texture_entry, uniform_buffer,
 };
+use crate::layer_noise::NoiseTextures;
 use crate::preset::{
-    normalize, Domain, LightKind, LightingParams, Preset, QualityParams, SkyModel, SkyParams, MAX_LIGHTS,
+    normalize, AnimationParams, Domain, LayerParams, LightKind, LightingParams, Preset, QualityParams, SkyModel,
+    SkyParams, MAX_LIGHTS,
 };
 use glam::Mat4;
+use layer::{LayerFrame, SHADOW_MAP_SIZE};
 use pipelines::{cached_pipeline, Features, PipelineKey};
 use sky::{create_sky_table, SkyCache};
 use temporal::{Scene, Temporal};
@@ -138,7 +145,9 @@ pub struct CloudParams {
     pub view: Mat4,
     /// View-to-clip matrix (wgpu depth range 0..1; standard or reversed Z).
     pub proj: Mat4,
-    /// The cloud box, meters.
+    /// The sky-wide cloud layers (drawn when `layer.enabled`; then the box is not).
+    pub layer: LayerParams,
+    /// The cloud box, meters (when `layer.enabled` is off).
     pub domain: Domain,
     /// Absorption and phase.
     pub lighting: LightingParams,
@@ -162,6 +171,15 @@ pub struct CloudParams {
     /// How far the clouds moved since the previous frame, meters (temporal reprojection
     /// follows them).
     pub cloud_motion: [f32; 3],
+    /// The layers' wind (`animation.wind` adds to each layer's) and evolution.
+    pub animation: AnimationParams,
+    /// The time the layers are drawn at, seconds: the wind has moved their noise by
+    /// `wind * time` (no regeneration: the lookups move).
+    pub time: f64,
+    /// With the layers, the planet's surface (albedo, altitude) that background pixels below
+    /// the horizon show beyond the solids, lit and shadowed by the clouds; `None` shows the
+    /// sky there.
+    pub planet_ground: Option<([f32; 3], f32)>,
 }
 
 /// Which light the bound shadow map belongs to, and its projection.
@@ -181,6 +199,7 @@ impl CloudParams {
         Self {
             view: preset.camera.view(),
             proj: preset.camera.projection(aspect),
+            layer: preset.layer.clone(),
             domain: preset.domain,
             lighting: preset.lighting.clone(),
             lights: preset.lights.clone(),
@@ -192,6 +211,9 @@ impl CloudParams {
             shadow: None,
             volume_offset: [0.0; 3],
             cloud_motion: [0.0; 3],
+            animation: preset.animation.clone(),
+            time: 0.0,
+            planet_ground: preset.scene.ground.then_some((preset.scene.ground_albedo, preset.scene.ground_height)),
         }
     }
 }
@@ -199,7 +221,8 @@ impl CloudParams {
 /// The stages of a cloud frame, in the order they run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CloudStage {
-    /// Light volume and max-density grid (compute; only after the density or lights changed).
+    /// Light volume and max-density grid (compute; only after the density or lights changed),
+    /// or the cloud layers' ground-shadow map (after the layers, the time or the camera moved).
     Volume,
     /// The ray march into the cloud buffer.
     March,
@@ -232,6 +255,7 @@ struct Plan {
     march: PipelineKey,
     composite: PipelineKey,
     run_volume: bool,
+    run_layer_shadow: bool,
     cloud_size: (u32, u32),
     march_size: (u32, u32),
     subset: u32,
@@ -255,6 +279,21 @@ struct Output {
 /// Format of the cloud buffers' auxiliary target (log2 of the surface and cloud distances):
 /// renderable on every backend, GL included.
 const AUX_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+/// Format of the cloud layers' ground-shadow map (optical depth in r).
+const LAYER_SHADOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
+fn storage_2d(binding: u32, format: wgpu::TextureFormat) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::StorageTexture {
+            access: wgpu::StorageTextureAccess::WriteOnly,
+            format,
+            view_dimension: wgpu::TextureViewDimension::D2,
+        },
+        count: None,
+    }
+}
 /// Ray-marches the clouds into an HDR target.
 ///
 /// Order of calls: [`new`](Self::new), [`bind`](Self::bind) the density and the surface,
@@ -279,6 +318,17 @@ pub struct CloudPass {
     volume_group_layout: wgpu::BindGroupLayout,
     uniforms: wgpu::Buffer,
     volume_uniforms: wgpu::Buffer,
+    /// The cloud layers: their uniforms, the ground-shadow map and its compute pipeline, the
+    /// noise textures' views (placeholders until [`bind`](Self::bind) gets them), the last
+    /// uploaded uniforms.
+    layer_uniforms: wgpu::Buffer,
+    layer_shadow: (wgpu::Texture, wgpu::TextureView),
+    layer_shadow_pipeline: wgpu::ComputePipeline,
+    layer_shadow_layout: wgpu::BindGroupLayout,
+    layer_shadow_group: Option<wgpu::BindGroup>,
+    noise_bound: bool,
+    placeholder_3d: wgpu::TextureView,
+    last_layer: Option<LayerUniforms>,
     sampler: wgpu::Sampler,
     dummy_normal: wgpu::TextureView,
     no_shadow: wgpu::TextureView,
@@ -353,6 +403,25 @@ impl CloudPass {
                     bgl_texture(9, unfilterable, D3),
                     bgl_texture(10, unfilterable, D2),
                     bgl_texture(11, filterable, D2),
+                    bgl_uniform(12, std::mem::size_of::<LayerUniforms>()),
+                    bgl_texture(13, filterable, D3),
+                    bgl_texture(14, filterable, D3),
+                    bgl_texture(15, filterable, D2),
+                    bgl_texture(16, filterable, D2),
+                    bgl_sampler(17, wgpu::SamplerBindingType::Filtering),
+                    bgl_texture(18, filterable, D2),
+                ],
+            });
+            let layer_shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("cloudscape layer shadow bind group layout"),
+                entries: &[
+                    bgl_uniform(12, std::mem::size_of::<LayerUniforms>()),
+                    bgl_texture(13, filterable, D3),
+                    bgl_texture(14, filterable, D3),
+                    bgl_texture(15, filterable, D2),
+                    bgl_texture(16, filterable, D2),
+                    bgl_sampler(17, wgpu::SamplerBindingType::Filtering),
+                    storage_2d(18, LAYER_SHADOW_FORMAT),
                 ],
             });
             let resolve_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -419,6 +488,36 @@ impl CloudPass {
                     cache: None,
                 })
             };
+            let layer_shadow_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("cloudscape layer shadow shader"),
+                source: wgpu::ShaderSource::Wgsl(crate::shaders::layer_shadow_module().into()),
+            });
+            let layer_shadow_pipeline = {
+                let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some("cloudscape layer shadow pipeline layout"),
+                    bind_group_layouts: &[Some(&layer_shadow_layout)],
+                    immediate_size: 0,
+                });
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some("cloudscape layer shadow pipeline"),
+                    layout: Some(&pipeline_layout),
+                    module: &layer_shadow_module,
+                    entry_point: Some("cs_layer_shadow"),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            };
+            let layer_shadow = crate::gpu::texture_with_view(
+                device,
+                "cloudscape layer shadow map",
+                // The near and far levels side by side.
+                wgpu::Extent3d { width: 2 * SHADOW_MAP_SIZE, height: SHADOW_MAP_SIZE, depth_or_array_layers: 1 },
+                wgpu::TextureDimension::D2,
+                LAYER_SHADOW_FORMAT,
+                wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::STORAGE_BINDING,
+            );
+            let placeholder_3d =
+                create_3d(device, "cloudscape layer placeholder", [1, 1, 1], wgpu::TextureFormat::Rgba8Unorm).1;
             let light_volume_pipeline = compute("cloudscape light volume pipeline", "cs_light_volume");
             let grid_pipeline = compute("cloudscape max grid pipeline", "cs_max_grid");
             let uniforms = uniform_buffer(device, "cloudscape cloud uniforms", std::mem::size_of::<CloudUniforms>());
@@ -461,6 +560,18 @@ impl CloudPass {
                 volume_group_layout,
                 uniforms,
                 volume_uniforms,
+                layer_uniforms: uniform_buffer(
+                    device,
+                    "cloudscape layer uniforms",
+                    std::mem::size_of::<LayerUniforms>(),
+                ),
+                layer_shadow,
+                layer_shadow_pipeline,
+                layer_shadow_layout,
+                layer_shadow_group: None,
+                noise_bound: false,
+                placeholder_3d,
+                last_layer: None,
                 sampler,
                 dummy_normal,
                 no_shadow,
@@ -504,13 +615,16 @@ impl CloudPass {
     }
 
     /// Binds the density volume, the surface the clouds composite over (of the pass's size),
-    /// and optionally the sun's shadow map of the solids (then set [`CloudParams::shadow`]).
+    /// optionally the sun's shadow map of the solids (then set [`CloudParams::shadow`]), and
+    /// the cloud layers' noise textures ([`DensityPass::noise`](crate::DensityPass::noise);
+    /// needed when [`CloudParams::layer`] is enabled).
     pub fn bind(
         &mut self,
         device: &wgpu::Device,
         density: &wgpu::TextureView,
         surface: CloudSurface<'_>,
         shadow: Option<&crate::ShadowPass>,
+        noise: Option<&NoiseTextures>,
     ) -> Result<()> {
         let shadow_view = shadow.map_or(&self.no_shadow, |s| s.view());
         let (color, normal, depth, mode, background) = match surface {
@@ -543,6 +657,10 @@ impl CloudPass {
         };
         let d = density.texture().size();
         let volume_size = [d.width, d.height, d.depth_or_array_layers];
+        let placeholder_2d = &self.dummy_normal;
+        let noise_views =
+            noise.map_or([&self.placeholder_3d, &self.placeholder_3d, placeholder_2d, placeholder_2d], |n| n.views());
+        let noise_sampler = noise.map_or(&self.sampler, |n| n.sampler());
         catch(device, "binding the cloud pass inputs", || {
             // Half the density resolution, but not below 64 (or the density's own) per side.
             let light_size = volume_size.map(|s| s.div_ceil(2).max(s.min(64)));
@@ -588,8 +706,32 @@ impl CloudPass {
                     texture_entry(9, &grid.1),
                     texture_entry(10, &self.blue_noise.1),
                     texture_entry(11, &self.sky_table.1),
+                    wgpu::BindGroupEntry { binding: 12, resource: self.layer_uniforms.as_entire_binding() },
+                    texture_entry(13, noise_views[0]),
+                    texture_entry(14, noise_views[1]),
+                    texture_entry(15, noise_views[2]),
+                    texture_entry(16, noise_views[3]),
+                    wgpu::BindGroupEntry { binding: 17, resource: wgpu::BindingResource::Sampler(noise_sampler) },
+                    texture_entry(18, &self.layer_shadow.1),
                 ],
             }));
+            self.layer_shadow_group = noise.map(|_| {
+                device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("cloudscape layer shadow bind group"),
+                    layout: &self.layer_shadow_layout,
+                    entries: &[
+                        wgpu::BindGroupEntry { binding: 12, resource: self.layer_uniforms.as_entire_binding() },
+                        texture_entry(13, noise_views[0]),
+                        texture_entry(14, noise_views[1]),
+                        texture_entry(15, noise_views[2]),
+                        texture_entry(16, noise_views[3]),
+                        wgpu::BindGroupEntry { binding: 17, resource: wgpu::BindingResource::Sampler(noise_sampler) },
+                        texture_entry(18, &self.layer_shadow.1),
+                    ],
+                })
+            });
+            self.noise_bound = noise.is_some();
+            self.last_layer = None;
             self.volumes = Some(Volumes { light, grid, bind_group: volume_group });
             let t = &self.targets;
             self.resolve_groups = (0..2)
@@ -713,6 +855,35 @@ impl CloudPass {
             self.volume_dirty = false;
         }
 
+        // The cloud layers: their uniforms, and the ground-shadow map when they changed.
+        let mut run_layer_shadow = false;
+        if features.layer {
+            if !self.noise_bound {
+                return Err(Error::CallOrder {
+                    call: "CloudPass::prepare with layer.enabled",
+                    needs: "CloudPass::bind with the noise textures (DensityPass::noise)",
+                });
+            }
+            let camera = params.view.inverse().w_axis;
+            let lu = layer::pack_layers(&LayerFrame {
+                layer: &params.layer,
+                animation: &params.animation,
+                time: params.time,
+                camera: [camera.x as f64, camera.y as f64, camera.z as f64],
+                planet_radius: params.sky.atmosphere.planet_radius,
+                primary_steps: q.primary_steps,
+                light_steps: q.light_steps,
+                light_distance: q.light_march_distance,
+                sun: crate::preset::sun(&params.lights).map(|s| (s.index, s.direction)),
+                ground: params.planet_ground,
+            });
+            if self.last_layer != Some(lu) {
+                queue.write_buffer(&self.layer_uniforms, 0, bytemuck::bytes_of(&lu));
+                self.last_layer = Some(lu);
+                run_layer_shadow = true;
+            }
+        }
+
         // The pipelines specialized for this frame's features, compiled on first use.
         let march = PipelineKey::march(&features);
         let composite = PipelineKey::composite(
@@ -742,6 +913,7 @@ impl CloudPass {
             march,
             composite,
             run_volume,
+            run_layer_shadow,
             cloud_size: (cw, ch),
             march_size: (cw.div_ceil(subset), ch.div_ceil(subset)),
             subset,
@@ -820,6 +992,17 @@ impl CloudPass {
                         s.depth_or_array_layers.div_ceil(4),
                     );
                 }
+            }
+        }
+        if plan.run_layer_shadow && stages.contains(&CloudStage::Volume) {
+            if let Some(group) = &self.layer_shadow_group {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("cloudscape layer shadow pass"),
+                    timestamp_writes: None,
+                });
+                pass.set_bind_group(0, group, &[]);
+                pass.set_pipeline(&self.layer_shadow_pipeline);
+                pass.dispatch_workgroups((2 * SHADOW_MAP_SIZE).div_ceil(8), SHADOW_MAP_SIZE.div_ceil(8), 1);
             }
         }
         let t = &self.targets;

@@ -24,6 +24,8 @@ pub(super) struct Features {
     pub(super) multiple_scattering: bool,
     /// The physical sky's table is in use.
     pub(super) atmosphere: bool,
+    /// The clouds are the sky-wide layers (no light volume, no box grid).
+    pub(super) layer: bool,
 }
 
 impl Features {
@@ -31,13 +33,14 @@ impl Features {
     /// backend, `sky` says whether the physical sky was computed for this frame.
     pub(super) fn new(params: &CloudParams, volumes_supported: bool, sky: bool) -> Self {
         let q = &params.quality;
-        let light_volume = q.light_volume && volumes_supported;
+        let layer = params.layer.enabled;
+        let light_volume = q.light_volume && volumes_supported && !layer;
         let directional = params.lights.iter().filter(|l| matches!(l.kind, LightKind::Directional { .. })).count();
         let points = params.lights.len() - directional;
         let without_channel = points > 0 || directional > LIGHT_VOLUME_CHANNELS;
         Self {
             light_volume,
-            skipping: q.empty_space_skipping && volumes_supported,
+            skipping: q.empty_space_skipping && volumes_supported && !layer,
             shadow_light: params
                 .shadow
                 .filter(|s| s.light < params.lights.len() && s.view_proj.is_finite())
@@ -45,6 +48,7 @@ impl Features {
             marched_lights: !light_volume || without_channel,
             multiple_scattering: params.lighting.multiple_scattering.is_on(),
             atmosphere: params.sky.model == SkyModel::Atmosphere && sky,
+            layer,
         }
     }
 }
@@ -61,6 +65,7 @@ pub(super) struct PipelineKey {
     pub(super) upsample: bool,
     pub(super) multiple_scattering: bool,
     pub(super) atmosphere: bool,
+    pub(super) layer: bool,
 }
 
 impl PipelineKey {
@@ -73,6 +78,7 @@ impl PipelineKey {
             marched_lights: f.marched_lights,
             multiple_scattering: f.multiple_scattering,
             atmosphere: f.atmosphere,
+            layer: f.layer,
             ..Self::default()
         }
     }
@@ -88,12 +94,13 @@ impl PipelineKey {
             slice_view,
             upsample,
             atmosphere: f.atmosphere,
+            layer: f.layer,
             ..Self::default()
         }
     }
 
     /// The WGSL override constants.
-    pub(super) fn constants(&self) -> [(&'static str, f64); 9] {
+    pub(super) fn constants(&self) -> [(&'static str, f64); 10] {
         let f = |b: bool| if b { 1.0 } else { 0.0 };
         [
             ("LIGHT_VOLUME", f(self.light_volume)),
@@ -105,6 +112,7 @@ impl PipelineKey {
             ("UPSAMPLE", f(self.upsample)),
             ("MULTIPLE_SCATTERING", f(self.multiple_scattering)),
             ("ATMOSPHERE", f(self.atmosphere)),
+            ("LAYER", f(self.layer)),
         ]
     }
 }

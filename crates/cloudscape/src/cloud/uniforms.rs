@@ -183,6 +183,8 @@ pub(super) struct Frame<'a> {
 /// Checks the per-frame parameters that a [`Preset`] does not hold (the groups it does hold are
 /// checked by their own `validate`): the host shadow, the drift and the light count.
 pub(super) fn validate(params: &CloudParams) -> Result<()> {
+    params.layer.validate()?;
+    params.animation.validate()?;
     params.domain.validate()?;
     params.lighting.validate()?;
     params.sky.validate()?;
@@ -195,6 +197,13 @@ pub(super) fn validate(params: &CloudParams) -> Result<()> {
 
 /// Checks what changes every frame: the camera matrices and the cloud motion.
 pub(super) fn check_per_frame(params: &CloudParams) -> Result<()> {
+    if !params.time.is_finite() {
+        return Err(Error::InvalidParameter {
+            field: "time".into(),
+            value: params.time.to_string(),
+            expected: "a finite number of seconds".into(),
+        });
+    }
     crate::error::check_vec3("cloud_motion", params.cloud_motion, -1.0e7, 1.0e7)?;
     let inv_view_proj = (params.proj * params.view).inverse();
     let camera = params.view.inverse().w_axis;

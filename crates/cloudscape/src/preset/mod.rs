@@ -17,6 +17,7 @@
 pub mod param;
 
 mod density;
+mod layer;
 mod lighting;
 mod quality;
 mod scene;
@@ -24,6 +25,7 @@ mod sky;
 mod view;
 
 pub use density::{DensityParams, Domain};
+pub use layer::{Layer, LayerParams, MAX_LAYERS};
 pub use lighting::{
     normalize, sun, validate_lights, Light, LightKind, LightingMode, LightingParams, MultipleScattering, Sun,
 };
@@ -52,7 +54,9 @@ crate::params! {
     pub struct Preset {
         /// Format version; must be [`PRESET_VERSION`].
         pub version: u32 = PRESET_VERSION, range(PRESET_VERSION as f64, PRESET_VERSION as f64);
-        /// The box that holds the clouds.
+        /// The sky-wide cloud layers (the default domain).
+        pub layer: LayerParams = LayerParams::default(), group();
+        /// The box that holds the clouds when `layer.enabled` is off.
         pub domain: Domain = Domain::default(), group();
         /// How the density volume is generated.
         pub density: DensityParams = DensityParams::default(), group();
@@ -83,8 +87,16 @@ impl Preset {
         if self.version != PRESET_VERSION {
             return Err(Error::UnsupportedPresetVersion { found: self.version, supported: PRESET_VERSION });
         }
+        self.layer.validate()?;
         self.domain.validate()?;
         self.density.validate()?;
+        if self.layer.enabled && self.density.file.is_some() {
+            return Err(param::invalid(
+                "layer.enabled",
+                "true",
+                "false when density.file is set (a density grid fills the box domain)",
+            ));
+        }
         self.lighting.validate()?;
         validate_lights(&self.lights)?;
         self.sky.validate()?;
