@@ -147,6 +147,10 @@ fn set_field(preset: &mut Preset, path: &str, value: f64) {
     }
     let mut set = Set(path, value, false);
     preset.visit("", &mut set);
+    // The cloud layers' list: each layer's fields by index.
+    for (i, layer) in preset.layer.layers.iter_mut().enumerate() {
+        layer.visit(&format!("layer.layers[{i}]"), &mut set);
+    }
     assert!(set.2, "no numeric field {path}");
 }
 
@@ -178,6 +182,9 @@ fn numeric_params() -> Vec<(String, cloudscape::param::Spec, bool)> {
     let mut preset = Preset::default();
     preset.scene.terrain = Some(Default::default());
     preset.visit("", &mut list);
+    for (i, layer) in preset.layer.layers.iter_mut().enumerate() {
+        layer.visit(&format!("layer.layers[{i}]"), &mut list);
+    }
     list.0
 }
 
@@ -188,7 +195,17 @@ fn every_declared_range_is_what_validation_enforces() {
     // depends on another field, which have hand-written checks tested above).
     let params = numeric_params();
     assert!(params.len() > 60, "only {} numeric parameters found", params.len());
-    let coupled = ["version", "domain.min", "domain.max", "camera.near", "camera.far"];
+    let coupled = [
+        "version",
+        "domain.min",
+        "domain.max",
+        "camera.near",
+        "camera.far",
+        "layer.layers[0].bottom",
+        "layer.layers[0].top",
+        "layer.layers[1].bottom",
+        "layer.layers[1].top",
+    ];
     let mut base = Preset::default();
     base.scene.terrain = Some(Default::default());
     for (path, spec, integer) in &params {
@@ -238,4 +255,37 @@ fn the_readme_parameter_table_is_the_declaration() {
             panic!("the README's parameter table is stale; rerun with CLOUDSCAPE_UPDATE_README=1:\n{table}");
         }
     }
+}
+
+#[test]
+fn bad_layers_are_errors_naming_the_field() {
+    let expect = |p: Preset, field: &str| match p.validate() {
+        Err(Error::InvalidParameter { field: f, .. }) => assert_eq!(f, field),
+        other => panic!("{field}: expected an error naming it, got {other:?}"),
+    };
+    let mut p = Preset::default();
+    p.layer.layers[0].top = p.layer.layers[0].bottom;
+    expect(p, "layer.layers[0].top");
+    let mut p = Preset::default();
+    p.layer.layers[1].coverage = f32::NAN;
+    expect(p, "layer.layers[1].coverage");
+    let mut p = Preset::default();
+    p.layer.layers = vec![cloudscape::Layer::cumulus(); 5];
+    expect(p, "layer.layers");
+    let mut p = Preset::default();
+    p.sky.atmosphere.planet_radius = -1.0;
+    expect(p, "sky.atmosphere.planet_radius");
+    let mut p = Preset::default();
+    p.sky.atmosphere.planet_radius = 0.0;
+    expect(p, "sky.atmosphere.planet_radius");
+    let mut p = Preset::default();
+    p.layer.max_distance = f32::INFINITY;
+    expect(p, "layer.max_distance");
+    // A density grid fills the box: with the layers on it is an error, not ignored.
+    let mut p = Preset::default();
+    p.density.file = Some("grid.npy".into());
+    expect(p, "layer.enabled");
+    // Ron: a typo in a layer's field is an error.
+    let text = "(layer: (layers: [(bottom: 1000.0, topp: 2000.0)]))";
+    assert!(matches!(Preset::from_ron(text), Err(Error::PresetParse { .. })));
 }

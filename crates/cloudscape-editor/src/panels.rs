@@ -328,6 +328,35 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     let d = Preset::default();
     let mut changed = false;
 
+    let mut layer = preset.layer.clone();
+    let c = group(ui, "Cloud layers", true, |ui| {
+        let mut c = widgets(ui, &mut layer, None, &[], &[]);
+        c |= layers_panel(ui, &mut layer.layers);
+        c
+    });
+    if c.0 || c.1 {
+        preset.layer = if c.1 { Preset::default().layer } else { layer };
+        changed = true;
+    }
+    let mut layer = preset.layer.clone();
+    let c = group(ui, "Layer noise", false, |ui| {
+        let mut c = widgets(ui, &mut layer, Some("Noise"), &[], &[]);
+        ui.label("Weather");
+        c |= widgets(ui, &mut layer, Some("Weather"), &[], &[]);
+        let tip = tooltip(param(cloudscape::LayerParams::PARAMS, "weather_map"));
+        c |= path_field(ui, &mut layer.weather_map, "layer weather_map", &tip);
+        c
+    });
+    if c.1 {
+        reset_section(&mut layer, Some("Noise"));
+        reset_section(&mut layer, Some("Weather"));
+        layer.weather_map = None;
+    }
+    if c.0 || c.1 {
+        preset.layer = layer;
+        changed = true;
+    }
+
     let mut density = preset.density.clone();
     let mut domain = preset.domain;
     let c = group(ui, "Density", true, |ui| {
@@ -473,6 +502,42 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
         preset.scene = if c.1 { d.scene.clone() } else { scene };
         changed = true;
     }
+    changed
+}
+
+/// The cloud layers: each layer's declared widgets, remove, and add up to
+/// [`cloudscape::MAX_LAYERS`].
+fn layers_panel(ui: &mut Ui, layers: &mut Vec<cloudscape::Layer>) -> bool {
+    let mut changed = false;
+    let mut remove = None;
+    for (i, layer) in layers.iter_mut().enumerate() {
+        ui.push_id(("layer", i), |ui| {
+            ui.separator();
+            ui.horizontal(|ui| {
+                ui.label(format!("Layer {i}"));
+                if ui.button("Remove").on_hover_text("Remove this layer").clicked() {
+                    remove = Some(i);
+                }
+            });
+            changed |= widgets_at(ui, layer, &format!("layers[{i}]"), None, &[], &[]);
+            layer.top = layer.top.max(layer.bottom + 1.0);
+        });
+    }
+    if let Some(i) = remove {
+        layers.remove(i);
+        changed = true;
+    }
+    ui.horizontal(|ui| {
+        let full = layers.len() >= cloudscape::MAX_LAYERS;
+        if ui.add_enabled(!full, egui::Button::new("Add cumulus")).clicked() {
+            layers.push(cloudscape::Layer::cumulus());
+            changed = true;
+        }
+        if ui.add_enabled(!full, egui::Button::new("Add cirrus")).clicked() {
+            layers.push(cloudscape::Layer::cirrus());
+            changed = true;
+        }
+    });
     changed
 }
 

@@ -116,11 +116,11 @@ fn a_malformed_preset_shows_an_error_and_keeps_the_state() {
 fn every_preset_field_has_a_widget() {
     // Tall enough that the whole panel is on screen (widgets outside the scroll area's view
     // are not in the accessibility tree).
-    let mut h = harness_sized(700.0, 3600.0);
+    let mut h = harness_sized(700.0, 6000.0);
     h.state_mut().render_scale = 0.25;
     h.run();
     // Open the groups that start closed.
-    for name in ["Noise", "Sky", "Quality", "Animation", "Camera", "Scene"] {
+    for name in ["Layer noise", "Noise", "Sky", "Quality", "Animation", "Camera", "Scene"] {
         h.get_by_label(name).click();
         h.run();
     }
@@ -216,7 +216,7 @@ fn playing_an_animated_preset_moves_the_clouds() {
 #[test]
 fn the_multiple_scattering_factors_stay_editable_in_the_artistic_mode() {
     // The artistic mode greys out the physical `extinction`, not the octaves' own `extinction`.
-    let mut h = harness_sized(700.0, 3600.0);
+    let mut h = harness_sized(700.0, 6000.0);
     h.state_mut().render_scale = 0.25;
     h.run();
     assert_eq!(h.state().preset.lighting.mode, cloudscape::LightingMode::Artistic);

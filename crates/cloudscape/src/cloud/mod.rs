@@ -314,6 +314,8 @@ pub struct CloudPass {
     grid_pipeline: wgpu::ComputePipeline,
     group_layout: wgpu::BindGroupLayout,
     resolve_group_layout: wgpu::BindGroupLayout,
+    resolve_base_layout: wgpu::BindGroupLayout,
+    resolve_base_group: Option<wgpu::BindGroup>,
     composite_group_layout: wgpu::BindGroupLayout,
     volume_group_layout: wgpu::BindGroupLayout,
     uniforms: wgpu::Buffer,
@@ -424,6 +426,17 @@ impl CloudPass {
                     storage_2d(18, LAYER_SHADOW_FORMAT),
                 ],
             });
+            // fs_resolve reads only the uniforms, the sampler and the depth of group 0: its own
+            // group-0 layout keeps its pipeline under the 16 sampled textures per stage that
+            // every device allows.
+            let resolve_base_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("cloudscape cloud resolve base bind group layout"),
+                entries: &[
+                    bgl_uniform(0, std::mem::size_of::<CloudUniforms>()),
+                    bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
+                    bgl_texture(5, unfilterable, D2),
+                ],
+            });
             let resolve_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud resolve bind group layout"),
                 entries: &[
@@ -458,7 +471,7 @@ impl CloudPass {
                 pipeline_layout("cloudscape cloud march pipeline layout", &[Some(&group_layout)]);
             let resolve_pipeline_layout = pipeline_layout(
                 "cloudscape cloud resolve pipeline layout",
-                &[Some(&group_layout), Some(&resolve_group_layout)],
+                &[Some(&resolve_base_layout), Some(&resolve_group_layout)],
             );
             let composite_pipeline_layout = pipeline_layout(
                 "cloudscape cloud composite pipeline layout",
@@ -556,6 +569,8 @@ impl CloudPass {
                 grid_pipeline,
                 group_layout,
                 resolve_group_layout,
+                resolve_base_layout,
+                resolve_base_group: None,
                 composite_group_layout,
                 volume_group_layout,
                 uniforms,
@@ -713,6 +728,15 @@ impl CloudPass {
                     texture_entry(16, noise_views[3]),
                     wgpu::BindGroupEntry { binding: 17, resource: wgpu::BindingResource::Sampler(noise_sampler) },
                     texture_entry(18, &self.layer_shadow.1),
+                ],
+            }));
+            self.resolve_base_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("cloudscape cloud resolve base bind group"),
+                layout: &self.resolve_base_layout,
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: self.uniforms.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
+                    texture_entry(5, &depth),
                 ],
             }));
             self.layer_shadow_group = noise.map(|_| {
@@ -1057,7 +1081,7 @@ impl CloudPass {
             pass.set_viewport(0.0, 0.0, cw as f32, ch as f32, 0.0, 1.0);
             pass.set_scissor_rect(0, 0, cw, ch);
             pass.set_pipeline(&self.resolve);
-            pass.set_bind_group(0, bind_group, &[]);
+            pass.set_bind_group(0, self.resolve_base_group.as_ref().ok_or_else(not_bound)?, &[]);
             pass.set_bind_group(1, &self.resolve_groups[1 - cur], &[]);
             pass.draw(0..3, 0..1);
         }

@@ -411,5 +411,7 @@ pub fn parameter_table() -> String {
     crate::Preset::default().visit("", &mut table);
     // Groups that are `None` by default (the terrain) are listed from their own defaults.
     crate::TerrainParams::default().visit("scene.terrain", &mut table);
+    // Each layer of the list (the defaults: the first default layer, a cumulus).
+    crate::Layer::default().visit("layer.layers[i]", &mut table);
     table.0.join("\n") + "\n"
 }
