@@ -3,8 +3,9 @@
 // SIGGRAPH 2015; "Nubis: Authoring Real-Time Volumetric Cloudscapes", SIGGRAPH 2017):
 //
 // cs_shape    base shape, N^3 rgba8: r = Perlin-Worley (Perlin fBm dilated by Worley fBm),
-//             g, b, a = inverted Worley fBm at 4, 8 and 16 cells across the tile.
-// cs_detail   detail, (N/4)^3 rgba8: r, g, b = inverted Worley fBm at 2, 4 and 8 cells.
+//             g, b, a = inverted Worley fBm from 2, 4 and 8 cells across the tile (the finest
+//             octave has two texels a cell at N = 64).
+// cs_detail   detail, (N/2)^3 rgba8: r, g, b = inverted Worley fBm from 1, 2 and 4 cells.
 // cs_curl     2D curl of a periodic Perlin fBm (Bridson et al., "Curl-Noise for Procedural
 //             Fluid Flow", SIGGRAPH 2007): rg = a divergence-free 2D displacement in about
 //             [-1, 1] (rgba16float).
@@ -120,7 +121,7 @@ fn cs_shape(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let uvw = (vec3<f32>(id) + 0.5) / vec3<f32>(dims);
     let perlin = perlin_fbm(uvw, 4, 4, n.seed);
-    let w = worley_octaves(uvw, 4, n.seed + 101u);
+    let w = worley_octaves(uvw, 2, n.seed + 101u);
     let w4 = worley_fbm3(w, 0);
     let w8 = worley_fbm3(w, 1);
     let w16 = worley_fbm3(w, 2);
@@ -136,7 +137,7 @@ fn cs_detail(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let uvw = (vec3<f32>(id) + 0.5) / vec3<f32>(dims);
-    let w = worley_octaves(uvw, 2, n.seed + 404u);
+    let w = worley_octaves(uvw, 1, n.seed + 404u);
     textureStore(detail_out, vec3<i32>(id), vec4<f32>(worley_fbm3(w, 0), worley_fbm3(w, 1), worley_fbm3(w, 2), 1.0));
 }
 

@@ -58,6 +58,19 @@ pub fn test_preset() -> Preset {
     p
 }
 
+/// The default cloud layers at test cost: 32^3 base noise, 32 view steps through the thickest
+/// layer, 4 light steps, no jitter, full resolution, no temporal reuse.
+pub fn layer_preset() -> Preset {
+    let mut p = Preset::default();
+    p.quality.noise_size = 32;
+    p.quality.primary_steps = 32;
+    p.quality.light_steps = 4;
+    p.quality.jitter = 0.0;
+    p.quality.resolution_scale = 1.0;
+    p.quality.temporal_subset = 1;
+    p
+}
+
 /// Renders `preset` at the test size and returns the linear HDR image.
 pub fn render(preset: &Preset, debug: DebugView) -> LinearImage {
     render_sized(preset, debug, TEST_WIDTH, TEST_HEIGHT)

@@ -1,6 +1,6 @@
 //! The cloud layer's tiling noise textures, baked in compute by the [`DensityPass`](crate::DensityPass)
 //! (`shaders/layer_noise.wgsl`): the base shape (N³ `rgba8unorm`: Perlin-Worley and three Worley
-//! fBm octaves), the detail ((N/4)³ `rgba8unorm`: three Worley fBm octaves), a 2D curl-noise
+//! fBm octaves), the detail ((N/2)³ `rgba8unorm`: three Worley fBm octaves), a 2D curl-noise
 //! texture, and the weather map (procedural from the seed, or a PNG). After Schneider, "The
 //! Real-time Volumetric Cloudscapes of Horizon Zero Dawn" (SIGGRAPH 2015).
 //!
@@ -52,10 +52,11 @@ pub struct NoiseTextures {
     sampler: wgpu::Sampler,
     baked: Option<NoiseUniforms>,
     pending: Option<NoiseUniforms>,
+    bakes: u64,
 }
 
 fn detail_side(size: u32) -> u32 {
-    (size / 4).max(8)
+    (size / 2).max(8)
 }
 
 fn create_2d(device: &wgpu::Device, label: &str, side: u32, format: wgpu::TextureFormat, storage: bool) -> Tex {
@@ -160,6 +161,7 @@ impl NoiseTextures {
                 sampler,
                 baked: None,
                 pending: None,
+                bakes: 0,
             }
         })
     }
@@ -315,7 +317,13 @@ impl NoiseTextures {
         }
         drop(pass);
         self.baked = Some(u);
+        self.bakes += 1;
         true
+    }
+
+    /// How many bakes were recorded (animating the layers records none).
+    pub fn bake_count(&self) -> u64 {
+        self.bakes
     }
 
     /// The base-shape texture (N³ rgba8unorm).

@@ -11,8 +11,8 @@ crate::params! {
         /// Density volume size in voxels (x, y, z); each side up to the device's 3D texture limit
         /// (checked when the [`DensityPass`](crate::DensityPass) is created).
         pub volume_size: [u32; 3] = [128, 128, 128], range(1.0, 16384.0).widget(Widget::Drag).step(1.0);
-        /// Side of the cloud layer's base-shape noise texture in texels (the detail texture is a
-        /// quarter of it, at least 8); baked once per noise change.
+        /// Side of the cloud layer's base-shape noise texture in texels (the detail texture is
+        /// half of it, at least 8); baked once per noise change.
         pub noise_size: u32 = 64, range(16.0, 256.0);
         /// Samples along each view ray inside the domain (the box, or the thickest layer).
         pub primary_steps: u32 = 64, range(1.0, 4096.0);

@@ -1,0 +1,245 @@
+//! The sky-wide cloud layers (issue 12) on lavapipe: tiling noise, clouds to the horizon and
+//! far away, the camera below, inside and above the layers, wind, coverage, bad input.
+
+use cloudscape::{DebugView, LinearImage, Preset, Renderer, RendererDescriptor};
+use cloudscape_suite::{gpu, layer_preset, TEST_HEIGHT, TEST_WIDTH};
+
+/// Renders `preset` at time `t` (seconds); returns the image and the renderer's bake count.
+fn render_at(preset: &Preset, debug: DebugView, t: f64, frames: u32) -> (LinearImage, u64) {
+    let gpu = gpu();
+    let desc = RendererDescriptor::new(TEST_WIDTH, TEST_HEIGHT);
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, preset, &desc).unwrap_or_else(|e| panic!("renderer: {e}"));
+    r.set_debug_view(debug);
+    for i in 0..frames {
+        r.set_time(t + i as f64 * 0.1);
+        let timings = r.render(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("render: {e}"));
+        assert!(timings.density_ms.is_none(), "frame {i}: a density volume was generated for the layers");
+    }
+    let img = r.read_hdr(&gpu.device, &gpu.queue).unwrap();
+    let bakes = r.density_pass().noise().map_or(0, |n| n.bake_count());
+    (img, bakes)
+}
+
+fn opacity(p: &Preset) -> LinearImage {
+    render_at(p, DebugView::Density, 0.0, 1).0
+}
+
+/// Mean of channel 0 over rows [r0, r1).
+fn rows_mean(img: &LinearImage, r0: u32, r1: u32) -> f32 {
+    let mut sum = 0.0;
+    for y in r0..r1 {
+        for x in 0..img.width {
+            sum += img.pixels[(y * img.width + x) as usize][0];
+        }
+    }
+    sum / ((r1 - r0) * img.width) as f32
+}
+
+fn mean_abs_diff(a: &LinearImage, b: &LinearImage) -> f32 {
+    let n = a.pixels.len() * 3;
+    a.pixels.iter().zip(&b.pixels).map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).abs()).sum::<f32>()).sum::<f32>()
+        / n as f32
+}
+
+/// A camera at `pos` looking horizontally along +z, tilted by `pitch` (target height offset per
+/// 10 km).
+fn looking(mut p: Preset, pos: [f32; 3], rise: f32) -> Preset {
+    p.camera.position = pos;
+    p.camera.target = [pos[0], pos[1] + rise, pos[2] + 10_000.0];
+    p
+}
+
+#[test]
+fn the_baked_noise_tiles_seamlessly() {
+    // Opposite faces of every texture continue each other: the step from the last texel to the
+    // first (through the wrap) is as small as a step between neighbours, and much smaller than
+    // between far-apart texels (which a texture that does not tile would show at the wrap).
+    let gpu = gpu();
+    let mut density = cloudscape::DensityPass::new(&gpu.device, &Default::default()).unwrap();
+    density.enable_noise(&gpu.device, 64).unwrap();
+    density.prepare_noise(&gpu.queue, 7, 5);
+    let mut encoder = gpu.device.create_command_encoder(&Default::default());
+    assert!(density.record_noise(&mut encoder));
+    gpu.queue.submit([encoder.finish()]);
+    let noise = density.noise().unwrap();
+    for (name, texture, texel) in [
+        ("shape", noise.shape(), 4usize),
+        ("detail", noise.detail(), 4),
+        ("curl", noise.curl(), 8),
+        ("weather", noise.weather(), 4),
+    ] {
+        let bytes = cloudscape::read_texture(&gpu.device, &gpu.queue, texture).unwrap();
+        let s = texture.size();
+        let (w, h, d) = (s.width as usize, s.height as usize, s.depth_or_array_layers as usize);
+        let value = |x: usize, y: usize, z: usize, c: usize| -> f32 {
+            let i = ((z * h + y) * w + x) * texel;
+            if texel == 8 {
+                cloudscape::f16_to_f32(u16::from_le_bytes([bytes[i + 2 * c], bytes[i + 2 * c + 1]]))
+            } else {
+                bytes[i + c] as f32 / 255.0
+            }
+        };
+        let channels = if name == "curl" { 2 } else { 3 };
+        for axis in 0..if d > 1 { 3 } else { 2 } {
+            let n = [w, h, d][axis];
+            // Mean difference between slices a and b along `axis`.
+            let slice_diff = |a: usize, b: usize| {
+                let mut sum = 0.0;
+                let mut count = 0.0;
+                for i in 0..[w, h, d][(axis + 1) % 3] {
+                    for j in 0..[w, h, d][(axis + 2) % 3] {
+                        let mut pa = [0; 3];
+                        let mut pb = [0; 3];
+                        pa[axis] = a;
+                        pb[axis] = b;
+                        pa[(axis + 1) % 3] = i;
+                        pb[(axis + 1) % 3] = i;
+                        pa[(axis + 2) % 3] = j;
+                        pb[(axis + 2) % 3] = j;
+                        for c in 0..channels {
+                            sum += (value(pa[0], pa[1], pa[2], c) - value(pb[0], pb[1], pb[2], c)).abs();
+                            count += 1.0;
+                        }
+                    }
+                }
+                sum / count
+            };
+            let neighbours = (0..n - 1).map(|k| slice_diff(k, k + 1)).sum::<f32>() / (n - 1) as f32;
+            let wrap = slice_diff(n - 1, 0);
+            let far = slice_diff(0, n / 2);
+            assert!(
+                wrap < 2.0 * neighbours && wrap < 0.5 * far,
+                "{name}, axis {axis}: the wrap step {wrap} vs neighbours {neighbours}, far apart {far}"
+            );
+        }
+    }
+}
+
+#[test]
+fn clouds_reach_the_horizon_and_go_on_far_away() {
+    // On the ground, looking at the horizon: the band just above it is cloudy (the box domain
+    // of old ended 1.5 km away and left it empty).
+    let base = looking(layer_preset(), [0.0, 2.0, 0.0], 300.0);
+    let here = opacity(&base);
+    let horizon_row = TEST_HEIGHT / 2 - TEST_HEIGHT * 3 / 100; // 300 m rise in 10 km: 1.7 degrees up
+    let band = rows_mean(&here, horizon_row - 8, horizon_row);
+    assert!(band > 0.3, "cloud opacity just above the horizon: {band}");
+    // Below the horizon: the ground.
+    assert!(rows_mean(&here, TEST_HEIGHT - 10, TEST_HEIGHT) < 0.05);
+    // 50 km sideways: still clouds, in another pattern.
+    let far = opacity(&looking(layer_preset(), [50_000.0, 2.0, 0.0], 300.0));
+    let band_far = rows_mean(&far, horizon_row - 8, horizon_row);
+    assert!(band_far > 0.3, "cloud opacity just above the horizon 50 km away: {band_far}");
+    let moved = mean_abs_diff(&here, &far);
+    assert!(moved > 0.03, "the clouds 50 km away look the same (mean difference {moved})");
+}
+
+#[test]
+fn below_inside_and_above_the_layer() {
+    let p = layer_preset();
+    let cumulus = &p.layer.layers[0];
+    // Below, looking up at 45 degrees: some clouds, some sky.
+    let below = opacity(&looking(p.clone(), [0.0, 100.0, 0.0], 10_000.0));
+    let b = rows_mean(&below, 0, TEST_HEIGHT);
+    assert!(b > 0.1 && b < 0.9, "from below: mean opacity {b}");
+    // Inside the cumulus layer at its densest height, looking level: clouds above and below
+    // eye level.
+    let mid = cumulus.bottom + 0.3 * (cumulus.top - cumulus.bottom);
+    let inside = opacity(&looking(p.clone(), [0.0, mid, 0.0], 0.0));
+    let h2 = TEST_HEIGHT / 2;
+    let (up, down) = (rows_mean(&inside, h2 - 12, h2 - 2), rows_mean(&inside, h2 + 2, h2 + 12));
+    assert!(up > 0.3 && down > 0.3, "inside: opacity just above eye level {up}, just below {down}");
+    // Above the cumulus (and under the cirrus), looking down at 30 degrees: the tops are lit and
+    // the ground shows through the gaps.
+    let above_pos = [0.0, cumulus.top + 1500.0, 0.0];
+    let above = looking(p.clone(), above_pos, -5_800.0);
+    let a_opacity = opacity(&above);
+    let a_final = render_at(&above, DebugView::Final, 0.0, 1).0;
+    let below_final = render_at(&looking(p.clone(), [0.0, 100.0, 0.0], 10_000.0), DebugView::Final, 0.0, 1).0;
+    let lum = |img: &LinearImage, i: usize| {
+        let p = img.pixels[i];
+        0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
+    };
+    let cloud_lum = |img: &LinearImage, op: &LinearImage| {
+        let (mut sum, mut n) = (0.0, 0.0);
+        for i in 0..(img.width * img.height) as usize {
+            if op.pixels[i][0] > 0.95 {
+                sum += lum(img, i);
+                n += 1.0;
+            }
+        }
+        assert!(n > 20.0, "too few opaque cloud pixels ({n})");
+        sum / n
+    };
+    let tops = cloud_lum(&a_final, &a_opacity);
+    let bases = cloud_lum(&below_final, &below);
+    assert!(tops > 1.5 * bases, "cloud tops from above ({tops}) are not brighter than the bases from below ({bases})");
+    let gaps = a_opacity.pixels.iter().filter(|p| p[0] < 0.1).count() as f32 / (TEST_WIDTH * TEST_HEIGHT) as f32;
+    assert!(gaps > 0.05, "the ground does not show through the gaps from above ({gaps} of the pixels)");
+}
+
+#[test]
+fn time_moves_the_clouds_without_regenerating_anything() {
+    let p = looking(layer_preset(), [0.0, 100.0, 0.0], 10_000.0);
+    let (at_0, bakes) = render_at(&p, DebugView::Density, 0.0, 1);
+    assert_eq!(bakes, 1);
+    // Six frames at advancing times: the noise is baked once, no volume is generated (checked
+    // per frame in render_at), the clouds moved.
+    let (at_60, bakes) = render_at(&p, DebugView::Density, 60.0, 6);
+    assert_eq!(bakes, 1, "the noise was baked again while animating");
+    let moved = mean_abs_diff(&at_0, &at_60);
+    assert!(moved > 0.02, "a minute of wind did not move the clouds (mean difference {moved})");
+    // Without wind, time changes nothing.
+    let mut still = p.clone();
+    for l in &mut still.layer.layers {
+        l.wind = [0.0; 3];
+    }
+    let a = render_at(&still, DebugView::Density, 0.0, 1).0;
+    let b = render_at(&still, DebugView::Density, 60.0, 1).0;
+    assert!(mean_abs_diff(&a, &b) < 1.0e-6);
+}
+
+#[test]
+fn coverage_zero_is_the_clear_sky() {
+    let p = looking(layer_preset(), [0.0, 100.0, 0.0], 3_000.0);
+    let mut zero = p.clone();
+    zero.layer.coverage = 0.0;
+    let mut clear = p.clone();
+    clear.layer.layers.clear();
+    let a = render_at(&zero, DebugView::Final, 0.0, 1).0;
+    let b = render_at(&clear, DebugView::Final, 0.0, 1).0;
+    let cloudy = render_at(&p, DebugView::Final, 0.0, 1).0;
+    let d = mean_abs_diff(&a, &b);
+    assert!(d < 1.0e-5, "coverage 0 differs from a sky without layers by {d}");
+    assert!(mean_abs_diff(&cloudy, &b) > 0.01, "the test scene has no clouds to clear");
+}
+
+#[test]
+fn a_bad_weather_map_is_an_error_naming_the_file() {
+    let dir = std::env::temp_dir().join("cloudscape-layer-tests");
+    std::fs::create_dir_all(&dir).unwrap();
+    let not_square = dir.join("weather_20x10.png");
+    image::RgbaImage::new(20, 10).save(&not_square).unwrap();
+    let grey16 = dir.join("weather_grey16.png");
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::new(32, 32).save(&grey16).unwrap();
+    let missing = dir.join("missing.png");
+    let gpu = gpu();
+    for path in [&not_square, &grey16, &missing] {
+        let mut p = layer_preset();
+        p.layer.weather_map = Some(path.clone());
+        let desc = RendererDescriptor::new(TEST_WIDTH, TEST_HEIGHT);
+        match Renderer::new(&gpu.device, &gpu.queue, &p, &desc) {
+            Ok(_) => panic!("{} was accepted", path.display()),
+            Err(e) => assert!(e.to_string().contains(&path.display().to_string()), "{e}"),
+        }
+    }
+    // A good one is used: a white map (coverage 1) over the default is cloudier.
+    let good = dir.join("weather_white.png");
+    image::RgbaImage::from_pixel(64, 64, image::Rgba([255, 0, 255, 255])).save(&good).unwrap();
+    drop(gpu);
+    let base = looking(layer_preset(), [0.0, 100.0, 0.0], 3_000.0);
+    let mut white = base.clone();
+    white.layer.weather_map = Some(good);
+    let (a, b) = (opacity(&base), opacity(&white));
+    assert!(rows_mean(&b, 0, TEST_HEIGHT / 2) > rows_mean(&a, 0, TEST_HEIGHT / 2) + 0.05);
+}
