@@ -1,5 +1,6 @@
 //! Camera control for the viewport: orbit (drag), zoom (wheel) and pan (right or middle drag,
-//! or Shift+drag) around the target; fly mode (WASD + Q/E to move, drag to look). The camera
+//! or Shift+drag) around the target; fly mode (WASD + Q/E to move, drag to look; faster with
+//! altitude, see [`fly_speed`]). The camera
 //! lives in the preset (`preset.camera`), which stays the source of truth.
 
 use cloudscape::CameraParams;
@@ -14,8 +15,15 @@ pub enum CameraMode {
     Fly,
 }
 
-/// Speed of fly mode, meters per second.
-pub const FLY_SPEED: f32 = 300.0;
+/// Speed of fly mode near the ground, meters per second.
+pub const FLY_SPEED: f32 = 150.0;
+
+/// Speed of fly mode at `altitude` meters: it grows with the altitude (half the altitude per
+/// second on top of [`FLY_SPEED`]), so that tens of kilometers of cloud layer are crossed in
+/// seconds from above while close work near the ground stays slow.
+pub fn fly_speed(altitude: f32) -> f32 {
+    FLY_SPEED + 0.5 * altitude.abs()
+}
 
 fn clamp_pitch(dir: Vec3) -> Vec3 {
     // Keep away from straight up or down (the preset refuses those).
@@ -76,7 +84,7 @@ pub fn fly(camera: &mut CameraParams, forward: f32, right: f32, up: f32, dt: f32
     let target = Vec3::from(camera.target);
     let f = (target - eye).normalize_or(Vec3::Z);
     let r = f.cross(Vec3::Y).normalize_or(Vec3::X);
-    let step = (f * forward + r * right + Vec3::Y * up) * FLY_SPEED * dt;
+    let step = (f * forward + r * right + Vec3::Y * up) * fly_speed(eye.y) * dt;
     camera.position = (eye + step).into();
     camera.target = (target + step).into();
 }

@@ -41,7 +41,10 @@ fn zoom_pan_look_and_fly() {
     let before = c.clone();
     camera::fly(&mut c, 1.0, 0.0, 0.0, 0.5);
     let moved = Vec3::from(c.position) - Vec3::from(before.position);
-    assert!((moved.length() - camera::FLY_SPEED * 0.5).abs() < 1e-2);
+    assert!((moved.length() - camera::fly_speed(before.position[1]) * 0.5).abs() < 1e-1);
+    // Higher up, faster: 5 km up it covers tens of kilometers in ten seconds.
+    assert!(camera::fly_speed(5000.0) * 10.0 > 20_000.0);
+    assert!(camera::fly_speed(5000.0) > 5.0 * camera::fly_speed(100.0));
     let forward = (Vec3::from(before.target) - Vec3::from(before.position)).normalize();
     assert!(moved.normalize().dot(forward) > 0.999, "W flies forward");
     assert!(camera::readout(&c).starts_with("--camera-pos="));

@@ -1,6 +1,8 @@
-//! Built-in presets: the report's two final looks, a stormy sky, and the physical model (the
-//! atmosphere's sky and sun, physical units, multiple scattering) at midday, at sunset and
-//! seen from below.
+//! Built-in presets: looks of the sky-wide cloud layers (fair-weather cumulus, the default; an
+//! overcast stratocumulus deck; the view from above the layer), the physical model (the
+//! atmosphere's sky and sun, physical units, multiple scattering) over the layers at midday, at
+//! sunset and seen from below, and in the box domain the report's two final looks and a
+//! stormy sky.
 //!
 //! The report's figures 18-19 (`density_max = 2`, `lightAbsorption = 0.3`,
 //! `forwardScattering = 0.74`) and figure 21 (`density_max = 1`, `lightAbsorption = 0.25`,
@@ -8,12 +10,14 @@
 //! our kilometre-scale domain in meters the same optical depths come from coefficients about a
 //! tenth as large per meter (0.03 and 0.025 per meter).
 
-use crate::preset::{Light, LightingParams, Preset, SkyModel};
+use crate::preset::{Layer, Light, LightingParams, Preset, SkyModel};
 
 /// Every built-in preset with its name.
 pub fn builtin_presets() -> Vec<(&'static str, Preset)> {
     vec![
         ("Default", Preset::default()),
+        ("Layers: overcast stratocumulus", overcast()),
+        ("Layers: above the clouds", above_the_layer()),
         ("Report: from above (fig. 18)", report_from_above()),
         ("Report: from below (fig. 19, 21)", report_from_below()),
         ("Stormy", stormy()),
@@ -24,8 +28,17 @@ pub fn builtin_presets() -> Vec<(&'static str, Preset)> {
 }
 
 /// Short keys of the built-in presets, in the order of [`builtin_presets`].
-pub const BUILTIN_KEYS: [&str; 7] =
-    ["default", "report-above", "report-below", "stormy", "physical", "sunset", "physical-below"];
+pub const BUILTIN_KEYS: [&str; 9] = [
+    "default",
+    "overcast",
+    "above",
+    "report-above",
+    "report-below",
+    "stormy",
+    "physical",
+    "sunset",
+    "physical-below",
+];
 
 /// The built-in preset of key `name` (see [`BUILTIN_KEYS`]), or else the one whose display name
 /// contains `name` (case-insensitive) when exactly one does; `None` when none or several match.
@@ -40,6 +53,39 @@ pub fn builtin_preset(name: &str) -> Option<Preset> {
         (Some((_, p)), None) => Some(p),
         _ => None,
     }
+}
+
+/// A low, grey deck of stratocumulus covering most of the sky, with a few breaks, under a pale
+/// sky; no cirrus.
+pub fn overcast() -> Preset {
+    let mut p = Preset::default();
+    p.layer.layers = vec![Layer {
+        bottom: 900.0,
+        top: 2000.0,
+        coverage: 0.52,
+        cloud_type: 1.0,
+        type_variation: 0.1,
+        density: 0.5,
+        wind: [6.0, 0.0, 2.0],
+        skew: 200.0,
+        scale: 0.8,
+    }];
+    p.layer.detail_strength = 0.3;
+    p.lights = vec![Light::directional([-0.3, 0.55, 0.75], [0.95, 0.95, 1.0], 12.0)];
+    p.sky.zenith = [0.3, 0.36, 0.45];
+    p.sky.horizon = [0.5, 0.53, 0.58];
+    p.lighting.ambient_strength = 0.8;
+    p
+}
+
+/// Above the cumulus, under the cirrus: the lit tops to the horizon and the ground through the
+/// gaps.
+pub fn above_the_layer() -> Preset {
+    let mut p = Preset::default();
+    p.camera.position = [0.0, 5200.0, 0.0];
+    p.camera.target = [0.0, 3200.0, 10_000.0];
+    p.lights = vec![Light::directional([-0.45, 0.45, 0.77], [1.0, 0.93, 0.82], 14.0)];
+    p
 }
 
 /// The default scene in the physical model: extinction in 1/m, albedo 0.99, multiple
@@ -78,15 +124,24 @@ pub fn sunset() -> Preset {
 /// bases bright and soft.
 pub fn physical_from_below() -> Preset {
     let mut p = physical();
-    p.camera = report_from_below().camera;
+    p.camera.position = [0.0, 60.0, 0.0];
+    p.camera.target = [0.0, 6000.0, 8000.0];
+    p.camera.fov_y_degrees = 70.0;
     p.lights = vec![Light::directional([-0.3, 0.8, 0.4], [1.0, 1.0, 1.0], 16.0)];
+    p
+}
+
+/// The box domain of the report (`layer.enabled` off).
+fn report_box() -> Preset {
+    let mut p = Preset::default();
+    p.layer.enabled = false;
     p
 }
 
 /// The report's final look seen from above: `density_max = 2`, light absorption 0.3 (scaled),
 /// forward scattering 0.74.
 pub fn report_from_above() -> Preset {
-    let mut p = Preset::default();
+    let mut p = report_box();
     p.density.density_max = 2.0;
     p.lighting.light_absorption = 0.03;
     p.lighting.forward_scattering = 0.74;
@@ -99,7 +154,7 @@ pub fn report_from_above() -> Preset {
 /// The report's final look seen from below (figure 21): `density_max = 1`, light absorption
 /// 0.25 (scaled), forward scattering 0.75.
 pub fn report_from_below() -> Preset {
-    let mut p = Preset::default();
+    let mut p = report_box();
     p.density.density_max = 1.0;
     p.lighting.light_absorption = 0.025;
     p.lighting.forward_scattering = 0.75;
@@ -111,7 +166,7 @@ pub fn report_from_below() -> Preset {
 
 /// A dark, overcast sky of towering cumulonimbus.
 pub fn stormy() -> Preset {
-    let mut p = Preset::default();
+    let mut p = report_box();
     p.density.coverage = 0.85;
     p.density.cloud_type = 3.0;
     p.density.density_max = 1.5;
