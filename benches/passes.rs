@@ -1,5 +1,7 @@
 //! Per-pass GPU time of the default scene in the naive, still and interactive modes, with
-//! speed-ups and image differences against the naive reference.
+//! speed-ups and image differences against the naive reference, in the box domain and over the
+//! sky-wide cloud layers (`domain` in the results: "box" or "layer"; the layer rows also time
+//! an animated layer against a static one, and the noise bake).
 //!
 //! `cargo bench --bench passes` renders the default preset (jitter on) along a slow orbit of
 //! the camera (0.25 degrees a frame), for each configuration: 3 warm-up frames, then
@@ -45,6 +47,17 @@ struct Config {
     height: u32,
     volume: u32,
     quality: QualityParams,
+    /// "box" (the density volume) or "layer" (the sky-wide cloud layers).
+    domain: &'static str,
+    /// The layers' time advances a frame (1/30 s) per frame: the wind moves them.
+    animated: bool,
+}
+
+/// The preset a configuration starts from: the default scene in its domain.
+fn base_preset(domain: &str) -> Preset {
+    let mut p = Preset::default();
+    p.layer.enabled = domain == "layer";
+    p
 }
 
 struct Record {
@@ -59,8 +72,16 @@ struct Record {
     flip: f32,
 }
 
+/// Moves the camera for frame `frame`: the box orbits 0.25 degrees a frame around its target;
+/// over the layers the camera flies forward 10 m a frame.
 fn orbit(preset: &mut Preset, frame: usize) {
     let base = Preset::default();
+    if preset.layer.enabled {
+        let step = glam::Vec3::new(0.0, 0.0, 10.0 * frame as f32);
+        preset.camera.position = (glam::Vec3::from(base.camera.position) + step).into();
+        preset.camera.target = (glam::Vec3::from(base.camera.target) + step).into();
+        return;
+    }
     let c = glam::Vec3::from(base.camera.target);
     let start = glam::Vec3::from(base.camera.position) - c;
     let rot = glam::Quat::from_rotation_y((frame as f32 * 0.25).to_radians());
@@ -70,7 +91,7 @@ fn orbit(preset: &mut Preset, frame: usize) {
 fn run(gpu: &HeadlessGpu, config: &Config, frames: usize) -> (Vec<[Option<f64>; 4]>, Vec<f64>, LinearImage) {
     let mut preset = Preset {
         quality: QualityParams { volume_size: [config.volume; 3], ..config.quality.clone() },
-        ..Preset::default()
+        ..base_preset(config.domain)
     };
     let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor::new(config.width, config.height))
         .unwrap_or_else(|e| panic!("{e}"));
@@ -82,6 +103,9 @@ fn run(gpu: &HeadlessGpu, config: &Config, frames: usize) -> (Vec<[Option<f64>; 
             orbit(&mut preset, i);
         }
         r.set_preset(&gpu.device, &gpu.queue, &preset).unwrap_or_else(|e| panic!("{e}"));
+        if config.animated {
+            r.set_time(i as f64 / 30.0);
+        }
         let t = r.render(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("{e}"));
         if i >= 3 {
             gpu_times.push([t.gbuffer_ms, t.clouds_ms, t.upscale_ms, t.tonemap_ms]);
@@ -92,9 +116,12 @@ fn run(gpu: &HeadlessGpu, config: &Config, frames: usize) -> (Vec<[Option<f64>; 
     (gpu_times, cpu, image)
 }
 
-fn density_wall(gpu: &HeadlessGpu, volume: u32, runs: usize) -> (f64, f64) {
-    let mut preset = Preset::default();
+/// Wall time of a density regeneration (box, `volume`^3) or of the layers' noise bake
+/// (`layer`, base noise `volume`^3).
+fn density_wall(gpu: &HeadlessGpu, volume: u32, runs: usize, layer: bool) -> (f64, f64) {
+    let mut preset = base_preset(if layer { "layer" } else { "box" });
     preset.quality.volume_size = [volume; 3];
+    preset.quality.noise_size = volume.clamp(16, 256);
     let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor::new(64, 36))
         .unwrap_or_else(|e| panic!("{e}"));
     let mut v = Vec::new();
@@ -126,12 +153,18 @@ fn main() {
     let inter4 = QualityParams { resolution_scale: 0.5, temporal_subset: 4, ..base.clone() };
     let quarter2 = QualityParams { resolution_scale: 0.25, temporal_subset: 2, ..base.clone() };
     let quick_volume = std::env::var("CLOUDSCAPE_BENCH_QUICK_VOLUME").ok().and_then(|s| s.parse().ok()).unwrap_or(128);
-    let mut groups: Vec<(u32, u32, u32)> = vec![(640, 360, quick_volume)];
+    let mut groups: Vec<(u32, u32, u32, &str)> = vec![(640, 360, quick_volume, "box"), (640, 360, 64, "layer")];
     if !quick {
-        groups.extend([(1280, 720, 128), (1920, 1080, 128), (640, 360, 64), (640, 360, 256)]);
+        groups.extend([
+            (1280, 720, 128, "box"),
+            (1920, 1080, 128, "box"),
+            (640, 360, 64, "box"),
+            (640, 360, 256, "box"),
+            (1280, 720, 64, "layer"),
+        ]);
     }
     let mut records = Vec::new();
-    for (w, h, v) in groups {
+    for (w, h, v, domain) in groups {
         let make = |name: &str, mode, quality: &QualityParams| Config {
             name: name.to_string(),
             mode,
@@ -139,9 +172,19 @@ fn main() {
             height: h,
             volume: v,
             quality: quality.clone(),
+            domain,
+            animated: false,
         };
         let mut configs = vec![make("naive", "naive", &naive)];
-        if (w, h, v) == (640, 360, 128) && std::env::var_os("CLOUDSCAPE_BENCH_ONLY").is_none() {
+        if domain == "layer" {
+            configs.extend([
+                make("still, full res", "still", &still),
+                make("interactive, 1/2 res, 1/4 px", "interactive", &inter2),
+                make("interactive, 1/2 res, 1/16 px", "interactive", &inter4),
+                Config { animated: true, ..make("interactive, 1/2 res, 1/16 px, animated", "interactive", &inter4) },
+            ]);
+        }
+        if domain == "box" && (w, h, v) == (640, 360, 128) && std::env::var_os("CLOUDSCAPE_BENCH_ONLY").is_none() {
             // Each acceleration alone on top of the naive configuration.
             configs.extend([
                 make("naive + light volume", "still", &QualityParams { light_volume: true, ..naive.clone() }),
@@ -154,13 +197,15 @@ fn main() {
                 make("naive + 1/2 res", "still", &QualityParams { resolution_scale: 0.5, ..naive.clone() }),
             ]);
         }
-        configs.extend([
-            make("still, full res", "still", &still),
-            make("still, 1/2 res", "still", &still_half),
-            make("interactive, 1/2 res, 1/4 px", "interactive", &inter2),
-            make("interactive, 1/2 res, 1/16 px", "interactive", &inter4),
-            make("interactive, 1/4 res, 1/4 px", "interactive", &quarter2),
-        ]);
+        if domain == "box" {
+            configs.extend([
+                make("still, full res", "still", &still),
+                make("still, 1/2 res", "still", &still_half),
+                make("interactive, 1/2 res, 1/4 px", "interactive", &inter2),
+                make("interactive, 1/2 res, 1/16 px", "interactive", &inter4),
+                make("interactive, 1/4 res, 1/4 px", "interactive", &quarter2),
+            ]);
+        }
         let mut naive_ms = f64::NAN;
         let mut naive_image = None;
         let only = std::env::var("CLOUDSCAPE_BENCH_ONLY").ok();
@@ -168,7 +213,7 @@ fn main() {
             if only.as_ref().is_some_and(|o| !config.name.contains(o.as_str())) {
                 continue;
             }
-            eprintln!("running {} at {w}x{h}, {v}^3 ...", config.name);
+            eprintln!("running {} ({domain}) at {w}x{h}, {v}^3 ...", config.name);
             let (times, cpu, image) = run(&gpu, &config, frames);
             let col = |k: usize| stats(times.iter().filter_map(|t| t[k]).collect());
             let cloud = stats(times.iter().filter_map(|t| Some(t[1]? + t[2].unwrap_or(0.0))).collect())
@@ -201,20 +246,29 @@ fn main() {
         .iter()
         .map(|&v| {
             eprintln!("timing density {v}^3 ...");
-            (v, density_wall(&gpu, v, if v >= 256 { frames.min(10) } else { frames }))
+            (v, density_wall(&gpu, v, if v >= 256 { frames.min(10) } else { frames }, false))
+        })
+        .collect();
+    let noise_sizes: Vec<u32> = if quick { vec![64] } else { vec![64, 128] };
+    let bakes: Vec<(u32, (f64, f64))> = noise_sizes
+        .iter()
+        .map(|&v| {
+            eprintln!("timing the layer noise bake, {v}^3 ...");
+            (v, density_wall(&gpu, v, frames.min(5), true))
         })
         .collect();
 
     let mut md = String::new();
-    let _ = writeln!(md, "Adapter: {adapter}. Default scene, 64 view steps, 6 light steps, camera orbiting 0.25 degrees a frame; {frames} frames after 3 of warm-up; times in ms, median / p95.\n");
-    let _ = writeln!(md, "| configuration | mode | size | volume | clouds (march + upscale) | march | upscale | G-buffer | tonemap | frame (CPU) | speed-up vs naive | FLIP vs naive |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "Adapter: {adapter}. Default scene, 64 view steps, 6 light steps; box: camera orbiting 0.25 degrees a frame; layer: camera flying 10 m a frame (animated: the time advancing 1/30 s a frame); {frames} frames after 3 of warm-up; times in ms, median / p95.\n");
+    let _ = writeln!(md, "| configuration | domain | mode | size | volume / noise | clouds (march + upscale) | march | upscale | G-buffer | tonemap | frame (CPU) | speed-up vs naive | FLIP vs naive |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in &records {
         let c = &r.config;
         let _ = writeln!(
             md,
-            "| {} | {} | {}x{} | {}^3 | {} | {} | {} | {} | {} | {} | {:.1}x | {:.4} |",
+            "| {} | {} | {} | {}x{} | {}^3 | {} | {} | {} | {} | {} | {} | {:.1}x | {:.4} |",
             c.name,
+            c.domain,
             c.mode,
             c.width,
             c.height,
@@ -233,6 +287,10 @@ fn main() {
     for (v, (m, p)) in &density {
         let _ = writeln!(md, "| {v}^3 | {m:.1} | {p:.1} |");
     }
+    let _ = writeln!(md, "\n| layer noise bake (CPU wall) | median ms | p95 ms |\n|---|---|---|");
+    for (v, (m, p)) in &bakes {
+        let _ = writeln!(md, "| {v}^3 base, {}^3 detail | {m:.1} | {p:.1} |", v / 2);
+    }
     println!("{md}");
 
     let json_records: Vec<serde_json::Value> = records
@@ -241,6 +299,8 @@ fn main() {
             let c = &r.config;
             serde_json::json!({
                 "name": c.name,
+                "domain": c.domain,
+                "animated": c.animated,
                 "mode": c.mode,
                 "width": c.width,
                 "height": c.height,
@@ -261,6 +321,9 @@ fn main() {
         "records": json_records,
         "density_regeneration": density.iter().map(|(v, (m, p))| serde_json::json!({
             "volume": v, "median_ms": m, "p95_ms": p
+        })).collect::<Vec<_>>(),
+        "layer_noise_bake": bakes.iter().map(|(v, (m, p))| serde_json::json!({
+            "noise_size": v, "median_ms": m, "p95_ms": p
         })).collect::<Vec<_>>(),
     });
     let dir = cloudscape_suite::repo_root().join("target/bench");

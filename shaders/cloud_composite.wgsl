@@ -168,41 +168,40 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
             }
             surface *= mix(1.0, exp(-od * u.light_absorption) * solid_visibility(0u, s.pos, 3), u.host_shadow);
         }
-    } else if s.background {
-        if u.draw_sky != 0u {
+    } else {
+        // One lit point per pixel: the solid under it or, with the layers, the planet's surface
+        // beyond the solids (so that each pixel shades once: this rasterizer runs both sides
+        // of a branch).
+        var pos = s.pos;
+        var t = s.t;
+        var lit = !s.background;
+        var albedo = textureLoad(color_tex, pix, 0).rgb;
+        var n = textureLoad(normal_tex, pix, 0).xyz;
+        if LAYER && s.background && lu.ground_on != 0u {
+            let hit = sphere_hits(rd, lu.ground.w);
+            if lu.planet.y > lu.ground.w && hit.x > 0.0 {
+                let x = rd * hit.x;
+                pos = ro + x;
+                t = hit.x;
+                n = vec3<f32>(x.x, x.y + lu.planet.x + lu.planet.y, x.z);
+                albedo = lu.ground.rgb;
+                lit = true;
+            }
+        }
+        if lit {
+            surface = shade_surface(pos, normalize(n), albedo);
+            if ATMOSPHERE {
+                let air = air_transmittance(ro, pos);
+                surface = surface * air + sky_light(rd) * (1.0 - air);
+            } else if LAYER {
+                // The layers' haze, as on the clouds.
+                let air = exp(-t / lu.planet.w);
+                surface = surface * air + sky_light(rd) * (1.0 - air);
+            }
+        } else if u.draw_sky != 0u {
             surface = sky_radiance(rd);
         } else {
             surface = vec3<f32>(0.0);
-        }
-        if LAYER && lu.ground_on != 0u {
-            // The planet's surface beyond the solids, lit and shadowed as they are.
-            let hit = sphere_hits(rd, lu.ground.w);
-            let camera_above = lu.planet.y > lu.ground.w;
-            if camera_above && hit.x > 0.0 {
-                let x = rd * hit.x;
-                let n = normalize(vec3<f32>(x.x, x.y + lu.planet.x + lu.planet.y, x.z));
-                var ground = shade_surface(u.camera_pos.xyz + x, n, lu.ground.rgb);
-                if ATMOSPHERE {
-                    let air = air_transmittance(ro, ro + x);
-                    ground = ground * air + sky_light(rd) * (1.0 - air);
-                } else {
-                    let air = exp(-hit.x / lu.planet.w);
-                    ground = ground * air + sky_light(rd) * (1.0 - air);
-                }
-                surface = ground;
-            }
-        }
-    } else {
-        let albedo = textureLoad(color_tex, pix, 0).rgb;
-        let n = normalize(textureLoad(normal_tex, pix, 0).xyz);
-        surface = shade_surface(s.pos, n, albedo);
-        if ATMOSPHERE {
-            let air = air_transmittance(ro, s.pos);
-            surface = surface * air + sky_light(rd) * (1.0 - air);
-        } else if LAYER {
-            // The layers' haze, as on the clouds.
-            let air = exp(-s.t / lu.planet.w);
-            surface = surface * air + sky_light(rd) * (1.0 - air);
         }
     }
     return vec4<f32>(surface * clouds.a + clouds.rgb, 1.0);

@@ -59,6 +59,9 @@ struct LayerUniforms {
     shadow_dir: vec4<f32>,
     // The planet's surface beyond the solids: rgb albedo, w altitude (m).
     ground: vec4<f32>,
+    // xy: how far (x, z) the clouds' shadows moved with the wind since the ground-shadow map
+    // was baked, meters (it is baked again once that passes half a texel).
+    shadow_shift: vec4<f32>,
     layer_count: u32,
     light_steps: u32,
     light_distance: f32,

@@ -160,7 +160,7 @@ fn layer_surface_depth(i: u32, p: vec3<f32>, dir: vec3<f32>) -> f32 {
     let x = p - u.camera_pos.xyz;
     let rise = max(lowest_base() - layer_altitude(x), 0.0);
     let xz = x.xz + dir.xz * (rise / dir.y);
-    let uv = (xz - lu.curl_offset.zw) / (2.0 * lu.shadow_dir.w) + 0.5;
+    let uv = (xz - lu.shadow_shift.xy - lu.curl_offset.zw) / (2.0 * lu.shadow_dir.w) + 0.5;
     let uv_far = (uv - 0.5) / FAR_LEVEL + 0.5;
     if any(uv_far < vec2<f32>(0.0)) || any(uv_far > vec2<f32>(1.0)) {
         return 0.0;

@@ -28,17 +28,8 @@ pub fn builtin_presets() -> Vec<(&'static str, Preset)> {
 }
 
 /// Short keys of the built-in presets, in the order of [`builtin_presets`].
-pub const BUILTIN_KEYS: [&str; 9] = [
-    "default",
-    "overcast",
-    "above",
-    "report-above",
-    "report-below",
-    "stormy",
-    "physical",
-    "sunset",
-    "physical-below",
-];
+pub const BUILTIN_KEYS: [&str; 9] =
+    ["default", "overcast", "above", "report-above", "report-below", "stormy", "physical", "sunset", "physical-below"];
 
 /// The built-in preset of key `name` (see [`BUILTIN_KEYS`]), or else the one whose display name
 /// contains `name` (case-insensitive) when exactly one does; `None` when none or several match.

@@ -48,6 +48,8 @@ crate::gpu::uniforms! {
         pub shadow_dir: [f32; 4],
         /// The planet surface's albedo (rgb) and altitude (w).
         pub ground: [f32; 4],
+        /// Wind shift (x, z) of the cloud shadows since the ground-shadow map was baked, meters.
+        pub shadow_shift: [f32; 4],
         /// Layers in use.
         pub layer_count: u32,
         /// Light-march samples.
@@ -68,6 +70,7 @@ crate::gpu::uniforms! {
 }
 
 /// What the layers' uniforms depend on.
+#[derive(Clone, Copy)]
 pub(crate) struct LayerFrame<'a> {
     pub(crate) layer: &'a LayerParams,
     pub(crate) animation: &'a AnimationParams,
@@ -81,6 +84,19 @@ pub(crate) struct LayerFrame<'a> {
     pub(crate) sun: Option<(usize, [f32; 3])>,
     /// The planet's surface: albedo and altitude.
     pub(crate) ground: Option<([f32; 3], f32)>,
+}
+
+/// Side of a texel of the ground-shadow map's near level, meters.
+pub(crate) fn shadow_texel() -> f64 {
+    2.0 * SHADOW_MAP_EXTENT / SHADOW_MAP_SIZE as f64
+}
+
+/// The point the ground-shadow map is baked from: the map's center on its texel grid, at the
+/// ground (the map then depends on the camera only through the texel it is over).
+pub(crate) fn shadow_origin(camera: [f64; 3]) -> [f64; 3] {
+    let texel = shadow_texel();
+    let snap = |x: f64| (x / texel).floor() * texel + 0.5 * texel;
+    [snap(camera[0]), 0.0, snap(camera[2])]
 }
 
 fn fract(x: f64) -> f32 {
@@ -164,6 +180,7 @@ pub(crate) fn pack_layers(f: &LayerFrame) -> LayerUniforms {
         ],
         shadow_dir: [dir[0], dir[1], dir[2], SHADOW_MAP_EXTENT as f32],
         ground: f.ground.map_or([0.0; 4], |(a, h)| [a[0], a[1], a[2], h]),
+        shadow_shift: [0.0; 4],
         layer_count: sorted.len() as u32,
         light_steps: f.light_steps,
         light_distance: f.light_distance,

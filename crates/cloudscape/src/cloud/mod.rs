@@ -324,6 +324,13 @@ pub struct CloudPass {
     /// noise textures' views (placeholders until [`bind`](Self::bind) gets them), the last
     /// uploaded uniforms.
     layer_uniforms: wgpu::Buffer,
+    /// The layers' uniforms of the ground-shadow bake: seen from the map's center (on its texel
+    /// grid) instead of the camera, so that the map is baked again only when the center moves
+    /// a texel, the time changes, or the layers or the sun do.
+    layer_shadow_uniforms: wgpu::Buffer,
+    last_layer_shadow: Option<LayerUniforms>,
+    /// The time the ground-shadow map was baked for.
+    shadow_time: Option<f64>,
     layer_shadow: (wgpu::Texture, wgpu::TextureView),
     layer_shadow_pipeline: wgpu::ComputePipeline,
     layer_shadow_layout: wgpu::BindGroupLayout,
@@ -580,6 +587,13 @@ impl CloudPass {
                     "cloudscape layer uniforms",
                     std::mem::size_of::<LayerUniforms>(),
                 ),
+                layer_shadow_uniforms: uniform_buffer(
+                    device,
+                    "cloudscape layer shadow uniforms",
+                    std::mem::size_of::<LayerUniforms>(),
+                ),
+                last_layer_shadow: None,
+                shadow_time: None,
                 layer_shadow,
                 layer_shadow_pipeline,
                 layer_shadow_layout,
@@ -744,7 +758,7 @@ impl CloudPass {
                     label: Some("cloudscape layer shadow bind group"),
                     layout: &self.layer_shadow_layout,
                     entries: &[
-                        wgpu::BindGroupEntry { binding: 12, resource: self.layer_uniforms.as_entire_binding() },
+                        wgpu::BindGroupEntry { binding: 12, resource: self.layer_shadow_uniforms.as_entire_binding() },
                         texture_entry(13, noise_views[0]),
                         texture_entry(14, noise_views[1]),
                         texture_entry(15, noise_views[2]),
@@ -756,6 +770,7 @@ impl CloudPass {
             });
             self.noise_bound = noise.is_some();
             self.last_layer = None;
+            self.last_layer_shadow = None;
             self.volumes = Some(Volumes { light, grid, bind_group: volume_group });
             let t = &self.targets;
             self.resolve_groups = (0..2)
@@ -889,7 +904,7 @@ impl CloudPass {
                 });
             }
             let camera = params.view.inverse().w_axis;
-            let lu = layer::pack_layers(&LayerFrame {
+            let frame = LayerFrame {
                 layer: &params.layer,
                 animation: &params.animation,
                 time: params.time,
@@ -900,10 +915,31 @@ impl CloudPass {
                 light_distance: q.light_march_distance,
                 sun: crate::preset::sun(&params.lights).map(|s| (s.index, s.direction)),
                 ground: params.planet_ground,
-            });
+            };
+            // The shadows move with the first layer's wind: the map baked at `shadow_time` is
+            // looked up shifted, and baked again once the shift passes half a texel.
+            let wind = params.layer.motion_wind(params.animation.wind);
+            let speed = (wind[0] as f64).hypot(wind[2] as f64);
+            let bake_time = match self.shadow_time {
+                Some(t0) if speed * (params.time - t0).abs() <= 0.5 * layer::shadow_texel() => t0,
+                _ => params.time,
+            };
+            self.shadow_time = Some(bake_time);
+            let shift = (params.time - bake_time) as f32;
+            let mut lu = layer::pack_layers(&frame);
+            lu.shadow_shift = [wind[0] * shift, wind[2] * shift, 0.0, 0.0];
             if self.last_layer != Some(lu) {
                 queue.write_buffer(&self.layer_uniforms, 0, bytemuck::bytes_of(&lu));
                 self.last_layer = Some(lu);
+            }
+            let shadow = layer::pack_layers(&LayerFrame {
+                camera: layer::shadow_origin(frame.camera),
+                time: bake_time,
+                ..frame
+            });
+            if self.last_layer_shadow != Some(shadow) {
+                queue.write_buffer(&self.layer_shadow_uniforms, 0, bytemuck::bytes_of(&shadow));
+                self.last_layer_shadow = Some(shadow);
                 run_layer_shadow = true;
             }
         }
