@@ -26,7 +26,8 @@
 //! written to `target/bench/results.md`, and as JSON to `target/bench/results.json`.
 //! `CLOUDSCAPE_BENCH_QUICK=1` runs only 640x360 with a 128^3 volume (`CLOUDSCAPE_BENCH_QUICK_VOLUME=N`
 //! for another volume); `CLOUDSCAPE_BENCH_ONLY=text` runs only the configurations whose name
-//! contains it; `CLOUDSCAPE_BENCH_STILL_CAMERA=1` holds the camera still.
+//! contains it; `CLOUDSCAPE_BENCH_DOMAIN=box|layer` runs one domain's rows;
+//! `CLOUDSCAPE_BENCH_STILL_CAMERA=1` holds the camera still.
 
 use cloudscape::{HeadlessGpu, LinearImage, Preset, QualityParams, Renderer, RendererDescriptor};
 use std::fmt::Write as _;
@@ -164,7 +165,11 @@ fn main() {
         ]);
     }
     let mut records = Vec::new();
+    let only_domain = std::env::var("CLOUDSCAPE_BENCH_DOMAIN").ok();
     for (w, h, v, domain) in groups {
+        if only_domain.as_deref().is_some_and(|d| d != domain) {
+            continue;
+        }
         let make = |name: &str, mode, quality: &QualityParams| Config {
             name: name.to_string(),
             mode,
@@ -181,7 +186,8 @@ fn main() {
                 make("still, full res", "still", &still),
                 make("interactive, 1/2 res, 1/4 px", "interactive", &inter2),
                 make("interactive, 1/2 res, 1/16 px", "interactive", &inter4),
-                Config { animated: true, ..make("interactive, 1/2 res, 1/16 px, animated", "interactive", &inter4) },
+                make("interactive, 1/4 res, 1/4 px", "interactive", &quarter2),
+                Config { animated: true, ..make("interactive, 1/4 res, 1/4 px, animated", "interactive", &quarter2) },
             ]);
         }
         if domain == "box" && (w, h, v) == (640, 360, 128) && std::env::var_os("CLOUDSCAPE_BENCH_ONLY").is_none() {

@@ -155,43 +155,82 @@ fn layer_profile(hf: f32, cloud_type: f32) -> f32 {
     return rise * fall;
 }
 
-// Density of layer `l` at the camera-relative point x of altitude h; `detail` scales the
-// erosion (0 skips it: the light march; the view march fades it with distance, where the
-// steps grow too long to resolve it and it would only sparkle).
-fn layer_density(l: u32, x: vec3<f32>, h: f32, detail: f32) -> f32 {
+// The shape of layer `l` at a point before the detail erosion: its density `c` (an upper
+// bound of the eroded density, which only takes away), and what the erosion needs.
+struct LayerShape {
+    c: f32,
+    hf: f32,
+    xz: vec2<f32>,
+    p: vec3<f32>,
+    scale: f32,
+}
+
+// The weather map (r coverage, g type, b density) under the camera-relative point x.
+fn layer_weather(l: u32, x: vec3<f32>, h: f32) -> vec4<f32> {
     let lay = lu.layers[l];
     let hf = (h - lay.altitude.x) * lay.altitude.z;
-    if hf <= 0.0 || hf >= 1.0 {
-        return 0.0;
+    let xz = x.xz - lay.weather.zw * hf;
+    return textureSampleLevel(weather_tex, repeat_sampler, xz * lu.noise.x + lay.weather.xy, 0.0);
+}
+
+fn layer_shape(l: u32, x: vec3<f32>, h: f32) -> LayerShape {
+    return layer_shape_in(l, x, h, layer_weather(l, x, h));
+}
+
+// layer_shape with the weather `w` given (the light march reuses its start point's).
+fn layer_shape_in(l: u32, x: vec3<f32>, h: f32, w: vec4<f32>) -> LayerShape {
+    let lay = lu.layers[l];
+    var s: LayerShape;
+    s.hf = (h - lay.altitude.x) * lay.altitude.z;
+    s.c = 0.0;
+    if s.hf <= 0.0 || s.hf >= 1.0 {
+        return s;
     }
     // Tops lean downwind.
-    let xz = x.xz - lay.weather.zw * hf;
-    let w = textureSampleLevel(weather_tex, repeat_sampler, xz * lu.noise.x + lay.weather.xy, 0.0);
+    s.xz = x.xz - lay.weather.zw * s.hf;
     let coverage = saturate(w.r + 2.0 * lay.shape.x - 1.0);
     let cloud_type = mix(lay.shape.y, w.g * 3.0, lay.shape.z);
-    let p = vec3<f32>(xz.x, h, xz.y);
-    let b = textureSampleLevel(shape_tex, repeat_sampler, p * lay.shape.w + lay.shape_offset.xyz, 0.0);
+    s.p = vec3<f32>(s.xz.x, h, s.xz.y);
+    let b = textureSampleLevel(shape_tex, repeat_sampler, s.p * lay.shape.w + lay.shape_offset.xyz, 0.0);
     let low = b.g * 0.625 + b.b * 0.25 + b.a * 0.125;
-    let base = saturate(remap(b.r, low - 1.0, 1.0, 0.0, 1.0)) * layer_profile(hf, cloud_type);
-    var c = saturate(remap(base, 1.0 - coverage, 1.0, 0.0, 1.0)) * coverage;
+    let base = saturate(remap(b.r, low - 1.0, 1.0, 0.0, 1.0)) * layer_profile(s.hf, cloud_type);
+    s.c = saturate(remap(base, 1.0 - coverage, 1.0, 0.0, 1.0)) * coverage;
+    s.scale = lay.altitude.w * w.b;
+    return s;
+}
+
+// The density from the shape: the detail erosion scaled by `detail` (0 skips it: the light
+// march; the view march fades it with distance, where the steps grow too long to resolve it
+// and it would only sparkle), times the layer's and the weather map's density.
+fn layer_erode(l: u32, s: LayerShape, detail: f32) -> f32 {
+    let lay = lu.layers[l];
+    var c = s.c;
     if detail > 0.0 && lu.noise.z > 0.0 {
-        let curl = textureSampleLevel(curl_tex, repeat_sampler, xz * lu.noise.y + lu.curl_offset.xy, 0.0).xy;
-        let q = p * lay.shape_offset.w + lay.detail_offset.xyz + vec3<f32>(curl.x, 0.0, curl.y) * lu.noise.w * (1.0 - hf);
+        let curl = textureSampleLevel(curl_tex, repeat_sampler, s.xz * lu.noise.y + lu.curl_offset.xy, 0.0).xy;
+        let q = s.p * lay.shape_offset.w + lay.detail_offset.xyz + vec3<f32>(curl.x, 0.0, curl.y) * lu.noise.w * (1.0 - s.hf);
         let d = textureSampleLevel(detail_tex, repeat_sampler, q, 0.0);
         let high = d.r * 0.625 + d.g * 0.25 + d.b * 0.125;
-        let erosion = mix(high, 1.0 - high, saturate(hf * 10.0));
+        let erosion = mix(high, 1.0 - high, saturate(s.hf * 10.0));
         c = saturate(remap(c, erosion * lu.noise.z * detail, 1.0, 0.0, 1.0));
     }
-    return c * lay.altitude.w * w.b;
+    return c * s.scale;
+}
+
+// Density of layer `l` at the camera-relative point x of altitude h (see layer_erode).
+fn layer_density(l: u32, x: vec3<f32>, h: f32, detail: f32) -> f32 {
+    return layer_erode(l, layer_shape(l, x, h), detail);
 }
 
 // Optical depth (density integral) of layer `l` from x (altitude h) toward unit direction
-// `dir`, at most `max_dist`: `light_steps` samples spaced quadratically over `light_distance`.
+// `dir`, at most `max_dist`: `light_steps` samples spaced quadratically over `light_distance`,
+// without the erosion, under the weather of the start point (the light ray's few hundred
+// meters cross a few texels of the weather map: one lookup instead of one per sample).
 fn layer_light_depth(l: u32, x: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32 {
     let n = lu.light_steps;
     if n == 0u {
         return 0.0;
     }
+    let w = layer_weather(l, x, layer_altitude(x));
     let reach = min(lu.light_distance, max_dist);
     var od = 0.0;
     var prev = 0.0;
@@ -200,7 +239,7 @@ fn layer_light_depth(l: u32, x: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32
         let t1 = reach * s * s;
         let mid = 0.5 * (prev + t1);
         let y = x + dir * mid;
-        od += layer_density(l, y, layer_altitude(y), 0.0) * (t1 - prev);
+        od += layer_erode(l, layer_shape_in(l, y, layer_altitude(y), w), 0.0) * (t1 - prev);
         prev = t1;
     }
     return od;

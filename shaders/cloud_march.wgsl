@@ -195,6 +195,8 @@ fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> M
 // near clouds keep fine steps. The density fades out over the last fifth of the max distance,
 // the detail erosion between DETAIL_NEAR and DETAIL_FAR.
 const DETAIL_NEAR: f32 = 15000.0;
+// Lattice samples a coarse step of the layers' skipping covers.
+const SKIP_STRIDE: u32 = 4u;
 const DETAIL_FAR: f32 = 45000.0;
 
 fn march_layers(rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
@@ -216,16 +218,52 @@ fn march_layers(rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
         let span = t1 - t0;
         let thickness = lay.altitude.y - lay.altitude.x;
         let p = 1.0 + saturate((span - 2.0 * thickness) / (20.0 * thickness));
-        for (var i = 0u; i < steps; i++) {
+        // Coarse then fine (SKIPPING): through empty stretches the march takes every
+        // stride-th sample of its lattice (stride = steps / 16, 1 to SKIP_STRIDE: a thin layer
+        // with few steps is not skipped through), testing the shape before erosion (an upper
+        // bound of the density); on a hit it steps back and goes on sample by sample until
+        // SKIP_STRIDE samples in a row are empty again. The samples it takes are samples of the
+        // plain march; a cloud thinner than the stride that no coarse sample touches is missed.
+        let stride = clamp(steps / 16u, 1u, SKIP_STRIDE);
+        var coarse = SKIPPING && stride > 1u;
+        var empty_run = 0u;
+        var last_fine = -1;
+        var i = 0u;
+        loop {
+            if i >= steps {
+                break;
+            }
             let a = (f32(i) + offset) / f32(steps);
             let t = t0 + span * pow(a, p);
             let dt = span * p * pow(a, p - 1.0) / f32(steps);
             let x = rd * t;
             let h = layer_altitude(x);
+            let shape = layer_shape(l, x, h);
+            // Every iteration costs a shape lookup: the step count counts them all.
+            s.steps += 1u;
+            if SKIPPING && coarse {
+                if shape.c <= 0.0 {
+                    i += stride;
+                    continue;
+                }
+                // A hit: back to the first sample after the last fine one or the last empty
+                // coarse one.
+                coarse = false;
+                empty_run = 0u;
+                let back = u32(max(i32(i) - i32(stride) + 1, last_fine + 1));
+                if back < i {
+                    i = back;
+                    continue;
+                }
+            }
             let fade = 1.0 - smoothstep(0.8 * max_distance, max_distance, t);
             let detail = 1.0 - smoothstep(DETAIL_NEAR, DETAIL_FAR, t);
-            let density = layer_density(l, x, h, detail) * fade;
-            s.steps += 1u;
+            let density = layer_erode(l, shape, detail) * fade;
+            last_fine = i32(i);
+            if SKIPPING {
+                empty_run = select(0u, empty_run + 1u, shape.c <= 0.0);
+                coarse = stride > 1u && empty_run >= stride;
+            }
             if density > 1.0e-5 {
                 var at: SamplePoint;
                 at.q = u.camera_pos.xyz + x;
@@ -238,6 +276,7 @@ fn march_layers(rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
                     break;
                 }
             }
+            i += 1u;
         }
     }
     return march_result(s);

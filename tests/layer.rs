@@ -243,3 +243,51 @@ fn a_bad_weather_map_is_an_error_naming_the_file() {
     let (a, b) = (opacity(&base), opacity(&white));
     assert!(rows_mean(&b, 0, TEST_HEIGHT / 2) > rows_mean(&a, 0, TEST_HEIGHT / 2) + 0.05);
 }
+
+#[test]
+fn the_accelerations_act_in_the_layers() {
+    // Skipping (coarse then fine) takes fewer samples and gives nearly the same image.
+    // At the default 64 steps through the cumulus (a stride of 4; the thin cirrus, 19 steps,
+    // is not skipped through).
+    let mut base = looking(layer_preset(), [0.0, 100.0, 0.0], 3_000.0);
+    base.quality.primary_steps = 64;
+    let mut plain = base.clone();
+    plain.quality.empty_space_skipping = false;
+    let mut skipping = base.clone();
+    skipping.quality.empty_space_skipping = true;
+    let steps = |p: &Preset| {
+        let img = render_at(p, DebugView::Steps, 0.0, 1).0;
+        img.pixels.iter().map(|p| p[3]).sum::<f32>() / img.pixels.len() as f32
+    };
+    let (s_plain, s_skip) = (steps(&plain), steps(&skipping));
+    assert!(s_skip < 0.8 * s_plain, "skipping took {s_skip} of the step budget, the plain march {s_plain}");
+    let a = render_at(&plain, DebugView::Final, 0.0, 1).0;
+    let b = render_at(&skipping, DebugView::Final, 0.0, 1).0;
+    let flip = cloudscape_suite::difference(&b, &a).0.flip_mean;
+    if std::env::var_os("LAYER_DEBUG").is_some() {
+        cloudscape_suite::write_preview(std::path::Path::new("/tmp/l/skip_off.png"), &a);
+        cloudscape_suite::write_preview(std::path::Path::new("/tmp/l/skip_on.png"), &b);
+    }
+    assert!(flip < 0.02, "skipping changed the image: FLIP {flip}");
+
+    // Temporal reprojection with the camera still converges to the full march after 2 n^2
+    // frames (the time still too), and a reduced resolution stays close.
+    let mut temporal = plain.clone();
+    temporal.quality.temporal_subset = 4;
+    let gpu = gpu();
+    let desc = RendererDescriptor::new(TEST_WIDTH, TEST_HEIGHT);
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &temporal, &desc).unwrap();
+    r.set_time(0.0);
+    for _ in 0..32 {
+        r.render(&gpu.device, &gpu.queue).unwrap();
+    }
+    let converged = r.read_hdr(&gpu.device, &gpu.queue).unwrap();
+    drop(gpu);
+    let d = mean_abs_diff(&converged, &a);
+    assert!(d < 1.0e-3, "1/16 of the pixels per frame, 32 still frames: mean difference {d}");
+    let mut half = plain.clone();
+    half.quality.resolution_scale = 0.5;
+    let h = render_at(&half, DebugView::Final, 0.0, 1).0;
+    let flip = cloudscape_suite::difference(&h, &a).0.flip_mean;
+    assert!(flip > 1.0e-4 && flip < 0.08, "half resolution: FLIP {flip} against full");
+}

@@ -888,7 +888,7 @@ impl CloudPass {
             self.volume_dirty = true;
             self.last_volume = Some(volume);
         }
-        let run_volume = (features.light_volume || features.skipping) && self.volume_dirty;
+        let run_volume = (features.light_volume || features.skipping) && !features.layer && self.volume_dirty;
         if run_volume {
             queue.write_buffer(&self.volume_uniforms, 0, bytemuck::bytes_of(&volume));
             self.volume_dirty = false;

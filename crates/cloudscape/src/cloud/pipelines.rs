@@ -40,7 +40,8 @@ impl Features {
         let without_channel = points > 0 || directional > LIGHT_VOLUME_CHANNELS;
         Self {
             light_volume,
-            skipping: q.empty_space_skipping && volumes_supported && !layer,
+            // The box skips over its max grid; the layers step coarse then fine.
+            skipping: q.empty_space_skipping && (volumes_supported || layer),
             shadow_light: params
                 .shadow
                 .filter(|s| s.light < params.lights.len() && s.view_proj.is_finite())
