@@ -18,7 +18,9 @@ pub fn scene_for_model(mut preset: Preset, path: PathBuf) -> Result<Preset, Stri
         Vec3::new(-(b.min.x + b.max.x) * 0.5, preset.scene.ground_height - b.min.y, -(b.min.z + b.max.z) * 0.5);
     preset.scene.models =
         vec![ModelParams { path, translation: translation.into(), rotation_degrees: [0.0; 3], scale: [1.0; 3] }];
-    // A cloud layer above the model, scaled to it (the defaults are for a 1 km layer).
+    // A cloud box above the model, scaled to it (the defaults are for a 1 km box), not the
+    // sky-wide layers.
+    preset.layer.enabled = false;
     let top = preset.scene.ground_height + size.y;
     let s = radius.max(50.0);
     let layer = 4.0 * s;

@@ -250,8 +250,7 @@ mod tests {
 
     #[test]
     fn coverage_scale_zero_clears_every_layer() {
-        let mut p = LayerParams::default();
-        p.coverage = 0.0;
+        let p = LayerParams { coverage: 0.0, ..Default::default() };
         let a = AnimationParams::default();
         let u = pack_layers(&frame(&p, &a, 0.0, [0.0; 3]));
         assert!(u.layers.iter().all(|l| l.shape[0] == 0.0));
