@@ -421,7 +421,11 @@ impl EditorApp {
             let f = |v: Option<f64>| v.map_or("n/a".to_string(), |ms| format!("{ms:.1} ms"));
             ui.label(format!("adapter: {}", self.adapter));
             egui::Grid::new("stats").show(ui, |ui| {
-                ui.label("density (last regeneration)");
+                ui.label(if self.preset.layer.enabled {
+                    "layer noise (last bake)"
+                } else {
+                    "density (last regeneration)"
+                });
                 ui.label(f(self.viewport.density_ms));
                 ui.end_row();
                 for (name, v) in [
