@@ -18,8 +18,9 @@
 // The noise offsets (camera position and wind drift, modulo each tile) are computed in f64 on
 // the CPU. The tops lean downwind by `skew` (the lookup shifts with the height fraction).
 // Light: `light_steps` samples toward the light inside the layer, their spacing growing
-// quadratically over `light_distance` (a short cone-like march as in Schneider 2015), without
-// the detail erosion. Ground and solids: a camera-following 2D map of the optical depth through
+// quadratically over `light_distance`, plus one far sample standing for the next two
+// `light_distance`s (Schneider 2015's short march and long-distance sample; along the light ray,
+// without his cone), without the detail erosion. Ground and solids: a camera-following 2D map of the optical depth through
 // every layer toward the sun (layer_shadow.wgsl), looked up where the sun ray from the point
 // crosses the lowest base.
 // Bindings: group 0, 12 to 17 (the CloudPass module and the layer-shadow module share them).
@@ -222,7 +223,8 @@ fn layer_density(l: u32, x: vec3<f32>, h: f32, detail: f32) -> f32 {
 }
 
 // Optical depth (density integral) of layer `l` from x (altitude h) toward unit direction
-// `dir`, at most `max_dist`: `light_steps` samples spaced quadratically over `light_distance`,
+// `dir`, at most `max_dist`: `light_steps` samples spaced quadratically over `light_distance`
+// and one far sample at twice it,
 // without the erosion, under the weather of the start point (the light ray's few hundred
 // meters cross a few texels of the weather map: one lookup instead of one per sample).
 fn layer_light_depth(l: u32, x: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32 {
@@ -241,6 +243,12 @@ fn layer_light_depth(l: u32, x: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32
         let y = x + dir * mid;
         od += layer_erode(l, layer_shape_in(l, y, layer_altitude(y), w), 0.0) * (t1 - prev);
         prev = t1;
+    }
+    // One far sample stands for [reach, 3 reach] (Schneider 2015's long-distance sample): the
+    // shadow of the rest of a tall cloud.
+    if max_dist > 3.0 * reach {
+        let y = x + dir * (2.0 * reach);
+        od += layer_density(l, y, layer_altitude(y), 0.0) * (2.0 * reach);
     }
     return od;
 }

@@ -291,3 +291,82 @@ fn the_accelerations_act_in_the_layers() {
     let flip = cloudscape_suite::difference(&h, &a).0.flip_mean;
     assert!(flip > 1.0e-4 && flip < 0.08, "half resolution: FLIP {flip} against full");
 }
+
+#[test]
+fn every_layer_parameter_changes_the_image() {
+    // A slider that does nothing is a defect: each numeric field of the layers' group and of a
+    // layer, moved within its range, changes the render (at a time when the wind has moved the
+    // noise, so the drifts show; toward the horizon, so the distances show).
+    use cloudscape::param::{Field, Params, Visitor};
+    struct Paths(Vec<(String, f64, f64, f64)>);
+    impl Visitor for Paths {
+        fn f32(&mut self, f: Field, v: &mut f32) {
+            self.0.push((f.path.to_string(), *v as f64, f.param.spec.min, f.param.spec.max));
+        }
+        fn u32(&mut self, f: Field, v: &mut u32) {
+            self.0.push((f.path.to_string(), *v as f64, f.param.spec.min, f.param.spec.max));
+        }
+        fn vec3(&mut self, f: Field, v: &mut [f32; 3]) {
+            self.0.push((f.path.to_string(), v[0] as f64, f.param.spec.min, f.param.spec.max));
+        }
+    }
+    struct Set<'a>(&'a str, f64);
+    impl Visitor for Set<'_> {
+        fn f32(&mut self, f: Field, v: &mut f32) {
+            if f.path == self.0 {
+                *v = self.1 as f32;
+            }
+        }
+        fn u32(&mut self, f: Field, v: &mut u32) {
+            if f.path == self.0 {
+                *v = self.1.round() as u32;
+            }
+        }
+        fn vec3(&mut self, f: Field, v: &mut [f32; 3]) {
+            if f.path == self.0 {
+                // The vertical component of a wind moves the noise too; change all three.
+                *v = [self.1 as f32, 0.5 * self.1 as f32, -(self.1 as f32)];
+            }
+        }
+    }
+    let mut base = looking(layer_preset(), [0.0, 300.0, 0.0], 1_500.0);
+    base.camera.fov_y_degrees = 75.0;
+    let t = 600.0;
+    let mut paths = Paths(Vec::new());
+    base.layer.clone().visit("layer", &mut paths);
+    base.layer.layers[0].clone().visit("layer.layers[0]", &mut paths);
+    let reference = render_at(&base, DebugView::Final, t, 1).0;
+    let mut inert = Vec::new();
+    for (path, value, min, max) in paths.0 {
+        // A new value inside the range: halfway toward the far end of the range, capped so that
+        // wide ranges stay in a plausible neighbourhood of the default.
+        let new = match path.as_str() {
+            "layer.layers[0].bottom" => 1000.0,
+            "layer.layers[0].top" => 3000.0,
+            "layer.coverage" => 0.6,
+            "layer.layers[0].wind" => 20.0,
+            _ => {
+                let up = (value * 2.0).min(max).max(value + 0.25 * (max - min).min(1.0));
+                let down = (value * 0.5).max(min);
+                if up <= max && up != value {
+                    up
+                } else {
+                    down
+                }
+            }
+        };
+        let mut p = base.clone();
+        let mut set = Set(&path, new);
+        let mut layer = p.layer.clone();
+        layer.visit("layer", &mut set);
+        layer.layers[0].visit("layer.layers[0]", &mut set);
+        p.layer = layer;
+        p.validate().unwrap_or_else(|e| panic!("{path} = {new}: {e}"));
+        let img = render_at(&p, DebugView::Final, t, 1).0;
+        let d = mean_abs_diff(&img, &reference);
+        if d < 1.0e-4 {
+            inert.push(format!("{path}: {value} -> {new} (mean difference {d})"));
+        }
+    }
+    assert!(inert.is_empty(), "parameters that do not change the image: {inert:#?}");
+}

@@ -61,9 +61,14 @@ impl CloudPass {
     }
 }
 
-/// Altitude above sea level of the domain's center, where the sun's transmittance is taken.
+/// Altitude above sea level where the sun's transmittance is taken: the middle of the first
+/// cloud layer, or of the box.
 pub(super) fn cloud_altitude(params: &CloudParams) -> f32 {
-    params.sky.atmosphere.altitude + 0.5 * (params.domain.min[1] + params.domain.max[1])
+    let middle = match params.layer.layers.first().filter(|_| params.layer.enabled) {
+        Some(l) => 0.5 * (l.bottom + l.top),
+        None => 0.5 * (params.domain.min[1] + params.domain.max[1]),
+    };
+    params.sky.atmosphere.altitude + middle
 }
 
 /// The physical sky: what it was computed for, per unit of sun irradiance, and at the

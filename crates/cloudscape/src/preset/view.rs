@@ -10,13 +10,16 @@ crate::params! {
     /// Animation of the clouds over time (see [`Renderer::set_time`](crate::Renderer::set_time)).
     #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
     pub struct AnimationParams {
-        /// Wind velocity: the clouds drift with it.
+        /// Wind velocity: the box's clouds drift with it; the cloud layers add it to each layer's
+        /// own wind.
         pub wind: [f32; 3] = [0.0; 3], range(-1000.0, 1000.0).unit("m/s").step(0.5);
-        /// Evolution of the clouds' shape: noise units per second by which each finer octave of
-        /// the base and detail noise moves (octave `i` moves `i` times as far), so that small
-        /// features churn while the large shapes stay.
+        /// Evolution of the clouds' shape. Box: noise units per second by which each finer octave
+        /// of the base and detail noise moves (octave `i` moves `i` times as far), so that small
+        /// features churn while the large shapes stay. Layers: detail tiles per second by which
+        /// the detail noise rises through the shapes (the shapes themselves a tenth of that).
         pub evolution: f32 = 0.0, range(-10.0, 10.0).unit("1/s");
-        /// Frames over which one regeneration of the volume is spread while animating (1 = the
+        /// Box only (the layers regenerate nothing): frames over which one regeneration of the
+        /// volume is spread while animating (1 = the
         /// whole volume every frame; `n` = a slab of `1/n` of it per frame into a second volume,
         /// shown when complete, with the wind drift applied in the march meanwhile).
         pub regeneration_frames: u32 = 1, range(1.0, 64.0);
