@@ -141,7 +141,17 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
 
     if SLICE_VIEW {
         let uvw = vec3<f32>(frag.x * u.viewport.z, u.slice_height, frag.y * u.viewport.w);
-        let d = textureSampleLevel(density_tex, density_sampler, uvw, 0.0).r;
+        var d: f32;
+        if LAYER {
+            // The lowest layer at that height fraction, over one weather tile centered on the
+            // camera (x left to right, z top to bottom).
+            let lay = lu.layers[0];
+            let h = mix(lay.altitude.x, lay.altitude.y, u.slice_height);
+            let xz = (uvw.xz - 0.5) / lu.noise.x;
+            d = layer_density(0u, vec3<f32>(xz.x, h - lu.planet.y, xz.y), h, 1.0);
+        } else {
+            d = textureSampleLevel(density_tex, density_sampler, uvw, 0.0).r;
+        }
         return vec4<f32>(vec3<f32>(d), 1.0);
     }
     let s = surface_at(pix, ndc);

@@ -370,3 +370,13 @@ fn every_layer_parameter_changes_the_image() {
     }
     assert!(inert.is_empty(), "parameters that do not change the image: {inert:#?}");
 }
+
+#[test]
+fn the_slice_view_shows_the_layer() {
+    // A horizontal slice through the cumulus at its densest height: clouds and gaps.
+    let img = render_at(&layer_preset(), DebugView::DensitySlice(0.2), 0.0, 1).0;
+    let values: Vec<f32> = img.pixels.iter().map(|p| p[0]).collect();
+    let empty = values.iter().filter(|v| **v <= 1.0e-4).count() as f32 / values.len() as f32;
+    let max = values.iter().cloned().fold(0.0f32, f32::max);
+    assert!(empty > 0.1 && empty < 0.95 && max > 0.1, "slice: {empty} of it empty, max {max}");
+}

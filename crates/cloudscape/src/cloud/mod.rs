@@ -121,7 +121,8 @@ pub enum DebugView {
     Steps,
     /// A horizontal slice of the density volume at a height fraction in [0, 1] of the domain,
     /// the image spanning the domain's x (left to right) and z (top to bottom); grey level =
-    /// density (1 is white).
+    /// density (1 is white). With the cloud layers: the lowest layer at that fraction of its
+    /// height, over one weather tile centered on the camera.
     DensitySlice(f32),
 }
 
