@@ -450,14 +450,23 @@ pub(crate) fn bgl_storage_buffer(binding: u32) -> wgpu::BindGroupLayoutEntry {
 
 /// A bind group layout entry: a write-only 3D storage texture (compute).
 pub(crate) fn storage_3d(binding: u32, format: wgpu::TextureFormat) -> wgpu::BindGroupLayoutEntry {
+    storage_texture(binding, format, wgpu::TextureViewDimension::D3)
+}
+
+/// A bind group layout entry: a write-only 2D storage texture (compute).
+pub(crate) fn storage_2d(binding: u32, format: wgpu::TextureFormat) -> wgpu::BindGroupLayoutEntry {
+    storage_texture(binding, format, wgpu::TextureViewDimension::D2)
+}
+
+fn storage_texture(
+    binding: u32,
+    format: wgpu::TextureFormat,
+    view_dimension: wgpu::TextureViewDimension,
+) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::StorageTexture {
-            access: wgpu::StorageTextureAccess::WriteOnly,
-            format,
-            view_dimension: wgpu::TextureViewDimension::D3,
-        },
+        ty: wgpu::BindingType::StorageTexture { access: wgpu::StorageTextureAccess::WriteOnly, format, view_dimension },
         count: None,
     }
 }

@@ -9,7 +9,7 @@
 //! the weather frequency or the size; animating the clouds moves the lookups, not the texels.
 
 use crate::error::{Error, Result};
-use crate::gpu::{catch, storage_3d, texture_with_view, uniform_buffer};
+use crate::gpu::{catch, storage_2d, storage_3d, texture_with_view, uniform_buffer};
 use std::path::Path;
 
 /// Side of the curl-noise texture, texels.
@@ -71,19 +71,6 @@ fn create_cube(device: &wgpu::Device, label: &str, side: u32) -> Tex {
     let usage =
         wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_SRC;
     texture_with_view(device, label, extent, wgpu::TextureDimension::D3, wgpu::TextureFormat::Rgba8Unorm, usage)
-}
-
-fn storage_2d(binding: u32, format: wgpu::TextureFormat) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::StorageTexture {
-            access: wgpu::StorageTextureAccess::WriteOnly,
-            format,
-            view_dimension: wgpu::TextureViewDimension::D2,
-        },
-        count: None,
-    }
 }
 
 impl NoiseTextures {

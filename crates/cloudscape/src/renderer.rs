@@ -453,31 +453,19 @@ impl Renderer {
                 noise.invalidate();
                 noise.prepare(queue, seed, frequency);
             }
-            let start = std::time::Instant::now();
             let density = &mut self.density;
-            catch(device, "baking the layer noise", || {
-                let mut encoder = device
-                    .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cloudscape noise bake") });
-                density.record_noise(&mut encoder);
-                queue.submit([encoder.finish()]);
-            })?;
-            device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
-            return Ok(start.elapsed().as_secs_f64() * 1.0e3);
+            return submit_timed(device, queue, "baking the layer noise", |encoder| {
+                density.record_noise(encoder);
+            });
         }
         let params = density_at_time(&self.preset, self.animation.time);
         self.density.prepare(queue, &params, &self.preset.domain)?;
         self.animation.front_time = self.animation.time;
         self.clouds.invalidate_volume();
-        let start = std::time::Instant::now();
-        catch(device, "generating the density volume", || {
-            let mut encoder =
-                device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cloudscape density") });
-            self.density.record(&mut encoder);
-            queue.submit([encoder.finish()]);
-        })?;
-        device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
+        let density = &self.density;
+        let ms = submit_timed(device, queue, "generating the density volume", |encoder| density.record(encoder))?;
         self.density_dirty = false;
-        Ok(start.elapsed().as_secs_f64() * 1.0e3)
+        Ok(ms)
     }
 
     /// Resizes every target. A 0x0 size is an error and leaves the renderer as it was.
@@ -839,6 +827,24 @@ impl Renderer {
     pub fn size(&self) -> (u32, u32) {
         self.clouds.size()
     }
+}
+
+/// Records `work` into an encoder of its own, submits it and waits for it; returns the wall
+/// time from the start of recording to completion, in milliseconds.
+fn submit_timed(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    context: &str,
+    work: impl FnOnce(&mut wgpu::CommandEncoder),
+) -> Result<f64> {
+    let start = std::time::Instant::now();
+    catch(device, context, || {
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(context) });
+        work(&mut encoder);
+        queue.submit([encoder.finish()]);
+    })?;
+    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
+    Ok(start.elapsed().as_secs_f64() * 1.0e3)
 }
 
 /// The meshes of the built-in scene and, for each, its transform and albedo.

@@ -59,7 +59,7 @@ use crate::error::{Error, Result};
 use crate::gbuffer::GBufferPass;
 use crate::gpu::{
     bgl_sampler, bgl_texture, bgl_uniform, catch, check_target_size, create_sampled_2d, fullscreen_pipeline_with,
-    linear_sampler, placeholder_view, render_target, storage_3d, texture_entry, uniform_buffer,
+    linear_sampler, placeholder_view, render_target, storage_2d, storage_3d, texture_entry, uniform_buffer,
 };
 use crate::layer_noise::NoiseTextures;
 use crate::preset::{
@@ -283,18 +283,6 @@ const AUX_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 /// Format of the cloud layers' ground-shadow map (optical depth in r).
 const LAYER_SHADOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 
-fn storage_2d(binding: u32, format: wgpu::TextureFormat) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::StorageTexture {
-            access: wgpu::StorageTextureAccess::WriteOnly,
-            format,
-            view_dimension: wgpu::TextureViewDimension::D2,
-        },
-        count: None,
-    }
-}
 /// Ray-marches the clouds into an HDR target.
 ///
 /// Order of calls: [`new`](Self::new), [`bind`](Self::bind) the density and the surface,
@@ -691,6 +679,16 @@ impl CloudPass {
         let noise_views =
             noise.map_or([&self.placeholder_3d, &self.placeholder_3d, placeholder_2d, placeholder_2d], |n| n.views());
         let noise_sampler = noise.map_or(&self.sampler, |n| n.sampler());
+        // Bindings 12 to 17 (the layers' uniforms, noise textures and sampler), shared by the
+        // main group and the ground-shadow bake's (which binds its own uniforms at 12).
+        let entries = [
+            wgpu::BindGroupEntry { binding: 12, resource: self.layer_uniforms.as_entire_binding() },
+            texture_entry(13, noise_views[0]),
+            texture_entry(14, noise_views[1]),
+            texture_entry(15, noise_views[2]),
+            texture_entry(16, noise_views[3]),
+            wgpu::BindGroupEntry { binding: 17, resource: wgpu::BindingResource::Sampler(noise_sampler) },
+        ];
         catch(device, "binding the cloud pass inputs", || {
             // Half the density resolution, but not below 64 (or the density's own) per side.
             let light_size = volume_size.map(|s| s.div_ceil(2).max(s.min(64)));
@@ -736,12 +734,12 @@ impl CloudPass {
                     texture_entry(9, &grid.1),
                     texture_entry(10, &self.blue_noise.1),
                     texture_entry(11, &self.sky_table.1),
-                    wgpu::BindGroupEntry { binding: 12, resource: self.layer_uniforms.as_entire_binding() },
-                    texture_entry(13, noise_views[0]),
-                    texture_entry(14, noise_views[1]),
-                    texture_entry(15, noise_views[2]),
-                    texture_entry(16, noise_views[3]),
-                    wgpu::BindGroupEntry { binding: 17, resource: wgpu::BindingResource::Sampler(noise_sampler) },
+                    entries[0].clone(),
+                    entries[1].clone(),
+                    entries[2].clone(),
+                    entries[3].clone(),
+                    entries[4].clone(),
+                    entries[5].clone(),
                     texture_entry(18, &self.layer_shadow.1),
                 ],
             }));
@@ -760,11 +758,11 @@ impl CloudPass {
                     layout: &self.layer_shadow_layout,
                     entries: &[
                         wgpu::BindGroupEntry { binding: 12, resource: self.layer_shadow_uniforms.as_entire_binding() },
-                        texture_entry(13, noise_views[0]),
-                        texture_entry(14, noise_views[1]),
-                        texture_entry(15, noise_views[2]),
-                        texture_entry(16, noise_views[3]),
-                        wgpu::BindGroupEntry { binding: 17, resource: wgpu::BindingResource::Sampler(noise_sampler) },
+                        entries[1].clone(),
+                        entries[2].clone(),
+                        entries[3].clone(),
+                        entries[4].clone(),
+                        entries[5].clone(),
                         texture_entry(18, &self.layer_shadow.1),
                     ],
                 })
