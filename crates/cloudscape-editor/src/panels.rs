@@ -359,12 +359,16 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
 
     let mut density = preset.density.clone();
     let mut domain = preset.domain;
+    // With the layers on, the box's fields are greyed out (the seed stays: the layers use it).
+    let box_only = DensityParams::box_only_fields();
+    let box_disabled: &[&str] = if preset.layer.enabled { &box_only } else { &[] };
     let c = group(ui, "Density", true, |ui| {
-        let mut c = widgets(ui, &mut density, None, &[], &[]);
+        let mut c = widgets(ui, &mut density, None, box_disabled, &[]);
         let params = DensityParams::PARAMS;
         c |= path_field(ui, &mut density.weather_map, "weather_map", &tooltip(param(params, "weather_map")));
         c |= path_field(ui, &mut density.file, "density file", &tooltip(param(params, "file")));
-        c |= widgets_at(ui, &mut domain, "domain", None, &[], &[]);
+        let domain_disabled: &[&str] = if preset.layer.enabled { &["domain.min", "domain.max"] } else { &[] };
+        c |= widgets_at(ui, &mut domain, "domain", None, domain_disabled, &[]);
         for a in 0..3 {
             domain.max[a] = domain.max[a].max(domain.min[a] + 1.0);
         }
@@ -382,7 +386,7 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     }
 
     let mut noise = preset.density.clone();
-    let c = group(ui, "Noise", false, |ui| widgets(ui, &mut noise, Some("Noise"), &[], &[]));
+    let c = group(ui, "Noise", false, |ui| widgets(ui, &mut noise, Some("Noise"), box_disabled, &[]));
     if c.1 {
         reset_section(&mut noise, Some("Noise"));
     }
@@ -453,7 +457,8 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
                 }
             }
         });
-        c |= widgets(ui, &mut q, None, &[], &["temporal_subset"]);
+        let unused = QualityParams::unused_fields(preset.layer.enabled);
+        c |= widgets(ui, &mut q, None, unused, &["temporal_subset"]);
         let tip = tooltip(param(QualityParams::PARAMS, "temporal_subset"));
         ui.horizontal(|ui| {
             for (n, label) in [(1, "all"), (2, "1/4"), (4, "1/16")] {

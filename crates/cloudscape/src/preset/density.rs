@@ -46,7 +46,8 @@ crate::params! {
     /// Density generation (the report's section 2.1, plus Worley, curl noise and cloud types).
     #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
     pub struct DensityParams {
-        /// Noise seed: the same seed gives the same volume, bit for bit, on the same adapter.
+        /// Noise seed of the box's volume and of the layers' noise textures: the same seed gives
+        /// the same clouds, bit for bit, on the same adapter.
         pub seed: u32 = 1, range(0.0, u32::MAX as f64).widget(Widget::Drag).step(1.0);
         /// fBm octaves of the base shape.
         pub octaves: u32 = 5, range(1.0, 10.0).section("Noise");
@@ -99,6 +100,11 @@ crate::params! {
 }
 
 impl DensityParams {
+    /// The fields that the cloud layers do not use (all but the seed; the editor greys them out).
+    pub fn box_only_fields() -> Vec<&'static str> {
+        Self::PARAMS.iter().map(|p| p.name).filter(|n| *n != "seed").collect()
+    }
+
     /// Rejects NaN and out-of-range values, naming the field.
     pub fn validate(&self) -> Result<()> {
         super::param::check(self, "density")

@@ -8,8 +8,8 @@ crate::params! {
     /// Sample counts and resolution.
     #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
     pub struct QualityParams {
-        /// Density volume size in voxels (x, y, z); each side up to the device's 3D texture limit
-        /// (checked when the [`DensityPass`](crate::DensityPass) is created).
+        /// The box's density volume size in voxels (x, y, z); each side up to the device's 3D
+        /// texture limit (checked when the [`DensityPass`](crate::DensityPass) is created).
         pub volume_size: [u32; 3] = [128, 128, 128], range(1.0, 16384.0).widget(Widget::Drag).step(1.0);
         /// Side of the cloud layer's base-shape noise texture in texels (the detail texture is
         /// half of it, at least 8); baked once per noise change.
@@ -29,10 +29,12 @@ crate::params! {
         /// Light volume: the optical depth toward each of the first four directional lights is
         /// precomputed into a 3D texture (half the density resolution, at least 64 a side) once per
         /// density or light change, and looked up at every sample. `false` marches toward the light
-        /// at every sample (the exact reference mode). Point lights are always marched.
+        /// at every sample (the exact reference mode). Point lights are always marched. The box
+        /// only: the cloud layers always march toward the light.
         pub light_volume: bool = true, flag();
-        /// Empty-space skipping: a coarse grid of the maximum density (8^3 voxels a cell) lets
-        /// view rays jump over empty cells. Lossless: the samples taken are the same as without it.
+        /// Empty-space skipping. The box: a coarse grid of the maximum density (8^3 voxels a cell)
+        /// lets view rays jump over empty cells; lossless, the samples taken are the same as
+        /// without it. The layers: coarse then fine, every 2nd to 4th sample through empty air.
         pub empty_space_skipping: bool = true, flag();
         /// Cloud march resolution as a fraction of the output size; the clouds are upscaled with
         /// depth-aware weights so that their edges stay sharp against solids.
@@ -75,6 +77,15 @@ impl QualityParams {
     /// and no early termination either (every ray takes all its steps).
     pub fn naive(self) -> Self {
         Self { transmittance_cutoff: 0.0, ..self.reference() }
+    }
+
+    /// The fields that do not apply to the domain in use (the editor greys them out).
+    pub fn unused_fields(layer: bool) -> &'static [&'static str] {
+        if layer {
+            &["volume_size", "light_volume"]
+        } else {
+            &["noise_size"]
+        }
     }
 
     /// True when the image is built over several frames (temporal reprojection on).
