@@ -64,15 +64,15 @@ fn bad_files_give_errors_naming_the_file() {
     let glb = tower_model().to_glb();
     let truncated = dir.join("truncated.glb");
     std::fs::write(&truncated, &glb[..glb.len() / 2]).unwrap();
-    assert_gltf_error(load_gltf(&truncated), "truncated.glb", "");
+    assert_gltf_error(load_gltf(&truncated), "truncated.glb", "truncated");
     // Malformed JSON.
     let malformed = dir.join("malformed.gltf");
     std::fs::write(&malformed, b"{ \"asset\": { \"version\": \"2.0\" }, \"nodes\": [ oops").unwrap();
-    assert_gltf_error(load_gltf(&malformed), "malformed.gltf", "");
+    assert_gltf_error(load_gltf(&malformed), "malformed.gltf", "malformed JSON");
     // A .gltf whose buffer file is missing.
     let path = tower_model().write_gltf(&dir, "nobuffer");
     std::fs::remove_file(dir.join("nobuffer.bin")).unwrap();
-    assert_gltf_error(load_gltf(&path), "nobuffer.gltf", "");
+    assert_gltf_error(load_gltf(&path), "nobuffer.gltf", "missing");
     // An index out of range.
     let mut bad = box_primitive([1.0, 1.0, 1.0], [1.0; 4], None);
     bad.indices.as_mut().unwrap()[5] = 999;
@@ -86,7 +86,7 @@ fn bad_files_give_errors_naming_the_file() {
     let (mut doc, bin) = model.document(None);
     doc["accessors"][0]["count"] = serde_json::json!(100000);
     let glb = cloudscape_suite::gltf_gen::glb_from(&doc, &bin);
-    assert_gltf_error(load_gltf_bytes(&glb, "overrun.glb"), "overrun.glb", "");
+    assert_gltf_error(load_gltf_bytes(&glb, "overrun.glb"), "overrun.glb", "no readable POSITION");
     // No scene with triangles.
     assert_gltf_error(
         load_gltf_bytes(br#"{"asset":{"version":"2.0"},"scenes":[{"nodes":[]}],"scene":0}"#, "empty.gltf"),
@@ -94,4 +94,34 @@ fn bad_files_give_errors_naming_the_file() {
         "no triangle mesh",
     );
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn attributes_shorter_than_position_are_errors_not_crashes() {
+    // The gltf crate does not check attribute counts: a TEXCOORD_0 or NORMAL with fewer elements
+    // than POSITION used to index out of bounds (a panic outside the error guard).
+    let model_with = |p: cloudscape_suite::gltf_gen::GenPrimitive| GenModel {
+        primitives: vec![p],
+        nodes: vec![GenNode { mesh: Some(0), scale: 1.0, ..Default::default() }],
+        roots: vec![0],
+    };
+    let mut short_uvs = box_primitive([1.0, 1.0, 1.0], [1.0; 4], None);
+    short_uvs.normals = None;
+    short_uvs.uvs = Some(vec![[0.0, 0.0]; 3]);
+    let glb = model_with(short_uvs).to_glb();
+    assert_gltf_error(load_gltf_bytes(&glb, "short_uvs.glb"), "short_uvs.glb", "TEXCOORD_0 has 3 elements");
+    let mut short_normals = box_primitive([1.0, 1.0, 1.0], [1.0; 4], None);
+    short_normals.normals = Some(vec![[0.0, 1.0, 0.0]; 2]);
+    let glb = model_with(short_normals).to_glb();
+    assert_gltf_error(load_gltf_bytes(&glb, "short_normals.glb"), "short_normals.glb", "NORMAL has 2 elements");
+}
+
+#[test]
+fn flat_normals_never_read_out_of_bounds() {
+    // A mesh built by hand with mismatched texture coordinates and a bad index: no panic.
+    let mut mesh = cloudscape::Mesh::plane(1.0);
+    mesh.uvs.truncate(1);
+    mesh.indices.push(99);
+    mesh.compute_flat_normals();
+    assert!(mesh.validate().is_ok(), "{:?}", mesh.validate());
 }

@@ -289,3 +289,21 @@ fn bad_layers_are_errors_naming_the_field() {
     let text = "(layer: (layers: [(bottom: 1000.0, topp: 2000.0)]))";
     assert!(matches!(Preset::from_ron(text), Err(Error::PresetParse { .. })));
 }
+
+#[test]
+fn dense_media_in_small_scenes_are_valid() {
+    // How path-tracer test scenes are set up: a 2 m box at sigma_t = 20/m. The ranges catch
+    // mistakes (NaN, negative), not dense media.
+    let mut p = Preset::default();
+    p.layer.enabled = false;
+    p.domain.min = [-1.0, 0.0, -1.0];
+    p.domain.max = [1.0, 2.0, 1.0];
+    p.lighting = cloudscape::LightingParams { extinction: 20.0, ..cloudscape::LightingParams::physical() };
+    p.validate().unwrap();
+    p.lighting.cloud_absorption = 500.0;
+    p.lighting.light_absorption = 500.0;
+    p.density.density_max = 1000.0;
+    p.validate().unwrap();
+    p.lighting.extinction = -1.0;
+    assert!(matches!(p.validate(), Err(Error::InvalidParameter { field, .. }) if field == "lighting.extinction"));
+}

@@ -136,6 +136,13 @@ pub struct EditorApp {
 impl EditorApp {
     /// Creates the app; `cc` must carry eframe's wgpu render state.
     pub fn new(cc: &eframe::CreationContext<'_>, options: EditorOptions) -> Self {
+        // wgpu's default handler panics on an error outside an error scope: log it instead (the
+        // library captures the errors of its own calls; this is the net under everything else).
+        if let Some(rs) = &cc.wgpu_render_state {
+            rs.device.on_uncaptured_error(std::sync::Arc::new(|e: wgpu::Error| {
+                eprintln!("cloudscape-editor: uncaptured wgpu error: {e}");
+            }));
+        }
         let adapter = cc
             .wgpu_render_state
             .as_ref()

@@ -313,12 +313,15 @@ impl DensityPass {
         };
         self.resize(device, grid.size)?;
         let [w, h, d] = grid.size;
-        queue.write_texture(
-            self.texture.as_image_copy(),
-            bytemuck::cast_slice(&grid.texels_f16()),
-            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w * 8), rows_per_image: Some(h) },
-            wgpu::Extent3d { width: w, height: h, depth_or_array_layers: d },
-        );
+        let texels = grid.texels_f16();
+        catch(device, "uploading the density grid", || {
+            queue.write_texture(
+                self.texture.as_image_copy(),
+                bytemuck::cast_slice(&texels),
+                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w * 8), rows_per_image: Some(h) },
+                wgpu::Extent3d { width: w, height: h, depth_or_array_layers: d },
+            )
+        })?;
         self.external = true;
         Ok(())
     }

@@ -94,8 +94,16 @@ impl Mesh {
     }
 
     /// Replaces the normals by face normals (each triangle gets its own three vertices), for
-    /// meshes that come without normals.
+    /// meshes that come without normals. Indices out of range and texture coordinates that do
+    /// not match the positions (which [`validate`](Self::validate) rejects) are skipped and
+    /// dropped rather than read out of bounds.
     pub fn compute_flat_normals(&mut self) {
+        let n = self.positions.len();
+        if self.uvs.len() != n {
+            self.uvs.clear();
+        }
+        self.indices.retain(|&i| (i as usize) < n);
+        self.indices.truncate(self.indices.len() / 3 * 3);
         let mut positions = Vec::with_capacity(self.indices.len());
         let mut normals = Vec::with_capacity(self.indices.len());
         let mut uvs = Vec::new();

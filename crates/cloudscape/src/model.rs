@@ -40,6 +40,20 @@ impl Model {
     }
 }
 
+/// The gltf crate's import error, said in the file's terms.
+fn import_error(e: &gltf::Error) -> String {
+    match e {
+        gltf::Error::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
+            format!("the file is truncated ({io})")
+        }
+        gltf::Error::Io(io) if io.kind() == std::io::ErrorKind::NotFound => {
+            format!("a file it refers to is missing ({io})")
+        }
+        gltf::Error::Deserialize(d) => format!("malformed JSON: {d}"),
+        other => other.to_string(),
+    }
+}
+
 /// Loads a `.gltf` (with external or embedded buffers and images) or `.glb` file.
 pub fn load_gltf(path: impl AsRef<Path>) -> Result<Model> {
     let path = path.as_ref();
@@ -48,7 +62,7 @@ pub fn load_gltf(path: impl AsRef<Path>) -> Result<Model> {
         return Err(fail("file not found".into()));
     }
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let imported = guard(|| gltf::import(path)).map_err(&fail)?.map_err(|e| fail(e.to_string()))?;
+    let imported = guard(|| gltf::import(path)).map_err(&fail)?.map_err(|e| fail(import_error(&e)))?;
     convert(name, imported).map_err(fail)
 }
 
@@ -56,7 +70,7 @@ pub fn load_gltf(path: impl AsRef<Path>) -> Result<Model> {
 /// data URIs. `name` is used in messages.
 pub fn load_gltf_bytes(bytes: &[u8], name: &str) -> Result<Model> {
     let fail = |message: String| Error::Gltf { path: name.into(), message };
-    let imported = guard(|| gltf::import_slice(bytes)).map_err(&fail)?.map_err(|e| fail(e.to_string()))?;
+    let imported = guard(|| gltf::import_slice(bytes)).map_err(&fail)?.map_err(|e| fail(import_error(&e)))?;
     convert(name.to_string(), imported).map_err(fail)
 }
 
@@ -147,21 +161,28 @@ fn read_primitive(
                 Some(textures.get(index).cloned().ok_or_else(|| format!("{label}: image {index} is missing"))?);
         }
     }
-    let needs_flat = normals.as_ref().is_none_or(|n| n.len() != positions.len());
+    // The gltf crate does not check that a primitive's attributes have as many elements as
+    // POSITION: a short TEXCOORD_0 or NORMAL is an error here, before anything indexes them.
+    if !uvs.is_empty() && uvs.len() != positions.len() {
+        return Err(format!("{label}: TEXCOORD_0 has {} elements for {} positions", uvs.len(), positions.len()));
+    }
+    if let Some(n) = normals.as_ref().filter(|n| n.len() != positions.len()) {
+        return Err(format!("{label}: NORMAL has {} elements for {} positions", n.len(), positions.len()));
+    }
+    let needs_flat = normals.is_none();
     let mut mesh = Mesh {
         name: label.to_string(),
-        normals: normals
-            .filter(|n| n.len() == positions.len())
-            .unwrap_or_else(|| vec![[0.0, 1.0, 0.0]; positions.len()]),
+        normals: normals.unwrap_or_else(|| vec![[0.0, 1.0, 0.0]; positions.len()]),
         positions,
         uvs,
         indices,
         material,
     };
+    // Validated before the flat normals, which index every attribute.
+    mesh.validate().map_err(|e| e.to_string())?;
     if needs_flat {
         mesh.compute_flat_normals();
     }
-    mesh.validate().map_err(|e| e.to_string())?;
     Ok(Some(mesh))
 }
 

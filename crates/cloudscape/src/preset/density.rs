@@ -72,7 +72,7 @@ crate::params! {
         /// How much of the detail noise is subtracted from the shape (0 = none).
         pub detail_strength: f32 = 0.25, range(0.0, 2.0);
         /// Density at the cores of the clouds (dimensionless; scales the whole volume).
-        pub density_max: f32 = 1.0, range(0.0, 100.0);
+        pub density_max: f32 = 1.0, range(0.0, 1.0e6);
         /// Blend of the base shape from simplex fBm (0) to inverted Worley fBm (1).
         pub worley_mix: f32 = 0.5, range(0.0, 1.0).section("Noise");
         /// Frequency of the Worley cells, in cells across the domain.

@@ -78,7 +78,7 @@ crate::params! {
         /// How far the weather map's type channel replaces `cloud_type` (0 = not at all).
         pub type_variation: f32 = 0.3, range(0.0, 1.0);
         /// Density at the cores (dimensionless; times the lighting's extinction).
-        pub density: f32 = 1.0, range(0.0, 100.0);
+        pub density: f32 = 1.0, range(0.0, 1.0e6);
         /// Wind: the shapes drift with it (the weather map and the detail at their own rates);
         /// `animation.wind` is added.
         pub wind: [f32; 3] = [8.0, 0.0, 3.0], range(-1000.0, 1000.0).unit("m/s").step(0.5);

@@ -18,14 +18,14 @@ crate::params! {
         pub mode: LightingMode = LightingMode::Artistic, other("`Artistic` or `Physical`");
         /// Artistic mode: extinction coefficient of the view rays, per meter at density 1 (Beer's
         /// law). Not used in the physical mode.
-        pub cloud_absorption: f32 = 0.04, range(0.0, 10.0).unit("1/m");
+        pub cloud_absorption: f32 = 0.04, range(0.0, 1.0e6).unit("1/m");
         /// Artistic mode: extinction coefficient of the light rays (toward the lights and for cloud
         /// shadows), per meter at density 1. Lower than `cloud_absorption` brightens cloud
         /// interiors, the report's stand-in for multiple scattering. Not used in the physical mode.
-        pub light_absorption: f32 = 0.03, range(0.0, 10.0).unit("1/m");
+        pub light_absorption: f32 = 0.03, range(0.0, 1.0e6).unit("1/m");
         /// Physical mode: extinction coefficient `sigma_t` in 1/m at density 1, for view and light
         /// rays alike (water clouds: about 0.02 to 0.1 1/m). Not used in the artistic mode.
-        pub extinction: f32 = 0.04, range(0.0, 10.0).unit("1/m");
+        pub extinction: f32 = 0.04, range(0.0, 1.0e6).unit("1/m");
         /// Physical mode: single-scattering albedo `sigma_s / sigma_t` (about 0.99 for water
         /// clouds); the rest is absorbed. The artistic mode scatters everything (albedo 1).
         pub albedo: f32 = 0.99, range(0.0, 1.0);
