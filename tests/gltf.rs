@@ -125,3 +125,25 @@ fn flat_normals_never_read_out_of_bounds() {
     mesh.compute_flat_normals();
     assert!(mesh.validate().is_ok(), "{:?}", mesh.validate());
 }
+
+#[test]
+fn what_is_dropped_is_said() {
+    // A base color texture on TEXCOORD_1 is not read: a warning names it instead of silence.
+    let png = cloudscape_suite::gltf_gen::window_texture_png();
+    let model = GenModel {
+        primitives: vec![box_primitive([1.0, 1.0, 1.0], [1.0; 4], Some(png))],
+        nodes: vec![GenNode { mesh: Some(0), scale: 1.0, ..Default::default() }],
+        roots: vec![0],
+    };
+    let (mut doc, bin) = model.document(None);
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["texCoord"] = serde_json::json!(1);
+    let glb = cloudscape_suite::gltf_gen::glb_from(&doc, &bin);
+    let loaded = load_gltf_bytes(&glb, "texcoord1.glb").unwrap();
+    assert!(loaded.warnings.iter().any(|w| w.contains("TEXCOORD_1")), "{:?}", loaded.warnings);
+    assert!(loaded.parts[0].mesh.material.base_color_texture.is_none());
+    // The same file on TEXCOORD_0 loads its texture without a warning.
+    let glb = model.to_glb();
+    let loaded = load_gltf_bytes(&glb, "texcoord0.glb").unwrap();
+    assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
+    assert!(loaded.parts[0].mesh.material.base_color_texture.is_some());
+}

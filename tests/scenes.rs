@@ -217,3 +217,31 @@ fn several_models_each_with_its_transform() {
     assert!((b.max.y - 240.0).abs() < 1.0, "{b:?}");
     assert!(b.min.x < -520.0 && b.min.x > -600.0 && b.max.x > 510.0 && b.max.x < 560.0, "{b:?}");
 }
+
+#[test]
+fn a_failed_scene_change_changes_nothing() {
+    // A model that fails to load is an error, and the scene stays as it was: the ground and the
+    // box are still drawn (before the fix the G-buffer was already cleared).
+    let mut p = test_preset();
+    p.scene.primitives = vec![box_at([0.0, 150.0, 0.0], [200.0, 150.0, 200.0], [0.8, 0.2, 0.2])];
+    let gpu = cloudscape_suite::gpu();
+    let desc = cloudscape::RendererDescriptor::new(cloudscape_suite::TEST_WIDTH, cloudscape_suite::TEST_HEIGHT);
+    let mut r = cloudscape::Renderer::new(&gpu.device, &gpu.queue, &p, &desc).unwrap();
+    r.render(&gpu.device, &gpu.queue).unwrap();
+    let before = r.read_hdr(&gpu.device, &gpu.queue).unwrap();
+    let mut broken = p.clone();
+    broken.scene.models = vec![cloudscape::ModelParams {
+        path: "/nonexistent/house.glb".into(),
+        translation: [0.0; 3],
+        rotation_degrees: [0.0; 3],
+        scale: [1.0; 3],
+    }];
+    broken.scene.primitives.clear();
+    let err = r.set_preset(&gpu.device, &gpu.queue, &broken).expect_err("a missing model must fail");
+    assert!(err.to_string().contains("/nonexistent/house.glb"), "{err}");
+    assert_eq!(r.preset(), &p, "the preset is the old one");
+    r.render(&gpu.device, &gpu.queue).unwrap();
+    let after = r.read_hdr(&gpu.device, &gpu.queue).unwrap();
+    let diff = before.pixels.iter().zip(&after.pixels).map(|(a, b)| (a[0] - b[0]).abs()).fold(0.0f32, f32::max);
+    assert!(diff < 1.0e-6, "the image changed after a failed set_preset (max difference {diff})");
+}

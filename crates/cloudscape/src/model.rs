@@ -84,7 +84,24 @@ fn guard<T>(f: impl FnOnce() -> T) -> std::result::Result<T, String> {
 
 fn convert(name: String, (document, buffers, images): Imported) -> std::result::Result<Model, String> {
     let mut model = Model { name, parts: Vec::new(), warnings: Vec::new() };
-    let textures: Vec<Arc<TextureImage>> = images.iter().map(|i| Arc::new(to_rgba8(i))).collect();
+    let mut warn = |w: String| {
+        log::warn!("{w}");
+        model.warnings.push(w);
+    };
+    let textures: Vec<Arc<TextureImage>> = images
+        .iter()
+        .enumerate()
+        .map(|(i, image)| {
+            Arc::new(to_rgba8(image).unwrap_or_else(|| {
+                warn(format!(
+                    "image {i}: {}x{} {:?} pixels do not decode to its size; drawn white",
+                    image.width, image.height, image.format
+                ));
+                TextureImage { width: 1, height: 1, rgba8: vec![255; 4] }
+            }))
+        })
+        .collect();
+    let mut dropped = Vec::new();
     let scene = document.default_scene().or_else(|| document.scenes().next());
     let Some(scene) = scene else {
         return Err("the file has no scene".into());
@@ -103,7 +120,7 @@ fn convert(name: String, (document, buffers, images): Imported) -> std::result::
         if let Some(mesh) = node.mesh() {
             for primitive in mesh.primitives() {
                 let label = format!("mesh {} primitive {}", mesh.index(), primitive.index());
-                match read_primitive(&primitive, &buffers, &textures, &label)? {
+                match read_primitive(&primitive, &buffers, &textures, &label, &mut dropped)? {
                     Some(m) => model.parts.push(ModelPart { mesh: m, transform }),
                     None => {
                         let w = format!("{label}: skipped, mode {:?} is not a triangle mode", primitive.mode());
@@ -114,6 +131,10 @@ fn convert(name: String, (document, buffers, images): Imported) -> std::result::
             }
         }
         stack.extend(node.children().map(|c| (c, transform)));
+    }
+    for w in dropped {
+        log::warn!("{w}");
+        model.warnings.push(w);
     }
     if model.parts.is_empty() {
         return Err("the scene has no triangle mesh".into());
@@ -126,6 +147,7 @@ fn read_primitive(
     buffers: &[gltf::buffer::Data],
     textures: &[Arc<TextureImage>],
     label: &str,
+    warnings: &mut Vec<String>,
 ) -> std::result::Result<Option<Mesh>, String> {
     use gltf::mesh::Mode;
     let mode = primitive.mode();
@@ -159,6 +181,11 @@ fn read_primitive(
             let index = info.texture().source().index();
             material.base_color_texture =
                 Some(textures.get(index).cloned().ok_or_else(|| format!("{label}: image {index} is missing"))?);
+        } else {
+            warnings.push(format!(
+                "{label}: the base color texture uses TEXCOORD_{}, which is not read; drawn without it",
+                info.tex_coord()
+            ));
         }
     }
     // The gltf crate does not check that a primitive's attributes have as many elements as
@@ -186,7 +213,8 @@ fn read_primitive(
     Ok(Some(mesh))
 }
 
-fn to_rgba8(image: &gltf::image::Data) -> TextureImage {
+/// The image as RGBA8, or `None` when its pixels do not decode to its size.
+fn to_rgba8(image: &gltf::image::Data) -> Option<TextureImage> {
     use gltf::image::Format;
     let n = (image.width * image.height) as usize;
     let px = &image.pixels;
@@ -214,8 +242,8 @@ fn to_rgba8(image: &gltf::image::Data) -> TextureImage {
         }
     };
     if rgba8.len() != n * 4 {
-        // A decoder mismatch: fall back to white rather than read out of bounds.
-        return TextureImage { width: 1, height: 1, rgba8: vec![255; 4] };
+        // A decoder mismatch: the caller warns and draws white rather than read out of bounds.
+        return None;
     }
-    TextureImage { width: image.width, height: image.height, rgba8 }
+    Some(TextureImage { width: image.width, height: image.height, rgba8 })
 }

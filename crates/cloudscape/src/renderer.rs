@@ -293,6 +293,27 @@ impl Renderer {
     }
 
     fn build_scene(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<()> {
+        // Every model file is read first: a missing or broken file is an error before the
+        // G-buffer changes (set_preset then leaves the scene as it was).
+        let mut loaded = Vec::new();
+        for m in &self.preset.scene.models {
+            let model = match self.models.get(&m.path) {
+                Some(model) => model.clone(),
+                None => {
+                    let model = std::sync::Arc::new(crate::model::load_gltf(&m.path)?);
+                    for w in &model.warnings {
+                        eprintln!("cloudscape: {}: {w}", m.path.display());
+                    }
+                    model
+                }
+            };
+            loaded.push((m.path.clone(), model));
+        }
+        // Keep only the files the new scene still uses.
+        self.models.retain(|path, _| loaded.iter().any(|(p, _)| p == path));
+        for (path, model) in &loaded {
+            self.models.insert(path.clone(), model.clone());
+        }
         self.shadow_drawn = None;
         let scene = &self.preset.scene;
         self.gbuffer.clear();
@@ -304,20 +325,7 @@ impl Renderer {
             let casts_shadow = !(scene.ground && i == 0);
             placed.push(MeshInstance { mesh: id, transform, albedo, casts_shadow });
         }
-        // Keep only the files the new scene still uses.
-        self.models.retain(|path, _| scene.models.iter().any(|m| &m.path == path));
-        for m in &scene.models {
-            let model = match self.models.get(&m.path) {
-                Some(model) => model.clone(),
-                None => {
-                    let model = std::sync::Arc::new(crate::model::load_gltf(&m.path)?);
-                    for w in &model.warnings {
-                        eprintln!("cloudscape: {}: {w}", m.path.display());
-                    }
-                    self.models.insert(m.path.clone(), model.clone());
-                    model
-                }
-            };
+        for (m, (_, model)) in scene.models.iter().zip(&loaded) {
             let transform = m.transform();
             for part in &model.parts {
                 let id = self.gbuffer.add_mesh(device, queue, &part.mesh)?;
@@ -407,7 +415,20 @@ impl Renderer {
         })();
         if result.is_err() {
             let grid_changed = old.density.file != self.preset.density.file;
+            let scene_changed = old.scene != self.preset.scene;
+            let layer_changed =
+                old.layer != self.preset.layer || old.quality.noise_size != self.preset.quality.noise_size;
             self.preset = old;
+            if scene_changed {
+                // A model that fails to load changes nothing (build_scene reads the files
+                // first); a failure after that rebuilds the old scene (best effort).
+                self.build_scene(device, queue).ok();
+            }
+            if layer_changed {
+                if self.load_layer_noise(device, queue).is_ok() {
+                    self.rebind(device).ok();
+                }
+            }
             self.density_dirty = true;
             if grid_changed {
                 // Best effort: put the old preset's volume back (it loaded before).
