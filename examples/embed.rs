@@ -178,6 +178,7 @@ pub fn render_embedded(
 
 #[allow(dead_code)]
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    cloudscape_suite::cli::init_logging();
     // The host creates its own device; Cloudscape only borrows it.
     let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
     let adapter = pollster::block_on(instance.request_adapter(&Default::default()))?;

@@ -22,6 +22,7 @@ struct Args {
 }
 
 fn main() -> std::process::ExitCode {
+    cloudscape_suite::cli::init_logging();
     let args = Args::parse();
     exit_on_error((|| {
         let path = match args.model.clone() {

@@ -18,6 +18,7 @@ struct Args {
 }
 
 fn main() -> std::process::ExitCode {
+    cloudscape_suite::cli::init_logging();
     let args = Args::parse().still;
     exit_on_error((|| {
         let preset = args.apply(args.base_preset(cloudscape::Preset::default())?)?;

@@ -93,6 +93,7 @@ fn sweep(gpu: &HeadlessGpu, cases: &mut [Case]) -> Result<(), String> {
 }
 
 fn main() -> std::process::ExitCode {
+    cloudscape_suite::cli::init_logging();
     let args = Args::parse();
     exit_on_error((|| {
         let all = load_scenes()?;

@@ -318,6 +318,15 @@ impl StillArgs {
     }
 }
 
+/// Installs the binaries' logger: warnings (the library's notes on what it changes or drops:
+/// glTF features it does not read, accelerations turned off on wgpu's GL backend, step counts
+/// past lavapipe's loop cap) go to stderr; `RUST_LOG` chooses another level.
+pub fn init_logging() {
+    let env = env_logger::Env::default().default_filter_or("warn");
+    // A second call (tests that run several mains) keeps the first logger.
+    env_logger::Builder::from_env(env).format_timestamp(None).try_init().ok();
+}
+
 /// Runs `f` and turns an error into a message and exit code 1.
 pub fn exit_on_error(result: Result<(), String>) -> std::process::ExitCode {
     match result {

@@ -37,6 +37,11 @@ struct Args {
 }
 
 fn main() -> std::process::ExitCode {
+    // The library's warnings (what it changes or drops) on stderr; RUST_LOG picks the level.
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn"))
+        .format_timestamp(None)
+        .try_init()
+        .ok();
     let args = Args::parse();
     if args.screenshot.is_some() && args.frames.is_none() {
         eprintln!("error: --screenshot needs --frames N");

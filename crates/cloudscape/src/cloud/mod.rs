@@ -347,6 +347,10 @@ pub struct CloudPass {
     validated: Option<CloudParams>,
     /// wgpu's GL backend binds one slice of a 3D storage texture: no light volume or grid there.
     volumes_supported: bool,
+    /// The adapter is Mesa's llvmpipe, whose loops stop at 65535 iterations per invocation.
+    llvmpipe: bool,
+    /// The warnings already logged (each once per pass).
+    warned: std::collections::HashSet<&'static str>,
     surface_mode: u32,
     background_depth: f32,
     targets: Targets,
@@ -606,6 +610,8 @@ impl CloudPass {
                 last_volume: None,
                 validated: None,
                 volumes_supported,
+                llvmpipe: device.adapter_info().name.contains("llvmpipe"),
+                warned: Default::default(),
                 surface_mode: 0,
                 background_depth: 1.0,
                 targets: create_targets(device, desc.width, desc.height),
@@ -857,6 +863,7 @@ impl CloudPass {
         if self.validated.as_ref() != Some(&scene.params) {
             uniforms::validate(params)?;
             self.validated = Some(scene.params.clone());
+            self.warn_degradations(params);
         }
         uniforms::check_per_frame(params)?;
         if !self.blue_noise_uploaded {
@@ -979,6 +986,40 @@ impl CloudPass {
             history: temporal.history,
         };
         Ok(())
+    }
+
+    /// Logs, once each, what this device changes about the parameters without an error: the
+    /// box's accelerations turned off on wgpu's GL backend, and step counts past llvmpipe's cap
+    /// on loop iterations (65535 per invocation, counted over the nested light loops), where
+    /// rays stop early and come out too dark.
+    fn warn_degradations(&mut self, params: &CloudParams) {
+        let q = &params.quality;
+        let mut warn = |key: &'static str, message: String| {
+            if self.warned.insert(key) {
+                log::warn!("cloudscape: {message}");
+            }
+        };
+        if !self.volumes_supported && !params.layer.enabled && (q.light_volume || q.empty_space_skipping) {
+            warn(
+                "gl volumes",
+                "wgpu's GL backend cannot write 3D storage textures: the light volume and empty-space \
+                 skipping are off (the image is the same, slower)"
+                    .into(),
+            );
+        }
+        let marched = if q.light_volume && !params.layer.enabled { 0 } else { params.lights.len() as u64 };
+        let layers = if params.layer.enabled { params.layer.layers.len().max(1) as u64 } else { 1 };
+        let iterations = layers * q.primary_steps as u64 * (1 + marched * q.light_steps as u64);
+        if self.llvmpipe && iterations > 65_535 {
+            warn(
+                "loop cap",
+                format!(
+                    "{} view steps x {} light steps x {} marched lights = {iterations} loop iterations per \
+                     ray exceed llvmpipe's cap of 65535: dense rays stop early and come out too dark",
+                    q.primary_steps, q.light_steps, marched
+                ),
+            );
+        }
     }
 
     fn ensure_pipelines(&mut self, march: PipelineKey, composite: PipelineKey) -> Result<()> {
