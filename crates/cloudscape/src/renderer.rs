@@ -424,10 +424,8 @@ impl Renderer {
                 // first); a failure after that rebuilds the old scene (best effort).
                 self.build_scene(device, queue).ok();
             }
-            if layer_changed {
-                if self.load_layer_noise(device, queue).is_ok() {
-                    self.rebind(device).ok();
-                }
+            if layer_changed && self.load_layer_noise(device, queue).is_ok() {
+                self.rebind(device).ok();
             }
             self.density_dirty = true;
             if grid_changed {
