@@ -69,9 +69,12 @@ fn the_light_volume_matches_the_per_sample_light_march() {
         // Tolerance: the light volume holds the same optical depth, but at texel centers,
         // interpolated trilinearly; the ground's cloud shadows (looked up where the sun ray
         // enters the domain) and the self-shadowing at sharp density edges come out slightly
-        // softer. Measured 0.022; 0.03 is the still-mode target of issue 5 against the naive
-        // reference.
-        compare(name, &render_once(&p), &reference, 0.03, 0.04);
+        // softer. Measured FLIP 0.0219 and 0.0214, RMSE 0.027 (the renders are deterministic on
+        // this adapter): the bounds sit 15-20% above, so a change of the light volume's lookup
+        // shows.
+        let d = compare(name, &render_once(&p), &reference, 0.025, 0.032);
+        // It acts: a light volume that was not used would give the reference exactly.
+        assert!(d.flip_mean > 1.0e-3, "{name}: the light volume changed nothing (FLIP {})", d.flip_mean);
     }
 }
 
@@ -138,8 +141,11 @@ fn half_resolution_with_depth_aware_upscale_stays_close_and_keeps_solid_edges() 
     p.quality.resolution_scale = 0.5;
     let half = render_once(&p);
     // Tolerance: a quarter of the rays, so cloud detail finer than two pixels blurs (FLIP
-    // sees the blur at cloud edges); solids keep full resolution.
-    compare("half_resolution", &half, &reference, 0.06, 0.08);
+    // sees the blur at cloud edges); solids keep full resolution. Measured FLIP 0.0277, RMSE
+    // 0.0435; the bounds sit about 25% above.
+    let d = compare("half_resolution", &half, &reference, 0.035, 0.055);
+    // It acts: the clouds were marched at a quarter of the pixels, so they differ somewhat.
+    assert!(d.flip_mean > 1.0e-3, "half resolution changed nothing (FLIP {})", d.flip_mean);
     // The wall's pixels are composited exactly: no cloud leaks over its edges.
     let (x0, y0) = cloudscape_suite::project(&p, half.width, half.height, [240.0, 790.0, -1710.0]);
     let (x1, y1) = cloudscape_suite::project(&p, half.width, half.height, [-240.0, 510.0, -1710.0]);
@@ -175,6 +181,8 @@ fn temporal_reprojection_with_a_still_camera_converges_to_the_still_image() {
         let early = render_frames(&p, 1, |_, _| 0.0);
         let (d, _) = difference(&early, &expected);
         eprintln!("temporal {subset}: first frame FLIP {:.4}", d.flip_mean);
+        // It acts: a subset that marched every pixel would be converged on the first frame.
+        assert!(d.flip_mean > 0.01, "temporal {subset}: the first frame is already converged (FLIP {})", d.flip_mean);
     }
 }
 
@@ -209,8 +217,9 @@ fn temporal_reprojection_follows_a_moving_camera() {
     // Tolerance: the interactive target of issue 5 is FLIP <= 0.05 against the reference;
     // reprojected pixels (up to four frames old, resampled and clamped to their fresh
     // neighbours) may at most double the error of the half resolution itself (measured:
-    // 0.045 vs 0.025 at 0.5 degrees of orbit a frame).
-    let d = compare("temporal_moving_camera", &moving, &reference, 0.05, 0.3);
+    // 0.045 vs 0.025 at 0.5 degrees of orbit a frame). RMSE measured 0.18 (the sun disk's few
+    // pixels dominate it): bounded at 0.22.
+    let d = compare("temporal_moving_camera", &moving, &reference, 0.05, 0.22);
     assert!(d.flip_mean < 2.0 * d_half.flip_mean + 0.005, "reprojection adds too much: {d:?} vs {d_half:?}");
 }
 
