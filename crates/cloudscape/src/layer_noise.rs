@@ -246,15 +246,28 @@ impl NoiseTextures {
     /// Reads a weather-map PNG for [`set_weather_image`](Self::set_weather_image): square, 8-bit
     /// RGB or RGBA, 16 to 4096 pixels a side. Returns (side, RGBA8 texels).
     pub fn read_weather_png(path: &Path) -> Result<(u32, Vec<u8>)> {
+        let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+        Self::decode_weather_png(&bytes, path)
+    }
+
+    /// [`read_weather_png`](Self::read_weather_png) from the file's bytes; `path` names it in
+    /// errors. The size is checked from the header, before the pixels are decoded.
+    pub fn decode_weather_png(bytes: &[u8], path: &Path) -> Result<(u32, Vec<u8>)> {
         let fail = |message: String| Error::Image { path: path.to_path_buf(), message };
-        let image = image::open(path).map_err(|e| fail(e.to_string()))?;
+        let reader = || {
+            image::ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| fail(e.to_string()))
+        };
+        let (w, h) = reader()?.into_dimensions().map_err(|e| fail(e.to_string()))?;
+        if w != h || !WEATHER_PNG_SIDES.contains(&w) {
+            return Err(fail(format!("a weather map must be square, 16 to 4096 pixels a side, not {w}x{h}")));
+        }
+        let image = reader()?.decode().map_err(|e| fail(e.to_string()))?;
         use image::ColorType::{Rgb8, Rgba8};
         if !matches!(image.color(), Rgb8 | Rgba8) {
             return Err(fail(format!("a weather map must be 8-bit RGB or RGBA, not {:?}", image.color())));
         }
-        let (w, h) = (image.width(), image.height());
-        if w != h || !WEATHER_PNG_SIDES.contains(&w) {
-            return Err(fail(format!("a weather map must be square, 16 to 4096 pixels a side, not {w}x{h}")));
+        if (image.width(), image.height()) != (w, h) {
+            return Err(fail(format!("the header says {w}x{h}, the pixels {}x{}", image.width(), image.height())));
         }
         Ok((w, image.to_rgba8().into_raw()))
     }
