@@ -1,0 +1,182 @@
+//! A soak (ignored by `cargo test`; run it with `scripts/soak`): `CLOUDSCAPE_SOAK_FRAMES`
+//! (10,000 by default) frames of the renderer at 64x36 with the layers animated, the camera
+//! flying, the preset changing every 100 frames (layers, box, physical sky) and the size every
+//! 500. The resident memory, sampled every 100 frames after 1,000 frames of warm-up, stays
+//! within 5% of its level after warm-up, with no upward trend (the last quarter's mean within
+//! 5% of the first quarter's).
+//!
+//! Bisection aids (environment): `SOAK_TRACE=1` prints the memory every 100 frames;
+//! `SOAK_PRESET=KEY` starts from a built-in preset; `SOAK_NO_PRESET=1` and `SOAK_NO_RESIZE=1`
+//! hold the preset and the size; `SOAK_NO_TIMESTAMPS=1` uses a device without timestamp
+//! queries; `SOAK_PART=empty|prepare|gbuffer|clouds|march|composite|nosubmit|tonemap|record`
+//! runs one part of the frame instead of `Renderer::render`. With them, the leak found on
+//! 2026-12-15 (lavapipe, Mesa 22.3.6): about 2 MB a frame at 64x36, in the execution of the
+//! cloud pass's march and composite shaders (recording without submitting does not grow,
+//! the G-buffer and tonemap passes do not grow, a trivial march shader does not grow, and the
+//! growth shrinks as shader code is removed).
+
+use cloudscape::{Preset, Renderer, RendererDescriptor};
+
+fn resident_bytes() -> u64 {
+    let statm = std::fs::read_to_string("/proc/self/statm").unwrap_or_default();
+    statm.split_whitespace().nth(1).and_then(|p| p.parse::<u64>().ok()).unwrap_or(0) * 4096
+}
+
+#[test]
+#[ignore = "long: run scripts/soak"]
+fn the_renderer_does_not_grow() {
+    let frames: usize = std::env::var("CLOUDSCAPE_SOAK_FRAMES").ok().and_then(|s| s.parse().ok()).unwrap_or(10_000);
+    let small = |mut p: Preset| {
+        p.quality.noise_size = 32;
+        p.quality.volume_size = [32, 24, 32];
+        p.quality.primary_steps = 24;
+        p.quality.light_steps = 3;
+        p.quality.shadow_map_resolution = 256;
+        p
+    };
+    let presets: Vec<Preset> = ["default", "overcast", "stormy", "above", "physical", "report-below"]
+        .iter()
+        .map(|k| small(cloudscape::builtin_preset(k).unwrap()))
+        .collect();
+    let gpu = cloudscape_suite::gpu();
+    let notime;
+    let gpu: &cloudscape::HeadlessGpu = if std::env::var_os("SOAK_NO_TIMESTAMPS").is_some() {
+        let (device, queue) =
+            pollster::block_on(gpu.adapter.request_device(&wgpu::DeviceDescriptor {
+                required_limits: gpu.adapter.limits(),
+                ..Default::default()
+            }))
+            .unwrap();
+        notime =
+            cloudscape::HeadlessGpu { adapter: gpu.adapter.clone(), device, queue, uncaptured: Default::default() };
+        &notime
+    } else {
+        &gpu
+    };
+    let sizes = [(64, 36), (80, 45)];
+    let first = std::env::var("SOAK_PRESET")
+        .ok()
+        .and_then(|k| cloudscape::builtin_preset(&k))
+        .map(small)
+        .unwrap_or_else(|| presets[0].clone());
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &first, &RendererDescriptor::new(64, 36)).unwrap();
+    let mut tonemap = cloudscape::TonemapPass::new(
+        &gpu.device,
+        &cloudscape::TonemapDescriptor { target_format: wgpu::TextureFormat::Rgba8Unorm },
+    )
+    .unwrap();
+    tonemap.bind(&gpu.device, r.cloud_pass().output_view()).unwrap();
+    let ldr = gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: None,
+        size: wgpu::Extent3d { width: 64, height: 36, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+        view_formats: &[],
+    });
+    let ldr_view = ldr.create_view(&Default::default());
+    let mut samples = Vec::new();
+    let start = std::time::Instant::now();
+    for i in 0..frames {
+        if i % 100 == 0 && std::env::var_os("SOAK_NO_PRESET").is_none() {
+            let mut p = presets[(i / 100) % presets.len()].clone();
+            p.camera.position[2] += i as f32 * 10.0;
+            p.camera.target[2] += i as f32 * 10.0;
+            r.set_preset(&gpu.device, &gpu.queue, &p).unwrap();
+        }
+        if i % 500 == 0 && i > 0 && std::env::var_os("SOAK_NO_RESIZE").is_none() {
+            let (w, h) = sizes[(i / 500) % 2];
+            r.resize(&gpu.device, w, h).unwrap();
+        }
+        r.set_time(i as f64 / 30.0);
+        match std::env::var("SOAK_PART").as_deref() {
+            Ok("empty") => {
+                let e = gpu.device.create_command_encoder(&Default::default());
+                gpu.queue.submit([e.finish()]);
+                gpu.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+            }
+            Ok("prepare") => {
+                r.prepare(&gpu.device, &gpu.queue).unwrap();
+                let e = gpu.device.create_command_encoder(&Default::default());
+                gpu.queue.submit([e.finish()]);
+                gpu.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+            }
+            Ok("nosubmit") => {
+                r.prepare(&gpu.device, &gpu.queue).unwrap();
+                let mut e = gpu.device.create_command_encoder(&Default::default());
+                r.cloud_pass().record_stage(&mut e, cloudscape::CloudStage::March).unwrap();
+                drop(e.finish());
+                let e = gpu.device.create_command_encoder(&Default::default());
+                gpu.queue.submit([e.finish()]);
+                gpu.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+            }
+            Ok("tonemap") => {
+                tonemap.prepare(&gpu.queue, 1.0).unwrap();
+                let mut e = gpu.device.create_command_encoder(&Default::default());
+                tonemap.record(&mut e, &ldr_view);
+                gpu.queue.submit([e.finish()]);
+                gpu.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+            }
+            Ok("march") | Ok("composite") => {
+                r.prepare(&gpu.device, &gpu.queue).unwrap();
+                let mut e = gpu.device.create_command_encoder(&Default::default());
+                let stage = if std::env::var("SOAK_PART").as_deref() == Ok("march") {
+                    cloudscape::CloudStage::March
+                } else {
+                    cloudscape::CloudStage::Composite
+                };
+                r.cloud_pass().record_stage(&mut e, stage).unwrap();
+                gpu.queue.submit([e.finish()]);
+                gpu.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+            }
+            Ok("gbuffer") | Ok("clouds") => {
+                r.prepare(&gpu.device, &gpu.queue).unwrap();
+                let mut e = gpu.device.create_command_encoder(&Default::default());
+                if std::env::var("SOAK_PART").as_deref() == Ok("gbuffer") {
+                    r.gbuffer_pass().record(&mut e);
+                } else {
+                    r.cloud_pass().record(&mut e).unwrap();
+                }
+                gpu.queue.submit([e.finish()]);
+                gpu.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+            }
+            Ok("record") => {
+                r.prepare(&gpu.device, &gpu.queue).unwrap();
+                let mut e = gpu.device.create_command_encoder(&Default::default());
+                r.record(&gpu.device, &mut e).unwrap();
+                gpu.queue.submit([e.finish()]);
+                gpu.device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+                r.read_timings(&gpu.device).unwrap();
+            }
+            _ => {
+                r.render(&gpu.device, &gpu.queue).unwrap();
+            }
+        }
+        if std::env::var_os("SOAK_TRACE").is_some() && i % 100 == 0 {
+            eprintln!("frame {i}: {:.1} MB", resident_bytes() as f64 / 1e6);
+        }
+        if i >= 1000 && i % 100 == 0 {
+            samples.push(resident_bytes());
+        }
+    }
+    assert!(!samples.is_empty(), "run more than 1000 frames (warm-up)");
+    let mb = |b: u64| b as f64 / 1.0e6;
+    let (first, last, max) = (samples[0], *samples.last().unwrap(), *samples.iter().max().unwrap());
+    let q = samples.len() / 4;
+    let mean = |s: &[u64]| s.iter().sum::<u64>() as f64 / s.len().max(1) as f64;
+    let (early, late) = (mean(&samples[..q.max(1)]), mean(&samples[samples.len() - q.max(1)..]));
+    eprintln!(
+        "soak: {frames} frames in {:.0} s; resident memory after warm-up {:.1} MB, at the end {:.1} MB, max {:.1} MB; \
+         first-quarter mean {:.1} MB, last-quarter mean {:.1} MB",
+        start.elapsed().as_secs_f64(),
+        mb(first),
+        mb(last),
+        mb(max),
+        early / 1.0e6,
+        late / 1.0e6
+    );
+    assert!(max as f64 <= first as f64 * 1.05, "memory grew past 5%: {:.1} -> max {:.1} MB", mb(first), mb(max));
+    assert!(late <= early * 1.05, "memory trends up: {:.1} -> {:.1} MB", early / 1.0e6, late / 1.0e6);
+}
