@@ -12,8 +12,12 @@
 //! runs one part of the frame instead of `Renderer::render`. With them, the leak found on
 //! 2026-12-15 (lavapipe, Mesa 22.3.6): about 2 MB a frame at 64x36, in the execution of the
 //! cloud pass's march and composite shaders (recording without submitting does not grow,
-//! the G-buffer and tonemap passes do not grow, a trivial march shader does not grow, and the
-//! growth shrinks as shader code is removed).
+//! the G-buffer and tonemap passes do not grow, a trivial march shader does not grow). In the
+//! march it survives removing the empty-space skipping, the lights and the scattering
+//! (`march_clouds` down to its density lookups, its transmittance and the early exit still
+//! grows about 1 MB a frame), while small shaders with the same pieces alone (a 3D lookup in a
+//! loop with a data-dependent break, a struct with an array through a pointer, the light
+//! march, textureGather, depth and comparison textures) do not grow: not found yet.
 
 use cloudscape::{Preset, Renderer, RendererDescriptor};
 
