@@ -12,12 +12,14 @@
 //! runs one part of the frame instead of `Renderer::render`. With them, the leak found on
 //! 2026-12-15 (lavapipe, Mesa 22.3.6): about 2 MB a frame at 64x36, in the execution of the
 //! cloud pass's march and composite shaders (recording without submitting does not grow,
-//! the G-buffer and tonemap passes do not grow, a trivial march shader does not grow). In the
-//! march it survives removing the empty-space skipping, the lights and the scattering
-//! (`march_clouds` down to its density lookups, its transmittance and the early exit still
-//! grows about 1 MB a frame), while small shaders with the same pieces alone (a 3D lookup in a
-//! loop with a data-dependent break, a struct with an array through a pointer, the light
-//! march, textureGather, depth and comparison textures) do not grow: not found yet.
+//! the G-buffer and tonemap passes do not grow, a trivial march shader does not grow). It
+//! needs enough of the shader at once: `march_clouds` with its scattering, called from a
+//! trivial `fs_march`, grows about 1 MB a frame, and so does `march_clouds` without the
+//! scattering inside the full `march_pixel`; but `march_clouds` without the scattering from a
+//! trivial `fs_march` does not, nor `scatter_step` in a small loop, nor small shaders with any
+//! one of the pieces (3D lookups in a loop with a data-dependent break, structs with arrays
+//! through pointers, the light march, textureGather, depth and comparison textures, a 64-float
+//! dynamically indexed array). Size or register pressure, then: not found yet.
 
 use cloudscape::{Preset, Renderer, RendererDescriptor};
 
