@@ -227,12 +227,12 @@ fn layer_density(l: u32, x: vec3<f32>, h: f32, detail: f32) -> f32 {
 // and one far sample at twice it,
 // without the erosion, under the weather of the start point (the light ray's few hundred
 // meters cross a few texels of the weather map: one lookup instead of one per sample).
-fn layer_light_depth(l: u32, x: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32 {
+fn layer_light_depth(l: u32, x: vec3<f32>, h: f32, dir: vec3<f32>, max_dist: f32) -> f32 {
     let n = lu.light_steps;
     if n == 0u {
         return 0.0;
     }
-    let w = layer_weather(l, x, layer_altitude(x));
+    let w = layer_weather(l, x, h);
     let reach = min(lu.light_distance, max_dist);
     var od = 0.0;
     var prev = 0.0;
@@ -274,11 +274,7 @@ fn layers_column_depth(x: vec3<f32>, h: f32, dir: vec3<f32>, steps: u32) -> f32 
     return od;
 }
 
-// Altitude of the lowest layer base.
+// Altitude of the lowest layer base: the first layer's (the CPU sorts them by their base).
 fn lowest_base() -> f32 {
-    var h = 1.0e30;
-    for (var l = 0u; l < lu.layer_count; l++) {
-        h = min(h, lu.layers[l].altitude.x);
-    }
-    return h;
+    return lu.layers[0].altitude.x;
 }

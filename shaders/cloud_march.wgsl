@@ -92,7 +92,7 @@ fn scatter_step(s: ptr<function, MarchState>, at: SamplePoint, rd: vec3<f32>, t:
         let l = light_at(k, at.q);
         var depth: f32;
         if LAYER {
-            depth = layer_light_depth(at.layer, at.x, l.dir, l.max_dist);
+            depth = layer_light_depth(at.layer, at.x, at.h, l.dir, l.max_dist);
         } else {
             depth = optical_depth(l, at.q);
         }

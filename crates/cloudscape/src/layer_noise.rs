@@ -59,9 +59,10 @@ fn detail_side(size: u32) -> u32 {
     (size / 2).max(8)
 }
 
-fn create_2d(device: &wgpu::Device, label: &str, side: u32, format: wgpu::TextureFormat, storage: bool) -> Tex {
-    let mut usage = wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC;
-    usage |= if storage { wgpu::TextureUsages::STORAGE_BINDING } else { wgpu::TextureUsages::COPY_DST };
+/// A square 2D texture the bake writes.
+fn create_2d(device: &wgpu::Device, label: &str, side: u32, format: wgpu::TextureFormat) -> Tex {
+    let usage =
+        wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC | wgpu::TextureUsages::STORAGE_BINDING;
     let extent = wgpu::Extent3d { width: side, height: side, depth_or_array_layers: 1 };
     texture_with_view(device, label, extent, wgpu::TextureDimension::D2, format, usage)
 }
@@ -119,10 +120,9 @@ impl NoiseTextures {
             let pipelines = [pipeline("cs_shape"), pipeline("cs_detail"), pipeline("cs_curl"), pipeline("cs_weather")];
             let shape = create_cube(device, "cloudscape layer shape noise", size);
             let detail = create_cube(device, "cloudscape layer detail noise", detail_side(size));
-            let curl =
-                create_2d(device, "cloudscape layer curl noise", CURL_SIZE, wgpu::TextureFormat::Rgba16Float, true);
+            let curl = create_2d(device, "cloudscape layer curl noise", CURL_SIZE, wgpu::TextureFormat::Rgba16Float);
             let weather =
-                create_2d(device, "cloudscape layer weather map", WEATHER_SIZE, wgpu::TextureFormat::Rgba8Unorm, true);
+                create_2d(device, "cloudscape layer weather map", WEATHER_SIZE, wgpu::TextureFormat::Rgba8Unorm);
             let uniforms =
                 uniform_buffer(device, "cloudscape layer noise uniforms", std::mem::size_of::<NoiseUniforms>());
             let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
@@ -197,34 +197,15 @@ impl NoiseTextures {
                         ),
                     });
                 }
-                let weather = catch(device, "uploading the layer weather map", || {
-                    let t =
-                        create_2d(device, "cloudscape layer weather map", side, wgpu::TextureFormat::Rgba8Unorm, false);
-                    queue.write_texture(
-                        t.0.as_image_copy(),
-                        rgba,
-                        wgpu::TexelCopyBufferLayout {
-                            offset: 0,
-                            bytes_per_row: Some(side * 4),
-                            rows_per_image: Some(side),
-                        },
-                        wgpu::Extent3d { width: side, height: side, depth_or_array_layers: 1 },
-                    );
-                    t
-                })?;
-                self.weather = weather;
+                let texture = crate::density::weather_map_from_rgba8(device, queue, side, side, rgba)?;
+                let view = texture.create_view(&Default::default());
+                self.weather = (texture, view);
                 self.weather_from_image = true;
                 // The bake's group keeps a storage view of a procedural map: the bake skips it.
             }
             None if self.weather_from_image => {
                 self.weather = catch(device, "creating the layer weather map", || {
-                    create_2d(
-                        device,
-                        "cloudscape layer weather map",
-                        WEATHER_SIZE,
-                        wgpu::TextureFormat::Rgba8Unorm,
-                        true,
-                    )
+                    create_2d(device, "cloudscape layer weather map", WEATHER_SIZE, wgpu::TextureFormat::Rgba8Unorm)
                 })?;
                 self.weather_from_image = false;
                 self.group = Self::group(
@@ -285,11 +266,6 @@ impl NoiseTextures {
     /// the same parameters.
     pub fn invalidate(&mut self) {
         self.baked = None;
-    }
-
-    /// True when the next [`record`](Self::record) bakes.
-    pub fn needs_bake(&self) -> bool {
-        self.pending.is_some()
     }
 
     /// Records the bake when its parameters changed; returns whether it did.

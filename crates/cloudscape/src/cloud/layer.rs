@@ -161,9 +161,8 @@ pub(crate) fn pack_layers(f: &LayerFrame) -> LayerUniforms {
     }
     let curl_tile = p.curl_scale as f64;
     let first_wind = p.motion_wind(g).map(|w| w as f64 * p.detail_drift as f64);
-    let texel = 2.0 * SHADOW_MAP_EXTENT / SHADOW_MAP_SIZE as f64;
     // The map's center on its own texel grid, relative to the camera.
-    let snap = |x: f64| (x / texel).floor() * texel + 0.5 * texel - x;
+    let center = shadow_origin(c);
     let (shadow_light, dir) = match f.sun {
         Some((i, d)) => (i as u32, d),
         None => (u32::MAX, [0.0, 1.0, 0.0]),
@@ -175,8 +174,8 @@ pub(crate) fn pack_layers(f: &LayerFrame) -> LayerUniforms {
         curl_offset: [
             fract((c[0] - first_wind[0] * t) / curl_tile),
             fract((c[2] - first_wind[2] * t) / curl_tile),
-            snap(c[0]) as f32,
-            snap(c[2]) as f32,
+            (center[0] - c[0]) as f32,
+            (center[2] - c[2]) as f32,
         ],
         shadow_dir: [dir[0], dir[1], dir[2], SHADOW_MAP_EXTENT as f32],
         ground: f.ground.map_or([0.0; 4], |(a, h)| [a[0], a[1], a[2], h]),

@@ -1074,12 +1074,15 @@ impl CloudPass {
         let bind_group = self.bind_group.as_ref().ok_or_else(not_bound)?;
         let volumes = self.volumes.as_ref().ok_or_else(not_bound)?;
         let plan = self.plan;
-        if plan.run_volume && stages.contains(&CloudStage::Volume) {
-            if let Some(group) = &volumes.bind_group {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("cloudscape cloud volume pass"),
-                    timestamp_writes: None,
-                });
+        // The box's light volume and grid, or the layers' ground-shadow map: one compute pass.
+        let volume_group = volumes.bind_group.as_ref().filter(|_| plan.run_volume);
+        let shadow_group = self.layer_shadow_group.as_ref().filter(|_| plan.run_layer_shadow);
+        if stages.contains(&CloudStage::Volume) && (volume_group.is_some() || shadow_group.is_some()) {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("cloudscape cloud volume pass"),
+                timestamp_writes: None,
+            });
+            if let Some(group) = volume_group {
                 pass.set_bind_group(0, group, &[]);
                 for (pipeline, texture) in
                     [(&self.light_volume_pipeline, &volumes.light.0), (&self.grid_pipeline, &volumes.grid.0)]
@@ -1093,13 +1096,7 @@ impl CloudPass {
                     );
                 }
             }
-        }
-        if plan.run_layer_shadow && stages.contains(&CloudStage::Volume) {
-            if let Some(group) = &self.layer_shadow_group {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("cloudscape layer shadow pass"),
-                    timestamp_writes: None,
-                });
+            if let Some(group) = shadow_group {
                 pass.set_bind_group(0, group, &[]);
                 pass.set_pipeline(&self.layer_shadow_pipeline);
                 pass.dispatch_workgroups((2 * SHADOW_MAP_SIZE).div_ceil(8), SHADOW_MAP_SIZE.div_ceil(8), 1);

@@ -152,9 +152,4 @@ impl LayerParams {
         let w = self.layers.first().map_or([0.0; 3], |l| l.wind);
         [w[0] + global[0], w[1] + global[1], w[2] + global[2]]
     }
-
-    /// True when any layer moves (its own wind or `global`).
-    pub fn is_animated(&self, global: [f32; 3], evolution: f32) -> bool {
-        evolution != 0.0 || self.layers.iter().any(|l| (0..3).any(|i| l.wind[i] + global[i] != 0.0))
-    }
 }
