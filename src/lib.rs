@@ -7,7 +7,19 @@
 //!   per degree) of both images passed through the fixed display mapping
 //!   [`cloudscape::tonemap_pixel`] at exposure 1: ACES fit (Narkowicz 2015), then sRGB.
 //!   The mean FLIP over the image is compared with the test's tolerance.
-//! - **Relative RMSE** of the linear RGB values: `sqrt(mean((a - b)^2)) / sqrt(mean(b^2))`.
+//! - **Relative RMSE** of the linear RGB values: `sqrt(mean((a - b)^2)) / sqrt(mean(b^2))`,
+//!   without the sun disk: the pixels brighter than [`SUN_DISK_OVER_MEAN`] times the
+//!   reference's mean luminance. Two sun pixels can hold 91% of `sum(b^2)`, and then a 10%
+//!   change of every cloud moves the whole-image RMSE by 0.026 only.
+//! - **Cloud RMSE**: the relative RMSE over the cloud pixels, where the clouds' opacity
+//!   `1 - T` (from a [`DebugView::Transmittance`] render of the same preset) is at least
+//!   [`CLOUD_MASK_OPACITY`]. Clouds over a bright sky or ground are a small part of the image's
+//!   energy; on their own pixels a change of their light is a change of the same size.
+//!
+//! [`check_reference`] also checks its own tolerance: the reference with every cloud 10%
+//! darker (each pixel's light scaled by `1 - 0.1 (1 - T)`) must fail it, so no reference test
+//! can pass a 10% change of the clouds. A view without cloud pixels (the ground under the
+//! layer) checks instead that the whole image 10% darker fails.
 //!
 //! A missing reference fails the test. `CLOUDSCAPE_UPDATE_REFERENCES=1` writes the actual
 //! renders as the new references (and a PNG of each under `target/references-review/` to look
@@ -91,8 +103,89 @@ pub fn render_sized(preset: &Preset, debug: DebugView, width: u32, height: u32) 
 pub struct Tolerance {
     /// Largest mean FLIP of the tonemapped images.
     pub flip_mean: f32,
-    /// Largest relative RMSE of the linear values.
+    /// Largest relative RMSE of the linear values (without the sun disk).
     pub rel_rmse: f32,
+    /// Largest relative RMSE over the cloud pixels.
+    pub cloud_rmse: f32,
+}
+
+/// Pixels brighter than this many times the reference's mean luminance are the sun disk, left
+/// out of the relative RMSE of [`check_reference`] (the disk is a few pixels, hundreds of times
+/// brighter than the sky around it).
+pub const SUN_DISK_OVER_MEAN: f32 = 50.0;
+
+/// The cloud pixels of [`check_reference`]: clouds' opacity `1 - T` at least this.
+pub const CLOUD_MASK_OPACITY: f32 = 0.05;
+
+/// The difference of a render from its reference as [`check_reference`] measures it.
+#[derive(Clone, Copy, Debug)]
+pub struct ReferenceDifference {
+    /// Mean FLIP of the tonemapped images, the whole image.
+    pub flip_mean: f32,
+    /// Relative RMSE of the linear values without the sun disk.
+    pub rel_rmse: f32,
+    /// Relative RMSE over the cloud pixels.
+    pub cloud_rmse: f32,
+    /// How many pixels the sun disk and the cloud mask hold.
+    pub sun_pixels: usize,
+    /// How many pixels the cloud mask holds.
+    pub cloud_pixels: usize,
+}
+
+impl ReferenceDifference {
+    /// Whether any metric is past its tolerance.
+    pub fn exceeds(&self, tol: &Tolerance) -> bool {
+        self.flip_mean > tol.flip_mean || self.rel_rmse > tol.rel_rmse || self.cloud_rmse > tol.cloud_rmse
+    }
+}
+
+fn luminance(p: &[f32; 4]) -> f32 {
+    0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
+}
+
+fn rel_rmse_where(test: &LinearImage, reference: &LinearImage, keep: impl Fn(usize) -> bool) -> f32 {
+    let (mut num, mut den) = (0.0f64, 0.0f64);
+    for (i, (a, b)) in test.pixels.iter().zip(&reference.pixels).enumerate() {
+        if keep(i) {
+            for c in 0..3 {
+                num += ((a[c] - b[c]) as f64).powi(2);
+                den += (b[c] as f64).powi(2);
+            }
+        }
+    }
+    if den > 0.0 {
+        (num / den).sqrt() as f32
+    } else if num > 0.0 {
+        f32::INFINITY
+    } else {
+        0.0
+    }
+}
+
+/// The metrics of [`check_reference`] between `test` and `reference`, given the clouds'
+/// opacity per pixel (`1 - T`), plus the FLIP error map (RGB8, magma).
+pub fn reference_difference(
+    test: &LinearImage,
+    reference: &LinearImage,
+    opacity: &[f32],
+) -> (ReferenceDifference, Vec<u8>) {
+    assert_eq!(opacity.len(), reference.pixels.len(), "the cloud mask's size differs from the image's");
+    let (d, heat) = difference(test, reference);
+    let mut lum: Vec<f32> = reference.pixels.iter().map(luminance).collect();
+    let sun_above = lum.iter().map(|&l| l as f64).sum::<f64>() as f32 / lum.len() as f32 * SUN_DISK_OVER_MEAN;
+    lum.iter_mut().for_each(|l| *l = if *l > sun_above { f32::INFINITY } else { *l });
+    let sun = |i: usize| lum[i].is_infinite();
+    let cloud = |i: usize| opacity[i] >= CLOUD_MASK_OPACITY && !sun(i);
+    let rel_rmse = rel_rmse_where(test, reference, |i| !sun(i));
+    let cloud_rmse = rel_rmse_where(test, reference, cloud);
+    let sun_pixels = (0..lum.len()).filter(|&i| sun(i)).count();
+    let cloud_pixels = (0..lum.len()).filter(|&i| cloud(i)).count();
+    (ReferenceDifference { flip_mean: d.flip_mean, rel_rmse, cloud_rmse, sun_pixels, cloud_pixels }, heat)
+}
+
+/// The clouds' opacity `1 - T` per pixel of `preset` at the test size.
+pub fn cloud_opacity(preset: &Preset) -> Vec<f32> {
+    render(preset, DebugView::Transmittance).pixels.iter().map(|p| (1.0 - p[0]).clamp(0.0, 1.0)).collect()
 }
 
 /// The measured difference between two images.
@@ -147,8 +240,10 @@ pub fn write_preview(path: &Path, img: &LinearImage) {
     cloudscape::write_png(path, img.width, img.height, &rgba).unwrap_or_else(|e| panic!("{e}"));
 }
 
-/// Compares `actual` with `tests/references/<name>.exr` within `tol` (see the module docs).
-pub fn check_reference(name: &str, actual: &LinearImage, tol: Tolerance) {
+/// Compares `actual`, a render of `preset` at the test size, with
+/// `tests/references/<name>.exr` within `tol`, and checks that `tol` would fail the reference
+/// with its clouds 10% darker (see the module docs).
+pub fn check_reference(name: &str, preset: &Preset, actual: &LinearImage, tol: Tolerance) {
     let root = repo_root();
     let reference_path = root.join("tests/references").join(format!("{name}.exr"));
     if std::env::var("CLOUDSCAPE_UPDATE_REFERENCES").is_ok_and(|v| v == "1") {
@@ -164,27 +259,50 @@ pub fn check_reference(name: &str, actual: &LinearImage, tol: Tolerance) {
             reference_path.display()
         )
     });
-    let (diff, heat) = difference(actual, &reference);
-    eprintln!(
-        "{name}: FLIP mean {:.5} (max {}), relative RMSE {:.5} (max {})",
-        diff.flip_mean, tol.flip_mean, diff.rel_rmse, tol.rel_rmse
+    assert_eq!(
+        (actual.width, actual.height),
+        (TEST_WIDTH, TEST_HEIGHT),
+        "check_reference takes renders at the test size (its cloud mask is rendered there)"
     );
-    if diff.flip_mean > tol.flip_mean || diff.rel_rmse > tol.rel_rmse {
+    let opacity = cloud_opacity(preset);
+    let (diff, heat) = reference_difference(actual, &reference, &opacity);
+    eprintln!(
+        "{name}: FLIP mean {:.5} (max {}), relative RMSE without the sun disk ({} px) {:.5} (max {}), \
+         over the clouds ({} px) {:.5} (max {})",
+        diff.flip_mean,
+        tol.flip_mean,
+        diff.sun_pixels,
+        diff.rel_rmse,
+        tol.rel_rmse,
+        diff.cloud_pixels,
+        diff.cloud_rmse,
+        tol.cloud_rmse
+    );
+    if diff.exceeds(&tol) {
         let out = root.join("target/test-output").join(name);
         std::fs::create_dir_all(&out).unwrap();
         actual.write_exr(out.join("actual.exr")).unwrap_or_else(|e| panic!("{e}"));
         write_preview(&out.join("actual.png"), actual);
         write_preview(&out.join("reference.png"), &reference);
         write_png_rgb(&out.join("flip.png"), actual.width, actual.height, &heat);
-        panic!(
-            "{name} differs from its reference: FLIP mean {:.5} > {} or relative RMSE {:.5} > {}; see {}",
-            diff.flip_mean,
-            tol.flip_mean,
-            diff.rel_rmse,
-            tol.rel_rmse,
-            out.display()
-        );
+        panic!("{name} differs from its reference: {diff:?} exceeds {tol:?}; see {}", out.display());
     }
+    // The tolerance must catch the smallest change we care about: every cloud 10% darker (or,
+    // with no clouds in view, the image).
+    let clouds_in_view = diff.cloud_pixels >= 20;
+    let mut darker = reference.clone();
+    for (p, &a) in darker.pixels.iter_mut().zip(&opacity) {
+        for c in &mut p[..3] {
+            *c *= 1.0 - 0.1 * if clouds_in_view { a } else { 1.0 };
+        }
+    }
+    let (dark, _) = reference_difference(&darker, &reference, &opacity);
+    let what = if clouds_in_view { "the clouds" } else { "the image (no clouds in view)" };
+    eprintln!(
+        "{name}: {what} 10% darker: FLIP {:.5}, RMSE {:.5}, over the clouds {:.5}",
+        dark.flip_mean, dark.rel_rmse, dark.cloud_rmse
+    );
+    assert!(dark.exceeds(&tol), "{name}: the tolerance {tol:?} would pass {what} 10% darker ({dark:?})");
 }
 
 /// Mean linear luminance (Rec.709) of the pixels in a rectangle.

@@ -2,14 +2,16 @@
 //!
 //! Tolerances: on the same lavapipe build the renders are deterministic (no jitter, fixed
 //! seeds), so the references match to float rounding. The tolerances (FLIP mean 0.01, relative
-//! RMSE 2%) leave room for another LLVM or Mesa version rounding transcendental functions and
-//! half-float storage differently, yet catch a real change of the look: raising
-//! `light_absorption` by 20% gives a FLIP mean of about 0.02 (checked by the last test below).
+//! RMSE 2% without the sun disk and 2% over the cloud pixels) leave room for another LLVM or
+//! Mesa version rounding transcendental functions and half-float storage differently, yet catch
+//! a real change of the look: raising `light_absorption` by 20% fails them (checked by a test
+//! below), and every reference check also verifies that its clouds 10% darker would fail
+//! (`check_reference`).
 
 use cloudscape::{DebugView, Error, Light, LinearImage, Preset, Renderer, RendererDescriptor};
 use cloudscape_suite::{check_reference, gpu, mean_luminance, render, test_preset, Tolerance};
 
-const TOL: Tolerance = Tolerance { flip_mean: 0.01, rel_rmse: 0.02 };
+const TOL: Tolerance = Tolerance { flip_mean: 0.01, rel_rmse: 0.02, cloud_rmse: 0.02 };
 
 /// Cloud pixels: where the density view shows an opacity above `threshold`.
 fn cloud_mask(preset: &Preset, threshold: f32) -> Vec<bool> {
@@ -51,22 +53,26 @@ fn shadow_preset() -> Preset {
 
 #[test]
 fn reference_default_scene() {
-    check_reference("default_scene", &render(&test_preset(), DebugView::Final), TOL);
+    let p = test_preset();
+    check_reference("default_scene", &p, &render(&p, DebugView::Final), TOL);
 }
 
 #[test]
 fn reference_density_only() {
-    check_reference("density_only", &render(&test_preset(), DebugView::Density), TOL);
+    let p = test_preset();
+    check_reference("density_only", &p, &render(&p, DebugView::Density), TOL);
 }
 
 #[test]
 fn reference_multi_light_colored() {
-    check_reference("multi_light_colored", &render(&multi_light_preset(), DebugView::Final), TOL);
+    let p = multi_light_preset();
+    check_reference("multi_light_colored", &p, &render(&p, DebugView::Final), TOL);
 }
 
 #[test]
 fn reference_shadow_on_ground() {
-    check_reference("shadow_on_ground", &render(&shadow_preset(), DebugView::Final), TOL);
+    let p = shadow_preset();
+    check_reference("shadow_on_ground", &p, &render(&p, DebugView::Final), TOL);
 }
 
 #[test]
@@ -241,9 +247,10 @@ fn the_reference_tolerance_catches_a_small_change_of_the_look() {
     let mut p = test_preset();
     p.lighting.light_absorption *= 1.2;
     let changed = render(&p, DebugView::Final);
-    let (diff, _) = cloudscape_suite::difference(&changed, &base);
-    eprintln!("light_absorption x1.2: FLIP {:.4}, relative RMSE {:.4}", diff.flip_mean, diff.rel_rmse);
-    assert!(diff.flip_mean > TOL.flip_mean || diff.rel_rmse > TOL.rel_rmse, "{diff:?} is within {TOL:?}");
+    let opacity = cloudscape_suite::cloud_opacity(&test_preset());
+    let (diff, _) = cloudscape_suite::reference_difference(&changed, &base, &opacity);
+    eprintln!("light_absorption x1.2: {diff:?}");
+    assert!(diff.exceeds(&TOL), "{diff:?} is within {TOL:?}");
 }
 
 #[test]

@@ -4,7 +4,7 @@
 use cloudscape::{DebugView, Light, Preset, Primitive, Shape};
 use cloudscape_suite::{check_reference, luminance_at, render, test_preset, Tolerance};
 
-const TOL: Tolerance = Tolerance { flip_mean: 0.01, rel_rmse: 0.02 };
+const TOL: Tolerance = Tolerance { flip_mean: 0.01, rel_rmse: 0.02, cloud_rmse: 0.02 };
 
 fn tower_path() -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("cloudscape-scenes-{}", std::process::id()));
@@ -22,7 +22,8 @@ fn gltf_preset() -> Preset {
 
 #[test]
 fn reference_gltf_scene() {
-    check_reference("gltf_scene", &render(&gltf_preset(), DebugView::Final), TOL);
+    let p = gltf_preset();
+    check_reference("gltf_scene", &p, &render(&p, DebugView::Final), TOL);
 }
 
 #[test]
@@ -31,7 +32,7 @@ fn reference_terrain() {
     let q = test_preset().quality;
     p.quality = cloudscape::QualityParams { shadow_map_resolution: 512, ..q };
     p.scene.terrain.as_mut().unwrap().resolution = 96;
-    check_reference("terrain", &render(&p, DebugView::Final), TOL);
+    check_reference("terrain", &p, &render(&p, DebugView::Final), TOL);
 }
 
 fn box_at(position: [f32; 3], half_extents: [f32; 3], albedo: [f32; 3]) -> Primitive {

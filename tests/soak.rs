@@ -9,17 +9,16 @@
 //! `SOAK_PRESET=KEY` starts from a built-in preset; `SOAK_NO_PRESET=1` and `SOAK_NO_RESIZE=1`
 //! hold the preset and the size; `SOAK_NO_TIMESTAMPS=1` uses a device without timestamp
 //! queries; `SOAK_PART=empty|prepare|gbuffer|clouds|march|composite|nosubmit|tonemap|record`
-//! runs one part of the frame instead of `Renderer::render`. With them, the leak found on
-//! 2026-12-15 (lavapipe, Mesa 22.3.6): about 2 MB a frame at 64x36, in the execution of the
-//! cloud pass's march and composite shaders (recording without submitting does not grow,
-//! the G-buffer and tonemap passes do not grow, a trivial march shader does not grow). It
-//! needs enough of the shader at once: `march_clouds` with its scattering, called from a
-//! trivial `fs_march`, grows about 1 MB a frame, and so does `march_clouds` without the
-//! scattering inside the full `march_pixel`; but `march_clouds` without the scattering from a
-//! trivial `fs_march` does not, nor `scatter_step` in a small loop, nor small shaders with any
-//! one of the pieces (3D lookups in a loop with a data-dependent break, structs with arrays
-//! through pointers, the light march, textureGather, depth and comparison textures, a 64-float
-//! dynamically indexed array). Size or register pressure, then: not found yet.
+//! runs one part of the frame instead of `Renderer::render`.
+//!
+//! What it found (2026-12-15, lavapipe, Mesa 22.3.6): about 2 MB and 5 ms a frame, in the
+//! cloud pass. Lavapipe inlines uniforms: a shader whose branches or loop bounds read a uniform
+//! buffer is cloned, specialized to the buffer's values and compiled again at each draw after
+//! its bind group is set, and the clones live as long as the pipeline (found with heaptrack and
+//! an allocation-site count: `ralloc` under `nir_shader_clone`; Mesa 22.3's
+//! `update_inline_shader_state`). The cloud, density and noise passes now bind their parameter
+//! blocks as read-only storage buffers on lavapipe (`gpu::params_in_storage`), which are never
+//! inlined; [`a_short_soak_does_not_grow`] in the suite fails without that.
 
 use cloudscape::{Preset, Renderer, RendererDescriptor};
 
@@ -32,6 +31,19 @@ fn resident_bytes() -> u64 {
 #[ignore = "long: run scripts/soak"]
 fn the_renderer_does_not_grow() {
     let frames: usize = std::env::var("CLOUDSCAPE_SOAK_FRAMES").ok().and_then(|s| s.parse().ok()).unwrap_or(10_000);
+    soak(frames, 1000, 100);
+}
+
+/// The soak's first 900 frames, in the suite (every preset and a resize before the
+/// samples): the leak it found grew 2 MB a frame, 600 MB over the 300 sampled frames, far past
+/// the 5% bound.
+#[test]
+fn a_short_soak_does_not_grow() {
+    soak(900, 600, 25);
+}
+
+/// `frames` frames; the resident memory sampled every `every` frames after `warmup`.
+fn soak(frames: usize, warmup: usize, every: usize) {
     let small = |mut p: Preset| {
         p.quality.noise_size = 32;
         p.quality.volume_size = [32, 24, 32];
@@ -163,11 +175,11 @@ fn the_renderer_does_not_grow() {
         if std::env::var_os("SOAK_TRACE").is_some() && i % 100 == 0 {
             eprintln!("frame {i}: {:.1} MB", resident_bytes() as f64 / 1e6);
         }
-        if i >= 1000 && i % 100 == 0 {
+        if i >= warmup && i % every == 0 {
             samples.push(resident_bytes());
         }
     }
-    assert!(!samples.is_empty(), "run more than 1000 frames (warm-up)");
+    assert!(!samples.is_empty(), "run more than {warmup} frames (warm-up)");
     let mb = |b: u64| b as f64 / 1.0e6;
     let (first, last, max) = (samples[0], *samples.last().unwrap(), *samples.iter().max().unwrap());
     let q = samples.len() / 4;

@@ -189,12 +189,14 @@ impl DensityPass {
         catch(device, "creating the density pass", || {
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("cloudscape density shader"),
-                source: wgpu::ShaderSource::Wgsl(crate::shaders::density_module().into()),
+                source: wgpu::ShaderSource::Wgsl(
+                    crate::gpu::params_source(device, crate::shaders::density_module()).into(),
+                ),
             });
             let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape density bind group layout"),
                 entries: &[
-                    bgl_uniform(0, std::mem::size_of::<DensityUniforms>()),
+                    bgl_uniform(device, 0, std::mem::size_of::<DensityUniforms>()),
                     if use_buffer { bgl_storage_buffer(4) } else { storage_3d(1, DENSITY_FORMAT) },
                     bgl_texture(2, wgpu::TextureSampleType::Float { filterable: true }, wgpu::TextureViewDimension::D2),
                     bgl_sampler(3, wgpu::SamplerBindingType::Filtering),

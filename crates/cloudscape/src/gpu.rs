@@ -179,12 +179,41 @@ pub fn map_read(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u8>>
     Ok(data)
 }
 
-/// A uniform buffer of `size` bytes, written with `Queue::write_buffer`.
+/// Whether the parameter blocks of the cloud, density and noise passes (the WGSL
+/// `var<uniform>` of those modules, bound with [`bgl_uniform`]) go in read-only storage
+/// buffers on this device instead of uniform buffers.
+///
+/// A workaround for lavapipe (Mesa's Vulkan on the CPU; measured on Mesa 22.3.6). Lavapipe
+/// *inlines uniforms*: when a shader's `if` conditions or loop bounds read a uniform buffer at a
+/// constant offset, every draw or dispatch after the buffer's descriptor set is bound clones the
+/// shader's NIR, substitutes the buffer's current values and compiles the result again (Mesa
+/// 22.3's `update_inline_shader_state`). The clones are allocated under the pipeline and only
+/// freed with it, so the cloud march leaked about 2 MB and 5 ms a frame (`tests/soak.rs`).
+/// Storage buffers are never inlined. Other drivers keep uniform buffers, the faster path on
+/// GPUs.
+pub(crate) fn params_in_storage(device: &wgpu::Device) -> bool {
+    let info = device.adapter_info();
+    info.backend == wgpu::Backend::Vulkan && info.device_type == wgpu::DeviceType::Cpu
+}
+
+/// `wgsl` with its `var<uniform>` declarations as read-only storage when
+/// [`params_in_storage`] says so.
+pub(crate) fn params_source(device: &wgpu::Device, wgsl: String) -> String {
+    if params_in_storage(device) {
+        wgsl.replace("var<uniform>", "var<storage, read>")
+    } else {
+        wgsl
+    }
+}
+
+/// A uniform buffer of `size` bytes, written with `Queue::write_buffer` (also a storage buffer
+/// where [`params_in_storage`]).
 pub(crate) fn uniform_buffer(device: &wgpu::Device, label: &str, size: usize) -> wgpu::Buffer {
+    let storage = if params_in_storage(device) { wgpu::BufferUsages::STORAGE } else { wgpu::BufferUsages::empty() };
     device.create_buffer(&wgpu::BufferDescriptor {
         label: Some(label),
         size: size as u64,
-        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST | storage,
         mapped_at_creation: false,
     })
 }
@@ -410,13 +439,20 @@ pub(crate) fn bgl_texture(
     }
 }
 
-/// A bind group layout entry: a uniform buffer of `size` bytes.
-pub(crate) fn bgl_uniform(binding: u32, size: usize) -> wgpu::BindGroupLayoutEntry {
+/// A bind group layout entry: a parameter block of `size` bytes (a uniform buffer, or a
+/// read-only storage buffer where [`params_in_storage`]; the module must come through
+/// [`params_source`]).
+pub(crate) fn bgl_uniform(device: &wgpu::Device, binding: u32, size: usize) -> wgpu::BindGroupLayoutEntry {
+    let ty = if params_in_storage(device) {
+        wgpu::BufferBindingType::Storage { read_only: true }
+    } else {
+        wgpu::BufferBindingType::Uniform
+    };
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE,
         ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
+            ty,
             has_dynamic_offset: false,
             min_binding_size: wgpu::BufferSize::new(size as u64),
         },

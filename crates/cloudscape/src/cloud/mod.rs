@@ -381,11 +381,15 @@ impl CloudPass {
         catch(device, "creating the cloud pass", || {
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("cloudscape cloud shader"),
-                source: wgpu::ShaderSource::Wgsl(crate::shaders::cloud_module().into()),
+                source: wgpu::ShaderSource::Wgsl(
+                    crate::gpu::params_source(device, crate::shaders::cloud_module()).into(),
+                ),
             });
             let volume_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("cloudscape cloud volume shader"),
-                source: wgpu::ShaderSource::Wgsl(crate::shaders::cloud_volume_module().into()),
+                source: wgpu::ShaderSource::Wgsl(
+                    crate::gpu::params_source(device, crate::shaders::cloud_volume_module()).into(),
+                ),
             });
             use wgpu::TextureViewDimension::{D2, D3};
             let filterable = wgpu::TextureSampleType::Float { filterable: true };
@@ -393,7 +397,7 @@ impl CloudPass {
             let group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud bind group layout"),
                 entries: &[
-                    bgl_uniform(0, std::mem::size_of::<CloudUniforms>()),
+                    bgl_uniform(device, 0, std::mem::size_of::<CloudUniforms>()),
                     bgl_texture(1, filterable, D3),
                     bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
                     bgl_texture(3, unfilterable, D2),
@@ -405,7 +409,7 @@ impl CloudPass {
                     bgl_texture(9, unfilterable, D3),
                     bgl_texture(10, unfilterable, D2),
                     bgl_texture(11, filterable, D2),
-                    bgl_uniform(12, std::mem::size_of::<LayerUniforms>()),
+                    bgl_uniform(device, 12, std::mem::size_of::<LayerUniforms>()),
                     bgl_texture(13, filterable, D3),
                     bgl_texture(14, filterable, D3),
                     bgl_texture(15, filterable, D2),
@@ -417,7 +421,7 @@ impl CloudPass {
             let layer_shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape layer shadow bind group layout"),
                 entries: &[
-                    bgl_uniform(12, std::mem::size_of::<LayerUniforms>()),
+                    bgl_uniform(device, 12, std::mem::size_of::<LayerUniforms>()),
                     bgl_texture(13, filterable, D3),
                     bgl_texture(14, filterable, D3),
                     bgl_texture(15, filterable, D2),
@@ -432,7 +436,7 @@ impl CloudPass {
             let resolve_base_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud resolve base bind group layout"),
                 entries: &[
-                    bgl_uniform(0, std::mem::size_of::<CloudUniforms>()),
+                    bgl_uniform(device, 0, std::mem::size_of::<CloudUniforms>()),
                     bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
                     bgl_texture(5, unfilterable, D2),
                 ],
@@ -453,7 +457,7 @@ impl CloudPass {
             let volume_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud volume bind group layout"),
                 entries: &[
-                    bgl_uniform(0, std::mem::size_of::<VolumeUniforms>()),
+                    bgl_uniform(device, 0, std::mem::size_of::<VolumeUniforms>()),
                     bgl_texture(1, filterable, D3),
                     bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
                     storage_3d(3, LIGHT_VOLUME_FORMAT),
@@ -503,7 +507,9 @@ impl CloudPass {
             };
             let layer_shadow_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("cloudscape layer shadow shader"),
-                source: wgpu::ShaderSource::Wgsl(crate::shaders::layer_shadow_module().into()),
+                source: wgpu::ShaderSource::Wgsl(
+                    crate::gpu::params_source(device, crate::shaders::layer_shadow_module()).into(),
+                ),
             });
             let layer_shadow_pipeline = {
                 let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
