@@ -251,10 +251,12 @@ fn wind_moves_the_clouds_and_slab_regeneration_keeps_up() {
     // The drift puts the old volume where the wind has taken the clouds: much closer than
     // the old volume left in place.
     assert!(d_lag.rel_rmse < 0.6 * d_none.rel_rmse, "drift compensation did not help");
-    // Tolerance: what remains is the resampling of a volume shifted by a fraction of a voxel
-    // (62 m voxels at this test's 48^3), the evolution of the fine octaves over the lag, and
-    // clamped edge voxels on the domain's upwind side.
-    compare("slab_regeneration", &lagged, &exact, 0.07, 0.12);
+    // Tolerance: what remains is the lag itself, which no correct implementation removes: the
+    // resampling of a volume shifted by a fraction of a voxel (62 m voxels at this test's 48^3),
+    // the evolution of the fine octaves over 1.25 s, and clamped edge voxels on the domain's
+    // upwind side. Measured FLIP 0.060, RMSE 0.109 (lavapipe); the bounds leave 8% for
+    // rounding, below the undrifted volume's 0.096 and 0.327.
+    compare("slab_regeneration", &lagged, &exact, 0.065, 0.118);
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! The GL fallback: wgpu's GL backend binds only the first slice of a 3D storage texture, so
 //! `DensityPass` writes through a buffer there. Its volume must match the Vulkan one.
-//! Skipped (with a message) where no GL adapter exists.
+//! A machine without a GL adapter fails it (`scripts/test` installs Mesa's EGL and software GL);
+//! `CLOUDSCAPE_SKIP_GL=1` skips it, saying so.
 
 use cloudscape::{HeadlessGpu, Renderer, RendererDescriptor};
 
@@ -19,8 +20,14 @@ fn gl_backend_generates_the_same_volume() {
         ..wgpu::InstanceDescriptor::new_without_display_handle()
     });
     let Some(adapter) = cloudscape::block_on(instance.enumerate_adapters(wgpu::Backends::GL)).into_iter().next() else {
-        eprintln!("skipped: no GL adapter on this machine");
-        return;
+        if std::env::var_os("CLOUDSCAPE_SKIP_GL").is_some() {
+            eprintln!("skipped (CLOUDSCAPE_SKIP_GL): no GL adapter on this machine");
+            return;
+        }
+        panic!(
+            "no GL adapter: install Mesa's EGL and software GL (apt-get install libegl1 libegl-mesa0 \
+             libgl1-mesa-dri; scripts/test does), or set CLOUDSCAPE_SKIP_GL=1 to skip this test"
+        );
     };
     let gl = HeadlessGpu::from_adapter(adapter).unwrap();
     eprintln!("GL adapter: {}", gl.adapter_description());

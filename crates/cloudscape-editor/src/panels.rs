@@ -53,6 +53,32 @@ struct Widgets<'a> {
     disabled: &'a [&'static str],
     /// Paths (inside the group) drawn by hand instead.
     skip: &'a [&'static str],
+    /// The group's path from the preset's root (for [`drawn_parameters`]).
+    root: &'a str,
+}
+
+const DRAWN: &str = "cloudscape-editor drawn parameters";
+
+/// Notes that the widget of the parameter at `path` (from the preset's root) was drawn.
+fn drawn(ui: &Ui, path: String) {
+    ui.ctx().data_mut(|d| d.get_temp_mut_or_default::<Vec<String>>(egui::Id::new(DRAWN)).push(path));
+}
+
+/// `root.path`, or `path` at the root.
+fn join(root: &str, path: &str) -> String {
+    if root.is_empty() {
+        path.to_string()
+    } else {
+        format!("{root}.{path}")
+    }
+}
+
+/// The paths (from the preset's root, as in the README's table, with list indices: e.g.
+/// `layer.layers[0].bottom`) of the parameters whose widgets the last call of
+/// [`parameter_panels`] drew, in order. The test that every preset field has a widget
+/// compares them with the preset's own fields.
+pub fn drawn_parameters(ctx: &egui::Context) -> Vec<String> {
+    ctx.data(|d| d.get_temp::<Vec<String>>(egui::Id::new(DRAWN))).unwrap_or_default()
 }
 
 impl Widgets<'_> {
@@ -62,6 +88,7 @@ impl Widgets<'_> {
             return;
         }
         let enabled = !self.disabled.contains(&field.path);
+        drawn(self.ui, join(self.root, field.path));
         let tip = tooltip(p);
         let changed = self.ui.add_enabled_ui(enabled, |ui| add(ui, field.path, &tip)).inner;
         self.changed |= changed;
@@ -143,24 +170,26 @@ impl Visitor for Widgets<'_> {
 /// The declared widgets of `group` in `section`, labelled by their path inside the group.
 fn widgets<P: Params>(
     ui: &mut Ui,
+    root: &str,
     group: &mut P,
     section: Option<&'static str>,
     disabled: &[&'static str],
     skip: &[&'static str],
 ) -> bool {
-    widgets_at(ui, group, "", section, disabled, skip)
+    widgets_at(ui, root, group, "", section, disabled, skip)
 }
 
 /// [`widgets`] with labels prefixed by `prefix.`.
 fn widgets_at<P: Params>(
     ui: &mut Ui,
+    root: &str,
     group: &mut P,
     prefix: &str,
     section: Option<&'static str>,
     disabled: &[&'static str],
     skip: &[&'static str],
 ) -> bool {
-    let mut w = Widgets { ui, changed: false, section, disabled, skip };
+    let mut w = Widgets { ui, changed: false, section, disabled, skip, root };
     group.visit(prefix, &mut w);
     w.changed
 }
@@ -327,10 +356,11 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     use cloudscape::{DensityParams, LightingMode, LightingParams, QualityParams, SkyModel, SkyParams};
     let d = Preset::default();
     let mut changed = false;
+    ui.ctx().data_mut(|data| data.insert_temp(egui::Id::new(DRAWN), Vec::<String>::new()));
 
     let mut layer = preset.layer.clone();
     let c = group(ui, "Cloud layers", true, |ui| {
-        let mut c = widgets(ui, &mut layer, None, &[], &[]);
+        let mut c = widgets(ui, "layer", &mut layer, None, &[], &[]);
         c |= layers_panel(ui, &mut layer.layers);
         c
     });
@@ -340,11 +370,12 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     }
     let mut layer = preset.layer.clone();
     let c = group(ui, "Layer noise", false, |ui| {
-        let mut c = widgets(ui, &mut layer, Some("Noise"), &[], &[]);
+        let mut c = widgets(ui, "layer", &mut layer, Some("Noise"), &[], &[]);
         ui.label("Weather");
-        c |= widgets(ui, &mut layer, Some("Weather"), &[], &[]);
+        c |= widgets(ui, "layer", &mut layer, Some("Weather"), &[], &[]);
         let tip = tooltip(param(cloudscape::LayerParams::PARAMS, "weather_map"));
         c |= path_field(ui, &mut layer.weather_map, "layer weather_map", &tip);
+        drawn(ui, "layer.weather_map".into());
         c
     });
     if c.1 {
@@ -363,12 +394,14 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     let box_only = DensityParams::box_only_fields();
     let box_disabled: &[&str] = if preset.layer.enabled { &box_only } else { &[] };
     let c = group(ui, "Density", true, |ui| {
-        let mut c = widgets(ui, &mut density, None, box_disabled, &[]);
+        let mut c = widgets(ui, "density", &mut density, None, box_disabled, &[]);
         let params = DensityParams::PARAMS;
         c |= path_field(ui, &mut density.weather_map, "weather_map", &tooltip(param(params, "weather_map")));
         c |= path_field(ui, &mut density.file, "density file", &tooltip(param(params, "file")));
+        drawn(ui, "density.weather_map".into());
+        drawn(ui, "density.file".into());
         let domain_disabled: &[&str] = if preset.layer.enabled { &["domain.min", "domain.max"] } else { &[] };
-        c |= widgets_at(ui, &mut domain, "domain", None, domain_disabled, &[]);
+        c |= widgets_at(ui, "", &mut domain, "domain", None, domain_disabled, &[]);
         for a in 0..3 {
             domain.max[a] = domain.max[a].max(domain.min[a] + 1.0);
         }
@@ -386,7 +419,7 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     }
 
     let mut noise = preset.density.clone();
-    let c = group(ui, "Noise", false, |ui| widgets(ui, &mut noise, Some("Noise"), box_disabled, &[]));
+    let c = group(ui, "Noise", false, |ui| widgets(ui, "density", &mut noise, Some("Noise"), box_disabled, &[]));
     if c.1 {
         reset_section(&mut noise, Some("Noise"));
     }
@@ -404,9 +437,10 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
             &[(LightingMode::Artistic, "Artistic"), (LightingMode::Physical, "Physical")],
             param(LightingParams::PARAMS, "mode"),
         );
+        drawn(ui, "lighting.mode".into());
         let disabled = lighting.unused_fields();
-        c |= widgets(ui, &mut lighting, None, disabled, &[]);
-        c |= widgets(ui, &mut output, None, &[], &[]);
+        c |= widgets(ui, "lighting", &mut lighting, None, disabled, &[]);
+        c |= widgets(ui, "output", &mut output, None, &[], &[]);
         c
     });
     if c.1 {
@@ -437,7 +471,8 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
             &[(SkyModel::Gradient, "Gradient"), (SkyModel::Atmosphere, "Atmosphere"), (SkyModel::Constant, "Constant")],
             param(SkyParams::PARAMS, "model"),
         );
-        c |= widgets(ui, &mut sky, None, &[], &[]);
+        drawn(ui, "sky.model".into());
+        c |= widgets(ui, "sky", &mut sky, None, &[], &[]);
         c
     });
     if c.0 || c.1 {
@@ -458,13 +493,14 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
             }
         });
         let unused = QualityParams::unused_fields(preset.layer.enabled);
-        c |= widgets(ui, &mut q, None, unused, &["temporal_subset"]);
+        c |= widgets(ui, "quality", &mut q, None, unused, &["temporal_subset"]);
         let tip = tooltip(param(QualityParams::PARAMS, "temporal_subset"));
         ui.horizontal(|ui| {
             for (n, label) in [(1, "all"), (2, "1/4"), (4, "1/16")] {
                 c |= ui.selectable_value(&mut q.temporal_subset, n, label).on_hover_text(&tip).changed();
             }
             ui.label("temporal_subset").on_hover_text(&tip);
+            drawn(ui, "quality.temporal_subset".into());
         });
         c
     });
@@ -474,7 +510,7 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     }
 
     let mut anim = preset.animation.clone();
-    let c = group(ui, "Animation", false, |ui| widgets(ui, &mut anim, None, &[], &[]));
+    let c = group(ui, "Animation", false, |ui| widgets(ui, "animation", &mut anim, None, &[], &[]));
     if c.0 || c.1 {
         preset.animation = if c.1 { d.animation.clone() } else { anim };
         changed = true;
@@ -482,7 +518,7 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
 
     let mut cam = preset.camera.clone();
     let c = group(ui, "Camera", false, |ui| {
-        let c = widgets(ui, &mut cam, None, &[], &[]);
+        let c = widgets(ui, "camera", &mut cam, None, &[], &[]);
         cam.far = cam.far.max(cam.near * 1.01);
         ui.horizontal(|ui| {
             let text = crate::camera::readout(&cam);
@@ -524,7 +560,7 @@ fn layers_panel(ui: &mut Ui, layers: &mut Vec<cloudscape::Layer>) -> bool {
                     remove = Some(i);
                 }
             });
-            changed |= widgets_at(ui, layer, &format!("layers[{i}]"), None, &[], &[]);
+            changed |= widgets_at(ui, "layer", layer, &format!("layers[{i}]"), None, &[], &[]);
             layer.top = layer.top.max(layer.bottom + 1.0);
         });
     }
@@ -569,6 +605,9 @@ fn lights_panel(ui: &mut Ui, lights: &mut Vec<Light>) -> bool {
                     remove = Some(i);
                 }
             });
+            for field in ["kind", "color", "intensity"] {
+                drawn(ui, format!("lights[{i}].{field}"));
+            }
             match &mut light.kind {
                 LightKind::Directional { direction } => {
                     let mut d = *direction;
@@ -616,7 +655,7 @@ fn lights_panel(ui: &mut Ui, lights: &mut Vec<Light>) -> bool {
 
 fn scene_panel(ui: &mut Ui, scene: &mut cloudscape::SceneParams) -> bool {
     let mut c = false;
-    c |= widgets(ui, scene, None, &[], &[]);
+    c |= widgets(ui, "scene", scene, None, &[], &[]);
     ui.label("primitives").on_hover_text("Boxes and spheres standing in the scene");
     let mut remove = None;
     for (i, p) in scene.primitives.iter_mut().enumerate() {
@@ -636,6 +675,9 @@ fn scene_panel(ui: &mut Ui, scene: &mut cloudscape::SceneParams) -> bool {
                     remove = Some(i);
                 }
             });
+            for field in ["shape", "position", "albedo"] {
+                drawn(ui, format!("scene.primitives[{i}].{field}"));
+            }
             match &mut p.shape {
                 cloudscape::Shape::Box { half_extents } => {
                     c |= vec3(
@@ -695,6 +737,9 @@ fn scene_panel(ui: &mut Ui, scene: &mut cloudscape::SceneParams) -> bool {
                     remove = Some(i);
                 }
             });
+            for field in ["path", "translation", "rotation_degrees", "scale"] {
+                drawn(ui, format!("scene.models[{i}].{field}"));
+            }
             c |= vec3(ui, &mut m.translation, -1.0e6..=1.0e6, 1.0, "translation", "Model position, meters");
             c |= vec3(
                 ui,
@@ -711,13 +756,14 @@ fn scene_panel(ui: &mut Ui, scene: &mut cloudscape::SceneParams) -> bool {
         scene.models.remove(i);
         c = true;
     }
+    drawn(ui, "scene.terrain".into());
     let mut terrain = scene.terrain.is_some();
     if ui.checkbox(&mut terrain, "terrain").on_hover_text("A procedural heightfield generated on the GPU").changed() {
         scene.terrain = terrain.then(cloudscape::TerrainParams::default);
         c = true;
     }
     if let Some(t) = &mut scene.terrain {
-        c |= widgets_at(ui, t, "terrain", None, &[], &[]);
+        c |= widgets_at(ui, "scene", t, "terrain", None, &[], &[]);
     }
     c
 }

@@ -141,33 +141,62 @@ fn every_preset_field_has_a_widget() {
     });
     h.run();
     assert!(h.state().viewport.error.as_deref().is_some_and(|e| e.contains("/nonexistent/model.glb")));
-    let ron = h.state().preset.to_ron();
-    let mut fields: Vec<&str> = ron
-        .lines()
-        .filter_map(|l| l.trim().split_once(':').map(|(k, _)| k.trim()))
-        .filter(|k| !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'))
-        .collect();
-    fields.sort_unstable();
-    fields.dedup();
-    // Not parameters: the format version, and containers whose fields are checked themselves.
-    let skip = [
-        "version",
-        "kind",
-        "domain",
-        "density",
-        "lighting",
-        "sky",
-        "quality",
-        "animation",
-        "camera",
-        "scene",
-        "output",
-        "lights",
-    ];
-    let missing: Vec<&&str> =
-        fields.iter().filter(|f| !skip.contains(f) && h.query_all_by_label_contains(f).next().is_none()).collect();
+    // Every field by its full path (list entries by index), as the preset declares them.
+    struct Paths(Vec<String>);
+    impl cloudscape::param::Visitor for Paths {
+        fn f32(&mut self, f: cloudscape::param::Field, _: &mut f32) {
+            self.0.push(f.path.to_string())
+        }
+        fn u32(&mut self, f: cloudscape::param::Field, _: &mut u32) {
+            self.0.push(f.path.to_string())
+        }
+        fn bool(&mut self, f: cloudscape::param::Field, _: &mut bool) {
+            self.0.push(f.path.to_string())
+        }
+        fn vec3(&mut self, f: cloudscape::param::Field, _: &mut [f32; 3]) {
+            self.0.push(f.path.to_string())
+        }
+        fn uvec3(&mut self, f: cloudscape::param::Field, _: &mut [u32; 3]) {
+            self.0.push(f.path.to_string())
+        }
+        fn other(&mut self, f: cloudscape::param::Field, _: &dyn std::fmt::Debug) {
+            self.0.push(f.path.to_string())
+        }
+    }
+    use cloudscape::param::Params;
+    let mut preset = h.state().preset.clone();
+    let mut paths = Paths(Vec::new());
+    preset.visit("", &mut paths);
+    for (i, layer) in preset.layer.layers.iter_mut().enumerate() {
+        layer.visit(&format!("layer.layers[{i}]"), &mut paths);
+    }
+    if let Some(t) = &mut preset.scene.terrain {
+        t.visit("scene.terrain", &mut paths);
+    }
+    let list_fields = |list: &str, n: usize, fields: &[&str]| -> Vec<String> {
+        (0..n).flat_map(|i| fields.iter().map(move |f| format!("{list}[{i}].{f}"))).collect()
+    };
+    paths.0.extend(list_fields("lights", preset.lights.len(), &["kind", "color", "intensity"]));
+    paths.0.extend(list_fields("scene.primitives", preset.scene.primitives.len(), &["shape", "position", "albedo"]));
+    paths.0.extend(list_fields(
+        "scene.models",
+        preset.scene.models.len(),
+        &["path", "translation", "rotation_degrees", "scale"],
+    ));
+    // Not parameters: the format version, and the lists, whose entries' fields are checked.
+    let containers = ["version", "layer.layers", "lights", "scene.primitives", "scene.models"];
+    let fields: Vec<&String> = paths.0.iter().filter(|p| !containers.contains(&p.as_str())).collect();
+    let drawn = cloudscape_editor::panels::drawn_parameters(&h.ctx);
+    let missing: Vec<&&String> = fields.iter().filter(|f| !drawn.contains(f)).collect();
     assert!(missing.is_empty(), "preset fields without a widget: {missing:?}");
-    assert!(fields.len() > 40, "only {} fields found in the preset", fields.len());
+    // And no widget for a field that does not exist (a typo in a hand-drawn path).
+    let unknown: Vec<&String> = drawn.iter().filter(|d| !fields.contains(d)).collect();
+    assert!(unknown.is_empty(), "widgets of unknown fields: {unknown:?}");
+    assert!(fields.len() > 100, "only {} fields found in the preset", fields.len());
+    assert!(
+        fields.iter().any(|f| f.as_str() == "layer.layers[0].bottom")
+            && fields.iter().any(|f| f.as_str() == "density.seed")
+    );
 }
 
 #[test]
