@@ -61,7 +61,7 @@ const DRAWN: &str = "cloudscape-editor drawn parameters";
 
 /// Notes that the widget of the parameter at `path` (from the preset's root) was drawn.
 fn drawn(ui: &Ui, path: String) {
-    ui.ctx().data_mut(|d| d.get_temp_mut_or_default::<Vec<String>>(egui::Id::new(DRAWN)).push(path));
+    ui.ctx().data_mut(|d| d.get_temp_mut_or_default::<Vec<String>>(egui::Id::unique(DRAWN)).push(path));
 }
 
 /// `root.path`, or `path` at the root.
@@ -78,7 +78,7 @@ fn join(root: &str, path: &str) -> String {
 /// [`parameter_panels`] drew, in order. The test that every preset field has a widget
 /// compares them with the preset's own fields.
 pub fn drawn_parameters(ctx: &egui::Context) -> Vec<String> {
-    ctx.data(|d| d.get_temp::<Vec<String>>(egui::Id::new(DRAWN))).unwrap_or_default()
+    ctx.data(|d| d.get_temp::<Vec<String>>(egui::Id::unique(DRAWN))).unwrap_or_default()
 }
 
 impl Widgets<'_> {
@@ -356,7 +356,7 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
     use cloudscape::{DensityParams, LightingMode, LightingParams, QualityParams, SkyModel, SkyParams};
     let d = Preset::default();
     let mut changed = false;
-    ui.ctx().data_mut(|data| data.insert_temp(egui::Id::new(DRAWN), Vec::<String>::new()));
+    ui.ctx().data_mut(|data| data.insert_temp(egui::Id::unique(DRAWN), Vec::<String>::new()));
 
     let mut layer = preset.layer.clone();
     let c = group(ui, "Cloud layers", true, |ui| {
