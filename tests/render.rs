@@ -315,3 +315,26 @@ fn a_still_of_a_preset_with_a_temporal_subset_is_the_whole_image() {
     let (d, _) = cloudscape_suite::difference(&still, &expected);
     assert!(d.rel_rmse < 1.0e-3 && d.flip_mean < 1.0e-3, "the still is not the converged image: {d:?}");
 }
+
+#[test]
+fn a_failed_resize_changes_nothing() {
+    // Each step of a resize fails once (as when the device runs out of memory): the renderer
+    // keeps its size and renders the same image.
+    let gpu = gpu();
+    let p = test_preset();
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor::new(64, 36)).unwrap();
+    r.render(&gpu.device, &gpu.queue).unwrap();
+    let before = r.read_hdr(&gpu.device, &gpu.queue).unwrap();
+    for step in ["resizing the G-buffer", "resizing the cloud targets", "creating the display target", "binding"] {
+        cloudscape::fault::fail_next(step);
+        let err = r.resize(&gpu.device, 80, 45).expect_err(step);
+        assert!(err.to_string().contains("injected fault"), "{step}: {err}");
+        assert_eq!(r.size(), (64, 36), "{step}");
+        assert_eq!(r.gbuffer_pass().size(), (64, 36), "{step}: the G-buffer was resized by a failed resize");
+        assert_eq!(r.cloud_pass().size(), (64, 36), "{step}: the cloud pass was resized by a failed resize");
+        r.render(&gpu.device, &gpu.queue).unwrap();
+        assert_eq!(r.read_hdr(&gpu.device, &gpu.queue).unwrap(), before, "{step}: the image changed");
+    }
+    r.resize(&gpu.device, 80, 45).unwrap();
+    assert_eq!(r.gbuffer_pass().size(), (80, 45));
+}

@@ -473,13 +473,30 @@ impl GBufferPass {
 
     /// Recreates the targets at a new size. Rebind them in the CloudPass afterwards.
     pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> Result<()> {
-        check_target_size(device, width, height)?;
         if (width, height) != (self.width, self.height) {
-            self.targets = catch(device, "resizing the G-buffer", || create_targets(device, width, height))?;
-            self.width = width;
-            self.height = height;
+            let targets = self.allocate_targets(device, width, height)?;
+            self.install_targets(targets);
         }
         Ok(())
+    }
+
+    /// The targets of a resize to `width` x `height`, not yet installed (a resize in two
+    /// steps, so that a renderer can allocate every pass's targets before changing any).
+    pub(crate) fn allocate_targets(&self, device: &wgpu::Device, width: u32, height: u32) -> Result<ResizedTargets> {
+        check_target_size(device, width, height)?;
+        let targets = catch(device, "resizing the G-buffer", || create_targets(device, width, height))?;
+        Ok(ResizedTargets { targets, width, height })
+    }
+
+    /// Installs targets from [`allocate_targets`](Self::allocate_targets); returns the old ones.
+    pub(crate) fn install_targets(&mut self, new: ResizedTargets) -> ResizedTargets {
+        let old = ResizedTargets {
+            targets: std::mem::replace(&mut self.targets, new.targets),
+            width: self.width,
+            height: self.height,
+        };
+        (self.width, self.height) = (new.width, new.height);
+        old
     }
 
     /// Uploads a mesh and its material; place it with [`set_instances`](Self::set_instances).
@@ -798,6 +815,13 @@ fn upload_texture(device: &wgpu::Device, queue: &wgpu::Queue, image: &TextureIma
         size,
     );
     texture.create_view(&Default::default())
+}
+
+/// A G-buffer's targets with their size (see [`GBufferPass::allocate_targets`]).
+pub(crate) struct ResizedTargets {
+    targets: Targets,
+    width: u32,
+    height: u32,
 }
 
 fn create_targets(device: &wgpu::Device, width: u32, height: u32) -> Targets {

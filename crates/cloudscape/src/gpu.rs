@@ -26,6 +26,10 @@ pub fn block_on<F: Future>(future: F) -> F::Output {
 /// error into [`Error::Wgpu`], so that bad input never reaches wgpu's uncaptured-error handler
 /// (which panics by default). Internal errors include shaders a backend cannot translate.
 pub fn catch<T>(device: &wgpu::Device, context: &str, f: impl FnOnce() -> T) -> Result<T> {
+    #[cfg(feature = "fault-injection")]
+    if fault::take(context) {
+        return Err(Error::Wgpu { context: context.to_string(), message: "injected fault".into() });
+    }
     let internal = device.push_error_scope(wgpu::ErrorFilter::Internal);
     let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
     let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -522,4 +526,30 @@ pub(crate) fn create_sampled_2d(
     let size = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
     let usage = wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST;
     texture_with_view(device, label, size, wgpu::TextureDimension::D2, format, usage)
+}
+
+/// Fault injection for tests (feature `fault-injection`): the next GPU step whose context
+/// contains a given text fails as if the device had run out of memory, without running.
+#[cfg(feature = "fault-injection")]
+pub mod fault {
+    use std::sync::Mutex;
+
+    static NEXT: Mutex<Vec<String>> = Mutex::new(Vec::new());
+
+    /// Makes the next guarded step whose context (e.g. `"resizing the cloud targets"`)
+    /// contains `context` fail with [`Error::Wgpu`](crate::Error::Wgpu), once.
+    pub fn fail_next(context: &str) {
+        NEXT.lock().unwrap_or_else(|p| p.into_inner()).push(context.to_string());
+    }
+
+    pub(crate) fn take(context: &str) -> bool {
+        let mut next = NEXT.lock().unwrap_or_else(|p| p.into_inner());
+        match next.iter().position(|c| context.contains(c.as_str())) {
+            Some(i) => {
+                next.remove(i);
+                true
+            }
+            None => false,
+        }
+    }
 }

@@ -104,6 +104,8 @@ pub use gbuffer::{
     DEPTH_FORMAT, NORMAL_FORMAT, VERTEX_STRIDE,
 };
 pub use governor::{Governor, Rung, LADDER as GOVERNOR_LADDER};
+#[cfg(feature = "fault-injection")]
+pub use gpu::fault;
 pub use gpu::{block_on, f16_to_f32, map_read, read_rgba16f, read_texture, HeadlessGpu};
 pub use grid::DensityGrid;
 pub use image_io::{write_png, LinearImage};

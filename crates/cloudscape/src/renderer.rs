@@ -487,16 +487,29 @@ impl Renderer {
         Ok(ms)
     }
 
-    /// Resizes every target. A 0x0 size is an error and leaves the renderer as it was.
+    /// Resizes every target. A bad size (0, or past the device's limit) or a failed allocation
+    /// is an error and leaves the renderer as it was (after a failed binding of the new
+    /// targets, the old ones are back but the clouds' temporal history starts over).
     pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> Result<()> {
         crate::gpu::check_target_size(device, width, height)?;
+        // Every target is allocated before any is installed, and the old ones come back if
+        // binding the new ones fails: a failed resize changes nothing.
+        let gbuffer = self.gbuffer.allocate_targets(device, width, height)?;
+        let clouds = self.clouds.allocate_targets(device, width, height)?;
+        let (ldr, ldr_view) = create_ldr(device, width, height, self.ldr.format())?;
+        let old_gbuffer = self.gbuffer.install_targets(gbuffer);
+        let old_clouds = self.clouds.install_targets(clouds);
+        let old_ldr = (std::mem::replace(&mut self.ldr, ldr), std::mem::replace(&mut self.ldr_view, ldr_view));
+        if let Err(e) = self.rebind(device) {
+            self.gbuffer.install_targets(old_gbuffer);
+            self.clouds.install_targets(old_clouds);
+            (self.ldr, self.ldr_view) = old_ldr;
+            self.plan.prepared = false;
+            self.rebind(device)?;
+            return Err(e);
+        }
         self.plan.prepared = false;
-        self.gbuffer.resize(device, width, height)?;
-        self.clouds.resize(device, width, height)?;
-        let (ldr, view) = create_ldr(device, width, height, self.ldr.format())?;
-        self.ldr = ldr;
-        self.ldr_view = view;
-        self.rebind(device)
+        Ok(())
     }
 
     /// Sets the time in seconds that the next frames show (animated presets: wind and

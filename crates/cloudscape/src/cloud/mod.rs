@@ -360,6 +360,13 @@ pub struct CloudPass {
     height: u32,
 }
 
+/// A cloud pass's targets with their size (see [`CloudPass::allocate_targets`]).
+pub(crate) struct ResizedTargets {
+    targets: Targets,
+    width: u32,
+    height: u32,
+}
+
 fn create_targets(device: &wgpu::Device, width: u32, height: u32) -> Targets {
     let color = |label| render_target(device, label, width, height, HDR_FORMAT);
     let aux = |label| render_target(device, label, width, height, AUX_FORMAT);
@@ -631,17 +638,35 @@ impl CloudPass {
 
     /// Recreates the HDR output at a new size; [`bind`](Self::bind) surfaces of that size next.
     pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> Result<()> {
-        check_target_size(device, width, height)?;
         if (width, height) != (self.width, self.height) {
-            self.targets = catch(device, "resizing the cloud targets", || create_targets(device, width, height))?;
-            self.width = width;
-            self.height = height;
-            self.bind_group = None;
-            self.resolve_groups.clear();
-            self.composite_groups.clear();
-            self.temporal = Temporal::default();
+            let targets = self.allocate_targets(device, width, height)?;
+            self.install_targets(targets);
         }
         Ok(())
+    }
+
+    /// The targets of a resize to `width` x `height`, not yet installed (a resize in two
+    /// steps, so that a renderer can allocate every pass's targets before changing any).
+    pub(crate) fn allocate_targets(&self, device: &wgpu::Device, width: u32, height: u32) -> Result<ResizedTargets> {
+        check_target_size(device, width, height)?;
+        let targets = catch(device, "resizing the cloud targets", || create_targets(device, width, height))?;
+        Ok(ResizedTargets { targets, width, height })
+    }
+
+    /// Installs targets from [`allocate_targets`](Self::allocate_targets) and returns the old
+    /// ones. The bindings and the temporal history start over (bind again before recording).
+    pub(crate) fn install_targets(&mut self, new: ResizedTargets) -> ResizedTargets {
+        let old = ResizedTargets {
+            targets: std::mem::replace(&mut self.targets, new.targets),
+            width: self.width,
+            height: self.height,
+        };
+        (self.width, self.height) = (new.width, new.height);
+        self.bind_group = None;
+        self.resolve_groups.clear();
+        self.composite_groups.clear();
+        self.temporal = Temporal::default();
+        old
     }
 
     /// Binds the density volume, the surface the clouds composite over (of the pass's size),
