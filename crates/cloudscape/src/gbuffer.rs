@@ -10,7 +10,7 @@
 //! own geometry) can feed the pass; built-in primitives cover a ground plane, boxes and spheres.
 
 use crate::error::{Error, Result};
-use crate::gpu::{catch, check_target_size, render_target, uniform_buffer};
+use crate::gpu::{catch, check_target_size, render_target, uniform_buffer, TwoStepResize};
 use glam::{Mat4, Vec3};
 
 /// Albedo target format.
@@ -316,7 +316,7 @@ struct GpuMesh {
     bounds: Bounds,
 }
 
-struct Targets {
+pub(crate) struct Targets {
     albedo: wgpu::Texture,
     normal: wgpu::Texture,
     depth: wgpu::Texture,
@@ -474,29 +474,10 @@ impl GBufferPass {
     /// Recreates the targets at a new size. Rebind them in the CloudPass afterwards.
     pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> Result<()> {
         if (width, height) != (self.width, self.height) {
-            let targets = self.allocate_targets(device, width, height)?;
-            self.install_targets(targets);
+            let targets = self.allocate(device, width, height)?;
+            self.install(targets);
         }
         Ok(())
-    }
-
-    /// The targets of a resize to `width` x `height`, not yet installed (a resize in two
-    /// steps, so that a renderer can allocate every pass's targets before changing any).
-    pub(crate) fn allocate_targets(&self, device: &wgpu::Device, width: u32, height: u32) -> Result<ResizedTargets> {
-        check_target_size(device, width, height)?;
-        let targets = catch(device, "resizing the G-buffer", || create_targets(device, width, height))?;
-        Ok(ResizedTargets { targets, width, height })
-    }
-
-    /// Installs targets from [`allocate_targets`](Self::allocate_targets); returns the old ones.
-    pub(crate) fn install_targets(&mut self, new: ResizedTargets) -> ResizedTargets {
-        let old = ResizedTargets {
-            targets: std::mem::replace(&mut self.targets, new.targets),
-            width: self.width,
-            height: self.height,
-        };
-        (self.width, self.height) = (new.width, new.height);
-        old
     }
 
     /// Uploads a mesh and its material; place it with [`set_instances`](Self::set_instances).
@@ -817,11 +798,15 @@ fn upload_texture(device: &wgpu::Device, queue: &wgpu::Queue, image: &TextureIma
     texture.create_view(&Default::default())
 }
 
-/// A G-buffer's targets with their size (see [`GBufferPass::allocate_targets`]).
-pub(crate) struct ResizedTargets {
-    targets: Targets,
-    width: u32,
-    height: u32,
+impl crate::gpu::TwoStepResize for GBufferPass {
+    type Targets = Targets;
+    const CONTEXT: &'static str = "resizing the G-buffer";
+    fn create(device: &wgpu::Device, width: u32, height: u32) -> Targets {
+        create_targets(device, width, height)
+    }
+    fn fields(&mut self) -> (&mut Targets, &mut u32, &mut u32) {
+        (&mut self.targets, &mut self.width, &mut self.height)
+    }
 }
 
 fn create_targets(device: &wgpu::Device, width: u32, height: u32) -> Targets {

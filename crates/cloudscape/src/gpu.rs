@@ -43,6 +43,54 @@ pub fn catch<T>(device: &wgpu::Device, context: &str, f: impl FnOnce() -> T) -> 
     }
 }
 
+/// A pass's targets with their size, allocated by [`allocate_resized`] and not yet installed:
+/// a resize in two steps, so that a renderer can allocate every pass's targets before
+/// changing any.
+pub(crate) struct Resized<T> {
+    targets: T,
+    width: u32,
+    height: u32,
+}
+
+impl<T> Resized<T> {
+    /// Installs these targets and size in a pass's fields; returns the old ones.
+    pub(crate) fn install(self, targets: &mut T, width: &mut u32, height: &mut u32) -> Resized<T> {
+        let old = Resized { targets: std::mem::replace(targets, self.targets), width: *width, height: *height };
+        (*width, *height) = (self.width, self.height);
+        old
+    }
+}
+
+/// A pass whose size-dependent targets resize in two steps: [`allocate`](Self::allocate)
+/// (which can fail and changes nothing), then [`install`](Self::install).
+pub(crate) trait TwoStepResize {
+    /// The size-dependent targets.
+    type Targets;
+    /// The error guard's context of the allocation.
+    const CONTEXT: &'static str;
+    /// Creates the targets (inside the error guard).
+    fn create(device: &wgpu::Device, width: u32, height: u32) -> Self::Targets;
+    /// The pass's targets and size fields.
+    fn fields(&mut self) -> (&mut Self::Targets, &mut u32, &mut u32);
+    /// What else a new size resets (bindings, history).
+    fn after_install(&mut self) {}
+
+    /// The targets of a resize to `width` x `height` (checked), not yet installed.
+    fn allocate(&self, device: &wgpu::Device, width: u32, height: u32) -> Result<Resized<Self::Targets>> {
+        check_target_size(device, width, height)?;
+        let targets = catch(device, Self::CONTEXT, || Self::create(device, width, height))?;
+        Ok(Resized { targets, width, height })
+    }
+
+    /// Installs targets from [`allocate`](Self::allocate); returns the old ones.
+    fn install(&mut self, new: Resized<Self::Targets>) -> Resized<Self::Targets> {
+        let (targets, width, height) = self.fields();
+        let old = new.install(targets, width, height);
+        self.after_install();
+        old
+    }
+}
+
 /// Checks a 2D target size against the device limits.
 pub fn check_target_size(device: &wgpu::Device, width: u32, height: u32) -> Result<()> {
     let max = device.limits().max_texture_dimension_2d;

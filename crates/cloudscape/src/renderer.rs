@@ -8,7 +8,7 @@ use crate::cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, CloudT
 use crate::density::{load_weather_map, DensityDescriptor, DensityPass};
 use crate::error::Result;
 use crate::gbuffer::{GBufferDescriptor, GBufferPass, Material, Mesh, MeshInstance};
-use crate::gpu::{catch, read_rgba16f, read_texture, render_target};
+use crate::gpu::{catch, read_rgba16f, read_texture, render_target, TwoStepResize};
 use crate::image_io::LinearImage;
 use crate::preset::{Preset, SceneParams, Shape};
 use crate::shadow::{ShadowDescriptor, ShadowPass};
@@ -494,15 +494,15 @@ impl Renderer {
         crate::gpu::check_target_size(device, width, height)?;
         // Every target is allocated before any is installed, and the old ones come back if
         // binding the new ones fails: a failed resize changes nothing.
-        let gbuffer = self.gbuffer.allocate_targets(device, width, height)?;
-        let clouds = self.clouds.allocate_targets(device, width, height)?;
+        let gbuffer = self.gbuffer.allocate(device, width, height)?;
+        let clouds = self.clouds.allocate(device, width, height)?;
         let (ldr, ldr_view) = create_ldr(device, width, height, self.ldr.format())?;
-        let old_gbuffer = self.gbuffer.install_targets(gbuffer);
-        let old_clouds = self.clouds.install_targets(clouds);
+        let old_gbuffer = self.gbuffer.install(gbuffer);
+        let old_clouds = self.clouds.install(clouds);
         let old_ldr = (std::mem::replace(&mut self.ldr, ldr), std::mem::replace(&mut self.ldr_view, ldr_view));
         if let Err(e) = self.rebind(device) {
-            self.gbuffer.install_targets(old_gbuffer);
-            self.clouds.install_targets(old_clouds);
+            self.gbuffer.install(old_gbuffer);
+            self.clouds.install(old_clouds);
             (self.ldr, self.ldr_view) = old_ldr;
             self.plan.prepared = false;
             self.rebind(device)?;

@@ -60,6 +60,7 @@ use crate::gbuffer::GBufferPass;
 use crate::gpu::{
     bgl_sampler, bgl_texture, bgl_uniform, catch, check_target_size, create_sampled_2d, fullscreen_pipeline_with,
     linear_sampler, placeholder_view, render_target, storage_2d, storage_3d, texture_entry, uniform_buffer,
+    TwoStepResize,
 };
 use crate::layer_noise::NoiseTextures;
 use crate::preset::{
@@ -264,7 +265,7 @@ struct Plan {
     history: usize,
 }
 
-struct Targets {
+pub(crate) struct Targets {
     march_color: (wgpu::Texture, wgpu::TextureView),
     march_aux: (wgpu::Texture, wgpu::TextureView),
     history_color: [(wgpu::Texture, wgpu::TextureView); 2],
@@ -360,11 +361,21 @@ pub struct CloudPass {
     height: u32,
 }
 
-/// A cloud pass's targets with their size (see [`CloudPass::allocate_targets`]).
-pub(crate) struct ResizedTargets {
-    targets: Targets,
-    width: u32,
-    height: u32,
+impl crate::gpu::TwoStepResize for CloudPass {
+    type Targets = Targets;
+    const CONTEXT: &'static str = "resizing the cloud targets";
+    fn create(device: &wgpu::Device, width: u32, height: u32) -> Targets {
+        create_targets(device, width, height)
+    }
+    fn fields(&mut self) -> (&mut Targets, &mut u32, &mut u32) {
+        (&mut self.targets, &mut self.width, &mut self.height)
+    }
+    fn after_install(&mut self) {
+        self.bind_group = None;
+        self.resolve_groups.clear();
+        self.composite_groups.clear();
+        self.temporal = Temporal::default();
+    }
 }
 
 fn create_targets(device: &wgpu::Device, width: u32, height: u32) -> Targets {
@@ -639,34 +650,10 @@ impl CloudPass {
     /// Recreates the HDR output at a new size; [`bind`](Self::bind) surfaces of that size next.
     pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> Result<()> {
         if (width, height) != (self.width, self.height) {
-            let targets = self.allocate_targets(device, width, height)?;
-            self.install_targets(targets);
+            let targets = self.allocate(device, width, height)?;
+            self.install(targets);
         }
         Ok(())
-    }
-
-    /// The targets of a resize to `width` x `height`, not yet installed (a resize in two
-    /// steps, so that a renderer can allocate every pass's targets before changing any).
-    pub(crate) fn allocate_targets(&self, device: &wgpu::Device, width: u32, height: u32) -> Result<ResizedTargets> {
-        check_target_size(device, width, height)?;
-        let targets = catch(device, "resizing the cloud targets", || create_targets(device, width, height))?;
-        Ok(ResizedTargets { targets, width, height })
-    }
-
-    /// Installs targets from [`allocate_targets`](Self::allocate_targets) and returns the old
-    /// ones. The bindings and the temporal history start over (bind again before recording).
-    pub(crate) fn install_targets(&mut self, new: ResizedTargets) -> ResizedTargets {
-        let old = ResizedTargets {
-            targets: std::mem::replace(&mut self.targets, new.targets),
-            width: self.width,
-            height: self.height,
-        };
-        (self.width, self.height) = (new.width, new.height);
-        self.bind_group = None;
-        self.resolve_groups.clear();
-        self.composite_groups.clear();
-        self.temporal = Temporal::default();
-        old
     }
 
     /// Binds the density volume, the surface the clouds composite over (of the pass's size),
