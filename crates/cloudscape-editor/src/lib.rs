@@ -131,6 +131,11 @@ pub struct EditorApp {
     screenshot_slot: std::sync::Arc<std::sync::Mutex<Option<std::sync::Arc<egui::ColorImage>>>>,
     /// eframe's wgpu state (device, queue, egui renderer), kept for readbacks.
     pub render_state: Option<egui_wgpu::RenderState>,
+    /// Set by wgpu's device-lost callback; the next frame recovers (see
+    /// [`device_lost`](Self::device_lost)).
+    lost: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+    /// How many times the viewport was rebuilt after a device loss.
+    pub recoveries: u32,
 }
 
 impl EditorApp {
@@ -138,10 +143,20 @@ impl EditorApp {
     pub fn new(cc: &eframe::CreationContext<'_>, options: EditorOptions) -> Self {
         // wgpu's default handler panics on an error outside an error scope: log it instead (the
         // library captures the errors of its own calls; this is the net under everything else).
+        let lost: std::sync::Arc<std::sync::Mutex<Option<String>>> = Default::default();
         if let Some(rs) = &cc.wgpu_render_state {
             rs.device.on_uncaptured_error(std::sync::Arc::new(|e: wgpu::Error| {
                 eprintln!("cloudscape-editor: uncaptured wgpu error: {e}");
             }));
+            // A lost device (driver reset, GPU removed) is shown and recovered from on the next
+            // frame, instead of a panic at the next call.
+            let slot = lost.clone();
+            let ctx = cc.egui_ctx.clone();
+            rs.device.set_device_lost_callback(move |reason, message| {
+                log::error!("the GPU device was lost ({reason:?}): {message}");
+                *slot.lock().unwrap_or_else(|p| p.into_inner()) = Some(format!("{reason:?}: {message}"));
+                ctx.request_repaint();
+            });
         }
         let adapter = cc
             .wgpu_render_state
@@ -179,6 +194,8 @@ impl EditorApp {
             smoke_start: None,
             screenshot_slot: Default::default(),
             render_state: cc.wgpu_render_state.clone(),
+            lost,
+            recoveries: 0,
         };
         if let Some(path) = options.preset {
             app.preset_path = path.display().to_string();
@@ -524,10 +541,29 @@ impl EditorApp {
         }
     }
 
+    /// Recovers from a lost GPU device (wgpu's device-lost callback calls this through the
+    /// next frame; tests call it directly): says so in the status line, drops the viewport's
+    /// renderer, its passes and its texture, and lets the next frame build them again from the
+    /// current preset on the device eframe holds. (eframe owns the device and cannot swap it:
+    /// when that device is gone for good, the viewport shows the creation error and the rest
+    /// of the editor stays usable, so the preset can be saved.)
+    pub fn device_lost(&mut self, message: &str, rs: Option<&egui_wgpu::RenderState>) {
+        self.status = Some((
+            format!("the GPU device was lost ({message}); the renderer is rebuilt from the current preset"),
+            true,
+        ));
+        self.viewport.reset(rs);
+        self.recoveries += 1;
+    }
+
     /// One UI frame (the body of `eframe::App::ui`).
     pub fn frame(&mut self, ui: &mut egui::Ui, rs: Option<&egui_wgpu::RenderState>) {
         let start = Instant::now();
         let ctx = ui.ctx().clone();
+        let lost = self.lost.lock().unwrap_or_else(|p| p.into_inner()).take();
+        if let Some(message) = lost {
+            self.device_lost(&message, rs);
+        }
         self.shortcuts(&ctx);
         egui::Panel::left("parameters").resizable(true).default_size(380.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {

@@ -152,6 +152,18 @@ impl Viewport {
         Ok(())
     }
 
+    /// Drops the renderer (its passes and GPU resources) and the egui texture; the next
+    /// `update` builds them again (after a lost device).
+    pub fn reset(&mut self, rs: Option<&egui_wgpu::RenderState>) {
+        if let (Some(id), Some(rs)) = (self.texture.take(), rs) {
+            rs.renderer.write().free_texture(&id);
+        }
+        self.renderer = None;
+        self.texture = None;
+        self.shown = None;
+        self.converging = 0;
+    }
+
     /// True while frames are still being rendered after a change (temporal convergence).
     pub fn is_converging(&self) -> bool {
         self.converging > 0

@@ -330,3 +330,23 @@ fn the_screenshot_is_converged_and_at_the_animation_time() {
         std::fs::remove_file(format!("{}.{ext}", app.shot_path)).ok();
     }
 }
+
+#[test]
+fn a_lost_device_is_shown_and_the_viewport_is_rebuilt() {
+    let mut h = harness();
+    h.run();
+    let before = viewport_image(&h);
+    let frames = h.state().viewport.frames;
+    // What wgpu's device-lost callback leads to, called directly (losing the harness's device
+    // for real would end the test).
+    let rs = h.state().render_state.clone();
+    h.state_mut().device_lost("Unknown: test", rs.as_ref());
+    assert!(h.state().viewport.renderer().is_none(), "the renderer was not dropped");
+    h.run();
+    assert_eq!(h.state().recoveries, 1);
+    assert!(h.query_by_label_contains("the GPU device was lost (Unknown: test)").is_some(), "the loss is not shown");
+    assert!(h.state().viewport.renderer().is_some(), "the renderer was not rebuilt");
+    assert!(h.state().viewport.frames > frames, "no frame after the recovery");
+    assert!(h.state().viewport.error.is_none(), "{:?}", h.state().viewport.error);
+    assert_eq!(viewport_image(&h), before, "the rebuilt viewport shows another image");
+}
