@@ -28,6 +28,9 @@
 //! for another volume); `CLOUDSCAPE_BENCH_ONLY=text` runs only the configurations whose name
 //! contains it; `CLOUDSCAPE_BENCH_DOMAIN=box|layer` runs one domain's rows;
 //! `CLOUDSCAPE_BENCH_STILL_CAMERA=1` holds the camera still.
+//!
+//! The `flight` rows (`CLOUDSCAPE_BENCH_ONLY=flight` alone) time the flight example's frame
+//! along the autopilot's path (`flight_frames`).
 
 use cloudscape::{HeadlessGpu, LinearImage, Preset, QualityParams, Renderer, RendererDescriptor};
 use std::fmt::Write as _;
@@ -115,6 +118,49 @@ fn run(gpu: &HeadlessGpu, config: &Config, frames: usize) -> (Vec<[Option<f64>; 
     }
     let image = r.read_hdr(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("{e}"));
     (gpu_times, cpu, image)
+}
+
+/// The flight example's frame along the autopilot's path at 640x360 under the governor (33 ms
+/// budget): CPU wall time of a whole frame (tile generation, G-buffer, clouds, tonemap; submit
+/// to completion), after 30 frames of warm-up. `streaming`: the tiles stream and the layer is
+/// animated; otherwise the tiles are generated once and the time holds still.
+fn flight_frames(gpu: &HeadlessGpu, frames: usize, streaming: bool) -> (f64, f64, usize) {
+    use cloudscape_suite::flight::{self, Aircraft, Autopilot, View, World};
+    let (device, queue) = (&gpu.device, &gpu.queue);
+    let base = flight::base_preset();
+    let mut world = World::new(device, queue, &base, (640, 360), wgpu::TextureFormat::Rgba8Unorm, None)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let pilot = Autopilot::default();
+    let mut aircraft = Aircraft::trimmed(pilot.cruise_altitude, pilot.speed, 0.0);
+    let mut governor = cloudscape::Governor::new(33.0);
+    let mut times = Vec::new();
+    let dt = 1.0 / 30.0;
+    for i in 0..frames + 30 {
+        let t = i as f64 * dt;
+        aircraft.step(&pilot.controls(&aircraft, t), dt, &flight::ground_height);
+        let start = std::time::Instant::now();
+        let mut p = base.clone();
+        p.quality = governor.apply(&base.quality);
+        if world.renderer.preset() != &p {
+            world.renderer.set_preset(device, queue, &p).unwrap_or_else(|e| panic!("{e}"));
+        }
+        let cam = flight::camera_params(&p.camera, &aircraft, View::Chase, (0.0, 0.0));
+        if streaming || i == 0 {
+            world.update(device, queue, &aircraft, true, &cam, 4).unwrap_or_else(|e| panic!("{e}"));
+        } else {
+            world.renderer.set_camera(&cam).unwrap_or_else(|e| panic!("{e}"));
+        }
+        world.renderer.set_time(if streaming { t } else { 0.0 });
+        let timings = world.renderer.render(device, queue).unwrap_or_else(|e| panic!("{e}"));
+        if let Some(c) = timings.clouds_ms {
+            governor.update(c + timings.upscale_ms.unwrap_or(0.0));
+        }
+        if i >= 30 {
+            times.push(start.elapsed().as_secs_f64() * 1.0e3);
+        }
+    }
+    let (m, p95) = stats(times).unwrap_or((f64::NAN, f64::NAN));
+    (m, p95, governor.level())
 }
 
 /// Wall time of a density regeneration (box, `volume`^3) or of the layers' noise bake
@@ -289,6 +335,26 @@ fn main() {
             r.flip
         );
     }
+    let only = std::env::var("CLOUDSCAPE_BENCH_ONLY").ok();
+    let flight: Vec<(&str, (f64, f64, usize))> =
+        if only.is_none() || only.as_deref().is_some_and(|o| "flight".contains(o)) {
+            eprintln!("running the flight rows at 640x360 ...");
+            vec![
+                ("flight: streaming + animated layer", flight_frames(&gpu, frames, true)),
+                ("flight: static layer, no streaming", flight_frames(&gpu, frames, false)),
+            ]
+        } else {
+            Vec::new()
+        };
+    if !flight.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n| flight, autopilot path, 640x360, governor 33 ms (frame CPU wall) | median ms | p95 ms | governor rung |\n|---|---|---|---|"
+        );
+        for (name, (m, p, level)) in &flight {
+            let _ = writeln!(md, "| {name} | {m:.1} | {p:.1} | {level} |");
+        }
+    }
     let _ = writeln!(md, "\n| density regeneration (CPU wall) | median ms | p95 ms |\n|---|---|---|");
     for (v, (m, p)) in &density {
         let _ = writeln!(md, "| {v}^3 | {m:.1} | {p:.1} |");
@@ -327,6 +393,9 @@ fn main() {
         "records": json_records,
         "density_regeneration": density.iter().map(|(v, (m, p))| serde_json::json!({
             "volume": v, "median_ms": m, "p95_ms": p
+        })).collect::<Vec<_>>(),
+        "flight": flight.iter().map(|(name, (m, p, level))| serde_json::json!({
+            "name": name, "median_ms": m, "p95_ms": p, "governor_rung": level
         })).collect::<Vec<_>>(),
         "layer_noise_bake": bakes.iter().map(|(v, (m, p))| serde_json::json!({
             "noise_size": v, "median_ms": m, "p95_ms": p

@@ -13,6 +13,7 @@ struct TerrainUniforms {
     octaves: u32,
     _pad0: u32,
     _pad1: u32,
+    origin: vec4<f32>,
     size: f32,
     amplitude: f32,
     frequency: f32,
@@ -22,6 +23,7 @@ struct TerrainUniforms {
 @group(0) @binding(0) var<uniform> u: TerrainUniforms;
 @group(0) @binding(1) var<storage, read_write> vertices: array<f32>;
 
+// Height at a world position: tiles a tile apart sample the same function and join exactly.
 fn height(xz: vec2<f32>) -> f32 {
     let q = vec3<f32>(xz.x, 0.0, xz.y) / u.size * u.frequency + u.seed_offset.xyz;
     var sum = 0.0;
@@ -44,7 +46,9 @@ fn cs_main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let uv = vec2<f32>(id.xy) / f32(u.resolution - 1u);
-    let xz = (uv - 0.5) * u.size;
+    // World position: the tile's center plus the grid (exact at shared edges for origins on a
+    // grid of the tile's size).
+    let xz = u.origin.xy + (uv - 0.5) * u.size;
     let step = u.size / f32(u.resolution - 1u);
     let h = height(xz);
     let dx = height(xz + vec2<f32>(step, 0.0)) - height(xz - vec2<f32>(step, 0.0));

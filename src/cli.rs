@@ -337,3 +337,14 @@ pub fn exit_on_error(result: Result<(), String>) -> std::process::ExitCode {
         }
     }
 }
+
+/// A progress bar with an ETA for `len` steps of a long job (on stderr; hidden when stderr is
+/// not a terminal).
+pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len);
+    let style = indicatif::ProgressStyle::with_template("{msg} {wide_bar} {pos}/{len} ({elapsed}, ETA {eta})")
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar.set_message(what.to_string());
+    bar
+}

@@ -319,6 +319,7 @@ pub fn mean_luminance(img: &LinearImage, x0: u32, y0: u32, x1: u32, y1: u32) -> 
     sum / n.max(1) as f32
 }
 pub mod cli;
+pub mod flight;
 pub mod gltf_gen;
 pub mod scenes;
 pub mod validation;

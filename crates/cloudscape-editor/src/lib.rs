@@ -715,3 +715,25 @@ impl eframe::App for EditorApp {
         self.frame(ui, rs.as_ref());
     }
 }
+
+/// eframe's options for a Cloudscape window of `size` points titled `title`: the wgpu renderer
+/// on a new device with the adapter's limits and, when it has them, timestamp queries (the
+/// per-pass GPU times). The editor and the flight example use it.
+pub fn native_options(title: &str, size: [f32; 2]) -> eframe::NativeOptions {
+    let mut setup = egui_wgpu::WgpuSetupCreateNew::without_display_handle();
+    setup.device_descriptor = std::sync::Arc::new(|adapter: &wgpu::Adapter| wgpu::DeviceDescriptor {
+        label: Some("cloudscape device"),
+        required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
+        required_limits: adapter.limits(),
+        ..Default::default()
+    });
+    eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default().with_inner_size(size).with_title(title),
+        renderer: eframe::Renderer::Wgpu,
+        wgpu_options: egui_wgpu::WgpuConfiguration {
+            wgpu_setup: egui_wgpu::WgpuSetup::CreateNew(setup),
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}

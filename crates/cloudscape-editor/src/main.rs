@@ -5,7 +5,6 @@
 use clap::Parser;
 use cloudscape_editor::{EditorApp, EditorOptions};
 use std::path::PathBuf;
-use std::sync::Arc;
 
 #[derive(Parser, Debug)]
 #[command(about = "Tune Cloudscape's volumetric clouds live")]
@@ -61,25 +60,7 @@ fn main() -> std::process::ExitCode {
         eprintln!("error: --render-scale must be between 0.25 and 1, got {}", args.render_scale);
         return std::process::ExitCode::FAILURE;
     }
-    let mut setup = egui_wgpu::WgpuSetupCreateNew::without_display_handle();
-    // Timestamp queries, when the adapter has them, for the per-pass GPU times.
-    setup.device_descriptor = Arc::new(|adapter: &wgpu::Adapter| wgpu::DeviceDescriptor {
-        label: Some("cloudscape editor device"),
-        required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
-        required_limits: adapter.limits(),
-        ..Default::default()
-    });
-    let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default()
-            .with_inner_size([args.width, args.height])
-            .with_title("Cloudscape editor"),
-        renderer: eframe::Renderer::Wgpu,
-        wgpu_options: egui_wgpu::WgpuConfiguration {
-            wgpu_setup: egui_wgpu::WgpuSetup::CreateNew(setup),
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let options = cloudscape_editor::native_options("Cloudscape editor", [args.width, args.height]);
     let failed = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let editor = EditorOptions {
         failed: failed.clone(),

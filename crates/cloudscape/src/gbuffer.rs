@@ -308,6 +308,9 @@ crate::gpu::uniforms! {
 pub const VERTEX_STRIDE: u64 = 32;
 
 struct GpuMesh {
+    /// Kept by [`GBufferPass::clear`] (meshes of the host app, see
+    /// [`GBufferPass::set_persistent`]).
+    persistent: bool,
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
@@ -335,7 +338,8 @@ pub struct GBufferPass {
     white: wgpu::TextureView,
     camera_buffer: wgpu::Buffer,
     camera_bind_group: wgpu::BindGroup,
-    meshes: Vec<GpuMesh>,
+    /// Uploaded meshes by id; `None`: removed by [`clear`](GBufferPass::clear).
+    meshes: Vec<Option<GpuMesh>>,
     instances: Vec<MeshInstance>,
     instance_buffer: Option<(wgpu::Buffer, wgpu::BindGroup)>,
     instance_stride: u64,
@@ -561,22 +565,61 @@ impl GBufferPass {
                 ],
             })
         })?;
-        self.meshes.push(GpuMesh {
+        let mesh = GpuMesh {
+            persistent: false,
             vertices,
             indices,
             index_count,
             base_color: material.base_color,
             material: material_group,
             bounds,
-        });
-        Ok(MeshId(self.meshes.len() - 1))
+        };
+        // A slot freed by `clear`, or a new one.
+        let slot = self.meshes.iter().position(Option::is_none).unwrap_or(self.meshes.len());
+        if slot == self.meshes.len() {
+            self.meshes.push(None);
+        }
+        self.meshes[slot] = Some(mesh);
+        Ok(MeshId(slot))
     }
 
-    /// Removes every mesh and instance.
+    /// Removes every mesh (but the persistent ones) and every instance. The ids of removed
+    /// meshes become invalid and are reused.
     pub fn clear(&mut self) {
-        self.meshes.clear();
+        for slot in &mut self.meshes {
+            if slot.as_ref().is_some_and(|m| !m.persistent) {
+                *slot = None;
+            }
+        }
         self.instances.clear();
         self.instance_buffer = None;
+    }
+
+    /// Makes a mesh survive [`clear`](Self::clear): the host app's own meshes (an aircraft,
+    /// streamed terrain tiles) kept across scene rebuilds.
+    pub fn set_persistent(&mut self, id: MeshId) -> Result<()> {
+        self.mesh_mut(id)?.persistent = true;
+        Ok(())
+    }
+
+    /// Replaces a mesh's bounds (mesh space; they fit the sun's shadow map), after its GPU
+    /// buffers were written again (a recycled terrain tile).
+    pub fn set_mesh_bounds(&mut self, id: MeshId, bounds: Bounds) -> Result<()> {
+        self.mesh_mut(id)?.bounds = bounds;
+        Ok(())
+    }
+
+    fn mesh_mut(&mut self, id: MeshId) -> Result<&mut GpuMesh> {
+        let n = self.meshes.len();
+        self.meshes.get_mut(id.0).and_then(Option::as_mut).ok_or_else(|| Error::InvalidParameter {
+            field: "mesh".into(),
+            value: id.0.to_string(),
+            expected: format!("the id of a mesh in the G-buffer (below {n}, not cleared)"),
+        })
+    }
+
+    fn mesh(&self, id: MeshId) -> &GpuMesh {
+        self.meshes[id.0].as_ref().expect("instances are validated against live meshes")
     }
 
     /// Sets what is drawn: each instance places an uploaded mesh with a transform and albedo.
@@ -587,11 +630,11 @@ impl GBufferPass {
         instances: &[MeshInstance],
     ) -> Result<()> {
         for (i, inst) in instances.iter().enumerate() {
-            if inst.mesh.0 >= self.meshes.len() {
+            if self.meshes.get(inst.mesh.0).is_none_or(Option::is_none) {
                 return Err(Error::InvalidParameter {
                     field: format!("instances[{i}].mesh"),
                     value: format!("{}", inst.mesh.0),
-                    expected: format!("a mesh id below {}", self.meshes.len()),
+                    expected: format!("the id of a mesh in the G-buffer (below {}, not cleared)", self.meshes.len()),
                 });
             }
             if !inst.transform.is_finite() || inst.albedo.iter().any(|a| !a.is_finite()) {
@@ -614,7 +657,7 @@ impl GBufferPass {
                 model: inst.transform.to_cols_array_2d(),
                 normal_matrix: inst.transform.inverse().transpose().to_cols_array_2d(),
                 albedo: {
-                    let c = self.meshes[inst.mesh.0].base_color;
+                    let c = self.mesh(inst.mesh).base_color;
                     [inst.albedo[0] * c[0], inst.albedo[1] * c[1], inst.albedo[2] * c[2], 1.0]
                 },
             };
@@ -708,7 +751,7 @@ impl GBufferPass {
             return;
         };
         for (i, inst) in self.instances.iter().enumerate() {
-            let mesh = &self.meshes[inst.mesh.0];
+            let mesh = self.mesh(inst.mesh);
             pass.set_bind_group(1, bind_group, &[(i as u64 * self.instance_stride) as u32]);
             if materials {
                 pass.set_bind_group(2, &mesh.material, &[]);
@@ -724,7 +767,7 @@ impl GBufferPass {
         self.instances
             .iter()
             .filter(|i| i.casts_shadow)
-            .fold(Bounds::EMPTY, |b, i| b.union(self.meshes[i.mesh.0].bounds.transformed(i.transform)))
+            .fold(Bounds::EMPTY, |b, i| b.union(self.mesh(i.mesh).bounds.transformed(i.transform)))
     }
 
     /// The layouts of groups 0 (camera) and 1 (instance), for passes that reuse the vertex stage.

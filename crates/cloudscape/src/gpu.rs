@@ -242,10 +242,13 @@ pub fn map_read(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u8>>
 /// 22.3's `update_inline_shader_state`). The clones are allocated under the pipeline and only
 /// freed with it, so the cloud march leaked about 2 MB and 5 ms a frame (`tests/soak.rs`).
 /// Storage buffers are never inlined. Other drivers keep uniform buffers, the faster path on
-/// GPUs.
+/// GPUs. `CLOUDSCAPE_UNIFORM_PARAMS=1` keeps uniform buffers on lavapipe too (to measure the
+/// difference).
 pub(crate) fn params_in_storage(device: &wgpu::Device) -> bool {
     let info = device.adapter_info();
-    info.backend == wgpu::Backend::Vulkan && info.device_type == wgpu::DeviceType::Cpu
+    info.backend == wgpu::Backend::Vulkan
+        && info.device_type == wgpu::DeviceType::Cpu
+        && std::env::var_os("CLOUDSCAPE_UNIFORM_PARAMS").is_none_or(|v| v != "1")
 }
 
 /// `wgsl` with its `var<uniform>` declarations as read-only storage when

@@ -7,7 +7,7 @@
 use crate::cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, CloudTimestamps, DebugView, ShadowParams};
 use crate::density::{load_weather_map, DensityDescriptor, DensityPass};
 use crate::error::Result;
-use crate::gbuffer::{GBufferDescriptor, GBufferPass, Material, Mesh, MeshInstance};
+use crate::gbuffer::{GBufferDescriptor, GBufferPass, Material, Mesh, MeshId, MeshInstance};
 use crate::gpu::{catch, read_rgba16f, read_texture, render_target, TwoStepResize};
 use crate::image_io::LinearImage;
 use crate::preset::{Preset, SceneParams, Shape};
@@ -159,6 +159,9 @@ pub struct Renderer {
     plan: FramePlan,
     /// The timings of the last frame whose timestamps came back, not yet read.
     last_timings: Option<FrameTimings>,
+    /// The preset scene's instances, and the host app's ([`set_host_instances`](Self::set_host_instances)).
+    scene_instances: Vec<MeshInstance>,
+    host_instances: Vec<MeshInstance>,
 }
 
 /// Time and the second volume of an animated preset.
@@ -224,6 +227,8 @@ impl Renderer {
             models: Default::default(),
             animation: AnimationState::default(),
             shadow_drawn: None,
+            scene_instances: Vec::new(),
+            host_instances: Vec::new(),
             plan: FramePlan::default(),
             last_timings: None,
         };
@@ -359,7 +364,75 @@ impl Renderer {
             placed.push(MeshInstance { mesh: id, transform: Mat4::IDENTITY, albedo: t.albedo, casts_shadow: true });
             self.terrain = Some(terrain);
         }
-        self.gbuffer.set_instances(device, queue, &placed)
+        self.scene_instances = placed;
+        self.upload_instances(device, queue)
+    }
+
+    /// The scene's instances followed by the host's, to the G-buffer (and the shadow map
+    /// drawn again).
+    fn upload_instances(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<()> {
+        let all: Vec<MeshInstance> = self.scene_instances.iter().chain(&self.host_instances).copied().collect();
+        self.shadow_drawn = None;
+        self.gbuffer.set_instances(device, queue, &all)
+    }
+
+    /// Uploads a mesh of the host app (an aircraft, a vehicle): drawn, lit, shadowed and
+    /// shadowing like the preset's scene, and kept across preset and scene changes. Place it
+    /// with [`set_host_instances`](Self::set_host_instances).
+    pub fn add_host_mesh(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, mesh: &Mesh) -> Result<MeshId> {
+        let id = self.gbuffer.add_mesh(device, queue, mesh)?;
+        self.gbuffer.set_persistent(id)?;
+        Ok(id)
+    }
+
+    /// A host mesh that lives on the GPU (a terrain tile from a [`TerrainPass`]; see
+    /// [`GBufferPass::add_gpu_mesh`] for the buffers' layout). `bounds` are in mesh space.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_host_gpu_mesh(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        vertices: wgpu::Buffer,
+        indices: wgpu::Buffer,
+        index_count: u32,
+        bounds: crate::Bounds,
+        material: &Material,
+    ) -> Result<MeshId> {
+        let id = self.gbuffer.add_gpu_mesh(device, queue, vertices, indices, index_count, bounds, material)?;
+        self.gbuffer.set_persistent(id)?;
+        Ok(id)
+    }
+
+    /// New bounds of a host mesh whose buffers were written again (a recycled terrain tile).
+    pub fn set_host_mesh_bounds(&mut self, id: MeshId, bounds: crate::Bounds) -> Result<()> {
+        self.gbuffer.set_mesh_bounds(id, bounds)?;
+        self.shadow_drawn = None;
+        Ok(())
+    }
+
+    /// Places the host's meshes (from [`add_host_mesh`](Self::add_host_mesh)) for the next
+    /// frames, drawn with the preset's scene. On error the previous placement stays.
+    pub fn set_host_instances(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        instances: &[MeshInstance],
+    ) -> Result<()> {
+        let old = std::mem::replace(&mut self.host_instances, instances.to_vec());
+        let result = self.upload_instances(device, queue);
+        if result.is_err() {
+            self.host_instances = old;
+            self.upload_instances(device, queue)?;
+        }
+        result
+    }
+
+    /// Moves the camera for the next frames (validated; nothing else of the preset changes,
+    /// so nothing is rebuilt). The temporal history follows the motion by reprojection.
+    pub fn set_camera(&mut self, camera: &crate::CameraParams) -> Result<()> {
+        camera.validate()?;
+        self.preset.camera = camera.clone();
+        Ok(())
     }
 
     fn rebind(&mut self, device: &wgpu::Device) -> Result<()> {

@@ -11,10 +11,32 @@ use glam::Vec3;
 pub use crate::preset::TerrainParams;
 
 impl TerrainParams {
+    /// The terrain's height at a world position: the CPU twin of `height` in
+    /// `shaders/terrain.wgsl` (for collisions and placing things on the ground; between the
+    /// generated vertices the mesh interpolates linearly, so it differs by up to the curvature
+    /// over one grid step).
+    pub fn height_at(&self, x: f32, z: f32) -> f32 {
+        let o = crate::noise::seed_offset(self.seed);
+        let q = Vec3::new(x, 0.0, z) / self.size * self.frequency + Vec3::from(o);
+        let (mut sum, mut amplitude, mut frequency, mut norm) = (0.0, 1.0, 1.0, 0.0);
+        for i in 0..self.octaves {
+            let n = 1.0 - crate::noise::simplex3(q * frequency + i as f32 * Vec3::new(1.7, 9.2, 4.3)).abs();
+            sum += n * n * amplitude;
+            norm += amplitude;
+            amplitude *= 0.5;
+            frequency *= 2.0;
+        }
+        self.base_height + self.amplitude * sum / f32::max(norm, 1.0e-6)
+    }
+
     /// Bounds of the generated mesh (heights are within base_height..base_height + amplitude).
     pub fn bounds(&self) -> Bounds {
         let h = self.size * 0.5;
-        Bounds { min: Vec3::new(-h, self.base_height, -h), max: Vec3::new(h, self.base_height + self.amplitude, h) }
+        let (x, z) = (self.origin_x, self.origin_z);
+        Bounds {
+            min: Vec3::new(x - h, self.base_height, z - h),
+            max: Vec3::new(x + h, self.base_height + self.amplitude, z + h),
+        }
     }
 }
 
@@ -31,6 +53,8 @@ crate::gpu::uniforms! {
         pub octaves: u32,
         /// Padding.
         pub _pad: [u32; 2],
+        /// World xz of the terrain's center (zw: padding).
+        pub origin: [f32; 4],
         /// Side, meters.
         pub size: f32,
         /// Ridge height, meters.
@@ -127,6 +151,7 @@ impl TerrainPass {
             resolution: self.resolution,
             octaves: params.octaves,
             _pad: [0; 2],
+            origin: [params.origin_x, params.origin_z, 0.0, 0.0],
             size: params.size,
             amplitude: params.amplitude,
             frequency: params.frequency,

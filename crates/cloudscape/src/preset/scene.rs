@@ -102,8 +102,14 @@ crate::params! {
     /// [`TerrainPass`](crate::TerrainPass).
     #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
     pub struct TerrainParams {
-        /// Side of the square terrain (centred on the origin).
+        /// Side of the square terrain (centred on `origin_x`, `origin_z`).
         pub size: f32 = 12000.0, range(1.0, 1.0e6).unit("m");
+        /// World x of the terrain's center. The height is a function of the world position, so
+        /// tiles of the same size, frequency and seed placed a tile apart join without a seam
+        /// (streamed terrain).
+        pub origin_x: f32 = 0.0, range(-1.0e7, 1.0e7).unit("m").widget(Widget::Drag);
+        /// World z of the terrain's center.
+        pub origin_z: f32 = 0.0, range(-1.0e7, 1.0e7).unit("m").widget(Widget::Drag);
         /// Vertices per side; a creation option of the [`TerrainPass`](crate::TerrainPass).
         pub resolution: u32 = 256, range(2.0, 1024.0);
         /// Height of the highest ridges above `base_height`.
