@@ -146,7 +146,9 @@ fn flight_frames(gpu: &HeadlessGpu, frames: usize, streaming: bool) -> (f64, f64
         }
         let cam = flight::camera_params(&p.camera, &aircraft, View::Chase, (0.0, 0.0));
         if streaming || i == 0 {
-            world.update(device, queue, &aircraft, true, &cam, 4).unwrap_or_else(|e| panic!("{e}"));
+            // Without streaming, every tile is generated before the first frame.
+            let jobs = if streaming { 4 } else { usize::MAX };
+            world.update(device, queue, &aircraft, true, &cam, jobs).unwrap_or_else(|e| panic!("{e}"));
         } else {
             world.renderer.set_camera(&cam).unwrap_or_else(|e| panic!("{e}"));
         }

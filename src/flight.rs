@@ -489,10 +489,11 @@ pub fn aircraft_mesh() -> cloudscape::Mesh {
     mesh
 }
 
-/// Terrain tiles of the flight: 6 km, 97 vertices a side (62 m apart).
+/// Terrain tiles of the flight: 6 km, 49 vertices a side (125 m apart; 4,600 triangles a
+/// tile, 225,000 for the 49 tiles, which lavapipe rasterizes in about 15 ms).
 pub const TILE_SIZE: f64 = 6000.0;
 /// Vertices per tile side.
-pub const TILE_RESOLUTION: u32 = 97;
+pub const TILE_RESOLUTION: u32 = 49;
 /// Tiles around the aircraft's own (a 30 km square of terrain, 42 km with the ring generated
 /// ahead; the planet's surface beyond).
 pub const TILE_RADIUS: i32 = 2;
@@ -638,11 +639,13 @@ impl World {
         if show_aircraft {
             let body = glam::Mat4::from_rotation_translation(aircraft.orientation.as_quat(), p.as_vec3());
             for (mesh, part) in &self.aircraft {
+                // It casts no shadow: a moving caster would redraw the sun's shadow map of the
+                // whole terrain every frame, for a shadow smaller than one of its texels.
                 instances.push(cloudscape::MeshInstance {
                     mesh: *mesh,
                     transform: body * *part,
                     albedo: [1.0; 3],
-                    casts_shadow: true,
+                    casts_shadow: false,
                 });
             }
         }

@@ -762,6 +762,11 @@ impl GBufferPass {
         }
     }
 
+    /// The instances drawn, as last set.
+    pub fn instances(&self) -> &[MeshInstance] {
+        &self.instances
+    }
+
     /// World bounds of the instances that cast shadows (empty when none do).
     pub fn caster_bounds(&self) -> Bounds {
         self.instances

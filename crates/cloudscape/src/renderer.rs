@@ -368,11 +368,16 @@ impl Renderer {
         self.upload_instances(device, queue)
     }
 
-    /// The scene's instances followed by the host's, to the G-buffer (and the shadow map
-    /// drawn again).
+    /// The scene's instances followed by the host's, to the G-buffer; the shadow map is drawn
+    /// again when the shadow casters changed (a moving instance that casts no shadow costs no
+    /// shadow pass).
     fn upload_instances(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<()> {
         let all: Vec<MeshInstance> = self.scene_instances.iter().chain(&self.host_instances).copied().collect();
-        self.shadow_drawn = None;
+        let casters =
+            |list: &[MeshInstance]| -> Vec<MeshInstance> { list.iter().filter(|i| i.casts_shadow).copied().collect() };
+        if casters(&all) != casters(self.gbuffer.instances()) {
+            self.shadow_drawn = None;
+        }
         self.gbuffer.set_instances(device, queue, &all)
     }
 
