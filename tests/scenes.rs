@@ -246,3 +246,47 @@ fn a_failed_scene_change_changes_nothing() {
     let diff = before.pixels.iter().zip(&after.pixels).map(|(a, b)| (a[0] - b[0]).abs()).fold(0.0f32, f32::max);
     assert!(diff < 1.0e-6, "the image changed after a failed set_preset (max difference {diff})");
 }
+
+#[test]
+fn host_meshes_survive_scene_changes_and_only_moving_casters_redraw_the_shadow_map() {
+    let gpu = cloudscape_suite::gpu();
+    let (device, queue) = (&gpu.device, &gpu.queue);
+    let mut p = test_preset();
+    p.quality.shadow_map_resolution = 256;
+    let mut r = cloudscape::Renderer::new(device, queue, &p, &cloudscape::RendererDescriptor::new(64, 36)).unwrap();
+    let cube = r.add_host_mesh(device, queue, &cloudscape::Mesh::cuboid([200.0; 3])).unwrap();
+    let place = |x: f32, casts_shadow: bool| cloudscape::MeshInstance {
+        mesh: cube,
+        transform: glam::Mat4::from_translation(glam::Vec3::new(x, 200.0, 0.0)),
+        albedo: [0.8; 3],
+        casts_shadow,
+    };
+    let mut frame = |r: &mut cloudscape::Renderer| r.render(device, queue).unwrap().shadow_ms.is_some();
+    r.set_host_instances(device, queue, &[place(0.0, true)]).unwrap();
+    assert!(frame(&mut r), "a new caster draws the shadow map");
+    assert!(!frame(&mut r), "nothing moved: the shadow map is reused");
+    r.set_host_instances(device, queue, &[place(0.0, true), place(100.0, false)]).unwrap();
+    frame(&mut r);
+    r.set_host_instances(device, queue, &[place(0.0, true), place(150.0, false)]).unwrap();
+    assert!(!frame(&mut r), "a moving instance that casts no shadow redrew the shadow map");
+    r.set_host_instances(device, queue, &[place(50.0, true), place(150.0, false)]).unwrap();
+    assert!(frame(&mut r), "a moving caster must redraw the shadow map");
+    // A scene change rebuilds the preset's meshes; the host's stay and are still drawn.
+    let before = r.read_hdr(device, queue).unwrap();
+    let mut q = p.clone();
+    q.scene.ground_albedo = [0.3, 0.3, 0.3];
+    r.set_preset(device, queue, &q).unwrap();
+    r.set_preset(device, queue, &p).unwrap();
+    r.render(device, queue).unwrap();
+    assert_eq!(r.read_hdr(device, queue).unwrap(), before, "the host's meshes did not survive the scene rebuild");
+    // A bad instance is an error and the placement stays.
+    let bad =
+        cloudscape::MeshInstance { transform: glam::Mat4::from_scale(glam::Vec3::splat(f32::NAN)), ..place(0.0, true) };
+    assert!(r.set_host_instances(device, queue, &[bad]).is_err());
+    r.render(device, queue).unwrap();
+    assert_eq!(r.read_hdr(device, queue).unwrap(), before);
+    // And the host's cube is in the picture.
+    r.set_host_instances(device, queue, &[]).unwrap();
+    r.render(device, queue).unwrap();
+    assert_ne!(r.read_hdr(device, queue).unwrap(), before, "the host's cube is not in the view");
+}
