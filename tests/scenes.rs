@@ -261,7 +261,7 @@ fn host_meshes_survive_scene_changes_and_only_moving_casters_redraw_the_shadow_m
         albedo: [0.8; 3],
         casts_shadow,
     };
-    let mut frame = |r: &mut cloudscape::Renderer| r.render(device, queue).unwrap().shadow_ms.is_some();
+    let frame = |r: &mut cloudscape::Renderer| r.render(device, queue).unwrap().shadow_ms.is_some();
     r.set_host_instances(device, queue, &[place(0.0, true)]).unwrap();
     assert!(frame(&mut r), "a new caster draws the shadow map");
     assert!(!frame(&mut r), "nothing moved: the shadow map is reused");
