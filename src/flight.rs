@@ -667,5 +667,7 @@ pub fn camera_params(
     cam.position = eye.as_vec3().into();
     cam.target = target.as_vec3().into();
     cam.near = if view == View::Cockpit { 0.3 } else { 1.0 };
+    // The cockpit banks with the aircraft; the chase camera stays level.
+    cam.roll_degrees = if view == View::Cockpit { aircraft.bank().to_degrees() as f32 } else { 0.0 };
     cam
 }

@@ -52,6 +52,8 @@ crate::params! {
         pub near: f32 = 1.0, range(1.0e-4, 1.0e6).unit("m");
         /// Far clip plane, beyond `near`.
         pub far: f32 = 60000.0, range(1.0e-4, 1.0e9).unit("m");
+        /// Roll about the view direction (positive: the horizon tilts as when banking right).
+        pub roll_degrees: f32 = 0.0, range(-180.0, 180.0).unit("°");
     }
 }
 
@@ -83,7 +85,10 @@ impl CameraParams {
 
     /// View matrix (right-handed, +Y up, looking down -Z in view space).
     pub fn view(&self) -> glam::Mat4 {
-        glam::camera::rh::view::look_at_mat4(self.position.into(), self.target.into(), glam::Vec3::Y)
+        let (eye, target) = (glam::Vec3::from(self.position), glam::Vec3::from(self.target));
+        let forward = (target - eye).normalize();
+        let up = glam::Quat::from_axis_angle(forward, self.roll_degrees.to_radians()) * glam::Vec3::Y;
+        glam::camera::rh::view::look_at_mat4(eye, target, up)
     }
 
     /// Projection matrix (wgpu depth range 0..1, near maps to 0).
@@ -105,5 +110,20 @@ impl OutputParams {
     /// Rejects NaN and out-of-range values, naming the field.
     pub fn validate(&self) -> Result<()> {
         super::param::check(self, "output")
+    }
+}
+
+#[cfg(test)]
+mod roll_tests {
+    #[test]
+    fn roll_turns_the_view_about_its_direction() {
+        let mut c = super::CameraParams { position: [0.0, 0.0, 0.0], target: [0.0, 0.0, -10.0], ..Default::default() };
+        let up = |c: &super::CameraParams| c.view().transform_vector3(glam::Vec3::Y);
+        assert!((up(&c) - glam::Vec3::Y).length() < 1e-5);
+        // Banking right by 90 degrees: the world's up is to the left of the view.
+        c.roll_degrees = 90.0;
+        assert!((up(&c) - glam::Vec3::NEG_X).length() < 1e-5, "{:?}", up(&c));
+        c.roll_degrees = 181.0;
+        assert!(c.validate().is_err());
     }
 }
