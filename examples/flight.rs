@@ -52,6 +52,9 @@ struct Args {
     /// The governor's budget for the cloud work, milliseconds a frame.
     #[arg(long, default_value_t = 33.0)]
     budget_ms: f64,
+    /// Start in the cockpit camera instead of the chase camera.
+    #[arg(long)]
+    cockpit: bool,
     /// Start this many seconds along the autopilot's path (flown without rendering).
     #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
     start: f64,
@@ -109,6 +112,7 @@ impl FlightApp {
             aircraft.step(&pilot.controls(&aircraft, path_time), dt, &flight::ground_height);
             path_time += dt;
         }
+        let view = if args.cockpit { View::Cockpit } else { View::Chase };
         Self {
             autopilot: args.autopilot || scripted || args.start > 0.0,
             governor: cloudscape::Governor::new(args.budget_ms),
@@ -121,7 +125,7 @@ impl FlightApp {
             pilot,
             path_time,
             paused: false,
-            view: View::Chase,
+            view,
             orbit: (0.0, 0.0),
             quality: QualityLevel::Medium,
             governed: true,
