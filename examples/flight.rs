@@ -356,6 +356,10 @@ impl eframe::App for FlightApp {
         };
         RS.with(|r| *r.borrow_mut() = Some(rs.clone()));
         let scripted = self.args.frames.is_some();
+        // A scripted run that has written its results renders nothing more while it closes.
+        if self.done {
+            return;
+        }
         if !scripted {
             self.keys(&ctx);
         }

@@ -349,3 +349,29 @@ fn the_world_streams_tiles_into_a_fixed_set_of_gpu_buffers() {
     assert!(generated > world.streamer.slots().len(), "only {generated} tiles generated over 60 km");
     assert!(gpu.uncaptured.lock().unwrap().is_empty(), "{:?}", gpu.uncaptured.lock().unwrap());
 }
+
+#[test]
+fn the_flight_example_records_frames_with_a_gltf_aircraft() {
+    let dir = std::env::temp_dir().join(format!("cloudscape-flight-record-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("plane.glb");
+    std::fs::write(&model, cloudscape_suite::gltf_gen::tower_model().to_glb()).unwrap();
+    let frames = dir.join("frames");
+    let out = std::process::Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x800x24"])
+        .arg(flight_binary())
+        .args(["--frames", "3", "--width", "320", "--height", "180", "--model"])
+        .arg(&model)
+        .arg("--record")
+        .arg(&frames)
+        .output()
+        .expect("xvfb-run runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for i in 0..3 {
+        let png = frames.join(format!("frame_{i:05}.png"));
+        let img = image::open(&png).unwrap_or_else(|e| panic!("{}: {e}", png.display()));
+        assert!(img.width() > 100 && img.height() > 50, "{}: {}x{}", png.display(), img.width(), img.height());
+    }
+    assert!(!frames.join("frame_00003.png").exists(), "more frames than asked for");
+    std::fs::remove_dir_all(&dir).ok();
+}
