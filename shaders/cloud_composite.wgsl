@@ -80,9 +80,23 @@ fn fs_resolve(@builtin(position) frag: vec4<f32>) -> CloudOut {
         out.aux = aux_of(s.t, cloud_t);
         return out;
     }
-    let history = history_bilinear(prev_xy);
-    out.color = clamp(history, lo, hi);
-    out.aux = aux_of(s.t, cloud_t);
+    // A point that did not move takes its own texel: bilinear weights off by float rounding
+    // would blur the history a little every frame.
+    let moved_px = length(prev_xy - (vec2<f32>(cp) + 0.5));
+    let history = select(history_bilinear(prev_xy), textureLoad(history_color, vec2<i32>(cp), 0), moved_px < 1.0e-3);
+    // The clamp guards against history that moved (disocclusion, ghosting), but its box holds
+    // only the four marched neighbours, n pixels apart: applied in full to history that did not
+    // move, it erodes every detail finer than n pixels toward that range frame after frame and
+    // leaves the marched pixels standing out as a dot pattern (at n = 4 even with a still
+    // camera, as soon as the time advances). So it acts in proportion to how far the point
+    // moved on screen: fully from half a cloud pixel on.
+    let w = saturate(2.0 * moved_px);
+    out.color = mix(history, clamp(history, lo, hi), w);
+    // The clouds' distance (the haze and aerial perspective on them) follows the colour: the
+    // pixel's own from the history, the nearest marched neighbour's as the clamp takes over.
+    let history_xy = vec2<i32>(clamp(prev_xy, vec2<f32>(0.5), u.cloud_viewport.xy - 0.5));
+    let history_t = textureLoad(history_aux, history_xy, 0).y;
+    out.aux = vec4<f32>(encode_distance(s.t), mix(history_t, encode_distance(cloud_t), w), 0.0, 0.0);
     return out;
 }
 

@@ -298,3 +298,31 @@ fn quality_levels_are_valid_and_ordered() {
     bad.animation.regeneration_frames = 0;
     assert!(bad.validate().unwrap_err().to_string().contains("regeneration_frames"));
 }
+
+#[test]
+fn temporal_reuse_keeps_a_still_view_when_only_the_time_advances() {
+    // The layers without wind: advancing the time changes nothing in the image, but it makes
+    // every frame a new scene, so the history is reprojected and clamped rather than taken as
+    // exact. The clamp's box (four marched neighbours, 4 pixels apart) used to erode every finer
+    // detail and leave the marched pixels as a dot pattern; the history must stay the image.
+    let mut p = cloudscape_suite::layer_preset();
+    for l in &mut p.layer.layers {
+        l.wind = [0.0; 3];
+    }
+    p.animation.wind = [0.0; 3];
+    p.quality.resolution_scale = 0.5;
+    p.quality.temporal_subset = 4;
+    p.quality.jitter = 0.0;
+    p.camera.position = [0.0, 3300.0, 0.0];
+    p.camera.target = [0.0, 3200.0, -1000.0];
+    let advancing = render_frames(&p, 40, |i, _| i as f64 / 30.0);
+    let still = render_frames(&p, 40, |_, _| 0.0);
+    let (d, _) = difference(&advancing, &still);
+    eprintln!(
+        "time advancing vs time still, 40 frames at 1/16 of the pixels: FLIP {:.5} RMSE {:.5}",
+        d.flip_mean, d.rel_rmse
+    );
+    // Measured FLIP 0.024, RMSE 0.017 (lavapipe), the rest along the horizon band; with the
+    // clamp applied in full (before the fix) FLIP 0.066, RMSE 0.078.
+    assert!(d.flip_mean < 0.035 && d.rel_rmse < 0.03, "the history drifts from the still image: {d:?}");
+}
