@@ -49,10 +49,8 @@ struct Args {
     /// The view's resolution as a fraction of the window's pixels (0.25 to 1).
     #[arg(long, default_value_t = 0.67)]
     render_scale: f32,
-    /// The governor's budget for the cloud work, milliseconds a frame. 66 by default: on
-    /// lavapipe at 640×360 the frame cannot reach 33 ms, and the governor's cheapest rungs
-    /// (1/16 of the pixels a frame) show their Bayer pattern under a camera flying 150 m/s.
-    #[arg(long, default_value_t = 66.0)]
+    /// The governor's budget for the cloud work, milliseconds a frame.
+    #[arg(long, default_value_t = 33.0)]
     budget_ms: f64,
     /// Start in the cockpit camera instead of the chase camera.
     #[arg(long)]
