@@ -21,6 +21,7 @@ use std::time::Instant;
 
 #[derive(Parser, Debug, Clone)]
 #[command(
+    version,
     about = "Fly through Cloudscape's cloud layer over streamed terrain",
     after_help = "Examples:\n  cargo run --release --example flight\n  cargo run --release --example flight -- --autopilot\n  cargo run --release --example flight -- --frames 90 --screenshot flight.png"
 )]
@@ -29,38 +30,52 @@ struct Args {
     #[arg(long)]
     autopilot: bool,
     /// Render this many frames of the autopilot's path (1/30 s apart), then exit.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     frames: Option<u64>,
     /// With --frames: write the view at the end as this PNG (and the linear EXR next to it).
-    #[arg(long, value_name = "PATH")]
+    #[arg(long, value_name = "PATH", requires = "frames")]
     screenshot: Option<PathBuf>,
     /// With --frames: write every frame as DIR/frame_00000.png.
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", requires = "frames")]
     record: Option<PathBuf>,
     /// A glTF (.gltf or .glb) aircraft instead of the built-in one (nose along −z, y up).
     #[arg(long, value_name = "PATH")]
     model: Option<PathBuf>,
     /// Window width in points.
-    #[arg(long, default_value_t = 960.0)]
+    #[arg(long, default_value_t = 960.0, value_name = "POINTS", value_parser = cloudscape_editor::args::window_size)]
     width: f32,
     /// Window height in points.
-    #[arg(long, default_value_t = 540.0)]
+    #[arg(long, default_value_t = 540.0, value_name = "POINTS", value_parser = cloudscape_editor::args::window_size)]
     height: f32,
     /// The view's resolution as a fraction of the window's pixels (0.25 to 1).
-    #[arg(long, default_value_t = 0.67)]
+    #[arg(long, default_value_t = 0.67, value_name = "FRACTION", value_parser = cloudscape_editor::args::render_scale)]
     render_scale: f32,
     /// The governor's budget for the cloud work, milliseconds a frame.
-    #[arg(long, default_value_t = 33.0)]
+    #[arg(long, default_value_t = 33.0, value_name = "MS", value_parser = cloudscape_editor::args::budget)]
     budget_ms: f64,
     /// Start in the cockpit camera instead of the chase camera.
     #[arg(long)]
     cockpit: bool,
     /// Start this many seconds along the autopilot's path (flown without rendering).
-    #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.0, value_parser = start_time)]
     start: f64,
     /// Time of day at the start, hours (6 sunrise, 12 noon, 18 sunset).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_name = "HOURS", value_parser = hour)]
     hour: f64,
+}
+
+fn start_time(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if (0.0..=1.0e5).contains(&v) => Ok(v),
+        _ => Err("must be between 0 and 100000 seconds".into()),
+    }
+}
+
+fn hour(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v.rem_euclid(24.0)),
+        _ => Err("must be a number of hours".into()),
+    }
 }
 
 struct Flight {
@@ -477,29 +492,6 @@ fn main() -> std::process::ExitCode {
         eprintln!("error: {msg}");
         std::process::ExitCode::FAILURE
     };
-    if (args.screenshot.is_some() || args.record.is_some()) && args.frames.is_none() {
-        return fail("--screenshot and --record need --frames N".into());
-    }
-    if args.frames == Some(0) {
-        return fail("--frames must be at least 1".into());
-    }
-    for (name, v) in [("--width", args.width), ("--height", args.height)] {
-        if !(v.is_finite() && (16.0..=16384.0).contains(&v)) {
-            return fail(format!("{name} must be a window size in points between 16 and 16384, got {v}"));
-        }
-    }
-    if !(0.25..=1.0).contains(&args.render_scale) {
-        return fail(format!("--render-scale must be between 0.25 and 1, got {}", args.render_scale));
-    }
-    if !(args.budget_ms.is_finite() && args.budget_ms > 0.0) {
-        return fail(format!("--budget-ms must be a positive number of milliseconds, got {}", args.budget_ms));
-    }
-    if !(args.start.is_finite() && (0.0..=1.0e5).contains(&args.start)) {
-        return fail(format!("--start must be between 0 and 100000 seconds, got {}", args.start));
-    }
-    if !args.hour.is_finite() {
-        return fail(format!("--hour must be a number of hours, got {}", args.hour));
-    }
     // A bad --model is an error before any window opens.
     if let Some(path) = &args.model {
         if let Err(e) = cloudscape::load_gltf(path) {

@@ -5,7 +5,7 @@
 //! cargo run --release --example gltf_scene -- path/to/model.glb --out model.png
 //! ```
 //! The camera frames the model's bounds and the cloud layer is placed above it, scaled to its
-//! size; the camera flags (`--camera-pos`, `--camera-target`, `--fov`) override the framing.
+//! size; the camera flags (`--camera-position`, `--camera-target`, `--fov-y-degrees`) override the framing.
 
 use clap::Parser;
 use cloudscape::Preset;
@@ -13,7 +13,11 @@ use cloudscape_suite::cli::{exit_on_error, StillArgs};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
-#[command(about = "Render a glTF model under volumetric clouds")]
+#[command(
+    version,
+    about = "Render a glTF model under volumetric clouds",
+    after_help = "Examples:\n  cargo run --release --example gltf_scene                          # a generated tower\n  cargo run --release --example gltf_scene -- path/to/model.glb --out model.png"
+)]
 struct Args {
     /// A .gltf or .glb file; without one, a generated tower is used.
     model: Option<PathBuf>,

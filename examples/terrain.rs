@@ -7,7 +7,11 @@ use clap::Parser;
 use cloudscape_suite::cli::{exit_on_error, StillArgs};
 
 #[derive(Parser, Debug)]
-#[command(about = "Render volumetric clouds over procedural mountains")]
+#[command(
+    version,
+    about = "Render volumetric clouds over procedural mountains",
+    after_help = "Examples:\n  cargo run --release --example terrain\n  cargo run --release --example terrain -- --sun-dir -0.5,0.3,0.8 --out mountains.png"
+)]
 struct Args {
     #[command(flatten)]
     still: StillArgs,

@@ -15,7 +15,11 @@ use cloudscape_suite::cli::exit_on_error;
 use cloudscape_suite::validation::{load_scenes, mean, preset, reference, relative_error, Scene, Scenes};
 
 #[derive(Parser, Debug)]
-#[command(about = "Compare Cloudscape with the path-traced validation references")]
+#[command(
+    version,
+    about = "Compare Cloudscape with the path-traced validation references",
+    after_help = "Examples:\n  cargo run --release --example validate                       # the table, target/validation/\n  cargo run --release --example validate -- --picture docs/validation.png"
+)]
 struct Args {
     /// Grid-search the multiple-scattering factors (octaves, contribution, extinction, eccentricity).
     #[arg(long)]

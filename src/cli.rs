@@ -12,64 +12,78 @@ use std::path::PathBuf;
 #[derive(Args, Debug, Clone)]
 pub struct StillArgs {
     /// Image width in pixels.
-    #[arg(long, default_value_t = 1280)]
+    #[arg(long, default_value_t = 1280, value_name = "PIXELS")]
     pub width: u32,
     /// Image height in pixels.
-    #[arg(long, default_value_t = 720)]
+    #[arg(long, default_value_t = 720, value_name = "PIXELS")]
     pub height: u32,
     /// Preset file (RON); every parameter not given on the command line comes from it.
-    #[arg(long)]
+    #[arg(long, value_name = "FILE.ron")]
     pub preset: Option<PathBuf>,
     /// Start from a built-in preset: default, report-above, report-below, stormy, physical,
     /// sunset, physical-below.
-    #[arg(long, conflicts_with = "preset")]
+    #[arg(long, conflicts_with = "preset", value_name = "KEY")]
     pub builtin: Option<String>,
     /// Write the full preset (with the flags applied) to stdout and exit.
     #[arg(long)]
     pub print_preset: bool,
     /// Output file: .png (tonemapped sRGB) or .exr (linear radiance). Default: NAME.png and NAME.exr.
-    #[arg(long)]
+    #[arg(long, value_name = "PATH")]
     pub out: Option<PathBuf>,
-    /// Camera position x,y,z in meters.
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// Camera position (`camera.position`) in meters.
+    #[arg(long = "camera-position", alias = "camera-pos", value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub camera_pos: Option<[f32; 3]>,
-    /// Camera target x,y,z in meters.
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// Camera target (`camera.target`) in meters.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub camera_target: Option<[f32; 3]>,
-    /// Vertical field of view in degrees.
-    #[arg(long)]
+    /// Vertical field of view (`camera.fov_y_degrees`) in degrees.
+    #[arg(long = "fov-y-degrees", alias = "fov", value_name = "DEGREES")]
     pub fov: Option<f32>,
-    /// Direction from the scene toward the sun, x,y,z (normalized; zero is refused).
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// Direction from the scene toward the sun (normalized; zero is refused).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub sun_dir: Option<[f32; 3]>,
-    /// Noise seed of the density volume.
-    #[arg(long)]
+    /// The lights, replacing the preset's (repeat it for several):
+    /// `directional:X,Y,Z:R,G,B:INTENSITY` (X,Y,Z toward the light; irradiance) or
+    /// `point:X,Y,Z:R,G,B:INTENSITY` (X,Y,Z its position in meters; W/sr).
+    #[arg(long = "light", value_name = "KIND:X,Y,Z:R,G,B:INTENSITY", value_parser = parse_light, allow_hyphen_values = true)]
+    pub lights: Vec<cloudscape::Light>,
+    /// Exposure of the display image (`output.exposure`; the EXR is not scaled).
+    #[arg(long, value_name = "SCALE", allow_hyphen_values = true)]
+    pub exposure: Option<f32>,
+    /// A weather map PNG (square, 8-bit; r coverage, g type, b density): the cloud layers'
+    /// (`layer.weather_map`), or the box's (`density.weather_map`) with --box.
+    #[arg(long, value_name = "PATH")]
+    pub weather_map: Option<PathBuf>,
+    /// Noise seed (`density.seed`; the layers' noise and the box's volume).
+    #[arg(long, value_name = "N")]
     pub seed: Option<u32>,
     /// Density grid file (.npy, float32, C order, indexed `[z][y][x]`) used as the volume in
     /// place of the generated noise; it fills the domain box.
-    #[arg(long)]
+    #[arg(long, value_name = "PATH")]
     pub density_file: Option<PathBuf>,
-    /// Lower corner of the cloud domain x,y,z in meters.
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// Lower corner of the cloud domain (`domain.min`) in meters.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub domain_min: Option<[f32; 3]>,
-    /// Upper corner of the cloud domain x,y,z in meters.
-    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    /// Upper corner of the cloud domain (`domain.max`) in meters.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true)]
     pub domain_max: Option<[f32; 3]>,
-    /// Extinction per meter at density 1 (physical lighting mode).
-    #[arg(long)]
+    /// Extinction per meter at density 1 (`lighting.extinction`; the physical lighting mode).
+    #[arg(long = "extinction", alias = "sigma-t-scale", value_name = "PER_METER")]
     pub sigma_t_scale: Option<f32>,
-    /// Single-scattering albedo (physical lighting mode).
-    #[arg(long)]
+    /// Single-scattering albedo (`lighting.albedo`; the physical lighting mode).
+    #[arg(long, value_name = "ALBEDO")]
     pub albedo: Option<f32>,
-    /// Henyey-Greenstein asymmetry g of a single-lobe phase function.
-    #[arg(long, allow_hyphen_values = true)]
+    /// Henyey-Greenstein asymmetry g of a single-lobe phase function
+    /// (`lighting.forward_scattering`, with `lobe_blend` 0).
+    #[arg(long = "forward-scattering", alias = "phase-g", value_name = "G", allow_hyphen_values = true)]
     pub phase_g: Option<f32>,
     /// Irradiance of the sun (white) on a plane facing it, linear.
-    #[arg(long)]
+    #[arg(long, value_name = "IRRADIANCE")]
     pub sun_irradiance: Option<f32>,
-    /// A constant environment of this radiance r,g,b: the background and the ambient light, not
-    /// occluded (0,0,0: a black background); the sky model is off and no sun disk is drawn.
-    #[arg(long, value_parser = parse_vec3)]
+    /// A constant environment of this radiance (`sky.constant_radiance`): the background and
+    /// the ambient light, not occluded (0,0,0: a black background); the sky model is off and
+    /// no sun disk is drawn.
+    #[arg(long = "constant-radiance", alias = "ambient-radiance", value_name = "R,G,B", value_parser = parse_vec3)]
     pub ambient_radiance: Option<[f32; 3]>,
     /// No ground plane.
     #[arg(long)]
@@ -82,16 +96,39 @@ pub struct StillArgs {
     /// low, medium, high, ultra.
     #[arg(long, value_parser = ["reference", "low", "medium", "high", "ultra"])]
     pub quality: Option<String>,
-    /// Scale every cloud layer's coverage (0 = a clear sky, 1 = as in the preset, up to 2).
-    #[arg(long)]
+    /// Scale every cloud layer's coverage (`layer.coverage`: 0 = a clear sky, 1 = as in the
+    /// preset, up to 2).
+    #[arg(long, value_name = "SCALE")]
     pub coverage: Option<f32>,
     /// The animation time of the frame, seconds (the layers' wind and evolution).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
     pub time: Option<f64>,
     /// Draw the density box (`domain`) instead of the sky-wide cloud layers; implied by
     /// --density-file, --domain-min and --domain-max.
     #[arg(long = "box")]
     pub box_domain: bool,
+}
+
+/// Parses `directional:X,Y,Z:R,G,B:INTENSITY` or `point:X,Y,Z:R,G,B:INTENSITY`.
+pub fn parse_light(s: &str) -> Result<cloudscape::Light, String> {
+    let parts: Vec<&str> = s.split(':').collect();
+    let [kind, xyz, rgb, intensity] = parts[..] else {
+        return Err(format!("{s:?}: expected KIND:X,Y,Z:R,G,B:INTENSITY (KIND directional or point)"));
+    };
+    let xyz = parse_vec3(xyz)?;
+    let rgb = parse_vec3(rgb)?;
+    let intensity: f32 = intensity.parse().map_err(|e| format!("intensity {intensity:?}: {e}"))?;
+    if !(intensity.is_finite() && intensity >= 0.0) {
+        return Err(format!("intensity {intensity}: expected a finite number >= 0"));
+    }
+    match kind.to_ascii_lowercase().as_str() {
+        "directional" => {
+            let dir = cloudscape::normalize(xyz).ok_or("a directional light's direction must not be zero")?;
+            Ok(cloudscape::Light::directional(dir, rgb, intensity))
+        }
+        "point" => Ok(cloudscape::Light::point(xyz, rgb, intensity)),
+        other => Err(format!("{other:?}: the kind is directional or point")),
+    }
 }
 
 /// Parses `on` or `off`.
@@ -229,6 +266,19 @@ impl StillArgs {
             match preset.sun().map(|s| s.index) {
                 Some(i) => preset.lights[i].kind = LightKind::Directional { direction: dir },
                 None => preset.lights.push(cloudscape::Light::directional(dir, [1.0, 0.95, 0.88], 14.0)),
+            }
+        }
+        if !self.lights.is_empty() {
+            preset.lights = self.lights.clone();
+        }
+        if let Some(e) = self.exposure {
+            preset.output.exposure = e;
+        }
+        if let Some(path) = &self.weather_map {
+            if preset.layer.enabled {
+                preset.layer.weather_map = Some(path.clone());
+            } else {
+                preset.density.weather_map = Some(path.clone());
             }
         }
         if let Some(e) = self.sun_irradiance {

@@ -93,7 +93,7 @@ pub fn fly(camera: &mut CameraParams, forward: f32, right: f32, up: f32, dt: f32
 pub fn readout(camera: &CameraParams) -> String {
     let v = |a: [f32; 3]| format!("{:.1},{:.1},{:.1}", a[0], a[1], a[2]);
     format!(
-        "--camera-pos={} --camera-target={} --fov {:.1}",
+        "--camera-position={} --camera-target={} --fov-y-degrees {:.1}",
         v(camera.position),
         v(camera.target),
         camera.fov_y_degrees

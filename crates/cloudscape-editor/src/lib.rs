@@ -737,3 +737,31 @@ pub fn native_options(title: &str, size: [f32; 2]) -> eframe::NativeOptions {
         ..Default::default()
     }
 }
+
+/// Value parsers of the windowed binaries' flags (the editor, the flight example): each error
+/// reaches the user as `invalid value … for '--flag <NAME>': …`.
+pub mod args {
+    /// A window size in points, 200 to 16384.
+    pub fn window_size(s: &str) -> Result<f32, String> {
+        match s.parse::<f32>() {
+            Ok(v) if v.is_finite() && (200.0..=16384.0).contains(&v) => Ok(v),
+            _ => Err("must be a window size in points between 200 and 16384".into()),
+        }
+    }
+
+    /// A positive budget in milliseconds.
+    pub fn budget(s: &str) -> Result<f64, String> {
+        match s.parse::<f64>() {
+            Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+            _ => Err("must be a positive number of milliseconds".into()),
+        }
+    }
+
+    /// A render scale, 0.25 to 1.
+    pub fn render_scale(s: &str) -> Result<f32, String> {
+        match s.parse::<f32>() {
+            Ok(v) if (0.25..=1.0).contains(&v) => Ok(v),
+            _ => Err("must be between 0.25 and 1".into()),
+        }
+    }
+}

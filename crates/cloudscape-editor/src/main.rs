@@ -7,31 +7,35 @@ use cloudscape_editor::{EditorApp, EditorOptions};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
-#[command(about = "Tune Cloudscape's volumetric clouds live")]
+#[command(
+    version,
+    about = "Tune Cloudscape's volumetric clouds live",
+    after_help = "Examples:\n  cargo run --release -p cloudscape-editor\n  cargo run --release -p cloudscape-editor -- --preset my.ron --budget-ms 50\n  cargo run --release -p cloudscape-editor -- --frames 3 --screenshot shot.png"
+)]
 struct Args {
     /// A preset to open.
-    #[arg(long)]
+    #[arg(long, value_name = "FILE.ron")]
     preset: Option<PathBuf>,
     /// Exit after rendering this many viewport frames.
-    #[arg(long)]
+    #[arg(long, value_name = "N")]
     frames: Option<u64>,
     /// With --frames: write a PNG screenshot of the window before exiting.
-    #[arg(long)]
+    #[arg(long, value_name = "PATH", requires = "frames")]
     screenshot: Option<PathBuf>,
     /// Window width in points.
-    #[arg(long, default_value_t = 1280.0)]
+    #[arg(long, default_value_t = 1280.0, value_name = "POINTS", value_parser = cloudscape_editor::args::window_size)]
     width: f32,
     /// Window height in points.
-    #[arg(long, default_value_t = 800.0)]
+    #[arg(long, default_value_t = 800.0, value_name = "POINTS", value_parser = cloudscape_editor::args::window_size)]
     height: f32,
     /// Interactive mode's budget for the cloud work, milliseconds of GPU time a frame.
-    #[arg(long, default_value_t = 33.0)]
+    #[arg(long, default_value_t = 33.0, value_name = "MS", value_parser = cloudscape_editor::args::budget)]
     budget_ms: f64,
     /// Start in Still mode (the preset's own quality) instead of Interactive.
     #[arg(long)]
     still: bool,
     /// Viewport resolution as a fraction of its pixels (0.25 to 1).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, value_name = "FRACTION", value_parser = cloudscape_editor::args::render_scale)]
     render_scale: f32,
 }
 
@@ -42,24 +46,6 @@ fn main() -> std::process::ExitCode {
         .try_init()
         .ok();
     let args = Args::parse();
-    if args.screenshot.is_some() && args.frames.is_none() {
-        eprintln!("error: --screenshot needs --frames N");
-        return std::process::ExitCode::FAILURE;
-    }
-    if !(args.budget_ms.is_finite() && args.budget_ms > 0.0) {
-        eprintln!("error: --budget-ms must be a positive number of milliseconds, got {}", args.budget_ms);
-        return std::process::ExitCode::FAILURE;
-    }
-    for (name, v) in [("--width", args.width), ("--height", args.height)] {
-        if !(v.is_finite() && (200.0..=16384.0).contains(&v)) {
-            eprintln!("error: {name} must be a window size in points between 200 and 16384, got {v}");
-            return std::process::ExitCode::FAILURE;
-        }
-    }
-    if !(0.25..=1.0).contains(&args.render_scale) {
-        eprintln!("error: --render-scale must be between 0.25 and 1, got {}", args.render_scale);
-        return std::process::ExitCode::FAILURE;
-    }
     let options = cloudscape_editor::native_options("Cloudscape editor", [args.width, args.height]);
     let failed = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let editor = EditorOptions {

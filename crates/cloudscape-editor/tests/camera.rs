@@ -47,5 +47,5 @@ fn zoom_pan_look_and_fly() {
     assert!(camera::fly_speed(5000.0) > 5.0 * camera::fly_speed(100.0));
     let forward = (Vec3::from(before.target) - Vec3::from(before.position)).normalize();
     assert!(moved.normalize().dot(forward) > 0.999, "W flies forward");
-    assert!(camera::readout(&c).starts_with("--camera-pos="));
+    assert!(camera::readout(&c).starts_with("--camera-position="));
 }

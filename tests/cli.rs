@@ -1,0 +1,155 @@
+//! The still renderers' command line: every flag named after a preset field sets it (old names
+//! kept as aliases), the new flags reach the image, bad values are errors naming the flag, and
+//! `--help` / `--version` work for every binary.
+
+use clap::Parser;
+use cloudscape::Preset;
+use cloudscape_suite::cli::StillArgs;
+
+#[derive(Parser)]
+struct Cli {
+    #[command(flatten)]
+    still: StillArgs,
+}
+
+fn parse(args: &[&str]) -> Result<Preset, String> {
+    let cli = Cli::try_parse_from(std::iter::once("still").chain(args.iter().copied())).map_err(|e| e.to_string())?;
+    cli.still.apply(cli.still.base_preset(cloudscape_suite::layer_preset())?)
+}
+
+fn render(args: &[&str]) -> cloudscape::LinearImage {
+    let p = parse(args).unwrap();
+    cloudscape_suite::render(&p, cloudscape::DebugView::Final)
+}
+
+fn ldr(args: &[&str]) -> Vec<u8> {
+    let p = parse(args).unwrap();
+    let img = cloudscape_suite::render(&p, cloudscape::DebugView::Final);
+    cloudscape::tonemap_image(&img.pixels, p.output.exposure)
+}
+
+#[test]
+fn flags_named_after_fields_set_them_and_the_old_names_still_work() {
+    let p = parse(&[
+        "--extinction",
+        "0.05",
+        "--forward-scattering",
+        "0.7",
+        "--camera-position",
+        "-400,200,-2800",
+        "--fov-y-degrees",
+        "40",
+    ])
+    .unwrap();
+    assert_eq!(p.lighting.extinction, 0.05);
+    assert_eq!(p.lighting.forward_scattering, 0.7);
+    assert_eq!(p.camera.position, [-400.0, 200.0, -2800.0]);
+    assert_eq!(p.camera.fov_y_degrees, 40.0);
+    let old = parse(&["--sigma-t-scale", "0.05", "--phase-g", "0.7", "--camera-pos", "-400,200,-2800", "--fov", "40"])
+        .unwrap();
+    assert_eq!(old, p);
+    let c = parse(&["--constant-radiance", "0.1,0.2,0.3"]).unwrap();
+    assert_eq!(c, parse(&["--ambient-radiance", "0.1,0.2,0.3"]).unwrap());
+    assert_eq!(c.sky.constant_radiance, [0.1, 0.2, 0.3]);
+}
+
+#[test]
+fn exposure_reaches_the_png_and_not_the_exr() {
+    let p = parse(&["--exposure", "2.5"]).unwrap();
+    assert_eq!(p.output.exposure, 2.5);
+    let (dim, bright) = (ldr(&[]), ldr(&["--exposure", "2.5"]));
+    let mean = |v: &[u8]| v.iter().map(|&b| b as f64).sum::<f64>() / v.len() as f64;
+    assert!(mean(&bright) > mean(&dim) + 10.0, "{} vs {}", mean(&bright), mean(&dim));
+    // The EXR is linear radiance, whatever the exposure.
+    assert_eq!(render(&["--exposure", "2.5"]).pixels, render(&[]).pixels);
+}
+
+#[test]
+fn lights_replace_the_presets_and_change_the_image() {
+    let p = parse(&["--light", "directional:0,1,0:1,0.5,0.2:8", "--light", "point:0,2000,0:1,1,1:1e6"]).unwrap();
+    assert_eq!(p.lights.len(), 2);
+    assert!(matches!(p.lights[0].kind, cloudscape::LightKind::Directional { .. }));
+    assert_eq!(p.lights[0].color, [1.0, 0.5, 0.2]);
+    assert!(matches!(p.lights[1].kind, cloudscape::LightKind::Point { position } if position == [0.0, 2000.0, 0.0]));
+    let base = render(&[]);
+    let lit = render(&["--light", "directional:0,1,0:1,0.5,0.2:8"]);
+    let (d, _) = cloudscape_suite::difference(&lit, &base);
+    assert!(d.rel_rmse > 0.05, "a red overhead sun did not change the image: {d:?}");
+}
+
+#[test]
+fn a_weather_map_reaches_the_layers_or_the_box() {
+    let dir = std::env::temp_dir().join(format!("cloudscape-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("clear.png");
+    // A weather map with no coverage anywhere: a clear sky.
+    cloudscape::write_png(&path, 16, 16, &vec![0u8; 16 * 16 * 4]).unwrap();
+    let arg = path.to_str().unwrap();
+    let p = parse(&["--weather-map", arg]).unwrap();
+    assert_eq!(p.layer.weather_map.as_deref(), Some(path.as_path()));
+    let b = parse(&["--box", "--weather-map", arg]).unwrap();
+    assert_eq!(b.density.weather_map.as_deref(), Some(path.as_path()));
+    let clear = render(&["--weather-map", arg]);
+    let cloudy = render(&[]);
+    let (d, _) = cloudscape_suite::difference(&clear, &cloudy);
+    assert!(d.rel_rmse > 0.05, "an empty weather map left the clouds: {d:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_values_are_errors_naming_the_flag() {
+    for (args, flag) in [
+        (vec!["--light", "spot:0,1,0:1,1,1:1"], "--light"),
+        (vec!["--light", "directional:0,0,0:1,1,1:1"], "--light"),
+        (vec!["--light", "point:0,1,0:1,1,1:-3"], "--light"),
+        (vec!["--light", "directional:0,1,0"], "--light"),
+        (vec!["--camera-position", "1,2"], "--camera-position"),
+        (vec!["--exposure", "abc"], "--exposure"),
+        (vec!["--extinction", "x"], "--extinction"),
+        (vec!["--coverage", "5"], "--coverage"),
+    ] {
+        let err = parse(&args).expect_err(&format!("{args:?} was accepted"));
+        assert!(err.contains(flag), "{args:?}: {err}");
+    }
+    // A value the preset's ranges refuse names the field.
+    let err = parse(&["--exposure", "-1"]).unwrap_err();
+    assert!(err.contains("output.exposure"), "{err}");
+}
+
+#[test]
+fn every_binary_has_help_with_examples_value_names_and_a_version() {
+    let exe = std::env::current_exe().unwrap();
+    let debug = exe.parent().unwrap().parent().unwrap();
+    let mut binaries: Vec<std::path::PathBuf> = ["still", "gltf_scene", "terrain", "validate", "flight"]
+        .iter()
+        .map(|n| debug.join("examples").join(n))
+        .collect();
+    binaries.push(debug.join("cloudscape-editor"));
+    for bin in binaries {
+        assert!(bin.exists(), "{} is missing: `cargo test` builds the examples", bin.display());
+        let help = std::process::Command::new(&bin).arg("--help").output().unwrap();
+        let text = String::from_utf8_lossy(&help.stdout);
+        assert!(
+            help.status.success() && text.contains("Examples:"),
+            "{}: no examples in --help:\n{text}",
+            bin.display()
+        );
+        let version = std::process::Command::new(&bin).arg("--version").output().unwrap();
+        let v = String::from_utf8_lossy(&version.stdout);
+        assert!(
+            version.status.success() && v.contains(env!("CARGO_PKG_VERSION")),
+            "{}: --version printed {v:?}",
+            bin.display()
+        );
+    }
+    let help = std::process::Command::new(debug.join("examples").join("still")).arg("--help").output().unwrap();
+    let text = String::from_utf8_lossy(&help.stdout);
+    for name in [
+        "--camera-position <X,Y,Z>",
+        "--light <KIND:X,Y,Z:R,G,B:INTENSITY>",
+        "--constant-radiance <R,G,B>",
+        "--out <PATH>",
+    ] {
+        assert!(text.contains(name), "still --help lacks {name}:\n{text}");
+    }
+}
