@@ -360,7 +360,7 @@ fn the_flight_example_records_frames_with_a_gltf_aircraft() {
     let out = std::process::Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 1280x800x24"])
         .arg(flight_binary())
-        .args(["--frames", "3", "--width", "320", "--height", "180", "--model"])
+        .args(["--frames", "3", "--width", "400", "--height", "225", "--model"])
         .arg(&model)
         .arg("--record")
         .arg(&frames)
