@@ -107,6 +107,114 @@ pub struct StillArgs {
     /// --density-file, --domain-min and --domain-max.
     #[arg(long = "box")]
     pub box_domain: bool,
+    /// Render an image sequence of N frames (the time advancing 1/FPS a frame from --time) to
+    /// --out, whose run of `#` is the frame number (`frames/clouds_####.png`).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub frames: Option<u32>,
+    /// Frames per second of the sequence.
+    #[arg(long, value_name = "FPS", default_value_t = 30.0, requires = "frames")]
+    pub fps: f64,
+    /// A camera path (RON: `CameraPath(keys: [(time: 0.0, position: (x, y, z), target: (x, y,
+    /// z), fov_y_degrees: 60.0), ...])`), interpolated smoothly through its keys (Catmull–Rom)
+    /// at each frame's time.
+    #[arg(long, value_name = "FILE.ron")]
+    pub camera_path: Option<PathBuf>,
+    /// With --frames: skip the frames whose file already exists.
+    #[arg(long, requires = "frames")]
+    pub resume: bool,
+    /// With --frames: start at frame K (render K..N-1), for a range of the sequence on one
+    /// machine.
+    #[arg(long, value_name = "K", default_value_t = 0, requires = "frames")]
+    pub first_frame: u32,
+}
+
+/// A camera path: keyframes of position, target and field of view at times in seconds.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CameraPath {
+    /// The keys, in increasing time.
+    pub keys: Vec<CameraKey>,
+}
+
+/// One key of a [`CameraPath`].
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CameraKey {
+    /// Seconds.
+    pub time: f64,
+    /// Eye position, meters.
+    pub position: [f32; 3],
+    /// Point looked at, meters.
+    pub target: [f32; 3],
+    /// Vertical field of view, degrees.
+    pub fov_y_degrees: f32,
+}
+
+impl CameraPath {
+    /// Reads and checks a path file (at least one key, finite values, times increasing).
+    pub fn load(path: &std::path::Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("--camera-path {}: {e}", path.display()))?;
+        let p: CameraPath = ron::from_str(&text).map_err(|e| format!("--camera-path {}: {e}", path.display()))?;
+        if p.keys.is_empty() {
+            return Err(format!("--camera-path {}: no keys", path.display()));
+        }
+        for (i, k) in p.keys.iter().enumerate() {
+            let finite = k.time.is_finite() && k.position.iter().chain(&k.target).all(|v| v.is_finite());
+            if !finite || !(1.0..=170.0).contains(&k.fov_y_degrees) {
+                return Err(format!(
+                    "--camera-path {}: key {i} has a non-finite value or a bad field of view",
+                    path.display()
+                ));
+            }
+            if i > 0 && k.time <= p.keys[i - 1].time {
+                return Err(format!("--camera-path {}: key {i}'s time is not after key {}'s", path.display(), i - 1));
+            }
+        }
+        Ok(p)
+    }
+
+    /// The camera at time `t`: Catmull–Rom through the keys' positions and targets (so it
+    /// passes through every key), linear in the field of view; held before the first key and
+    /// after the last.
+    pub fn at(&self, t: f64) -> CameraKey {
+        let k = &self.keys;
+        if k.len() == 1 || t <= k[0].time {
+            return CameraKey { time: t, ..k[0] };
+        }
+        if t >= k[k.len() - 1].time {
+            return CameraKey { time: t, ..k[k.len() - 1] };
+        }
+        let i = k.windows(2).position(|w| t < w[1].time).unwrap_or(k.len() - 2);
+        let (a, b) = (k[i], k[i + 1]);
+        let (p0, p3) = (k[i.saturating_sub(1)], k[(i + 2).min(k.len() - 1)]);
+        let u = ((t - a.time) / (b.time - a.time)) as f32;
+        let spline = |v0: [f32; 3], v1: [f32; 3], v2: [f32; 3], v3: [f32; 3]| -> [f32; 3] {
+            let (u2, u3) = (u * u, u * u * u);
+            std::array::from_fn(|c| {
+                0.5 * (2.0 * v1[c]
+                    + (v2[c] - v0[c]) * u
+                    + (2.0 * v0[c] - 5.0 * v1[c] + 4.0 * v2[c] - v3[c]) * u2
+                    + (3.0 * v1[c] - v0[c] - 3.0 * v2[c] + v3[c]) * u3)
+            })
+        };
+        CameraKey {
+            time: t,
+            position: spline(p0.position, a.position, b.position, p3.position),
+            target: spline(p0.target, a.target, b.target, p3.target),
+            fov_y_degrees: a.fov_y_degrees + (b.fov_y_degrees - a.fov_y_degrees) * u,
+        }
+    }
+}
+
+/// `pattern` with its run of `#` replaced by `frame`, zero-padded to the run's length.
+pub fn frame_path(pattern: &std::path::Path, frame: u32) -> Result<PathBuf, String> {
+    let text = pattern.to_string_lossy();
+    let start = text.find('#').ok_or_else(|| {
+        format!(
+            "--out {}: a sequence needs a run of # for the frame number (frames/clouds_####.png)",
+            pattern.display()
+        )
+    })?;
+    let len = text[start..].chars().take_while(|&c| c == '#').count();
+    Ok(PathBuf::from(format!("{}{frame:0len$}{}", &text[..start], &text[start + len..])))
 }
 
 /// Parses `directional:X,Y,Z:R,G,B:INTENSITY` or `point:X,Y,Z:R,G,B:INTENSITY`.
@@ -311,11 +419,15 @@ impl StillArgs {
     }
 
     /// Prints the preset (with `--print-preset`) or renders it and writes the outputs
-    /// (`--out`, or `NAME.png` and `NAME.exr`), printing the adapter and the time per pass.
+    /// (`--out`, or `NAME.png` and `NAME.exr`), printing the adapter and the time per pass;
+    /// with `--frames`, the image sequence.
     pub fn render(&self, preset: &Preset, name: &str) -> Result<(), String> {
         if self.print_preset {
             println!("{}", preset.to_ron());
             return Ok(());
+        }
+        if let Some(frames) = self.frames {
+            return self.render_sequence(preset, frames);
         }
         let outputs: Vec<PathBuf> = match &self.out {
             Some(p) => {
@@ -364,6 +476,86 @@ impl StillArgs {
             }
             println!("wrote {}", out.display());
         }
+        Ok(())
+    }
+}
+
+impl StillArgs {
+    /// The image sequence: frame k at time `--time + k / fps` (and the camera path's camera),
+    /// each rendered from the same state whatever was rendered before it (the history reset,
+    /// an animated box regenerated at the frame's time), so that frames split across machines
+    /// as independent ranges. Ctrl+C finishes the current frame and stops; `--resume` skips
+    /// the frames already written.
+    fn render_sequence(&self, preset: &Preset, frames: u32) -> Result<(), String> {
+        let pattern = self.out.clone().ok_or("--frames needs --out with a run of # (frames/clouds_####.png)")?;
+        frame_path(&pattern, 0)?;
+        let ext = pattern.extension().and_then(|e| e.to_str()).unwrap_or("").to_lowercase();
+        if ext != "png" && ext != "exr" {
+            return Err(format!("--out {}: the extension must be .png or .exr", pattern.display()));
+        }
+        if !(self.fps.is_finite() && self.fps > 0.0) {
+            return Err(format!("--fps {}: expected a positive number of frames per second", self.fps));
+        }
+        let path = self.camera_path.as_deref().map(CameraPath::load).transpose()?;
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        {
+            let stop = stop.clone();
+            // A second handler (tests that render several sequences) keeps the first.
+            ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::SeqCst)).ok();
+        }
+        let gpu = HeadlessGpu::new().map_err(|e| e.to_string())?;
+        let desc = RendererDescriptor::new(self.width, self.height);
+        let mut renderer = Renderer::new(&gpu.device, &gpu.queue, preset, &desc).map_err(|e| e.to_string())?;
+        if self.first_frame >= frames {
+            return Err(format!("--first-frame {}: the sequence has {frames} frames", self.first_frame));
+        }
+        let bar = progress_bar((frames - self.first_frame) as u64, "frames");
+        let start = self.time.unwrap_or(0.0);
+        let n = preset.quality.temporal_subset.max(1);
+        let converge = if n > 1 { 2 * n * n } else { 1 };
+        let mut written = 0;
+        for k in self.first_frame..frames {
+            if stop.load(std::sync::atomic::Ordering::SeqCst) {
+                bar.abandon_with_message(format!("stopped after frame {}", k.saturating_sub(1)));
+                return Ok(());
+            }
+            let out = frame_path(&pattern, k)?;
+            if self.resume && out.exists() {
+                bar.inc(1);
+                continue;
+            }
+            let t = start + k as f64 / self.fps;
+            let mut p = preset.clone();
+            if let Some(path) = &path {
+                let c = path.at(t);
+                p.camera.position = c.position;
+                p.camera.target = c.target;
+                p.camera.fov_y_degrees = c.fov_y_degrees;
+            }
+            renderer.set_preset(&gpu.device, &gpu.queue, &p).map_err(|e| format!("frame {k}: {e}"))?;
+            renderer.set_time(t);
+            renderer.reset_history();
+            if !p.layer.enabled && p.animation.is_animated() {
+                renderer.regenerate_density(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+            }
+            for _ in 0..converge {
+                renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+            }
+            if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            }
+            if ext == "exr" {
+                let hdr = renderer.read_hdr(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+                hdr.write_exr(&out).map_err(|e| e.to_string())?;
+            } else {
+                let ldr = renderer.read_ldr(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+                cloudscape::write_png(&out, self.width, self.height, &ldr).map_err(|e| e.to_string())?;
+            }
+            written += 1;
+            bar.inc(1);
+        }
+        bar.finish_with_message(format!("{written} frames written"));
+        println!("wrote {written} frames to {}", pattern.display());
         Ok(())
     }
 }

@@ -153,3 +153,94 @@ fn every_binary_has_help_with_examples_value_names_and_a_version() {
         assert!(text.contains(name), "still --help lacks {name}:\n{text}");
     }
 }
+
+#[test]
+fn a_camera_path_passes_through_its_keys_smoothly() {
+    use cloudscape_suite::cli::{CameraKey, CameraPath};
+    let key = |time: f64, x: f32, fov: f32| CameraKey {
+        time,
+        position: [x, 100.0, 0.0],
+        target: [x, 100.0, -500.0],
+        fov_y_degrees: fov,
+    };
+    let path = CameraPath {
+        keys: vec![key(0.0, 0.0, 60.0), key(1.0, 100.0, 50.0), key(2.0, 400.0, 40.0), key(3.0, 500.0, 40.0)],
+    };
+    for k in &path.keys {
+        let c = path.at(k.time);
+        assert!(
+            (c.position[0] - k.position[0]).abs() < 1e-4 && (c.fov_y_degrees - k.fov_y_degrees).abs() < 1e-4,
+            "{c:?} at key {k:?}"
+        );
+    }
+    // Between keys: inside the segment, and without a kink (the velocity is continuous at a key).
+    let mid = path.at(1.5).position[0];
+    assert!(mid > 100.0 && mid < 400.0, "{mid}");
+    let v = |a: f64, b: f64| (path.at(b).position[0] - path.at(a).position[0]) / (b - a) as f32;
+    let (before, after) = (v(0.999, 1.0), v(1.0, 1.001));
+    assert!((before - after).abs() < 0.01 * before.abs().max(1.0), "kink at a key: {before} vs {after}");
+    assert_eq!(path.at(-1.0).position, path.keys[0].position);
+    assert_eq!(path.at(9.0).position, path.keys[3].position);
+    assert_eq!(path.at(0.5).fov_y_degrees, 55.0);
+}
+
+#[test]
+fn a_sequence_is_deterministic_per_frame_and_resume_skips_the_written_frames() {
+    let dir = std::env::temp_dir().join(format!("cloudscape-sequence-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::create_dir_all(&dir).unwrap();
+    let camera = dir.join("path.ron");
+    std::fs::write(
+        &camera,
+        "CameraPath(keys: [(time: 0.0, position: (-400.0, 200.0, -2900.0), target: (0.0, 650.0, 0.0), fov_y_degrees: 60.0), \
+         (time: 0.1, position: (-300.0, 260.0, -2800.0), target: (0.0, 700.0, 0.0), fov_y_degrees: 55.0)])",
+    )
+    .unwrap();
+    let pattern = dir.join("f_###.png");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["still", "--width", "96", "--height", "54", "--frames", "3", "--fps", "20", "--time", "5"];
+        args.extend(["--out", pattern.to_str().unwrap(), "--camera-path", camera.to_str().unwrap()]);
+        args.extend(extra);
+        let cli = Cli::try_parse_from(args).unwrap();
+        let preset = cli.still.apply(cli.still.base_preset(cloudscape_suite::layer_preset()).unwrap()).unwrap();
+        cli.still.render(&preset, "sequence").unwrap();
+    };
+    run(&[]);
+    let frame = |k: u32| std::fs::read(dir.join(format!("f_{k:03}.png"))).unwrap();
+    let all: Vec<Vec<u8>> = (0..3).map(frame).collect();
+    assert_ne!(all[0], all[2], "the camera path and the time did not change the frames");
+    // Frames 1 and 2 again, alone (--resume keeps frame 0, whose file is left in place with a
+    // marker to show it was not rewritten): the same bytes as when rendered after frame 0.
+    std::fs::remove_file(dir.join("f_001.png")).unwrap();
+    std::fs::remove_file(dir.join("f_002.png")).unwrap();
+    std::fs::write(dir.join("f_000.png"), b"kept").unwrap();
+    run(&["--resume"]);
+    assert_eq!(std::fs::read(dir.join("f_000.png")).unwrap(), b"kept", "--resume rewrote a finished frame");
+    assert_eq!(frame(1), all[1], "frame 1 differs when rendered without frame 0 before it");
+    assert_eq!(frame(2), all[2]);
+    // A range on its own: frame 2 alone is the same frame again.
+    std::fs::remove_file(dir.join("f_002.png")).unwrap();
+    run(&["--first-frame", "2"]);
+    assert_eq!(frame(2), all[2], "frame 2 rendered alone differs");
+    assert_eq!(std::fs::read(dir.join("f_000.png")).unwrap(), b"kept", "--first-frame 2 wrote frame 0");
+    // Bad sequences: no # in --out, --resume without --frames, a broken camera path.
+    let err = Cli::try_parse_from(["still", "--resume"]).err().unwrap().to_string();
+    assert!(err.contains("--frames"), "{err}");
+    let cli = Cli::try_parse_from(["still", "--frames", "2", "--out", "plain.png"]).unwrap();
+    let e = cli.still.render(&cloudscape_suite::layer_preset(), "x").unwrap_err();
+    assert!(e.contains("--out") && e.contains('#'), "{e}");
+    std::fs::write(&camera, "CameraPath(keys: [])").unwrap();
+    let cli = Cli::try_parse_from([
+        "still",
+        "--frames",
+        "2",
+        "--out",
+        pattern.to_str().unwrap(),
+        "--camera-path",
+        camera.to_str().unwrap(),
+    ])
+    .unwrap();
+    let e = cli.still.render(&cloudscape_suite::layer_preset(), "x").unwrap_err();
+    assert!(e.contains("--camera-path") && e.contains("no keys"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}

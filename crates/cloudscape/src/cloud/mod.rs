@@ -867,9 +867,14 @@ impl CloudPass {
         self.temporal.frames_unchanged = 0;
     }
 
-    /// Drops the temporal history: the next frame starts over (e.g. after a camera cut).
+    /// Drops the temporal history and the cached ground-shadow map: the next frame starts over
+    /// (after a camera cut; each frame of an image sequence).
     pub fn reset_history(&mut self) {
         self.temporal = Temporal::default();
+        // And the layers' ground-shadow map: baked again at the next frame's time, so that a
+        // frame after a reset is the same whatever came before it (image sequences).
+        self.shadow_time = None;
+        self.last_layer_shadow = None;
     }
 
     /// Validates the parameters and uploads them for the next [`record`](Self::record).
