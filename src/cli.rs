@@ -57,8 +57,11 @@ pub struct StillArgs {
     /// Noise seed (`density.seed`; the layers' noise and the box's volume).
     #[arg(long, value_name = "N")]
     pub seed: Option<u32>,
-    /// Density grid file (.npy, float32, C order, indexed `[z][y][x]`) used as the volume in
-    /// place of the generated noise; it fills the domain box.
+    /// Density grid file used as the volume in place of the generated noise: OpenVDB (.vdb:
+    /// the grid named "density", else the first float grid; placed by its index-to-world
+    /// transform unless --domain-min/--domain-max are given, and the camera framed on it unless
+    /// a camera flag is) or NumPy (.npy: float32, C order, indexed `[z][y][x]`; it fills the
+    /// domain box).
     #[arg(long, value_name = "PATH")]
     pub density_file: Option<PathBuf>,
     /// Lower corner of the cloud domain (`domain.min`) in meters.
@@ -324,6 +327,17 @@ impl StillArgs {
         }
         if let Some(path) = &self.density_file {
             preset.density.file = Some(path.clone());
+            // A .vdb carries its placement: its box becomes the domain unless one is given,
+            // and the camera looks at it unless one is given.
+            if self.domain_min.is_none() && self.domain_max.is_none() {
+                let grid = cloudscape::DensityGrid::load(path).map_err(|e| format!("--density-file: {e}"))?;
+                if let Some(bounds) = grid.domain() {
+                    preset.domain = bounds;
+                    if self.camera_pos.is_none() && self.camera_target.is_none() && self.camera_path.is_none() {
+                        frame_camera(&mut preset.camera, &bounds);
+                    }
+                }
+            }
         }
         if let Some(v) = self.domain_min {
             preset.domain.min = v;
@@ -589,4 +603,34 @@ pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
     bar.set_style(style);
     bar.set_message(what.to_string());
     bar
+}
+
+/// Points `camera` at the middle of `domain` from the front (+z), a little above, far enough
+/// that the whole box fits the vertical field of view, with near and far planes to match.
+pub fn frame_camera(camera: &mut cloudscape::CameraParams, domain: &cloudscape::Domain) {
+    let size = domain.size();
+    let center = [0, 1, 2].map(|a| 0.5 * (domain.min[a] + domain.max[a]));
+    let radius = 0.5 * (size[0] * size[0] + size[1] * size[1] + size[2] * size[2]).sqrt();
+    let half_fov = (camera.fov_y_degrees.clamp(10.0, 120.0) * 0.5).to_radians();
+    let distance = radius / half_fov.sin() * 1.1;
+    let dir = glam::Vec3::new(0.25, 0.2, 1.0).normalize() * distance;
+    camera.target = center;
+    camera.position = [center[0] + dir.x, center[1] + dir.y, center[2] + dir.z];
+    camera.near = (distance - radius).max(distance * 1e-3) * 0.5;
+    camera.far = (distance + radius) * 2.0;
+}
+
+/// The preset `still` renders for these flags (after the program name), as
+/// `examples/still.rs` builds it: the default preset, then the flags.
+pub fn still_preset(flags: &[String]) -> Result<Preset, String> {
+    #[derive(clap::Parser)]
+    struct Command {
+        #[command(flatten)]
+        still: StillArgs,
+    }
+    let args =
+        <Command as clap::Parser>::try_parse_from(std::iter::once("still".to_string()).chain(flags.iter().cloned()))
+            .map_err(|e| e.to_string())?
+            .still;
+    args.apply(args.base_preset(Preset::default())?)
 }

@@ -1,5 +1,5 @@
 //! Seeded mutation fuzzing of every loader that takes a user file: preset RON, glTF / GLB,
-//! `.npy` density grids and weather-map PNGs. Each starts from valid files and applies
+//! `.npy` and `.vdb` density grids and weather-map PNGs. Each starts from valid files and applies
 //! `CLOUDSCAPE_FUZZ_ITERATIONS` (10,000 by default) mutations with a fixed seed: bit flips,
 //! random and extreme bytes, truncations, repeated chunks, length fields and numbers made huge.
 //! A loader may accept or refuse a mutant, but must not panic (a panic is caught and reported
@@ -139,6 +139,16 @@ fn npy_never_panics() {
         |n: u32| DensityGrid::new([n, n + 1, n + 2], (0..n * (n + 1) * (n + 2)).map(|i| (i % 7) as f32).collect());
     let seeds = vec![grid(3).unwrap().to_npy(), grid(5).unwrap().to_npy()];
     let (_, refused) = fuzz("npy", &seeds, |b| DensityGrid::from_npy(b).is_ok());
+    assert!(refused > 0);
+}
+
+#[test]
+fn vdb_never_panics() {
+    // OpenVDB's own files (tools/vdb/make_fixtures.py): tiles, Blosc, half floats.
+    let dir = cloudscape_suite::repo_root().join("tests/references/vdb");
+    let seeds: Vec<Vec<u8>> =
+        ["sparse.vdb", "offset_half.vdb"].iter().map(|n| std::fs::read(dir.join(n)).unwrap()).collect();
+    let (_, refused) = fuzz("vdb", &seeds, |b| DensityGrid::from_vdb(b).is_ok());
     assert!(refused > 0);
 }
 

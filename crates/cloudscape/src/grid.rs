@@ -9,13 +9,18 @@
 //!
 //! Files: NumPy `.npy` (format versions 1 to 3, little-endian `float32` or `float64`, C order,
 //! a 3D shape `(nz, ny, nx)`), the layout `numpy.save` writes for an array indexed `[z][y][x]`.
-//! OpenVDB is not read: `vdb-rs` 0.6 could not be checked against a real file here (no
-//! OpenVDB writer is installable from the registries this project builds from); convert with
-//! `pyopenvdb`'s `copyToArray` and `numpy.save`.
+//! OpenVDB `.vdb` files: the grid named `density`, else the first scalar grid (float, double,
+//! or float saved as half; a fog volume or of unknown class), densified over its active voxel
+//! box as OpenVDB's `getValue` reads it (see `vdb.rs`). Such a grid carries the world box its
+//! index-to-world transform puts it in ([`DensityGrid::bounds`]); a renderer still fills the
+//! preset's domain with it, so place it with [`DensityGrid::domain`] (what `still
+//! --density-file` does when `--domain-min/max` are not given) or fit it to a domain of your
+//! own.
 //!
 //! [`DensityPass`]: crate::DensityPass
 
 use crate::error::{Error, Result};
+use crate::preset::Domain;
 use std::path::Path;
 
 /// The largest side of a grid (the limit of `quality.volume_size`; the device may allow less).
@@ -30,6 +35,9 @@ pub struct DensityGrid {
     pub size: [u32; 3],
     /// `size[0] * size[1] * size[2]` densities, finite and non-negative, x fastest, then y, then z.
     pub data: Vec<f32>,
+    /// The world box the file's index-to-world transform puts the voxels in (`.vdb`); `None`
+    /// for data without a placement (`.npy`, [`DensityGrid::new`]).
+    pub bounds: Option<Domain>,
 }
 
 impl DensityGrid {
@@ -54,15 +62,20 @@ impl DensityGrid {
                 data[i]
             )));
         }
-        Ok(Self { size, data })
+        Ok(Self { size, data, bounds: None })
     }
 
-    /// Reads a `.npy` file.
+    /// The domain box the grid's file places it in, if it has one.
+    pub fn domain(&self) -> Option<Domain> {
+        self.bounds
+    }
+
+    /// Reads a `.npy` or `.vdb` file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         Self::load_with_limit(path, MAX_SIDE)
     }
 
-    /// Reads a `.npy` file whose sides may be at most `max_side` voxels (a device's
+    /// Reads a `.npy` or `.vdb` file whose sides may be at most `max_side` voxels (a device's
     /// `max_texture_dimension_3d`). The header is read and checked first, against the limit and
     /// against the file's length, so a grid too large for the device, or a header that claims
     /// more data than the file holds, is an error before any of the data is read.
@@ -102,15 +115,33 @@ impl DensityGrid {
                 let bytes = std::fs::read(path).map_err(io)?;
                 Self::from_npy(&bytes).map_err(with_path)
             }
-            "vdb" => Err(Error::InvalidGrid {
-                path: Some(path.to_path_buf()),
-                reason: "OpenVDB files are not supported; save the grid as .npy (float32, [z][y][x])".into(),
-            }),
+            "vdb" => {
+                let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+                Self::from_vdb_with_limit(&bytes, max_side).map_err(with_path)
+            }
             _ => Err(Error::InvalidGrid {
                 path: Some(path.to_path_buf()),
-                reason: "unknown extension: density files are .npy (float32, [z][y][x])".into(),
+                reason: "unknown extension: density files are OpenVDB (.vdb) or NumPy (.npy, float32, [z][y][x])"
+                    .into(),
             }),
         }
+    }
+
+    /// Parses the bytes of a `.vdb` file (see the module's documentation for what is read).
+    pub fn from_vdb(bytes: &[u8]) -> Result<Self> {
+        Self::from_vdb_with_limit(bytes, MAX_SIDE)
+    }
+
+    fn from_vdb_with_limit(bytes: &[u8], max_side: u32) -> Result<Self> {
+        let g = crate::vdb::read(bytes, max_side).map_err(|reason| Error::InvalidGrid { path: None, reason })?;
+        let mut grid = Self::new(g.size, g.data)?;
+        let bounds = Domain { min: g.min.map(|v| v as f32), max: g.max.map(|v| v as f32) };
+        bounds.validate().map_err(|e| Error::InvalidGrid {
+            path: None,
+            reason: format!("its transform places it at {:?}..{:?}, not a usable domain: {e}", g.min, g.max),
+        })?;
+        grid.bounds = Some(bounds);
+        Ok(grid)
     }
 
     /// Parses the bytes of a `.npy` file.
@@ -316,6 +347,7 @@ mod tests {
         nan.data[5] = f32::NAN;
         assert!(msg(&nan.to_npy()).contains("[z=1][y=0][x=1]"));
         assert!(DensityGrid::load("missing.npy").is_err());
-        assert!(DensityGrid::load("cloud.vdb").unwrap_err().to_string().contains("OpenVDB"));
+        assert!(DensityGrid::load("missing.vdb").unwrap_err().to_string().contains("missing.vdb"));
+        assert!(DensityGrid::load("cloud.raw").unwrap_err().to_string().contains("OpenVDB (.vdb) or NumPy"));
     }
 }

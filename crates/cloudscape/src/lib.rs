@@ -90,6 +90,7 @@ mod shaders;
 mod shadow;
 mod terrain;
 mod tonemap;
+mod vdb;
 
 pub use atmosphere::{sky_direction, Sky};
 pub use builtin::{builtin_preset, builtin_presets, BUILTIN_KEYS};

@@ -90,12 +90,13 @@ crate::params! {
         /// cumulonimbus), mapped onto the domain's x/z extent. Replaces the noise coverage and
         /// `cloud_type`. A relative path is relative to the working directory.
         pub weather_map: Option<PathBuf> = None, other("PNG path or None");
-        /// Optional density grid file (`.npy`, float32, indexed `[z][y][x]`) used as the volume in
-        /// place of the generated noise; it fills the domain box (voxel centers at
+        /// Optional density grid file (OpenVDB `.vdb`, or `.npy`: float32, indexed `[z][y][x]`)
+        /// used as the volume in place of the generated noise; it fills the domain box (a
+        /// `.vdb`'s own placement is `DensityGrid::domain`; voxel centers at
         /// `min + (i + 0.5) / n * (max - min)`, trilinear, clamped to the edge voxel), its shape
         /// replaces `quality.volume_size`, and the other density fields do not apply. It stays in
         /// place (no wind, no evolution). See [`crate::DensityGrid`].
-        pub file: Option<PathBuf> = None, other("`.npy` path or None");
+        pub file: Option<PathBuf> = None, other("`.vdb` or `.npy` path, or None");
     }
 }
 
