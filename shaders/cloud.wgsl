@@ -192,7 +192,8 @@ const FAR: f32 = 1.0e8;
 @group(0) @binding(2) var density_sampler: sampler;
 // G-buffer mode: linear albedo. Host mode: the host's linear color.
 @group(0) @binding(3) var color_tex: texture_2d<f32>;
-@group(0) @binding(4) var normal_tex: texture_2d<f32>;
+// G-buffer mode: layer 0 the world normal, layer 1 the emitted radiance (unread in host mode).
+@group(0) @binding(4) var normal_tex: texture_2d_array<f32>;
 // Depth, bound as an unfilterable float texture (WebGPU allows it for depth formats), which
 // every backend can load from, the GL one included.
 @group(0) @binding(5) var depth_tex: texture_2d<f32>;

@@ -200,7 +200,9 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
         var t = s.t;
         var lit = !s.background;
         var albedo = textureLoad(color_tex, pix, 0).rgb;
-        var n = textureLoad(normal_tex, pix, 0).xyz;
+        var n = textureLoad(normal_tex, pix, 0, 0).xyz;
+        // What the solid emits (glTF emissive), added to what it reflects.
+        var glow = textureLoad(normal_tex, pix, 1, 0).rgb;
         if LAYER && s.background && lu.ground_on != 0u {
             let hit = sphere_hits(rd, lu.ground.w);
             if lu.planet.y > lu.ground.w && hit.x > 0.0 {
@@ -209,11 +211,12 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
                 t = hit.x;
                 n = vec3<f32>(x.x, x.y + lu.planet.x + lu.planet.y, x.z);
                 albedo = lu.ground.rgb;
+                glow = vec3<f32>(0.0);
                 lit = true;
             }
         }
         if lit {
-            surface = shade_surface(pos, normalize(n), albedo);
+            surface = shade_surface(pos, normalize(n), albedo) + glow;
             if ATMOSPHERE {
                 let air = air_transmittance(ro, pos);
                 surface = surface * air + sky_light(rd) * (1.0 - air);

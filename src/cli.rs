@@ -458,16 +458,38 @@ impl StillArgs {
         let desc = RendererDescriptor::new(self.width, self.height);
         let mut renderer = Renderer::new(&gpu.device, &gpu.queue, preset, &desc).map_err(|e| e.to_string())?;
         renderer.set_time(self.time.unwrap_or(0.0));
-        let density_ms = renderer.regenerate_density(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+        // Long jobs show a progress bar (on a terminal): a large volume's bake slab by slab, and
+        // the frames of a converging or reference-quality still.
+        let voxels = renderer.density_pass().size().iter().map(|&s| s as u64).product::<u64>();
+        let density_ms = if !preset.layer.enabled && voxels >= 1 << 21 {
+            let bar = progress_bar(0, "density slabs");
+            let ms = renderer
+                .regenerate_density_with_progress(&gpu.device, &gpu.queue, &mut |done, total| {
+                    bar.set_length(total as u64);
+                    bar.set_position(done as u64);
+                })
+                .map_err(|e| e.to_string())?;
+            bar.finish_and_clear();
+            ms
+        } else {
+            renderer.regenerate_density(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?
+        };
         // With a temporal subset n each frame marches 1/n² of the pixels. After n² unchanged
         // frames the history is taken as exact, and one more Bayer cycle replaces the pixels
         // clamped before that: 2n² frames give the image of the subset off, exactly (the
         // timings are the last frame's).
         let n = preset.quality.temporal_subset.max(1);
         let frames = if n > 1 { 2 * n * n } else { 1 };
+        let bar =
+            (frames > 1 || self.quality.as_deref() == Some("reference")).then(|| progress_bar(frames as u64, "frames"));
         let mut t = renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+        bar.iter().for_each(|b| b.inc(1));
         for _ in 1..frames {
             t = renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+            bar.iter().for_each(|b| b.inc(1));
+        }
+        if let Some(b) = bar {
+            b.finish_and_clear();
         }
         let fmt = |v: Option<f64>| v.map_or("n/a".to_string(), |ms| format!("{ms:.2} ms"));
         let v = renderer.density_pass().size();

@@ -338,3 +338,22 @@ fn a_failed_resize_changes_nothing() {
     r.resize(&gpu.device, 80, 45).unwrap();
     assert_eq!(r.gbuffer_pass().size(), (80, 45));
 }
+
+#[test]
+fn a_bake_in_slabs_with_progress_gives_the_same_volume() {
+    // The still renderer's progress bar bakes large volumes slab by slab: the volume must be
+    // exactly the one-pass bake, and the progress must count up to the total.
+    let gpu = cloudscape_suite::gpu();
+    let mut p = cloudscape_suite::test_preset();
+    p.quality.volume_size = [40, 24, 50];
+    let desc = cloudscape::RendererDescriptor::new(32, 18);
+    let mut r = cloudscape::Renderer::new(&gpu.device, &gpu.queue, &p, &desc).unwrap();
+    r.regenerate_density(&gpu.device, &gpu.queue).unwrap();
+    let whole = cloudscape::read_texture(&gpu.device, &gpu.queue, r.density_pass().texture()).unwrap();
+    let mut seen = Vec::new();
+    r.regenerate_density_with_progress(&gpu.device, &gpu.queue, &mut |done, total| seen.push((done, total))).unwrap();
+    let slabbed = cloudscape::read_texture(&gpu.device, &gpu.queue, r.density_pass().texture()).unwrap();
+    assert_eq!(seen, vec![(1, 4), (2, 4), (3, 4), (4, 4)], "50 slices in 16-slice slabs");
+    assert!(whole.iter().any(|&b| b != 0), "the volume is empty");
+    assert!(whole == slabbed, "the slabs differ from the one-pass bake");
+}

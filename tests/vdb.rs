@@ -90,7 +90,8 @@ fn a_grid_with_a_voxel_size_an_offset_and_half_floats_is_placed_by_its_transform
     let b = grid.domain().unwrap();
     // Index -6 .. 4 on x at 0.5 m voxels, translated by 100 m: centres 97 .. 102.
     assert_eq!((b.min[0], b.max[0]), (96.75, 102.25));
-    assert!(grid.max() > 0.9 && grid.max() <= 1.01, "{}", grid.max());
+    // The sphere's centre falls between voxel centres: the largest density is 0.89.
+    assert!(grid.max() > 0.85 && grid.max() <= 1.01, "{}", grid.max());
 }
 
 #[test]

@@ -8,6 +8,13 @@
 //! tonemapped PNG through the still renderer's path; the stats show GPU time per pass from
 //! timestamp queries, the CPU frame time and the adapter.
 //!
+//! The open preset file is watched: an edit made outside the editor applies at once (a file
+//! that no longer loads leaves the preset as it was and says why). **Paint the weather**: the
+//! cloud layers' weather map as a 2D view with a brush (coverage, type or density; size,
+//! strength, erase), live in the viewport, in the undo history, saved and loaded as PNG
+//! ([`weather`]). **A/B**: a snapshot of the current look shown beside the live one, or split
+//! with it, from the same camera.
+//!
 //! The viewport renders in **Interactive** mode by default: temporal reprojection and a
 //! reduced march resolution chosen each frame by a [`cloudscape::Governor`] that holds the
 //! cloud work inside a budget (33 ms by default). **Still** mode renders the preset's own
@@ -17,13 +24,34 @@
 pub mod camera;
 pub mod panels;
 pub mod viewport;
+pub mod weather;
 
 use camera::CameraMode;
 use cloudscape::{DebugView, Preset};
 use egui::util::undoer::Undoer;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Instant;
 use viewport::Viewport;
+use weather::{Brush, Channel, WeatherCanvas};
+
+/// What undo and redo restore: the preset and the painted weather map.
+#[derive(Clone, Debug, PartialEq)]
+struct EditState {
+    preset: Preset,
+    weather: Option<Arc<WeatherCanvas>>,
+}
+
+/// How the A/B comparison shows the snapshot (A) and the live look (B).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Compare {
+    /// Only the live look.
+    Off,
+    /// A on the left half, B on the right, each the whole view.
+    SideBySide,
+    /// One view: A left of the divider, B right of it.
+    Split,
+}
 
 /// Command-line options of the editor.
 #[derive(Clone, Debug)]
@@ -86,7 +114,28 @@ pub enum DebugChoice {
 pub struct EditorApp {
     /// The preset being edited: the source of truth of every parameter.
     pub preset: Preset,
-    undoer: Undoer<Preset>,
+    undoer: Undoer<EditState>,
+    /// The weather map being painted (shown on the cloud layers in place of the preset's);
+    /// `None` when not painting.
+    pub weather: Option<Arc<WeatherCanvas>>,
+    /// The weather brush.
+    pub brush: Brush,
+    /// The weather map PNG path field (Save map, Load map).
+    pub weather_path: String,
+    /// Where the pointer was in the map during the current stroke.
+    stroke_at: Option<[f32; 2]>,
+    /// The map view's texture and the canvas it shows.
+    map_texture: Option<(egui::TextureHandle, Arc<WeatherCanvas>)>,
+    /// The A/B snapshot: the look (the preset but its camera) and the weather map it had.
+    pub snapshot: Option<(Preset, Option<Arc<WeatherCanvas>>)>,
+    /// How A and B are shown.
+    pub compare: Compare,
+    /// The split view's divider, fraction of the width.
+    pub split: f32,
+    /// Renders the snapshot.
+    pub snapshot_viewport: Viewport,
+    /// The current file's modification time when it was last read or written (hot reload).
+    file_stamp: Option<std::time::SystemTime>,
     /// The preset file path field (Open and Save As use it).
     pub preset_path: String,
     /// The file the preset was last opened from or saved to (Save writes it); `None` until
@@ -169,6 +218,16 @@ impl EditorApp {
         let mut app = Self {
             preset: Preset::default(),
             undoer: Undoer::default(),
+            weather: None,
+            brush: Brush::default(),
+            weather_path: "weather.png".into(),
+            stroke_at: None,
+            map_texture: None,
+            snapshot: None,
+            compare: Compare::Off,
+            split: 0.5,
+            snapshot_viewport: Viewport::default(),
+            file_stamp: None,
             preset_path: "cloudscape.ron".into(),
             current_file: None,
             status: None,
@@ -206,13 +265,41 @@ impl EditorApp {
 
     /// Loads the preset at `preset_path`; on error the current preset stays and the error shows.
     pub fn open_preset(&mut self) {
-        match Preset::load(self.preset_path.trim()) {
+        let path = self.preset_path.trim().to_string();
+        let stamp = modified(&path);
+        match Preset::load(&path) {
             Ok(p) => {
                 self.preset = p;
-                self.current_file = Some(self.preset_path.trim().to_string());
-                self.status = Some((format!("opened {}", self.preset_path), false));
+                self.current_file = Some(path.clone());
+                self.file_stamp = stamp;
+                self.status = Some((format!("opened {path}"), false));
             }
             Err(e) => self.status = Some((e.to_string(), true)),
+        }
+    }
+
+    /// Hot reload: when the current file changed on disk since it was last read or written,
+    /// loads it again (an undoable change); a file that no longer loads leaves the preset as
+    /// it is and shows the error. Called every frame (one `stat`).
+    pub fn check_preset_file(&mut self) {
+        let Some(path) = self.current_file.clone() else {
+            return;
+        };
+        let stamp = modified(&path);
+        if stamp.is_none() || stamp == self.file_stamp {
+            return;
+        }
+        self.file_stamp = stamp;
+        match Preset::load(&path) {
+            Ok(p) => {
+                if p != self.preset {
+                    self.preset = p;
+                }
+                self.status = Some((format!("reloaded {path} (changed on disk)"), false));
+            }
+            Err(e) => {
+                self.status = Some((format!("{path} changed on disk but does not load; kept the preset: {e}"), true))
+            }
         }
     }
 
@@ -232,6 +319,8 @@ impl EditorApp {
         self.status = Some(match self.preset.save(&path) {
             Ok(()) => {
                 let message = format!("saved {path}");
+                // Our own write is not an outside edit.
+                self.file_stamp = modified(&path);
                 self.current_file = Some(path);
                 (message, false)
             }
@@ -239,18 +328,220 @@ impl EditorApp {
         });
     }
 
-    /// Undoes the last parameter change.
+    fn edit_state(&self) -> EditState {
+        EditState { preset: self.preset.clone(), weather: self.weather.clone() }
+    }
+
+    /// Undoes the last parameter change or weather stroke.
     pub fn undo(&mut self) {
-        if let Some(p) = self.undoer.undo(&self.preset) {
-            self.preset = p.clone();
+        if let Some(s) = self.undoer.undo(&self.edit_state()) {
+            self.preset = s.preset.clone();
+            self.weather = s.weather.clone();
         }
     }
 
     /// Redoes the last undone change.
     pub fn redo(&mut self) {
-        if let Some(p) = self.undoer.redo(&self.preset) {
-            self.preset = p.clone();
+        if let Some(s) = self.undoer.redo(&self.edit_state()) {
+            self.preset = s.preset.clone();
+            self.weather = s.weather.clone();
         }
+    }
+
+    /// Starts painting from the weather map the viewport shows (read back from the GPU: the
+    /// procedural map, or the preset's PNG), or a uniform map when there is none yet.
+    pub fn start_painting(&mut self, rs: Option<&egui_wgpu::RenderState>) {
+        let shown = rs.zip(self.viewport.renderer()).and_then(|(rs, r)| {
+            let noise = r.density_pass().noise()?;
+            let t = noise.weather();
+            let rgba = cloudscape::read_texture(&rs.device, &rs.queue, t).ok()?;
+            (t.width() == t.height()).then(|| WeatherCanvas { side: t.width(), rgba })
+        });
+        self.weather = Some(Arc::new(shown.unwrap_or_else(|| WeatherCanvas::uniform(0.5))));
+        self.status = Some(("painting the weather: drag on the map (right drag erases)".into(), false));
+    }
+
+    /// Paints `brush` from `from` to `to` (map coordinates) over `seconds`.
+    pub fn paint(&mut self, from: [f32; 2], to: [f32; 2], seconds: f32, erase: bool) {
+        let mut brush = self.brush;
+        brush.erase ^= erase;
+        let canvas = self.weather.get_or_insert_with(|| Arc::new(WeatherCanvas::uniform(0.5)));
+        // A new map for each change: the undo history keeps the old one.
+        Arc::make_mut(canvas).stroke(&brush, from, to, seconds);
+    }
+
+    /// Writes the painted map to `weather_path` and points `layer.weather_map` at it.
+    pub fn save_weather(&mut self) {
+        let path = PathBuf::from(self.weather_path.trim());
+        self.status = Some(match self.weather.as_ref().map(|w| w.save_png(&path)) {
+            Some(Ok(())) => {
+                self.preset.layer.weather_map = Some(path.clone());
+                (format!("saved the weather map to {} (layer.weather_map)", path.display()), false)
+            }
+            Some(Err(e)) => (e, true),
+            None => ("nothing painted yet".into(), true),
+        });
+    }
+
+    /// Loads the PNG at `weather_path` into the painting.
+    pub fn load_weather(&mut self) {
+        let path = PathBuf::from(self.weather_path.trim());
+        self.status = Some(match WeatherCanvas::load_png(&path) {
+            Ok(c) => {
+                self.weather = Some(Arc::new(c));
+                (format!("painting {}", path.display()), false)
+            }
+            Err(e) => (e, true),
+        });
+    }
+
+    /// Where the camera is on the lowest layer's weather map (map coordinates; each layer
+    /// reads the map at its own offset, and the density slice view shows the lowest).
+    pub fn camera_on_map(&self) -> [f32; 2] {
+        let layers = &self.preset.layer.layers;
+        let lowest = (0..layers.len()).min_by(|&i, &j| layers[i].bottom.total_cmp(&layers[j].bottom)).unwrap_or(0);
+        let cam = self.preset.camera.position;
+        cloudscape::weather_map_uv(
+            &self.preset.layer,
+            &self.preset.animation,
+            lowest,
+            self.time,
+            [cam[0] as f64, cam[2] as f64],
+        )
+    }
+
+    /// Holds the current look (every parameter but the camera, and the painted map) as A.
+    pub fn take_snapshot(&mut self) {
+        self.snapshot = Some((self.preset.clone(), self.weather.clone()));
+        if self.compare == Compare::Off {
+            self.compare = Compare::Split;
+        }
+    }
+
+    fn weather_panel(&mut self, ui: &mut egui::Ui, rs: Option<&egui_wgpu::RenderState>) {
+        egui::CollapsingHeader::new("Weather painting").default_open(false).show(ui, |ui| {
+            if !self.preset.layer.enabled {
+                ui.label("The weather map belongs to the cloud layers (Layers: enabled).");
+                return;
+            }
+            ui.horizontal(|ui| {
+                if self.weather.is_none() {
+                    if ui.button("Paint").on_hover_text("Start from the map the viewport shows").clicked() {
+                        self.start_painting(rs);
+                    }
+                } else if ui
+                    .button("Stop")
+                    .on_hover_text("Back to the preset's weather map (Save map keeps the painting)")
+                    .clicked()
+                {
+                    self.weather = None;
+                }
+                ui.text_edit_singleline(&mut self.weather_path).on_hover_text("PNG path for Save map and Load map");
+            });
+            ui.horizontal(|ui| {
+                if ui
+                    .add_enabled(self.weather.is_some(), egui::Button::new("Save map"))
+                    .on_hover_text("Write the PNG and set layer.weather_map to it")
+                    .clicked()
+                {
+                    self.save_weather();
+                }
+                if ui.button("Load map").on_hover_text("Paint on this PNG").clicked() {
+                    self.load_weather();
+                }
+            });
+            ui.horizontal(|ui| {
+                for (c, label) in
+                    [(Channel::Coverage, "coverage"), (Channel::Type, "type"), (Channel::Density, "density")]
+                {
+                    ui.selectable_value(&mut self.brush.channel, c, label);
+                }
+                ui.checkbox(&mut self.brush.erase, "erase");
+            });
+            ui.add(egui::Slider::new(&mut self.brush.radius, 0.005..=0.5).logarithmic(true).text("brush size"))
+                .on_hover_text("Radius, fraction of the map's side");
+            ui.add(egui::Slider::new(&mut self.brush.strength, 0.05..=8.0).logarithmic(true).text("strength"))
+                .on_hover_text("Change per second of painting at the brush's centre");
+            let Some(canvas) = self.weather.clone() else {
+                return;
+            };
+            let side = ui.available_width().min(300.0);
+            // The texture is kept (a dropped handle frees it) and updated when the map changes.
+            match &mut self.map_texture {
+                Some((_, shown)) if Arc::ptr_eq(shown, &canvas) => {}
+                Some((handle, shown)) => {
+                    handle.set(canvas.to_color_image(), egui::TextureOptions::NEAREST);
+                    *shown = canvas.clone();
+                }
+                None => {
+                    let handle = ui.ctx().load_texture(
+                        "cloudscape weather map",
+                        canvas.to_color_image(),
+                        egui::TextureOptions::NEAREST,
+                    );
+                    self.map_texture = Some((handle, canvas.clone()));
+                }
+            }
+            let texture = &self.map_texture.as_ref().expect("set above").0;
+            let (rect, response) = ui.allocate_exact_size(egui::vec2(side, side), egui::Sense::drag());
+            response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Image, true, "weather map"));
+            ui.painter().image(
+                texture.id(),
+                rect,
+                egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+                egui::Color32::WHITE,
+            );
+            // The camera's place on the lowest layer's map.
+            let uv = self.camera_on_map();
+            let at = rect.min + egui::vec2(uv[0], uv[1]) * side;
+            ui.painter().circle_stroke(at, 4.0, egui::Stroke::new(2.0, egui::Color32::from_rgb(255, 80, 60)));
+            if let Some(p) = response.hover_pos() {
+                ui.painter().circle_stroke(p, self.brush.radius * side, egui::Stroke::new(1.0, egui::Color32::WHITE));
+            }
+            let pointer = response.interact_pointer_pos().map(|p| {
+                let q = (p - rect.min) / side;
+                [q.x.clamp(0.0, 1.0), q.y.clamp(0.0, 1.0)]
+            });
+            let painting = response.dragged_by(egui::PointerButton::Primary)
+                || response.dragged_by(egui::PointerButton::Secondary);
+            match (pointer, painting) {
+                (Some(to), true) => {
+                    let from = self.stroke_at.unwrap_or(to);
+                    let dt = ui.input(|i| i.stable_dt).clamp(1.0 / 240.0, 0.1);
+                    self.paint(from, to, dt, response.dragged_by(egui::PointerButton::Secondary));
+                    self.stroke_at = Some(to);
+                    ui.ctx().request_repaint();
+                }
+                _ => self.stroke_at = None,
+            }
+            ui.small("red ring: the camera on the lowest layer's map; right drag erases");
+        });
+    }
+
+    fn compare_panel(&mut self, ui: &mut egui::Ui) {
+        egui::CollapsingHeader::new("A/B compare").default_open(false).show(ui, |ui| {
+            ui.horizontal(|ui| {
+                if ui.button("Snapshot A").on_hover_text("Hold the current look (all but the camera) as A").clicked() {
+                    self.take_snapshot();
+                }
+                if ui.add_enabled(self.snapshot.is_some(), egui::Button::new("Clear")).clicked() {
+                    self.snapshot = None;
+                    self.compare = Compare::Off;
+                }
+            });
+            ui.add_enabled_ui(self.snapshot.is_some(), |ui| {
+                ui.horizontal(|ui| {
+                    ui.selectable_value(&mut self.compare, Compare::Off, "Off");
+                    ui.selectable_value(&mut self.compare, Compare::SideBySide, "Side by side")
+                        .on_hover_text("A left, B (live) right");
+                    ui.selectable_value(&mut self.compare, Compare::Split, "Split")
+                        .on_hover_text("A left of the divider, B (live) right of it");
+                });
+                if self.compare == Compare::Split {
+                    ui.add(egui::Slider::new(&mut self.split, 0.0..=1.0).text("divider"));
+                }
+            });
+        });
     }
 
     /// The cloud pass's debug view for the current choice.
@@ -565,6 +856,11 @@ impl EditorApp {
             self.device_lost(&message, rs);
         }
         self.shortcuts(&ctx);
+        self.check_preset_file();
+        if self.current_file.is_some() {
+            // Look at the file again soon even when nothing else happens.
+            ctx.request_repaint_after(std::time::Duration::from_millis(500));
+        }
         egui::Panel::left("parameters").resizable(true).default_size(380.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 ui.heading("Cloudscape");
@@ -578,14 +874,14 @@ impl EditorApp {
                 }
                 ui.horizontal(|ui| {
                     if ui
-                        .add_enabled(self.undoer.has_undo(&self.preset), egui::Button::new("Undo"))
+                        .add_enabled(self.undoer.has_undo(&self.edit_state()), egui::Button::new("Undo"))
                         .on_hover_text("Ctrl+Z")
                         .clicked()
                     {
                         self.undo();
                     }
                     if ui
-                        .add_enabled(self.undoer.has_redo(&self.preset), egui::Button::new("Redo"))
+                        .add_enabled(self.undoer.has_redo(&self.edit_state()), egui::Button::new("Redo"))
                         .on_hover_text("Ctrl+Shift+Z")
                         .clicked()
                     {
@@ -594,6 +890,8 @@ impl EditorApp {
                 });
                 self.presets_panel(ui);
                 self.view_panel(ui, rs);
+                self.compare_panel(ui);
+                self.weather_panel(ui, rs);
                 self.stats_panel(ui);
                 ui.separator();
                 panels::parameter_panels(ui, &mut self.preset);
@@ -603,6 +901,9 @@ impl EditorApp {
             let size = ui.available_size();
             let px = (size * ui.ctx().pixels_per_point()).round();
             self.viewport_pixels = ((px.x as u32).max(1), (px.y as u32).max(1));
+            let compare = if self.snapshot.is_some() { self.compare } else { Compare::Off };
+            // Side by side: each look gets half the width.
+            let px = if compare == Compare::SideBySide { egui::vec2((px.x * 0.5).floor().max(1.0), px.y) } else { px };
             let scaled = (px * self.render_scale).round();
             let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
             if let Some(rs) = rs {
@@ -612,7 +913,19 @@ impl EditorApp {
                     shown.quality = self.governor.apply(&self.preset.quality);
                 }
                 let size = (scaled.x as u32, scaled.y as u32);
+                self.viewport.set_weather(self.weather.clone());
                 let texture = self.viewport.update(rs, &shown, debug, size, self.time);
+                // A: the snapshot's look from the live camera, at the same quality.
+                let snapshot_texture = match (&self.snapshot, compare) {
+                    (Some((look, weather)), Compare::SideBySide | Compare::Split) => {
+                        let mut a = look.clone();
+                        a.camera = shown.camera.clone();
+                        a.quality = shown.quality.clone();
+                        self.snapshot_viewport.set_weather(weather.clone());
+                        self.snapshot_viewport.update(rs, &a, debug, size, self.time)
+                    }
+                    _ => None,
+                };
                 if self.viewport.fresh_timings && self.mode == RenderMode::Interactive {
                     let t = &self.viewport.timings;
                     let ms = match (t.clouds_ms, t.upscale_ms) {
@@ -621,16 +934,53 @@ impl EditorApp {
                     };
                     self.governor.update(ms);
                 }
-                if self.viewport.is_converging() || self.playing {
+                if self.viewport.is_converging() || self.snapshot_viewport.is_converging() || self.playing {
                     ui.ctx().request_repaint();
                 }
-                if let Some(id) = texture {
-                    ui.painter().image(
-                        id,
-                        rect,
-                        egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0)),
+                let full = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
+                let painter = ui.painter();
+                let label = |at: egui::Pos2, text: &str| {
+                    painter.text(
+                        at,
+                        egui::Align2::LEFT_TOP,
+                        text,
+                        egui::FontId::proportional(14.0),
                         egui::Color32::WHITE,
                     );
+                };
+                match (compare, snapshot_texture, texture) {
+                    (Compare::SideBySide, Some(a), Some(b)) => {
+                        let (left, right) = rect.split_left_right_at_fraction(0.5);
+                        painter.image(a, left, full, egui::Color32::WHITE);
+                        painter.image(b, right, full, egui::Color32::WHITE);
+                        label(left.min + egui::vec2(6.0, 4.0), "A (snapshot)");
+                        label(right.min + egui::vec2(6.0, 4.0), "B (live)");
+                    }
+                    (Compare::Split, Some(a), Some(b)) => {
+                        let s = self.split.clamp(0.0, 1.0);
+                        let x = rect.min.x + rect.width() * s;
+                        let left = egui::Rect::from_min_max(rect.min, egui::pos2(x, rect.max.y));
+                        let right = egui::Rect::from_min_max(egui::pos2(x, rect.min.y), rect.max);
+                        painter.image(
+                            a,
+                            left,
+                            egui::Rect::from_min_max(full.min, egui::pos2(s, 1.0)),
+                            egui::Color32::WHITE,
+                        );
+                        painter.image(
+                            b,
+                            right,
+                            egui::Rect::from_min_max(egui::pos2(s, 0.0), full.max),
+                            egui::Color32::WHITE,
+                        );
+                        painter.vline(x, rect.y_range(), egui::Stroke::new(2.0, egui::Color32::WHITE));
+                        label(rect.min + egui::vec2(6.0, 4.0), "A (snapshot)");
+                        label(egui::pos2(x + 6.0, rect.min.y + 4.0), "B (live)");
+                    }
+                    (_, _, Some(b)) => {
+                        painter.image(b, rect, full, egui::Color32::WHITE);
+                    }
+                    _ => {}
                 }
             } else {
                 ui.label("no wgpu render state: run with the wgpu renderer");
@@ -639,7 +989,7 @@ impl EditorApp {
         });
         // Every change lands in the undo history; changes within a second (a slider drag)
         // merge into one step.
-        self.undoer.feed_state(ctx.input(|i| i.time), &self.preset);
+        self.undoer.feed_state(ctx.input(|i| i.time), &self.edit_state());
         if let Some(last) = self.last_frame {
             let dt = start.duration_since(last).as_secs_f64();
             if self.playing {
@@ -764,4 +1114,9 @@ pub mod args {
             _ => Err("must be between 0.25 and 1".into()),
         }
     }
+}
+
+/// The modification time of a file, if it has one.
+fn modified(path: &str) -> Option<std::time::SystemTime> {
+    std::fs::metadata(path).and_then(|m| m.modified()).ok()
 }

@@ -4,7 +4,9 @@
 //! that while temporal reprojection converges; the renderer regenerates the density volume
 //! only when density parameters change.
 
+use crate::weather::WeatherCanvas;
 use cloudscape::{DebugView, FrameTimings, Preset, Renderer, RendererDescriptor};
+use std::sync::Arc;
 
 /// Display format egui's native textures expect (sRGB-encoded bytes in a unorm texture).
 pub const VIEWPORT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -31,6 +33,10 @@ pub struct Viewport {
     pub error: Option<String>,
     /// Frames rendered so far.
     pub frames: u64,
+    /// The painted weather map to show (see [`set_weather`](Self::set_weather)).
+    weather: Option<Arc<WeatherCanvas>>,
+    /// The map the renderer holds.
+    weather_applied: Option<Arc<WeatherCanvas>>,
 }
 
 impl Viewport {
@@ -55,7 +61,12 @@ impl Viewport {
         }
         let size = (size.0.max(1), size.1.max(1));
         let wanted = (preset.clone(), debug, size, time.to_bits());
-        let changed = self.shown.as_ref() != Some(&wanted);
+        let same_weather = match (&self.weather, &self.weather_applied) {
+            (None, None) => true,
+            (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+            _ => false,
+        };
+        let changed = self.shown.as_ref() != Some(&wanted) || (!same_weather && self.renderer.is_some());
         if !changed && self.converging == 0 {
             return self.texture;
         }
@@ -114,6 +125,16 @@ impl Viewport {
             }
         }
         let r = self.renderer.as_mut().expect("created above");
+        let same_weather = match (&self.weather, &self.weather_applied) {
+            (None, None) => true,
+            (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+            _ => false,
+        };
+        if !same_weather {
+            r.set_weather_override(device, queue, self.weather.as_ref().map(|w| (w.side, w.rgba.as_slice())))?;
+            self.weather_applied = self.weather.clone();
+            rebind = true;
+        }
         r.set_time(self.time);
         // Animated presets regenerate inside `render`, at the frame's time.
         let regenerate = regenerate && !preset.animation.is_animated();
@@ -161,12 +182,19 @@ impl Viewport {
         self.renderer = None;
         self.texture = None;
         self.shown = None;
+        self.weather_applied = None;
         self.converging = 0;
     }
 
     /// True while frames are still being rendered after a change (temporal convergence).
     pub fn is_converging(&self) -> bool {
         self.converging > 0
+    }
+
+    /// Shows a painted weather map on the cloud layers in place of the preset's (`None`: the
+    /// preset's again), from the next [`update`](Self::update).
+    pub fn set_weather(&mut self, weather: Option<Arc<WeatherCanvas>>) {
+        self.weather = weather;
     }
 
     /// Forces a re-render on the next update (the smoke test measures steady frames this way).

@@ -350,3 +350,163 @@ fn a_lost_device_is_shown_and_the_viewport_is_rebuilt() {
     assert!(h.state().viewport.error.is_none(), "{:?}", h.state().viewport.error);
     assert_eq!(viewport_image(&h), before, "the rebuilt viewport shows another image");
 }
+
+/// Sets a file's modification time `secs` seconds ahead, so that a rewrite within the same
+/// second still reads as a change.
+fn touch_ahead(path: &std::path::Path, secs: u64) {
+    let t = std::time::SystemTime::now() + std::time::Duration::from_secs(secs);
+    std::fs::File::options().write(true).open(path).unwrap().set_modified(t).unwrap();
+}
+
+#[test]
+fn an_outside_edit_of_the_open_preset_applies_and_a_broken_one_is_refused() {
+    let mut h = harness();
+    h.state_mut().render_scale = 0.25;
+    h.run();
+    let path = temp("watched.ron");
+    let mut p = cloudscape::Preset::default();
+    p.lighting.light_absorption = 0.3;
+    p.save(&path).unwrap();
+    h.state_mut().preset_path = path.display().to_string();
+    h.get_by_label("Open").click();
+    h.run();
+    assert_eq!(h.state().preset.lighting.light_absorption, 0.3, "{:?}", h.state().status);
+    // Another program changes the file: the editor follows.
+    p.lighting.light_absorption = 0.7;
+    p.save(&path).unwrap();
+    touch_ahead(&path, 2);
+    h.run();
+    assert_eq!(h.state().preset.lighting.light_absorption, 0.7, "the outside edit did not apply");
+    assert!(h.state().status.as_ref().is_some_and(|(m, e)| !e && m.contains("reloaded")), "{:?}", h.state().status);
+    // A broken edit: the preset stays, the panel says why.
+    std::fs::write(&path, "(lighting: (light_absorption: \"lots\"").unwrap();
+    touch_ahead(&path, 4);
+    h.run();
+    assert_eq!(h.state().preset.lighting.light_absorption, 0.7);
+    let (message, is_error) = h.state().status.clone().unwrap();
+    assert!(is_error && message.contains("does not load") && message.contains("watched.ron"), "{message}");
+    assert!(h.query_by_label_contains("does not load").is_some(), "the error is not shown");
+    // Undo takes the outside edit back like any other change (to the state before it: the
+    // opened file's, or before the open when both came within the undoer's merge time).
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run();
+    assert_ne!(h.state().preset.lighting.light_absorption, 0.7, "undo did not take the reload back");
+    std::fs::remove_file(&path).ok();
+}
+
+/// Mean grey level of the middle `frac` of an RGBA8 image (its centre square).
+fn centre_mean(h: &Harness<'_, EditorApp>, frac: f32) -> f32 {
+    let app = h.state();
+    let rs = app.render_state.as_ref().unwrap();
+    let (w, hh, bytes) = app.viewport.read_image(rs).unwrap();
+    let (rx, ry) = ((w as f32 * frac * 0.5) as u32, (hh as f32 * frac * 0.5) as u32);
+    let (mut sum, mut n) = (0.0, 0);
+    for y in hh / 2 - ry..hh / 2 + ry {
+        for x in w / 2 - rx..w / 2 + rx {
+            let i = ((y * w + x) * 4) as usize;
+            sum += (bytes[i] as f32 + bytes[i + 1] as f32 + bytes[i + 2] as f32) / 3.0;
+            n += 1;
+        }
+    }
+    sum / n as f32
+}
+
+#[test]
+fn a_brush_stroke_on_the_weather_map_raises_the_coverage_under_it_and_undo_restores_it() {
+    let mut h = harness_sized(1100.0, 900.0);
+    h.state_mut().render_scale = 0.25;
+    // The density slice of the lowest layer over one weather tile centred on the camera.
+    h.state_mut().debug = cloudscape_editor::DebugChoice::DensitySlice;
+    h.run();
+    h.get_by_label("Weather painting").click();
+    h.run();
+    h.get_by_label("Paint").click();
+    h.run();
+    let before_canvas = h.state().weather.clone().expect("painting started");
+    let before = centre_mean(&h, 0.08);
+    // Drag across the camera's place on the map (the red ring: the map's point under the
+    // camera, the slice's centre).
+    let uv = h.state().camera_on_map();
+    h.state_mut().brush.strength = 8.0;
+    let map = h.get_by_label("weather map").rect();
+    let at = |du: f32| map.min + egui::vec2((uv[0] + du).clamp(0.0, 1.0), uv[1]) * map.width();
+    h.hover_at(at(-0.02));
+    h.drag_at(at(-0.02));
+    for k in 0..12 {
+        h.hover_at(at(-0.02 + 0.004 * k as f32));
+        h.step();
+    }
+    h.drop_at(at(0.03));
+    h.run();
+    let painted = h.state().weather.clone().unwrap();
+    let channel = cloudscape_editor::weather::Channel::Coverage;
+    let (c0, c1) = (before_canvas.mean_around(channel, uv, 0.02), painted.mean_around(channel, uv, 0.02));
+    assert!(c1 > c0 + 0.3, "the stroke did not raise the coverage under it: {c0} -> {c1}");
+    let after = centre_mean(&h, 0.08);
+    assert!(after > before + 10.0, "the density slice does not show the stroke: {before} -> {after}");
+    // Undo takes the stroke back, in the map and in the viewport.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run();
+    let restored = h.state().weather.clone().map_or(c0, |w| w.mean_around(channel, uv, 0.02));
+    assert!((restored - c0).abs() < 1e-6, "undo left coverage {restored}, was {c0}");
+    let undone = centre_mean(&h, 0.08);
+    assert!((undone - before).abs() < 2.0, "the viewport after undo: {undone}, before the stroke {before}");
+}
+
+#[test]
+fn the_weather_map_saves_and_loads_as_png() {
+    let mut h = harness();
+    h.state_mut().render_scale = 0.25;
+    h.run();
+    h.state_mut().start_painting(None);
+    h.state_mut().paint([0.5, 0.5], [0.6, 0.5], 0.5, false);
+    let painted = h.state().weather.clone().unwrap();
+    let path = temp("weather.png");
+    h.state_mut().weather_path = path.display().to_string();
+    h.state_mut().save_weather();
+    assert_eq!(h.state().preset.layer.weather_map.as_deref(), Some(path.as_path()));
+    h.state_mut().weather = None;
+    h.state_mut().load_weather();
+    assert_eq!(h.state().weather.as_deref(), Some(&*painted), "the PNG does not give back the painted map");
+    // The renderer reads the same file as the preset's map.
+    let (side, rgba) = cloudscape::NoiseTextures::read_weather_png(&path).unwrap();
+    assert_eq!((side, rgba), (painted.side, painted.rgba.clone()));
+    std::fs::remove_file(&path).ok();
+}
+
+#[test]
+fn a_b_compare_shows_the_snapshot_beside_the_live_look() {
+    let mut h = harness();
+    h.state_mut().render_scale = 0.25;
+    h.run();
+    h.get_by_label("A/B compare").click();
+    h.run();
+    h.get_by_label("Snapshot A").click();
+    h.run();
+    assert_eq!(h.state().compare, cloudscape_editor::Compare::Split);
+    let snapshot_image = |h: &Harness<'_, EditorApp>| {
+        let app = h.state();
+        app.snapshot_viewport.read_image(app.render_state.as_ref().unwrap()).expect("A rendered").2
+    };
+    // Right after the snapshot, A and B are the same look.
+    assert_eq!(snapshot_image(&h), viewport_image(&h));
+    // A change shows in B only.
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "light_absorption").set_value_accesskit(0.2);
+    h.run();
+    let (a, b) = (snapshot_image(&h), viewport_image(&h));
+    let differing = a.iter().zip(&b).filter(|(x, y)| x.abs_diff(**y) > 8).count();
+    assert!(differing > a.len() / 100, "A and B look the same after the edit: {differing} bytes differ");
+    // Side by side: each gets half the width of the split view's images.
+    let width = |h: &Harness<'_, EditorApp>| {
+        let app = h.state();
+        let rs = app.render_state.as_ref().unwrap();
+        (app.snapshot_viewport.read_image(rs).unwrap().0, app.viewport.read_image(rs).unwrap().0)
+    };
+    let (split_a, split_b) = width(&h);
+    assert_eq!(split_a, split_b);
+    h.get_by_label("Side by side").click();
+    h.run();
+    let (wa, wb) = width(&h);
+    assert_eq!(wa, wb);
+    assert!(wa.abs_diff(split_a / 2) <= 1, "side by side {wa} px, split {split_a} px");
+}

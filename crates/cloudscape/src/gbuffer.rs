@@ -1,10 +1,14 @@
-//! `GBufferPass`: rasterizes solid meshes into albedo, normal and depth targets.
+//! `GBufferPass`: rasterizes solid meshes into albedo, normal, emission and depth targets.
 //!
 //! The report's deferred pipeline (section 2.2) renders solids with ordinary rasterization and
 //! leaves lighting to the cloud pass. Following its improvement 4.1, the G-buffer stores depth
 //! instead of world positions; the cloud pass reconstructs positions from it. Targets:
-//! albedo `rgba8unorm-srgb` (linear in shaders), world normal `rgba16float`, depth `depth32float`
-//! (cleared to 1.0, standard depth: near = 0). See `shaders/gbuffer.wgsl`.
+//! albedo `rgba8unorm-srgb` (linear in shaders), an `rgba16float` array of two layers (world
+//! normal, then emitted radiance: one texture binding for the cloud pass's composite, which is
+//! at the 16 sampled textures every device allows), depth `depth32float` (cleared to 1.0,
+//! standard depth: near = 0). Materials
+//! ([`Material`]) carry glTF's base color (factor, texture, vertex colors), emission, alpha
+//! mask, sidedness and per-texture UV set and transform. See `shaders/gbuffer.wgsl`.
 //!
 //! Meshes are plain vertex arrays ([`Mesh`]), so any loader (glTF, procedural terrain, an app's
 //! own geometry) can feed the pass; built-in primitives cover a ground plane, boxes and spheres.
@@ -31,18 +35,138 @@ pub struct TextureImage {
     pub rgba8: Vec<u8>,
 }
 
-/// Surface properties of a mesh.
+/// How texture coordinates outside [0, 1] wrap (glTF's sampler `wrapS` / `wrapT`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum TextureWrap {
+    /// Tiles the texture (glTF's default).
+    #[default]
+    Repeat,
+    /// Holds the edge texel.
+    ClampToEdge,
+    /// Tiles it mirrored every other time.
+    MirroredRepeat,
+}
+
+/// How a texture is looked up: which UV set, glTF's `KHR_texture_transform`
+/// (`uv' = offset + rotate(rotation) * scale * uv`, rotation in radians, counter-clockwise in
+/// UV space as the extension defines it) and its sampler's filters and wrapping.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TextureLookup {
+    /// 0: the mesh's `uvs`; 1: its `uvs1`.
+    pub tex_coord: u32,
+    /// Translation in UV units.
+    pub offset: [f32; 2],
+    /// Rotation, radians.
+    pub rotation: f32,
+    /// Scale.
+    pub scale: [f32; 2],
+    /// Nearest-texel magnification (glTF `magFilter` `NEAREST`); otherwise bilinear.
+    pub mag_nearest: bool,
+    /// Nearest-texel minification (glTF `minFilter` `NEAREST` or `NEAREST_MIPMAP_*`; the
+    /// textures have one mip level); otherwise bilinear.
+    pub min_nearest: bool,
+    /// Wrapping along u and v.
+    pub wrap: [TextureWrap; 2],
+}
+
+impl Default for TextureLookup {
+    fn default() -> Self {
+        Self {
+            tex_coord: 0,
+            offset: [0.0; 2],
+            rotation: 0.0,
+            scale: [1.0; 2],
+            mag_nearest: false,
+            min_nearest: false,
+            wrap: [TextureWrap::Repeat; 2],
+        }
+    }
+}
+
+impl TextureLookup {
+    /// The sampler's settings, as a key of the pass's sampler cache.
+    fn sampler_key(&self) -> SamplerKey {
+        (self.mag_nearest, self.min_nearest, self.wrap)
+    }
+
+    /// The two rows of the 2x3 matrix, the UV set in the first row's `w`.
+    fn rows(&self) -> [[f32; 4]; 2] {
+        // KHR_texture_transform: T * R * S with R = [[cos, sin], [-sin, cos]].
+        let (s, c) = self.rotation.sin_cos();
+        let [sx, sy] = self.scale;
+        [
+            [c * sx, s * sy, self.offset[0], if self.tex_coord == 1 { 1.0 } else { 0.0 }],
+            [-s * sx, c * sy, self.offset[1], 0.0],
+        ]
+    }
+}
+
+/// Surface properties of a mesh: glTF's material, as far as a Lambert G-buffer goes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Material {
-    /// Linear base color factor (glTF `baseColorFactor`); alpha is ignored.
+    /// Linear base color factor (glTF `baseColorFactor`); its alpha takes part in the alpha
+    /// mask only.
     pub base_color: [f32; 4],
-    /// Base color texture, multiplied by `base_color`, looked up with the mesh's `uvs`.
+    /// Base color texture, multiplied by `base_color` (and by the mesh's vertex colors).
     pub base_color_texture: Option<std::sync::Arc<TextureImage>>,
+    /// How the base color texture is looked up: UV set, transform, sampler.
+    pub base_color_uv: TextureLookup,
+    /// Emitted radiance, linear (glTF `emissiveFactor` times `KHR_materials_emissive_strength`),
+    /// in the units of the light intensities; added to the lit surface.
+    pub emissive: [f32; 3],
+    /// Emissive texture (sRGB), multiplied by `emissive`.
+    pub emissive_texture: Option<std::sync::Arc<TextureImage>>,
+    /// How the emissive texture is looked up.
+    pub emissive_uv: TextureLookup,
+    /// glTF `alphaMode` `MASK`: fragments whose alpha (base color factor x texture x vertex
+    /// color) is below this are not drawn. `None`: opaque.
+    pub alpha_cutoff: Option<f32>,
+    /// Drawn from both sides (the default, and glTF's `doubleSided`); `false` culls the back
+    /// faces (counter-clockwise triangles are the front, as in glTF).
+    pub double_sided: bool,
 }
 
 impl Default for Material {
     fn default() -> Self {
-        Self { base_color: [1.0; 4], base_color_texture: None }
+        Self {
+            base_color: [1.0; 4],
+            base_color_texture: None,
+            base_color_uv: TextureLookup::default(),
+            emissive: [0.0; 3],
+            emissive_texture: None,
+            emissive_uv: TextureLookup::default(),
+            alpha_cutoff: None,
+            double_sided: true,
+        }
+    }
+}
+
+impl Material {
+    /// What is wrong with the material, if anything.
+    pub(crate) fn validate(&self) -> std::result::Result<(), String> {
+        let finite = |v: &[f32]| v.iter().all(|x| x.is_finite());
+        if !finite(&self.base_color) {
+            return Err("non-finite base color".into());
+        }
+        if !finite(&self.emissive) || self.emissive.iter().any(|&e| e < 0.0) {
+            return Err(format!("emissive {:?}: expected finite values >= 0", self.emissive));
+        }
+        if let Some(c) = self.alpha_cutoff.filter(|c| !(0.0..=1.0).contains(c)) {
+            return Err(format!("alpha cutoff {c}: expected 0..=1"));
+        }
+        for (name, t) in [("base color", &self.base_color_uv), ("emissive", &self.emissive_uv)] {
+            if t.tex_coord > 1 || !finite(&[t.offset[0], t.offset[1], t.rotation, t.scale[0], t.scale[1]]) {
+                return Err(format!("{name} texture transform {t:?}: expected UV set 0 or 1 and finite values"));
+            }
+        }
+        for (name, t) in [("base color", &self.base_color_texture), ("emissive", &self.emissive_texture)] {
+            if let Some(t) = t {
+                if t.width == 0 || t.height == 0 || t.rgba8.len() != t.width as usize * t.height as usize * 4 {
+                    return Err(format!("{name} texture of {}x{} has {} bytes", t.width, t.height, t.rgba8.len()));
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -57,6 +181,11 @@ pub struct Mesh {
     pub normals: Vec<[f32; 3]>,
     /// Texture coordinates, one per position, or empty.
     pub uvs: Vec<[f32; 2]>,
+    /// A second set of texture coordinates (glTF `TEXCOORD_1`), one per position, or empty.
+    pub uvs1: Vec<[f32; 2]>,
+    /// Linear RGBA vertex colors (glTF `COLOR_0`), one per position, or empty (white);
+    /// they multiply the base color.
+    pub colors: Vec<[f32; 4]>,
     /// Triangle list indices into `positions`.
     pub indices: Vec<u32>,
     /// Base color.
@@ -76,11 +205,20 @@ impl Mesh {
         if !self.uvs.is_empty() && self.uvs.len() != self.positions.len() {
             return fail(format!("{} texture coordinates for {} positions", self.uvs.len(), self.positions.len()));
         }
-        if let Some(t) = &self.material.base_color_texture {
-            if t.width == 0 || t.height == 0 || t.rgba8.len() != t.width as usize * t.height as usize * 4 {
-                return fail(format!("base color texture of {}x{} has {} bytes", t.width, t.height, t.rgba8.len()));
-            }
+        if !self.uvs1.is_empty() && self.uvs1.len() != self.positions.len() {
+            return fail(format!(
+                "{} second texture coordinates for {} positions",
+                self.uvs1.len(),
+                self.positions.len()
+            ));
         }
+        if !self.colors.is_empty() && self.colors.len() != self.positions.len() {
+            return fail(format!("{} vertex colors for {} positions", self.colors.len(), self.positions.len()));
+        }
+        if self.colors.iter().flatten().chain(self.uvs.iter().chain(&self.uvs1).flatten()).any(|v| !v.is_finite()) {
+            return fail("non-finite vertex color or texture coordinate".into());
+        }
+        self.material.validate().map_err(|reason| Error::InvalidMesh { name: self.name.clone(), reason })?;
         if !self.indices.len().is_multiple_of(3) {
             return fail(format!("{} indices is not a multiple of 3", self.indices.len()));
         }
@@ -102,11 +240,19 @@ impl Mesh {
         if self.uvs.len() != n {
             self.uvs.clear();
         }
+        if self.uvs1.len() != n {
+            self.uvs1.clear();
+        }
+        if self.colors.len() != n {
+            self.colors.clear();
+        }
         self.indices.retain(|&i| (i as usize) < n);
         self.indices.truncate(self.indices.len() / 3 * 3);
         let mut positions = Vec::with_capacity(self.indices.len());
         let mut normals = Vec::with_capacity(self.indices.len());
         let mut uvs = Vec::new();
+        let mut uvs1 = Vec::new();
+        let mut colors = Vec::new();
         for tri in self.indices.chunks_exact(3) {
             let p: Vec<Vec3> = tri.iter().map(|&i| Vec3::from(self.positions[i as usize])).collect();
             let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or(Vec3::Y);
@@ -116,12 +262,20 @@ impl Mesh {
                 if !self.uvs.is_empty() {
                     uvs.push(self.uvs[i as usize]);
                 }
+                if !self.uvs1.is_empty() {
+                    uvs1.push(self.uvs1[i as usize]);
+                }
+                if !self.colors.is_empty() {
+                    colors.push(self.colors[i as usize]);
+                }
             }
         }
         self.indices = (0..positions.len() as u32).collect();
         self.positions = positions;
         self.normals = normals;
         self.uvs = uvs;
+        self.uvs1 = uvs1;
+        self.colors = colors;
     }
 
     /// Axis-aligned bounds of the positions, in the mesh's own space.
@@ -298,14 +452,54 @@ crate::gpu::uniforms! {
         pub model: [[f32; 4]; 4],
         /// Inverse transpose of `model`.
         pub normal_matrix: [[f32; 4]; 4],
-        /// Linear albedo (rgb).
+        /// Linear albedo (rgb); w: 1, or -1 when `model` mirrors.
         pub albedo: [f32; 4],
+    }
+}
+
+crate::gpu::uniforms! {
+    /// Per-material uniforms. Twin of `MaterialUniforms` in `shaders/gbuffer.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct MaterialUniforms {
+        /// First row of the base color texture's UV transform; w: the UV set.
+        pub base_uv_row0: [f32; 4],
+        /// Second row.
+        pub base_uv_row1: [f32; 4],
+        /// First row of the emissive texture's UV transform; w: the UV set.
+        pub emissive_uv_row0: [f32; 4],
+        /// Second row.
+        pub emissive_uv_row1: [f32; 4],
+        /// Emitted radiance (rgb).
+        pub emissive: [f32; 4],
+        /// Base color alpha, alpha cutoff (0: opaque), double-sided (1 or 0).
+        pub alpha: [f32; 4],
+    }
+}
+
+impl MaterialUniforms {
+    fn of(m: &Material) -> Self {
+        let [b0, b1] = m.base_color_uv.rows();
+        let [e0, e1] = m.emissive_uv.rows();
+        Self {
+            base_uv_row0: b0,
+            base_uv_row1: b1,
+            emissive_uv_row0: e0,
+            emissive_uv_row1: e1,
+            emissive: [m.emissive[0], m.emissive[1], m.emissive[2], 0.0],
+            alpha: [m.base_color[3], m.alpha_cutoff.unwrap_or(0.0), if m.double_sided { 1.0 } else { 0.0 }, 0.0],
+        }
     }
 }
 
 /// Bytes per vertex: position, normal, uv (8 floats). GPU meshes handed to
 /// [`GBufferPass::add_gpu_mesh`] use this layout.
 pub const VERTEX_STRIDE: u64 = 32;
+/// A material sampler's settings: magnification and minification nearest, wrapping.
+type SamplerKey = (bool, bool, [TextureWrap; 2]);
+
+/// Bytes per vertex of the second vertex buffer: linear RGBA color, second uv (6 floats).
+const EXTRA_STRIDE: u64 = 24;
 
 struct GpuMesh {
     /// Kept by [`GBufferPass::clear`] (meshes of the host app, see
@@ -314,6 +508,8 @@ struct GpuMesh {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
+    /// Vertex colors and second UVs, per vertex; `None`: the shared white default.
+    extras: Option<wgpu::Buffer>,
     base_color: [f32; 4],
     material: wgpu::BindGroup,
     bounds: Bounds,
@@ -321,20 +517,30 @@ struct GpuMesh {
 
 pub(crate) struct Targets {
     albedo: wgpu::Texture,
+    /// Two layers: the normal, then the emission.
     normal: wgpu::Texture,
     depth: wgpu::Texture,
     albedo_view: wgpu::TextureView,
     normal_view: wgpu::TextureView,
+    emission_view: wgpu::TextureView,
+    /// Both layers, as the cloud pass reads them.
+    surface_view: wgpu::TextureView,
     depth_view: wgpu::TextureView,
 }
 
 /// Rasterizes meshes into the G-buffer.
 pub struct GBufferPass {
+    /// Meshes without per-vertex extras (the second vertex buffer is one shared element).
     pipeline: wgpu::RenderPipeline,
+    /// Meshes with vertex colors or a second UV set.
+    pipeline_extras: wgpu::RenderPipeline,
+    /// The one element of extras of the meshes without: white, uv1 = 0.
+    default_extras: wgpu::Buffer,
     camera_layout: wgpu::BindGroupLayout,
     instance_layout: wgpu::BindGroupLayout,
     material_layout: wgpu::BindGroupLayout,
-    material_sampler: wgpu::Sampler,
+    /// The samplers the materials asked for, created once each.
+    samplers: Vec<(SamplerKey, wgpu::Sampler)>,
     white: wgpu::TextureView,
     camera_buffer: wgpu::Buffer,
     camera_bind_group: wgpu::BindGroup,
@@ -375,25 +581,30 @@ impl GBufferPass {
                 label: Some("cloudscape gbuffer instance layout"),
                 entries: &[uniform_entry(true, std::mem::size_of::<InstanceUniforms>())],
             });
+            // Base color texture and sampler, the material's uniforms, emissive texture and sampler.
+            use crate::gpu::{bgl_sampler, bgl_texture};
+            let filterable = wgpu::TextureSampleType::Float { filterable: true };
+            let fragment = |mut e: wgpu::BindGroupLayoutEntry| {
+                e.visibility = wgpu::ShaderStages::FRAGMENT;
+                e
+            };
             let material_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape gbuffer material layout"),
                 entries: &[
+                    fragment(bgl_texture(0, filterable, wgpu::TextureViewDimension::D2)),
+                    fragment(bgl_sampler(1, wgpu::SamplerBindingType::Filtering)),
                     wgpu::BindGroupLayoutEntry {
-                        binding: 0,
+                        binding: 2,
                         visibility: wgpu::ShaderStages::FRAGMENT,
-                        ty: wgpu::BindingType::Texture {
-                            sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                            view_dimension: wgpu::TextureViewDimension::D2,
-                            multisampled: false,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<MaterialUniforms>() as u64),
                         },
                         count: None,
                     },
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 1,
-                        visibility: wgpu::ShaderStages::FRAGMENT,
-                        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                        count: None,
-                    },
+                    fragment(bgl_texture(3, filterable, wgpu::TextureViewDimension::D2)),
+                    fragment(bgl_sampler(4, wgpu::SamplerBindingType::Filtering)),
                 ],
             });
             let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -401,37 +612,52 @@ impl GBufferPass {
                 bind_group_layouts: &[Some(&camera_layout), Some(&instance_layout), Some(&material_layout)],
                 immediate_size: 0,
             });
-            let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("cloudscape gbuffer pipeline"),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(vertex_layout())],
-                },
-                primitive: wgpu::PrimitiveState {
-                    topology: wgpu::PrimitiveTopology::TriangleList,
-                    cull_mode: None,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs_main"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(ALBEDO_FORMAT.into()), Some(NORMAL_FORMAT.into())],
-                }),
-                multiview_mask: None,
-                cache: None,
-            });
+            let pipeline_for = |step_mode: wgpu::VertexStepMode, label: &str| {
+                const EXTRAS: [wgpu::VertexAttribute; 2] = wgpu::vertex_attr_array![3 => Float32x4, 4 => Float32x2];
+                let extras = wgpu::VertexBufferLayout { array_stride: EXTRA_STRIDE, step_mode, attributes: &EXTRAS };
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&layout),
+                    vertex: wgpu::VertexState {
+                        module: &module,
+                        entry_point: Some("vs_gbuffer"),
+                        compilation_options: Default::default(),
+                        buffers: &[Some(vertex_layout()), Some(extras)],
+                    },
+                    primitive: wgpu::PrimitiveState {
+                        topology: wgpu::PrimitiveTopology::TriangleList,
+                        cull_mode: None,
+                        ..Default::default()
+                    },
+                    depth_stencil: Some(wgpu::DepthStencilState {
+                        format: DEPTH_FORMAT,
+                        depth_write_enabled: Some(true),
+                        depth_compare: Some(wgpu::CompareFunction::Less),
+                        stencil: Default::default(),
+                        bias: Default::default(),
+                    }),
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &module,
+                        entry_point: Some("fs_main"),
+                        compilation_options: Default::default(),
+                        targets: &[Some(ALBEDO_FORMAT.into()), Some(NORMAL_FORMAT.into()), Some(NORMAL_FORMAT.into())],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
+            // One element for every vertex (step per instance, one instance) or one per vertex.
+            let pipeline = pipeline_for(wgpu::VertexStepMode::Instance, "cloudscape gbuffer pipeline");
+            let pipeline_extras = pipeline_for(wgpu::VertexStepMode::Vertex, "cloudscape gbuffer pipeline (extras)");
+            let default_extras = {
+                use wgpu::util::DeviceExt;
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("cloudscape default vertex extras"),
+                    contents: bytemuck::cast_slice(&[1.0f32, 1.0, 1.0, 1.0, 0.0, 0.0]),
+                    usage: wgpu::BufferUsages::VERTEX,
+                })
+            };
             let camera_buffer =
                 uniform_buffer(device, "cloudscape gbuffer camera", std::mem::size_of::<CameraUniforms>());
             let camera_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -441,14 +667,6 @@ impl GBufferPass {
             });
             let align = device.limits().min_uniform_buffer_offset_alignment as u64;
             let instance_stride = (std::mem::size_of::<InstanceUniforms>() as u64).div_ceil(align) * align;
-            let material_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-                label: Some("cloudscape material sampler"),
-                address_mode_u: wgpu::AddressMode::Repeat,
-                address_mode_v: wgpu::AddressMode::Repeat,
-                mag_filter: wgpu::FilterMode::Linear,
-                min_filter: wgpu::FilterMode::Linear,
-                ..Default::default()
-            });
             let white = upload_texture(
                 device,
                 queue,
@@ -457,10 +675,12 @@ impl GBufferPass {
             );
             Self {
                 pipeline,
+                pipeline_extras,
+                default_extras,
                 camera_layout,
                 instance_layout,
                 material_layout,
-                material_sampler,
+                samplers: Default::default(),
                 white,
                 camera_buffer,
                 camera_bind_group,
@@ -494,7 +714,17 @@ impl GBufferPass {
                 [p[0], p[1], p[2], n[0], n[1], n[2], uv[0], uv[1]]
             })
             .collect();
-        let (vertices, indices) = catch(device, "uploading a mesh", || {
+        // Vertex colors and a second UV set, when the mesh has either.
+        let extras: Option<Vec<f32>> = (!mesh.colors.is_empty() || !mesh.uvs1.is_empty()).then(|| {
+            (0..mesh.positions.len())
+                .flat_map(|i| {
+                    let c = mesh.colors.get(i).copied().unwrap_or([1.0; 4]);
+                    let uv = mesh.uvs1.get(i).copied().unwrap_or([0.0; 2]);
+                    [c[0], c[1], c[2], c[3], uv[0], uv[1]]
+                })
+                .collect()
+        });
+        let (vertices, indices, extras) = catch(device, "uploading a mesh", || {
             use wgpu::util::DeviceExt;
             (
                 device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -507,9 +737,26 @@ impl GBufferPass {
                     contents: bytemuck::cast_slice(&mesh.indices),
                     usage: wgpu::BufferUsages::INDEX,
                 }),
+                extras.map(|e| {
+                    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some("cloudscape mesh vertex extras"),
+                        contents: bytemuck::cast_slice(&e),
+                        usage: wgpu::BufferUsages::VERTEX,
+                    })
+                }),
             )
         })?;
-        self.add_gpu_mesh(device, queue, vertices, indices, mesh.indices.len() as u32, mesh.bounds(), &mesh.material)
+        let id = self.add_gpu_mesh(
+            device,
+            queue,
+            vertices,
+            indices,
+            mesh.indices.len() as u32,
+            mesh.bounds(),
+            &mesh.material,
+        )?;
+        self.mesh_mut(id)?.extras = extras;
+        Ok(id)
     }
 
     /// Registers a mesh that already lives on the GPU (e.g. generated by a compute shader, as
@@ -541,27 +788,36 @@ impl GBufferPass {
                 reason: format!("{index_count} indices in a {}-byte index buffer", indices.size()),
             });
         }
-        if material.base_color.iter().any(|c| !c.is_finite()) {
-            return Err(Error::InvalidMesh { name: "gpu mesh".into(), reason: "non-finite base color".into() });
-        }
+        material.validate().map_err(|reason| Error::InvalidMesh { name: "gpu mesh".into(), reason })?;
+        let base_sampler = self.sampler(device, material.base_color_uv.sampler_key());
+        let glow_sampler = self.sampler(device, material.emissive_uv.sampler_key());
         let material_group = catch(device, "uploading a material", || {
-            let uploaded;
-            let view = match &material.base_color_texture {
-                Some(image) => {
-                    uploaded = upload_texture(device, queue, image, "cloudscape base color texture");
-                    &uploaded
-                }
-                None => &self.white,
+            let upload = |image: &Option<std::sync::Arc<TextureImage>>, label| {
+                image.as_ref().map(|image| upload_texture(device, queue, image, label))
             };
+            let base = upload(&material.base_color_texture, "cloudscape base color texture");
+            let glow = upload(&material.emissive_texture, "cloudscape emissive texture");
+            use wgpu::util::DeviceExt;
+            let uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("cloudscape material uniforms"),
+                contents: bytemuck::bytes_of(&MaterialUniforms::of(material)),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
             device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("cloudscape material bind group"),
                 layout: &self.material_layout,
                 entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(view) },
                     wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::Sampler(&self.material_sampler),
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(base.as_ref().unwrap_or(&self.white)),
                     },
+                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&base_sampler) },
+                    wgpu::BindGroupEntry { binding: 2, resource: uniforms.as_entire_binding() },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: wgpu::BindingResource::TextureView(glow.as_ref().unwrap_or(&self.white)),
+                    },
+                    wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::Sampler(&glow_sampler) },
                 ],
             })
         })?;
@@ -570,6 +826,7 @@ impl GBufferPass {
             vertices,
             indices,
             index_count,
+            extras: None,
             base_color: material.base_color,
             material: material_group,
             bounds,
@@ -607,6 +864,30 @@ impl GBufferPass {
     pub fn set_mesh_bounds(&mut self, id: MeshId, bounds: Bounds) -> Result<()> {
         self.mesh_mut(id)?.bounds = bounds;
         Ok(())
+    }
+
+    /// The sampler of `key`, created the first time a material asks for it.
+    fn sampler(&mut self, device: &wgpu::Device, key: SamplerKey) -> wgpu::Sampler {
+        if let Some((_, s)) = self.samplers.iter().find(|(k, _)| *k == key) {
+            return s.clone();
+        }
+        let (mag, min, [u, v]) = key;
+        let filter = |nearest| if nearest { wgpu::FilterMode::Nearest } else { wgpu::FilterMode::Linear };
+        let address = |w| match w {
+            TextureWrap::Repeat => wgpu::AddressMode::Repeat,
+            TextureWrap::ClampToEdge => wgpu::AddressMode::ClampToEdge,
+            TextureWrap::MirroredRepeat => wgpu::AddressMode::MirrorRepeat,
+        };
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("cloudscape material sampler"),
+            address_mode_u: address(u),
+            address_mode_v: address(v),
+            mag_filter: filter(mag),
+            min_filter: filter(min),
+            ..Default::default()
+        });
+        self.samplers.push((key, sampler.clone()));
+        sampler
     }
 
     fn mesh_mut(&mut self, id: MeshId) -> Result<&mut GpuMesh> {
@@ -658,7 +939,13 @@ impl GBufferPass {
                 normal_matrix: inst.transform.inverse().transpose().to_cols_array_2d(),
                 albedo: {
                     let c = self.mesh(inst.mesh).base_color;
-                    [inst.albedo[0] * c[0], inst.albedo[1] * c[1], inst.albedo[2] * c[2], 1.0]
+                    let mirrored = inst.transform.determinant() < 0.0;
+                    [
+                        inst.albedo[0] * c[0],
+                        inst.albedo[1] * c[1],
+                        inst.albedo[2] * c[2],
+                        if mirrored { -1.0 } else { 1.0 },
+                    ]
                 },
             };
             bytes[i * stride..i * stride + std::mem::size_of::<InstanceUniforms>()]
@@ -729,7 +1016,11 @@ impl GBufferPass {
         };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("cloudscape gbuffer pass"),
-            color_attachments: &[clear(&self.targets.albedo_view), clear(&self.targets.normal_view)],
+            color_attachments: &[
+                clear(&self.targets.albedo_view),
+                clear(&self.targets.normal_view),
+                clear(&self.targets.emission_view),
+            ],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &self.targets.depth_view,
                 depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
@@ -739,22 +1030,30 @@ impl GBufferPass {
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &self.camera_bind_group, &[]);
         self.draw_instances(&mut pass, true);
     }
 
-    /// Draws every instance (vertex buffers, group 1 and, with `materials`, group 2) into a
-    /// pass whose pipeline and group 0 are set; the shadow pass shares it.
+    /// Draws every instance (vertex buffers, group 1 and, with `materials`, the G-buffer's
+    /// pipelines, group 2 and the second vertex buffer) into a pass whose group 0 is set
+    /// (and, without `materials`, its pipeline: the shadow pass shares this).
     pub(crate) fn draw_instances(&self, pass: &mut wgpu::RenderPass<'_>, materials: bool) {
         let Some((_, bind_group)) = &self.instance_buffer else {
             return;
         };
+        let mut bound = None;
         for (i, inst) in self.instances.iter().enumerate() {
             let mesh = self.mesh(inst.mesh);
             pass.set_bind_group(1, bind_group, &[(i as u64 * self.instance_stride) as u32]);
             if materials {
+                // Per-vertex extras need the pipeline that steps them per vertex.
+                let per_vertex = mesh.extras.is_some();
+                if bound != Some(per_vertex) {
+                    pass.set_pipeline(if per_vertex { &self.pipeline_extras } else { &self.pipeline });
+                    bound = Some(per_vertex);
+                }
                 pass.set_bind_group(2, &mesh.material, &[]);
+                pass.set_vertex_buffer(1, mesh.extras.as_ref().unwrap_or(&self.default_extras).slice(..));
             }
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
@@ -784,7 +1083,8 @@ impl GBufferPass {
     pub fn albedo(&self) -> &wgpu::Texture {
         &self.targets.albedo
     }
-    /// World-space normal target.
+    /// World-space normal (array layer 0) and emitted radiance (layer 1, linear; zero where
+    /// nothing glows).
     pub fn normal(&self) -> &wgpu::Texture {
         &self.targets.normal
     }
@@ -796,13 +1096,21 @@ impl GBufferPass {
     pub fn albedo_view(&self) -> &wgpu::TextureView {
         &self.targets.albedo_view
     }
-    /// View of the normal target.
+    /// View of the normal (layer 0 of [`normal`](Self::normal)).
     pub fn normal_view(&self) -> &wgpu::TextureView {
         &self.targets.normal_view
     }
     /// View of the depth target.
     pub fn depth_view(&self) -> &wgpu::TextureView {
         &self.targets.depth_view
+    }
+    /// View of the emission (layer 1 of [`normal`](Self::normal)).
+    pub fn emission_view(&self) -> &wgpu::TextureView {
+        &self.targets.emission_view
+    }
+    /// Both layers of [`normal`](Self::normal) as a 2D array view (the cloud pass's input).
+    pub(crate) fn surface_view(&self) -> &wgpu::TextureView {
+        &self.targets.surface_view
     }
     /// Target size in pixels.
     pub fn size(&self) -> (u32, u32) {
@@ -860,7 +1168,33 @@ impl crate::gpu::TwoStepResize for GBufferPass {
 fn create_targets(device: &wgpu::Device, width: u32, height: u32) -> Targets {
     let make = |label, format| render_target(device, label, width, height, format);
     let (albedo, albedo_view) = make("cloudscape gbuffer albedo", ALBEDO_FORMAT);
-    let (normal, normal_view) = make("cloudscape gbuffer normal", NORMAL_FORMAT);
     let (depth, depth_view) = make("cloudscape gbuffer depth", DEPTH_FORMAT);
-    Targets { albedo, normal, depth, albedo_view, normal_view, depth_view }
+    let normal = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("cloudscape gbuffer normal and emission"),
+        size: wgpu::Extent3d { width, height, depth_or_array_layers: 2 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: NORMAL_FORMAT,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    });
+    let layer = |i: u32| {
+        normal.create_view(&wgpu::TextureViewDescriptor {
+            label: Some(if i == 0 { "cloudscape gbuffer normal" } else { "cloudscape gbuffer emission" }),
+            dimension: Some(wgpu::TextureViewDimension::D2),
+            base_array_layer: i,
+            array_layer_count: Some(1),
+            ..Default::default()
+        })
+    };
+    let (normal_view, emission_view) = (layer(0), layer(1));
+    let surface_view = normal.create_view(&wgpu::TextureViewDescriptor {
+        label: Some("cloudscape gbuffer surface"),
+        dimension: Some(wgpu::TextureViewDimension::D2Array),
+        ..Default::default()
+    });
+    Targets { albedo, normal, depth, albedo_view, normal_view, emission_view, surface_view, depth_view }
 }

@@ -285,18 +285,28 @@ pub(crate) fn linear_sampler(device: &wgpu::Device, label: &str) -> wgpu::Sample
 
 /// A 1x1 `rgba8unorm` texture view, bound where an optional input is absent.
 pub(crate) fn placeholder_view(device: &wgpu::Device, label: &str) -> wgpu::TextureView {
-    device
-        .create_texture(&wgpu::TextureDescriptor {
-            label: Some(label),
-            size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: 1 },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8Unorm,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        })
-        .create_view(&Default::default())
+    placeholder_texture(device, label, 1).create_view(&Default::default())
+}
+
+/// A 1x1 zero texture of `layers` array layers, viewed as a 2D array.
+pub(crate) fn placeholder_array_view(device: &wgpu::Device, label: &str, layers: u32) -> wgpu::TextureView {
+    placeholder_texture(device, label, layers).create_view(&wgpu::TextureViewDescriptor {
+        dimension: Some(wgpu::TextureViewDimension::D2Array),
+        ..Default::default()
+    })
+}
+
+fn placeholder_texture(device: &wgpu::Device, label: &str, layers: u32) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d { width: 1, height: 1, depth_or_array_layers: layers },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING,
+        view_formats: &[],
+    })
 }
 
 /// A texture and its default view, single-mip and single-sample.

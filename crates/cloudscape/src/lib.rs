@@ -94,6 +94,7 @@ mod vdb;
 
 pub use atmosphere::{sky_direction, Sky};
 pub use builtin::{builtin_preset, builtin_presets, BUILTIN_KEYS};
+pub use cloud::weather_map_uv;
 pub use cloud::{
     bayer_offset, CloudDescriptor, CloudParams, CloudPass, CloudStage, CloudSurface, CloudTimestamps, DebugView,
     ShadowParams, HDR_FORMAT,
@@ -101,8 +102,8 @@ pub use cloud::{
 pub use density::{load_weather_map, weather_map_from_rgba8, DensityDescriptor, DensityPass, DENSITY_FORMAT};
 pub use error::{Error, Result};
 pub use gbuffer::{
-    Bounds, GBufferDescriptor, GBufferPass, Material, Mesh, MeshId, MeshInstance, TextureImage, ALBEDO_FORMAT,
-    DEPTH_FORMAT, NORMAL_FORMAT, VERTEX_STRIDE,
+    Bounds, GBufferDescriptor, GBufferPass, Material, Mesh, MeshId, MeshInstance, TextureImage, TextureLookup,
+    TextureWrap, ALBEDO_FORMAT, DEPTH_FORMAT, NORMAL_FORMAT, VERTEX_STRIDE,
 };
 pub use governor::{Governor, Rung, LADDER as GOVERNOR_LADDER};
 #[cfg(feature = "fault-injection")]

@@ -2,13 +2,17 @@
 //! [`GBufferPass`](crate::GBufferPass).
 //!
 //! Read with the `gltf` crate: the default scene's node hierarchy (nested transforms
-//! multiplied down the tree), positions, normals (flat normals computed when absent), the first
-//! texture coordinate set, the base color factor and base color texture (sRGB) of each
-//! primitive's material, indexed and non-indexed triangle lists, strips and fans. Points and
-//! lines are skipped with a warning. Every problem with the file is an [`Error::Gltf`] naming it.
+//! multiplied down the tree), positions, normals (flat normals computed when absent), two
+//! texture coordinate sets (`TEXCOORD_0`, `TEXCOORD_1`), vertex colors (`COLOR_0`), indexed and
+//! non-indexed triangle lists, strips and fans, and of each material: the base color factor and
+//! texture (sRGB), the emissive factor and texture with `KHR_materials_emissive_strength`,
+//! `alphaMode` `MASK` with its cutoff, `doubleSided`, and per texture its UV set,
+//! `KHR_texture_transform` and sampler (filters, wrapping). What is not drawn (points and lines, normal / occlusion /
+//! metallic-roughness textures, `BLEND`, other extensions, a third UV set) is skipped with one
+//! warning per feature and file. Every problem with the file is an [`Error::Gltf`] naming it.
 
 use crate::error::{Error, Result};
-use crate::gbuffer::{Bounds, Material, Mesh, TextureImage};
+use crate::gbuffer::{Bounds, Material, Mesh, TextureImage, TextureLookup, TextureWrap};
 use glam::Mat4;
 use std::path::Path;
 use std::sync::Arc;
@@ -82,8 +86,14 @@ fn guard<T>(f: impl FnOnce() -> T) -> std::result::Result<T, String> {
         .map_err(|_| "the glTF reader failed on malformed data".to_string())
 }
 
+/// The extensions whose effect is drawn.
+const SUPPORTED_EXTENSIONS: [&str; 2] = ["KHR_texture_transform", "KHR_materials_emissive_strength"];
+
 fn convert(name: String, (document, buffers, images): Imported) -> std::result::Result<Model, String> {
     let mut model = Model { name, parts: Vec::new(), warnings: Vec::new() };
+    for ext in document.extensions_used().filter(|e| !SUPPORTED_EXTENSIONS.contains(e)) {
+        model.warnings.push(format!("extension {ext} is not supported; drawn without it"));
+    }
     let mut warn = |w: String| {
         log::warn!("{w}");
         model.warnings.push(w);
@@ -132,7 +142,17 @@ fn convert(name: String, (document, buffers, images): Imported) -> std::result::
         }
         stack.extend(node.children().map(|c| (c, transform)));
     }
-    for w in dropped {
+    // One warning per feature: the first place it was met, and how many more.
+    let mut features: Vec<(String, String, usize)> = Vec::new();
+    for (feature, place) in dropped {
+        match features.iter_mut().find(|(f, ..)| *f == feature) {
+            Some((.., more)) => *more += 1,
+            None => features.push((feature, place, 0)),
+        }
+    }
+    for (feature, place, more) in features {
+        let also = if more > 0 { format!(" (and {more} more)") } else { String::new() };
+        let w = format!("{feature} ({place}{also})");
         log::warn!("{w}");
         model.warnings.push(w);
     }
@@ -147,7 +167,7 @@ fn read_primitive(
     buffers: &[gltf::buffer::Data],
     textures: &[Arc<TextureImage>],
     label: &str,
-    warnings: &mut Vec<String>,
+    warnings: &mut Vec<(String, String)>,
 ) -> std::result::Result<Option<Mesh>, String> {
     use gltf::mesh::Mode;
     let mode = primitive.mode();
@@ -159,6 +179,9 @@ fn read_primitive(
         .ok_or_else(|| format!("{label}: no readable POSITION"))?;
     let normals: Option<Vec<[f32; 3]>> = guard(|| reader.read_normals().map(|n| n.collect()))?;
     let uvs: Vec<[f32; 2]> = guard(|| reader.read_tex_coords(0).map(|t| t.into_f32().collect()))?.unwrap_or_default();
+    let uvs1: Vec<[f32; 2]> = guard(|| reader.read_tex_coords(1).map(|t| t.into_f32().collect()))?.unwrap_or_default();
+    let colors: Vec<[f32; 4]> =
+        guard(|| reader.read_colors(0).map(|c| c.into_rgba_f32().collect()))?.unwrap_or_default();
     let raw: Vec<u32> = match guard(|| reader.read_indices().map(|i| i.into_u32().collect()))? {
         Some(i) => i,
         None if primitive.indices().is_some() => return Err(format!("{label}: indices are not readable")),
@@ -174,24 +197,28 @@ fn read_primitive(
     if let Some(&bad) = indices.iter().find(|&&i| i as usize >= positions.len()) {
         return Err(format!("{label}: index {bad} out of range for {} vertices", positions.len()));
     }
-    let pbr = primitive.material().pbr_metallic_roughness();
-    let mut material = Material { base_color: pbr.base_color_factor(), base_color_texture: None };
-    if let Some(info) = pbr.base_color_texture() {
-        if info.tex_coord() == 0 {
-            let index = info.texture().source().index();
-            material.base_color_texture =
-                Some(textures.get(index).cloned().ok_or_else(|| format!("{label}: image {index} is missing"))?);
-        } else {
-            warnings.push(format!(
-                "{label}: the base color texture uses TEXCOORD_{}, which is not read; drawn without it",
-                info.tex_coord()
+    let gltf_material = primitive.material();
+    let mut material = read_material(&gltf_material, textures, label, warnings)?;
+    // A texture on a UV set the primitive lacks: drawn without the texture.
+    for (set, texture) in [
+        (material.base_color_uv.tex_coord, &mut material.base_color_texture),
+        (material.emissive_uv.tex_coord, &mut material.emissive_texture),
+    ] {
+        let missing = if set == 0 { uvs.is_empty() } else { uvs1.is_empty() };
+        if texture.is_some() && missing {
+            warnings.push((
+                format!("a texture reads TEXCOORD_{set}, which the primitive lacks; drawn without it"),
+                label.into(),
             ));
+            *texture = None;
         }
     }
     // The gltf crate does not check that a primitive's attributes have as many elements as
     // POSITION: a short TEXCOORD_0 or NORMAL is an error here, before anything indexes them.
-    if !uvs.is_empty() && uvs.len() != positions.len() {
-        return Err(format!("{label}: TEXCOORD_0 has {} elements for {} positions", uvs.len(), positions.len()));
+    for (name, n) in [("TEXCOORD_0", uvs.len()), ("TEXCOORD_1", uvs1.len()), ("COLOR_0", colors.len())] {
+        if n != 0 && n != positions.len() {
+            return Err(format!("{label}: {name} has {n} elements for {} positions", positions.len()));
+        }
     }
     if let Some(n) = normals.as_ref().filter(|n| n.len() != positions.len()) {
         return Err(format!("{label}: NORMAL has {} elements for {} positions", n.len(), positions.len()));
@@ -202,6 +229,8 @@ fn read_primitive(
         normals: normals.unwrap_or_else(|| vec![[0.0, 1.0, 0.0]; positions.len()]),
         positions,
         uvs,
+        uvs1,
+        colors,
         indices,
         material,
     };
@@ -211,6 +240,88 @@ fn read_primitive(
         mesh.compute_flat_normals();
     }
     Ok(Some(mesh))
+}
+
+/// A material as far as the G-buffer draws it; what it does not draw goes to `warnings` as
+/// (feature, where).
+fn read_material(
+    m: &gltf::Material,
+    textures: &[Arc<TextureImage>],
+    label: &str,
+    warnings: &mut Vec<(String, String)>,
+) -> std::result::Result<Material, String> {
+    let place = match m.index() {
+        Some(i) => format!("material {i}, {label}"),
+        None => label.to_string(),
+    };
+    let mut warn = |feature: &str| warnings.push((feature.to_string(), place.clone()));
+    let pbr = m.pbr_metallic_roughness();
+    let mut material =
+        Material { base_color: pbr.base_color_factor(), double_sided: m.double_sided(), ..Material::default() };
+    // A texture's image and how it is looked up (its UV set, KHR_texture_transform).
+    let mut texture = |info: gltf::texture::Info| -> std::result::Result<_, String> {
+        let index = info.texture().source().index();
+        let image = textures.get(index).cloned().ok_or_else(|| format!("{label}: image {index} is missing"))?;
+        let mut uv = TextureLookup { tex_coord: info.tex_coord(), ..Default::default() };
+        let sampler = info.texture().sampler();
+        use gltf::texture::{MagFilter, MinFilter, WrappingMode};
+        uv.mag_nearest = sampler.mag_filter() == Some(MagFilter::Nearest);
+        uv.min_nearest = matches!(
+            sampler.min_filter(),
+            Some(MinFilter::Nearest | MinFilter::NearestMipmapNearest | MinFilter::NearestMipmapLinear)
+        );
+        let wrap = |w| match w {
+            WrappingMode::Repeat => TextureWrap::Repeat,
+            WrappingMode::ClampToEdge => TextureWrap::ClampToEdge,
+            WrappingMode::MirroredRepeat => TextureWrap::MirroredRepeat,
+        };
+        uv.wrap = [wrap(sampler.wrap_s()), wrap(sampler.wrap_t())];
+        if let Some(t) = info.texture_transform() {
+            uv.offset = t.offset();
+            uv.rotation = t.rotation();
+            uv.scale = t.scale();
+            uv.tex_coord = t.tex_coord().unwrap_or(uv.tex_coord);
+        }
+        if uv.tex_coord > 1 {
+            warn(&format!("TEXCOORD_{} is not read; the texture uses TEXCOORD_0", uv.tex_coord));
+            uv.tex_coord = 0;
+        }
+        Ok((image, uv))
+    };
+    if let Some(info) = pbr.base_color_texture() {
+        let (image, uv) = texture(info)?;
+        material.base_color_texture = Some(image);
+        material.base_color_uv = uv;
+    }
+    let strength = m.emissive_strength().unwrap_or(1.0);
+    material.emissive = m.emissive_factor().map(|e| e * strength);
+    if let Some(info) = m.emissive_texture() {
+        let (image, uv) = texture(info)?;
+        material.emissive_texture = Some(image);
+        material.emissive_uv = uv;
+    }
+    match m.alpha_mode() {
+        gltf::material::AlphaMode::Opaque => {}
+        gltf::material::AlphaMode::Mask => {
+            material.alpha_cutoff = Some(m.alpha_cutoff().unwrap_or(0.5).clamp(0.0, 1.0))
+        }
+        gltf::material::AlphaMode::Blend => {
+            warn("alphaMode BLEND is not supported (the G-buffer is opaque); drawn opaque")
+        }
+    }
+    if m.normal_texture().is_some() {
+        warn("normal textures are not supported; drawn with the vertex normals");
+    }
+    if m.occlusion_texture().is_some() {
+        warn("occlusion textures are not supported; drawn without");
+    }
+    if pbr.metallic_roughness_texture().is_some() {
+        warn("metallic-roughness textures are not drawn (surfaces are Lambertian)");
+    }
+    if material.emissive.iter().any(|e| !e.is_finite() || *e < 0.0) {
+        return Err(format!("{place}: emissive {:?} is not finite and >= 0", material.emissive));
+    }
+    Ok(material)
 }
 
 /// The image as RGBA8, or `None` when its pixels do not decode to its size.

@@ -6,7 +6,7 @@
 
 use crate::cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, CloudTimestamps, DebugView, ShadowParams};
 use crate::density::{load_weather_map, DensityDescriptor, DensityPass};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::gbuffer::{GBufferDescriptor, GBufferPass, Material, Mesh, MeshId, MeshInstance};
 use crate::gpu::{catch, read_rgba16f, read_texture, render_target, TwoStepResize};
 use crate::image_io::LinearImage;
@@ -152,6 +152,8 @@ pub struct Renderer {
     /// rebuild the G-buffer's meshes but do not read and parse the files again (a file edited
     /// on disk is read again when a new Renderer is made or it leaves and re-enters the scene).
     models: std::collections::HashMap<std::path::PathBuf, std::sync::Arc<crate::model::Model>>,
+    /// The app's own weather map for the layers (`set_weather_override`): side, RGBA8.
+    weather_override: Option<(u32, Vec<u8>)>,
     animation: AnimationState,
     /// The shadow map's light matrix when it was last drawn; `None` = draw it again (the
     /// solids and the sun are static between scene edits, so the map is reused).
@@ -225,6 +227,7 @@ impl Renderer {
             timer,
             _weather: None,
             models: Default::default(),
+            weather_override: None,
             animation: AnimationState::default(),
             shadow_drawn: None,
             scene_instances: Vec::new(),
@@ -259,11 +262,15 @@ impl Renderer {
             return Ok(());
         }
         self.density.enable_noise(device, self.preset.quality.noise_size)?;
-        let image = match &self.preset.layer.weather_map {
-            Some(path) => Some(crate::NoiseTextures::read_weather_png(path)?),
-            None => None,
+        let image = match (&self.weather_override, &self.preset.layer.weather_map) {
+            (Some(image), _) => Some(image.clone()),
+            (None, Some(path)) => Some(crate::NoiseTextures::read_weather_png(path)?),
+            (None, None) => None,
         };
-        let name = self.preset.layer.weather_map.as_ref().map_or(String::new(), |p| p.display().to_string());
+        let name = match (&self.weather_override, &self.preset.layer.weather_map) {
+            (Some(_), _) => "the weather override".to_string(),
+            (None, path) => path.as_ref().map_or(String::new(), |p| p.display().to_string()),
+        };
         if let Some(noise) = self.density.noise_mut() {
             noise.set_weather_image(
                 device,
@@ -516,6 +523,35 @@ impl Renderer {
         result
     }
 
+    /// Replaces the cloud layers' weather map with RGBA8 texels held by the app (a map being
+    /// painted: red = coverage, green = cloud type, blue = density; square, 16 to 4096 pixels
+    /// a side), over `layer.weather_map` and the procedural map, until it is set to `None`.
+    /// It outlives preset changes. The temporal history starts again (the clouds changed
+    /// under a still camera). Does nothing visible while the layers are off.
+    pub fn set_weather_override(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        image: Option<(u32, &[u8])>,
+    ) -> Result<()> {
+        if let Some((side, rgba)) = image {
+            if !crate::layer_noise::WEATHER_PNG_SIDES.contains(&side) || rgba.len() != (side * side * 4) as usize {
+                return Err(Error::InvalidParameter {
+                    field: "weather override".into(),
+                    value: format!("{} bytes, side {side}", rgba.len()),
+                    expected: "a square RGBA8 map of 16 to 4096 pixels a side".into(),
+                });
+            }
+        }
+        let old = std::mem::replace(&mut self.weather_override, image.map(|(side, rgba)| (side, rgba.to_vec())));
+        if let Err(e) = self.load_layer_noise(device, queue).and_then(|_| self.rebind(device)) {
+            self.weather_override = old;
+            return Err(e);
+        }
+        self.clouds.reset_history();
+        Ok(())
+    }
+
     /// The preset in use.
     pub fn preset(&self) -> &Preset {
         &self.preset
@@ -544,6 +580,31 @@ impl Renderer {
     /// With the cloud layers on there is no volume: the layers' noise textures are baked
     /// instead, and the time is that of the bake.
     pub fn regenerate_density(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<f64> {
+        self.regenerate_in_slabs(device, queue, 1, &mut |_, _| {})
+    }
+
+    /// [`regenerate_density`](Self::regenerate_density) in steps, calling `progress(done,
+    /// total)` after each: a box volume is generated slab by slab (16 z slices each, at most
+    /// 64 slabs), each in a submission of its own that is waited for, so that a large bake
+    /// can show a progress bar; the layers' noise bake is one step. The result is the same
+    /// volume; the time returned is the sum of the steps.
+    pub fn regenerate_density_with_progress(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        progress: &mut dyn FnMut(u32, u32),
+    ) -> Result<f64> {
+        let slabs = self.density.size()[2].div_ceil(16).clamp(1, 64);
+        self.regenerate_in_slabs(device, queue, slabs, progress)
+    }
+
+    fn regenerate_in_slabs(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        slabs: u32,
+        progress: &mut dyn FnMut(u32, u32),
+    ) -> Result<f64> {
         if self.preset.layer.enabled {
             let (seed, frequency) = (self.preset.density.seed, self.preset.layer.weather_frequency);
             if let Some(noise) = self.density.noise_mut() {
@@ -551,16 +612,22 @@ impl Renderer {
                 noise.prepare(queue, seed, frequency);
             }
             let density = &mut self.density;
-            return submit_timed(device, queue, "baking the layer noise", |encoder| {
+            let ms = submit_timed(device, queue, "baking the layer noise", |encoder| {
                 density.record_noise(encoder);
-            });
+            })?;
+            progress(1, 1);
+            return Ok(ms);
         }
         let params = density_at_time(&self.preset, self.animation.time);
-        self.density.prepare(queue, &params, &self.preset.domain)?;
         self.animation.front_time = self.animation.time;
         self.clouds.invalidate_volume();
-        let density = &self.density;
-        let ms = submit_timed(device, queue, "generating the density volume", |encoder| density.record(encoder))?;
+        let mut ms = 0.0;
+        for slab in 0..slabs {
+            self.density.prepare_slab(queue, &params, &self.preset.domain, slab, slabs)?;
+            let density = &self.density;
+            ms += submit_timed(device, queue, "generating the density volume", |encoder| density.record(encoder))?;
+            progress(slab + 1, slabs);
+        }
         self.density_dirty = false;
         Ok(ms)
     }

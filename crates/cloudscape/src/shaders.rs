@@ -188,7 +188,7 @@ mod tests {
     fn uniform_structs_match_their_wgsl_twins() {
         use crate::cloud::{CloudUniforms, GpuLayer, GpuLight, LayerUniforms, VolumeUniforms};
         use crate::density::DensityUniforms;
-        use crate::gbuffer::{CameraUniforms, InstanceUniforms};
+        use crate::gbuffer::{CameraUniforms, InstanceUniforms, MaterialUniforms};
         use crate::layer_noise::NoiseUniforms;
         use crate::terrain::TerrainUniforms;
         use crate::tonemap::TonemapUniforms;
@@ -197,7 +197,7 @@ mod tests {
         layout!(validate("layer_shadow", &layer_shadow_module()), GpuLayer, LayerUniforms);
         layout!(validate("layer_noise", &layer_noise_module()), NoiseUniforms);
         layout!(validate("cloud_volume", &cloud_volume_module()), VolumeUniforms);
-        layout!(validate("gbuffer", &gbuffer_module()), CameraUniforms, InstanceUniforms);
+        layout!(validate("gbuffer", &gbuffer_module()), CameraUniforms, InstanceUniforms, MaterialUniforms);
         layout!(validate("terrain", &terrain_module()), TerrainUniforms);
         layout!(validate("tonemap", &tonemap_module()), TonemapUniforms);
     }

@@ -103,6 +103,26 @@ fn fract(x: f64) -> f32 {
     (x - x.floor()) as f32
 }
 
+/// Where layer `index` of `layer` reads its weather map at the world point `xz` (meters) at
+/// animation time `time`: map coordinates in [0, 1) (u along +x, v along +z, so texel rows
+/// run along +z from v = 0). The map drifts with the layer's wind (`weather_drift` of it) and
+/// each layer reads it at its own offset (`pack_layers`). For a map view (the editor's weather
+/// painting) and tests.
+pub fn weather_map_uv(
+    layer: &LayerParams,
+    animation: &AnimationParams,
+    index: usize,
+    time: f64,
+    xz: [f64; 2],
+) -> [f32; 2] {
+    let tile = layer.weather_scale as f64;
+    let own = layer.layers.get(index).map_or([0.0; 3], |l| l.wind);
+    let wind = [0, 2].map(|i| (own[i] + animation.wind[i]) as f64);
+    let decorrelate = [0.37 * index as f64, 0.61 * index as f64];
+    let drift = layer.weather_drift as f64 * time;
+    [fract((xz[0] - wind[0] * drift) / tile + decorrelate[0]), fract((xz[1] - wind[1] * drift) / tile + decorrelate[1])]
+}
+
 /// Packs the layers (sorted by altitude, lowest first, for the march's nearest-first order).
 pub(crate) fn pack_layers(f: &LayerFrame) -> LayerUniforms {
     let p = f.layer;
@@ -213,6 +233,21 @@ mod tests {
             sun: Some((0, [0.0, 1.0, 0.0])),
             ground: None,
         }
+    }
+
+    #[test]
+    fn the_weather_map_uv_at_the_camera_is_the_packed_offset() {
+        // The shader reads the map at (x - camera) / tile + offset: at the camera, the offset.
+        let mut p = LayerParams::default();
+        p.layers.reverse();
+        let a = AnimationParams { wind: [7.0, 0.0, -3.0], ..Default::default() };
+        let camera = [12_345.0, 800.0, -54_321.0];
+        let u = pack_layers(&frame(&p, &a, 300.0, camera));
+        // After sorting, slot 0 holds the lowest layer: its index in the list.
+        let lowest = (0..p.layers.len()).min_by(|&i, &j| p.layers[i].bottom.total_cmp(&p.layers[j].bottom)).unwrap();
+        let uv = weather_map_uv(&p, &a, lowest, 300.0, [camera[0], camera[2]]);
+        let w = u.layers[0].weather;
+        assert!((uv[0] - w[0]).abs() < 1e-5 && (uv[1] - w[1]).abs() < 1e-5, "{uv:?} vs {w:?}");
     }
 
     #[test]

@@ -45,6 +45,7 @@ mod temporal;
 mod uniforms;
 mod volumes;
 
+pub use layer::weather_map_uv;
 #[cfg(test)]
 pub(crate) use layer::GpuLayer;
 pub(crate) use layer::LayerUniforms;
@@ -330,6 +331,8 @@ pub struct CloudPass {
     last_layer: Option<LayerUniforms>,
     sampler: wgpu::Sampler,
     dummy_normal: wgpu::TextureView,
+    /// The normal and emission layers of host mode (unread: zero).
+    dummy_surface: wgpu::TextureView,
     no_shadow: wgpu::TextureView,
     shadow_sampler: wgpu::Sampler,
     blue_noise: (wgpu::Texture, wgpu::TextureView),
@@ -419,7 +422,7 @@ impl CloudPass {
                     bgl_texture(1, filterable, D3),
                     bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
                     bgl_texture(3, unfilterable, D2),
-                    bgl_texture(4, unfilterable, D2),
+                    bgl_texture(4, unfilterable, wgpu::TextureViewDimension::D2Array),
                     bgl_texture(5, unfilterable, D2),
                     bgl_texture(6, wgpu::TextureSampleType::Depth, D2),
                     bgl_sampler(7, wgpu::SamplerBindingType::Comparison),
@@ -562,6 +565,7 @@ impl CloudPass {
                 uniform_buffer(device, "cloudscape cloud volume uniforms", std::mem::size_of::<VolumeUniforms>());
             let sampler = linear_sampler(device, "cloudscape density sampler");
             let dummy_normal = placeholder_view(device, "cloudscape dummy normal");
+            let dummy_surface = crate::gpu::placeholder_array_view(device, "cloudscape dummy surface", 2);
             let no_shadow = device
                 .create_texture(&wgpu::TextureDescriptor {
                     label: Some("cloudscape no shadow map"),
@@ -620,6 +624,7 @@ impl CloudPass {
                 last_layer: None,
                 sampler,
                 dummy_normal,
+                dummy_surface,
                 no_shadow,
                 shadow_sampler,
                 blue_noise: create_blue_noise(device),
@@ -677,7 +682,7 @@ impl CloudPass {
                         reason: format!("{:?} but the cloud pass is {}x{}", g.size(), self.width, self.height),
                     });
                 }
-                (g.albedo_view().clone(), g.normal_view().clone(), g.depth_view().clone(), 0, 1.0)
+                (g.albedo_view().clone(), g.surface_view().clone(), g.depth_view().clone(), 0, 1.0)
             }
             CloudSurface::Host { color, depth, background_depth } => {
                 self.check_host("host color", color, false)?;
@@ -694,7 +699,7 @@ impl CloudPass {
                     aspect: wgpu::TextureAspect::DepthOnly,
                     ..Default::default()
                 });
-                (color.create_view(&Default::default()), self.dummy_normal.clone(), depth_view, 1, background_depth)
+                (color.create_view(&Default::default()), self.dummy_surface.clone(), depth_view, 1, background_depth)
             }
         };
         let d = density.texture().size();
