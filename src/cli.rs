@@ -580,13 +580,17 @@ impl StillArgs {
             if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
             }
+            // Written beside its name and renamed when whole: a frame cut off by a kill is
+            // never taken as done by --resume.
+            let partial = out.with_extension(format!("partial.{ext}"));
             if ext == "exr" {
                 let hdr = renderer.read_hdr(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
-                hdr.write_exr(&out).map_err(|e| e.to_string())?;
+                hdr.write_exr(&partial).map_err(|e| e.to_string())?;
             } else {
                 let ldr = renderer.read_ldr(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
-                cloudscape::write_png(&out, self.width, self.height, &ldr).map_err(|e| e.to_string())?;
+                cloudscape::write_png(&partial, self.width, self.height, &ldr).map_err(|e| e.to_string())?;
             }
+            std::fs::rename(&partial, &out).map_err(|e| format!("{}: {e}", out.display()))?;
             written += 1;
             bar.inc(1);
         }

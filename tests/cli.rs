@@ -244,3 +244,68 @@ fn a_sequence_is_deterministic_per_frame_and_resume_skips_the_written_frames() {
     assert!(e.contains("--camera-path") && e.contains("no keys"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn ctrl_c_finishes_the_current_frame_and_resume_completes_the_sequence() {
+    // The real binary, interrupted with SIGINT (what Ctrl+C sends) once its first frame is
+    // written: it exits successfully with whole frames only, and --resume renders the rest
+    // without touching them.
+    let exe = std::env::current_exe().unwrap();
+    let still = exe.parent().unwrap().parent().unwrap().join("examples").join("still");
+    assert!(still.exists(), "{} is missing: `cargo test` builds the examples", still.display());
+    let dir = std::env::temp_dir().join(format!("cloudscape-ctrlc-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::create_dir_all(&dir).unwrap();
+    let pattern = dir.join("f_####.png");
+    let args = |frames: &str| {
+        let mut a: Vec<String> = ["--box", "--quality", "low", "--width", "32", "--height", "18", "--fps", "10"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        a.extend(["--frames".into(), frames.into(), "--out".into(), pattern.display().to_string()]);
+        a
+    };
+    let frames = || {
+        let mut v: Vec<String> =
+            std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        v.sort();
+        v
+    };
+    let mut child = std::process::Command::new(&still)
+        .args(args("5000"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while !dir.join("f_0001.png").exists() {
+        assert!(started.elapsed().as_secs() < 120, "no frame written in 2 minutes");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let status = child.wait().unwrap();
+    assert!(status.success(), "Ctrl+C is a clean exit, got {status}");
+    let written = frames();
+    assert!(written.len() >= 2 && written.len() < 5000, "{} frames after Ctrl+C", written.len());
+    assert!(
+        written.iter().all(|f| f.ends_with(".png") && !f.contains("partial")),
+        "a partial frame was left: {written:?}"
+    );
+    for f in &written {
+        let bytes = std::fs::read(dir.join(f)).unwrap();
+        assert!(image::load_from_memory(&bytes).is_ok(), "{f} is not a whole PNG");
+    }
+    let stamps: Vec<_> = written.iter().map(|f| std::fs::metadata(dir.join(f)).unwrap().modified().unwrap()).collect();
+    // Resume to three more frames than were written.
+    let total = written.len() + 3;
+    let mut resume = args(&total.to_string());
+    resume.push("--resume".into());
+    let out = std::process::Command::new(&still).args(resume).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(frames().len(), total);
+    for (f, t) in written.iter().zip(&stamps) {
+        assert_eq!(std::fs::metadata(dir.join(f)).unwrap().modified().unwrap(), *t, "--resume rewrote {f}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
