@@ -106,6 +106,9 @@ fn bad_vdb_files_are_errors_naming_the_file_and_the_problem() {
     let err = DensityGrid::load(fixture("vector.vdb")).unwrap_err().to_string();
     assert!(err.contains("\"velocity\" (Tree_vec3s_5_4_3)"), "{err}");
     assert!(DensityGrid::from_vdb(b"not a vdb").unwrap_err().to_string().contains("magic"));
+    // Over the device's 3D limit: the same error as a .npy's, before the box is allocated.
+    let err = DensityGrid::load_with_limit(fixture("blob.vdb"), 40).unwrap_err();
+    assert!(matches!(err, cloudscape::Error::VolumeTooLarge { requested: [48, 32, 48], max: 40 }), "{err}");
     // The renderer reports it too, naming the file.
     let gpu = cloudscape_suite::gpu();
     let mut p = cloudscape_suite::test_preset();

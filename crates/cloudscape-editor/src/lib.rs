@@ -134,8 +134,9 @@ pub struct EditorApp {
     pub split: f32,
     /// Renders the snapshot.
     pub snapshot_viewport: Viewport,
-    /// The current file's modification time when it was last read or written (hot reload).
-    file_stamp: Option<std::time::SystemTime>,
+    /// The current file's modification time and length when it was last read or written (hot
+    /// reload).
+    file_stamp: Option<(std::time::SystemTime, u64)>,
     /// The preset file path field (Open and Save As use it).
     pub preset_path: String,
     /// The file the preset was last opened from or saved to (Save writes it); `None` until
@@ -355,7 +356,7 @@ impl EditorApp {
             let noise = r.density_pass().noise()?;
             let t = noise.weather();
             let rgba = cloudscape::read_texture(&rs.device, &rs.queue, t).ok()?;
-            (t.width() == t.height()).then(|| WeatherCanvas { side: t.width(), rgba })
+            WeatherCanvas::from_rgba(t.width(), rgba).filter(|_| t.width() == t.height())
         });
         self.weather = Some(Arc::new(shown.unwrap_or_else(|| WeatherCanvas::uniform(0.5))));
         self.status = Some(("painting the weather: drag on the map (right drag erases)".into(), false));
@@ -518,7 +519,7 @@ impl EditorApp {
         });
     }
 
-    fn compare_panel(&mut self, ui: &mut egui::Ui) {
+    fn compare_panel(&mut self, ui: &mut egui::Ui, rs: Option<&egui_wgpu::RenderState>) {
         egui::CollapsingHeader::new("A/B compare").default_open(false).show(ui, |ui| {
             ui.horizontal(|ui| {
                 if ui.button("Snapshot A").on_hover_text("Hold the current look (all but the camera) as A").clicked() {
@@ -527,6 +528,8 @@ impl EditorApp {
                 if ui.add_enabled(self.snapshot.is_some(), egui::Button::new("Clear")).clicked() {
                     self.snapshot = None;
                     self.compare = Compare::Off;
+                    // Its renderer and GPU resources go with it.
+                    self.snapshot_viewport.reset(rs);
                 }
             });
             ui.add_enabled_ui(self.snapshot.is_some(), |ui| {
@@ -844,6 +847,7 @@ impl EditorApp {
             true,
         ));
         self.viewport.reset(rs);
+        self.snapshot_viewport.reset(rs);
         self.recoveries += 1;
     }
 
@@ -890,7 +894,7 @@ impl EditorApp {
                 });
                 self.presets_panel(ui);
                 self.view_panel(ui, rs);
-                self.compare_panel(ui);
+                self.compare_panel(ui, rs);
                 self.weather_panel(ui, rs);
                 self.stats_panel(ui);
                 ui.separator();
@@ -934,7 +938,11 @@ impl EditorApp {
                     };
                     self.governor.update(ms);
                 }
-                if self.viewport.is_converging() || self.snapshot_viewport.is_converging() || self.playing {
+                let comparing = snapshot_texture.is_some();
+                if self.viewport.is_converging()
+                    || (comparing && self.snapshot_viewport.is_converging())
+                    || self.playing
+                {
                     ui.ctx().request_repaint();
                 }
                 let full = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
@@ -1116,7 +1124,8 @@ pub mod args {
     }
 }
 
-/// The modification time of a file, if it has one.
-fn modified(path: &str) -> Option<std::time::SystemTime> {
-    std::fs::metadata(path).and_then(|m| m.modified()).ok()
+/// The modification time and length of a file, if it has them (a second write within the
+/// file system's time resolution usually changes the length).
+fn modified(path: &str) -> Option<(std::time::SystemTime, u64)> {
+    std::fs::metadata(path).and_then(|m| Ok((m.modified()?, m.len()))).ok()
 }

@@ -131,8 +131,9 @@ impl Viewport {
             _ => false,
         };
         if !same_weather {
-            r.set_weather_override(device, queue, self.weather.as_ref().map(|w| (w.side, w.rgba.as_slice())))?;
+            // Taken as applied even when it fails: the error shows, and the next map tries again.
             self.weather_applied = self.weather.clone();
+            r.set_weather_override(device, queue, self.weather.as_ref().map(|w| (w.side, w.rgba.as_slice())))?;
             rebind = true;
         }
         r.set_time(self.time);

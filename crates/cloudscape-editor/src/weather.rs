@@ -5,7 +5,9 @@
 //! smooth falloff `(1 - (d / radius)²)²` that reaches zero at the radius, so that strokes
 //! blend without rims; a stroke is a run of dabs spaced a fifth of the radius apart along the
 //! pointer's path, each scaled by the frame's share of a second so that the paint builds at
-//! the same rate whatever the frame rate. The map tiles as the layers' weather map does: dabs
+//! the same rate whatever the frame rate. The change is kept in full precision (what the
+//! 8-bit map could not hold is carried to the next dab), so that slow or light strokes still
+//! paint. The map tiles as the layers' weather map does: dabs
 //! wrap around its edges. The canvas is shared (`Arc`) with the editor's undo history, which
 //! keeps a copy per stroke; the renderer shows it through
 //! [`Renderer::set_weather_override`](cloudscape::Renderer::set_weather_override).
@@ -54,29 +56,52 @@ impl Default for Brush {
 }
 
 /// A square RGBA8 weather map.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug)]
 pub struct WeatherCanvas {
     /// Pixels a side.
     pub side: u32,
     /// `side * side * 4` bytes, rows from the top (v = 0), x (u) fastest.
     pub rgba: Vec<u8>,
+    /// What the bytes could not hold of the paint, per byte (in byte units, within ±0.5).
+    residual: Vec<f32>,
+}
+
+/// Two maps are equal when their texels are (the carried fractions are not compared).
+impl PartialEq for WeatherCanvas {
+    fn eq(&self, other: &Self) -> bool {
+        self.side == other.side && self.rgba == other.rgba
+    }
 }
 
 impl WeatherCanvas {
     /// Side of a new canvas.
     pub const SIDE: u32 = 256;
+    /// The largest map painted (each stroke keeps a copy for undo: 4 MiB at this side).
+    pub const MAX_SIDE: u32 = 1024;
+
+    /// A map of `side` x `side` RGBA8 texels; `None` when the sizes disagree or the side is
+    /// outside 16 to [`MAX_SIDE`](Self::MAX_SIDE).
+    pub fn from_rgba(side: u32, rgba: Vec<u8>) -> Option<Self> {
+        ((16..=Self::MAX_SIDE).contains(&side) && rgba.len() == (side * side * 4) as usize).then(|| Self {
+            side,
+            residual: vec![0.0; rgba.len()],
+            rgba,
+        })
+    }
 
     /// A canvas of uniform coverage `coverage`, cumulus (type 0.67), full density.
     pub fn uniform(coverage: f32) -> Self {
         let px = [(coverage.clamp(0.0, 1.0) * 255.0).round() as u8, 170, 255, 255];
         let n = (Self::SIDE * Self::SIDE) as usize;
-        Self { side: Self::SIDE, rgba: px.iter().copied().cycle().take(n * 4).collect() }
+        Self { side: Self::SIDE, rgba: px.iter().copied().cycle().take(n * 4).collect(), residual: vec![0.0; n * 4] }
     }
 
     /// Reads a weather-map PNG (square, 16 to 4096 pixels a side), as the renderer does.
     pub fn load_png(path: &Path) -> Result<Self, String> {
         let (side, rgba) = cloudscape::NoiseTextures::read_weather_png(path).map_err(|e| e.to_string())?;
-        Ok(Self { side, rgba })
+        Self::from_rgba(side, rgba).ok_or_else(|| {
+            format!("{}: {side} px a side; the painter takes maps up to {} px", path.display(), Self::MAX_SIDE)
+        })
     }
 
     /// Writes the map as an RGBA PNG.
@@ -130,8 +155,11 @@ impl WeatherCanvas {
         let mut changes = Vec::new();
         self.for_each_near(uv, brush.radius.clamp(0.001, 0.5), |i, w| changes.push((i + c, w)));
         for (i, w) in changes {
-            let v = self.rgba[i] as f32 + amount * w;
-            self.rgba[i] = v.round().clamp(0.0, 255.0) as u8;
+            let v = self.rgba[i] as f32 + self.residual[i] + amount * w;
+            let byte = v.round().clamp(0.0, 255.0);
+            self.rgba[i] = byte as u8;
+            // Carried unless the channel is at its end.
+            self.residual[i] = if (0.0..=255.0).contains(&v) { v - byte } else { 0.0 };
         }
     }
 
@@ -161,5 +189,30 @@ impl WeatherCanvas {
             })
             .collect();
         egui::ColorImage::new([self.side as usize, self.side as usize], pixels)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn light_slow_strokes_still_paint_and_the_map_wraps() {
+        // 5 s of a brush at 0.05 per second, in 600 frames at 120 fps: each dab is a tenth of
+        // a byte, which rounding alone would lose; carried, the centre gains 0.25.
+        let mut c = WeatherCanvas::uniform(0.0);
+        let brush = Brush { radius: 0.05, strength: 0.05, erase: false, channel: Channel::Coverage };
+        for _ in 0..600 {
+            c.stroke(&brush, [0.5, 0.5], [0.5, 0.5], 1.0 / 120.0);
+        }
+        let centre = c.value(Channel::Coverage, 127, 127);
+        assert!((centre - 0.25).abs() < 0.02, "the centre gained {centre}, expected 0.25");
+        assert_eq!(c.value(Channel::Type, 127, 127), 170.0 / 255.0, "another channel changed");
+        // A dab on the edge paints the opposite edge too (the map tiles).
+        c.dab(&Brush { strength: 10.0, ..brush }, [0.0, 0.5], 1.0);
+        assert!(c.value(Channel::Coverage, 0, 127) > 0.9 && c.value(Channel::Coverage, 255, 127) > 0.9);
+        // Erasing takes it back to zero and no lower.
+        c.dab(&Brush { strength: 10.0, erase: true, ..brush }, [0.0, 0.5], 1.0);
+        assert_eq!(c.value(Channel::Coverage, 0, 127), 0.0);
     }
 }

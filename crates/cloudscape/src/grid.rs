@@ -133,7 +133,10 @@ impl DensityGrid {
     }
 
     fn from_vdb_with_limit(bytes: &[u8], max_side: u32) -> Result<Self> {
-        let g = crate::vdb::read(bytes, max_side).map_err(|reason| Error::InvalidGrid { path: None, reason })?;
+        let g =
+            crate::vdb::read(bytes, max_side).map_err(|reason| Error::InvalidGrid { path: None, reason })?.map_err(
+                |dims| Error::VolumeTooLarge { requested: dims.map(|d| d.min(u32::MAX as u64) as u32), max: max_side },
+            )?;
         let mut grid = Self::new(g.size, g.data)?;
         let bounds = Domain { min: g.min.map(|v| v as f32), max: g.max.map(|v| v as f32) };
         bounds.validate().map_err(|e| Error::InvalidGrid {

@@ -594,7 +594,8 @@ impl Renderer {
         queue: &wgpu::Queue,
         progress: &mut dyn FnMut(u32, u32),
     ) -> Result<f64> {
-        let slabs = self.density.size()[2].div_ceil(16).clamp(1, 64);
+        // A grid from a file is uploaded, not generated: one step.
+        let slabs = if self.density.has_grid() { 1 } else { self.density.size()[2].div_ceil(16).clamp(1, 64) };
         self.regenerate_in_slabs(device, queue, slabs, progress)
     }
 

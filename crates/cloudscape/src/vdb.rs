@@ -37,11 +37,17 @@ pub(crate) struct VdbGrid {
 
 type R<T> = std::result::Result<T, String>;
 
+/// A grid, or the size of an active box larger than the limit (`Err` of the inner result).
+pub(crate) type Sized = std::result::Result<VdbGrid, [u64; 3]>;
+
 const MAGIC: u64 = 0x5644_4220;
 /// Per-grid compression flags and node-mask compression (OpenVDB 2.0, 2013).
 const VERSION_NODE_MASK_COMPRESSION: u32 = 222;
-/// The most voxels a densified grid may have (2 GiB of floats).
-const MAX_VOXELS: u64 = 1 << 29;
+/// The most voxels a densified grid may have (512³: 512 MiB of floats, 1 GiB as the
+/// renderer's half-float texels).
+const MAX_VOXELS: u64 = 1 << 27;
+/// The most tiles kept (each a few bytes in a compressed file, 24 here).
+const MAX_TILES: usize = 1 << 22;
 const COMPRESS_ZIP: u32 = 0x1;
 const COMPRESS_ACTIVE_MASK: u32 = 0x2;
 const COMPRESS_BLOSC: u32 = 0x4;
@@ -145,7 +151,7 @@ fn read_data(c: &mut Cursor, f: &Format, count: usize, width: usize, what: &str)
     }
     let packed = c.take(n as usize, what)?;
     let out = if f.compression & COMPRESS_BLOSC != 0 {
-        blosc_decompress(packed).map_err(|e| format!("{what}: Blosc: {e}"))?
+        blosc_decompress(packed, bytes).map_err(|e| format!("{what}: Blosc: {e}"))?
     } else {
         let mut out = Vec::with_capacity(bytes);
         flate2::read::ZlibDecoder::new(packed)
@@ -167,10 +173,10 @@ fn read_values(c: &mut Cursor, f: &Format, size: usize, mask: &[u64], what: &str
     if meta > 6 {
         return Err(format!("{what}: unknown value-compression code {meta}"));
     }
-    let (mut inactive0, mut inactive1) = (f.background, f.background);
-    if meta == 1 {
-        inactive0 = -f.background;
-    }
+    // Code 0: inactive values are the background; every other code starts from -background
+    // for the values whose selection bit is off (io/Compression.h).
+    let mut inactive0 = if meta == 0 { f.background } else { -f.background };
+    let mut inactive1 = f.background;
     if matches!(meta, 2 | 4 | 5) {
         inactive0 = f.full_value(c, what)?;
         if meta == 5 {
@@ -221,6 +227,12 @@ struct Topology {
     leaves: Vec<Leaf>,
 }
 
+impl Topology {
+    fn tile_count(&self) -> usize {
+        self.tiles.iter().map(Vec::len).sum()
+    }
+}
+
 /// `InternalNode::readTopology` for the level-`level` node (2: 32³ children of 128³, 1: 16³
 /// children of 8³) at `origin`.
 fn read_internal(c: &mut Cursor, f: &Format, origin: [i32; 3], level: usize, t: &mut Topology) -> R<()> {
@@ -241,6 +253,9 @@ fn read_internal(c: &mut Cursor, f: &Format, origin: [i32; 3], level: usize, t: 
     };
     for (i, &value) in values.iter().enumerate() {
         if !bit(&children, i) && (bit(&active, i) || value != f.background) {
+            if t.tile_count() >= MAX_TILES {
+                return Err(format!("more than {MAX_TILES} tiles"));
+            }
             t.tiles[3 - level].push(Tile { origin: at(i), side: 1 << child_log2, value, active: bit(&active, i) });
         }
     }
@@ -256,7 +271,7 @@ fn read_internal(c: &mut Cursor, f: &Format, origin: [i32; 3], level: usize, t: 
 
 /// Reads the grid of `bytes` (a whole `.vdb` file) to use as density, densified over its
 /// active box. `max_side` bounds each side of that box before any of it is allocated.
-pub(crate) fn read(bytes: &[u8], max_side: u32) -> R<VdbGrid> {
+pub(crate) fn read(bytes: &[u8], max_side: u32) -> R<Sized> {
     let mut c = Cursor { bytes, at: 0 };
     if bytes.len() < 8 || u64::from_le_bytes(bytes[..8].try_into().unwrap_or_default()) != MAGIC {
         return Err("not an OpenVDB file (no \" BDV\" magic)".into());
@@ -289,14 +304,20 @@ pub(crate) fn read(bytes: &[u8], max_side: u32) -> R<VdbGrid> {
         let name = c.string("a grid descriptor")?;
         let name = name.split('\u{1e}').next().unwrap_or("").to_string();
         let kind = c.string("a grid descriptor")?;
-        let _instance_of = c.string("a grid descriptor")?;
+        let instance_of = c.string("a grid descriptor")?;
         let grid_at = c.i64("a grid descriptor")?;
         let _blocks_at = c.i64("a grid descriptor")?;
         let end = c.i64("a grid descriptor")?;
         let usable = matches!(
             kind.as_str(),
             "Tree_float_5_4_3" | "Tree_float_5_4_3_HalfFloat" | "Tree_double_5_4_3" | "Tree_double_5_4_3_HalfFloat"
-        );
+        ) && instance_of.is_empty();
+        if instance_of.is_empty() {
+            found.push(format!("{name:?} ({kind})"));
+        } else {
+            found
+                .push(format!("{name:?} (an instance of {instance_of:?}, not read: save the file without instancing)"));
+        }
         // The grid named "density", else the first scalar grid.
         let better = match &chosen {
             None => true,
@@ -305,7 +326,6 @@ pub(crate) fn read(bytes: &[u8], max_side: u32) -> R<VdbGrid> {
         if usable && better {
             chosen = Some((name.clone(), kind.clone(), grid_at));
         }
-        found.push(format!("{name:?} ({kind})"));
         if end <= c.at as i64 || end as usize > bytes.len() {
             return Err(format!("truncated: grid {name:?} ends at offset {end}, the file has {} bytes", bytes.len()));
         }
@@ -321,7 +341,7 @@ pub(crate) fn read(bytes: &[u8], max_side: u32) -> R<VdbGrid> {
     read_grid(&mut c, &name, &kind, max_side)
 }
 
-fn read_grid(c: &mut Cursor, name: &str, kind: &str, max_side: u32) -> R<VdbGrid> {
+fn read_grid(c: &mut Cursor, name: &str, kind: &str, max_side: u32) -> R<Sized> {
     let what = format!("grid {name:?}");
     let compression = c.u32(&what)?;
     // The grid's metadata: its class matters (a level set is a distance, not a density).
@@ -356,14 +376,28 @@ fn read_grid(c: &mut Cursor, name: &str, kind: &str, max_side: u32) -> R<VdbGrid
     let tiles = c.u32("the root")? as usize;
     let children = c.u32("the root")? as usize;
     let mut t = Topology::default();
+    // The root's table: origins on the 4096-voxel grid, each once (OpenVDB's map), so that its
+    // entries are disjoint and no coordinate below them overflows.
+    let mut origins = std::collections::BTreeSet::new();
+    let mut place = |origin: [i32; 3], what: &str| {
+        if origin.iter().any(|v| v & 4095 != 0) || !origins.insert(origin) {
+            return Err(format!("{what} at {origin:?}: not on the 4096-voxel grid, or twice"));
+        }
+        Ok(())
+    };
     for _ in 0..tiles {
         let origin = c.coord("a root tile")?;
         let value = f.full_value(c, "a root tile")?;
         let active = c.u8("a root tile")? != 0;
+        place(origin, "a root tile")?;
+        if t.tile_count() >= MAX_TILES {
+            return Err(format!("more than {MAX_TILES} tiles"));
+        }
         t.tiles[0].push(Tile { origin, side: 4096, value, active });
     }
     for _ in 0..children {
         let origin = c.coord("a root child")?;
+        place(origin, "a root child")?;
         read_internal(c, &f, origin, 2, &mut t)?;
     }
     // The active box: active voxels and active tiles.
@@ -390,10 +424,7 @@ fn read_grid(c: &mut Cursor, name: &str, kind: &str, max_side: u32) -> R<VdbGrid
     }
     let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as u64);
     if dims.iter().any(|&d| d > max_side as u64) {
-        return Err(format!(
-            "grid {name:?}: its active box is {}x{}x{} voxels, larger than {max_side} on a side",
-            dims[0], dims[1], dims[2]
-        ));
+        return Ok(Err(dims));
     }
     if dims.iter().product::<u64>() > MAX_VOXELS {
         return Err(format!(
@@ -439,7 +470,7 @@ fn read_grid(c: &mut Cursor, name: &str, kind: &str, max_side: u32) -> R<VdbGrid
     // Voxel ijk's centre is at ijk * scale + translation; the box reaches half a voxel beyond.
     let min = [0, 1, 2].map(|a| (lo[a] as f64 - 0.5) * scale[a] + translation[a]);
     let max = [0, 1, 2].map(|a| (hi[a] as f64 + 0.5) * scale[a] + translation[a]);
-    Ok(VdbGrid { size: dims.map(|d| d as u32), data, min, max })
+    Ok(Ok(VdbGrid { size: dims.map(|d| d as u32), data, min, max }))
 }
 
 /// `Transform::read`: the map's type name, then the map. Returns the scale and translation.
@@ -492,7 +523,7 @@ fn read_transform(c: &mut Cursor, name: &str) -> R<([f64; 3], [f64; 3])> {
 
 /// Decompresses one Blosc 1 chunk (the format of c-blosc 1.x: a 16-byte header, block starts,
 /// each block in one stream or, when split, one stream per byte of the type; byte shuffle).
-fn blosc_decompress(src: &[u8]) -> R<Vec<u8>> {
+fn blosc_decompress(src: &[u8], expected: usize) -> R<Vec<u8>> {
     if src.len() < 16 {
         return Err("a chunk shorter than its header".into());
     }
@@ -509,9 +540,8 @@ fn blosc_decompress(src: &[u8]) -> R<Vec<u8>> {
     if cbytes > src.len() {
         return Err(format!("the chunk claims {cbytes} bytes, {} are there", src.len()));
     }
-    // At most 64 MiB in a chunk (OpenVDB writes one per node: at most 32768 values).
-    if nbytes > 64 << 20 {
-        return Err(format!("a chunk of {nbytes} bytes"));
+    if nbytes != expected {
+        return Err(format!("a chunk of {nbytes} bytes where {expected} were expected"));
     }
     const MEMCPYED: u8 = 0x2;
     const SHUFFLE: u8 = 0x1;
@@ -524,8 +554,12 @@ fn blosc_decompress(src: &[u8]) -> R<Vec<u8>> {
         return Err("bit-shuffled chunks are not supported".into());
     }
     let codec = flags >> 5;
-    if blocksize == 0 {
-        return if nbytes == 0 { Ok(Vec::new()) } else { Err("a chunk with zero-sized blocks".into()) };
+    if blocksize == 0 || blocksize > nbytes.max(1) {
+        return if nbytes == 0 {
+            Ok(Vec::new())
+        } else {
+            Err(format!("blocks of {blocksize} bytes in a chunk of {nbytes}"))
+        };
     }
     let nblocks = nbytes.div_ceil(blocksize);
     let mut out = vec![0u8; nbytes];
