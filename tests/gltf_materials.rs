@@ -34,7 +34,10 @@ struct Drawn {
 
 impl Drawn {
     fn albedo(&self, x: u32) -> [u8; 4] {
-        self.albedo[(ROW * SIZE + x) as usize]
+        self.albedo_at(x, ROW)
+    }
+    fn albedo_at(&self, x: u32, y: u32) -> [u8; 4] {
+        self.albedo[(y * SIZE + x) as usize]
     }
     fn drawn(&self, x: u32) -> bool {
         self.albedo(x)[3] == 255
@@ -86,6 +89,16 @@ fn khr_texture_transform_moves_the_texture() {
     let d = draw("texture_transform.gltf", Mat4::IDENTITY);
     assert_eq!(d.albedo(LEFT), [255, 255, 255, 255], "x = -0.5 reads u = 0.75");
     assert_eq!(d.albedo(RIGHT), [0, 0, 0, 255], "x = +0.5 reads u = 1.25, wrapped to 0.25");
+}
+
+#[test]
+fn khr_texture_transform_rotates_as_the_extension_says() {
+    // rotation pi/2: u' = v (R = [[cos, sin], [-sin, cos]] applied to (u, v)), so the halves
+    // lie top (v < 0.5: black) and bottom (white); the transposed matrix would swap them.
+    // y = +0.5 m is row 22, y = -0.5 m row 41 (as the columns).
+    let d = draw("texture_rotation.gltf", Mat4::IDENTITY);
+    assert_eq!(d.albedo_at(32, LEFT), [0, 0, 0, 255], "the upper half");
+    assert_eq!(d.albedo_at(32, RIGHT), [255, 255, 255, 255], "the lower half");
 }
 
 #[test]
@@ -180,7 +193,14 @@ fn what_is_not_drawn_is_warned_once_per_feature() {
     assert_eq!(count("extension KHR_materials_clearcoat is not supported"), 1, "{:?}", model.warnings);
     assert_eq!(model.warnings.len(), 2, "{:?}", model.warnings);
     // The supported extensions say nothing.
-    for name in ["texture_transform.gltf", "emissive.gltf", "vertex_colors.gltf", "alpha_mask.gltf", "uv1.gltf"] {
+    for name in [
+        "texture_transform.gltf",
+        "texture_rotation.gltf",
+        "emissive.gltf",
+        "vertex_colors.gltf",
+        "alpha_mask.gltf",
+        "uv1.gltf",
+    ] {
         let m = load_gltf(fixture(name)).unwrap();
         assert!(m.warnings.is_empty(), "{name}: {:?}", m.warnings);
     }

@@ -5,6 +5,8 @@ Cloudscape's own generator (src/gltf_gen.rs), each exercising one material featu
   vertex_colors.gltf     COLOR_0 (RGBA float) multiplying a white base color: red left, green right
   texture_transform.gltf a 2x2 black/white checker moved by KHR_texture_transform
                          (offset 0.5, 0): where the plain texture is black the model is white
+  texture_rotation.gltf  the same texture rotated a quarter turn (rotation pi/2: u' = v), so the
+                         halves lie top (black) and bottom (white)
   emissive.gltf          emissiveFactor (1, 0.5, 0.25) with KHR_materials_emissive_strength 4
   alpha_mask.gltf        alphaMode MASK, cutoff 0.5: the base color texture's left half has
                          alpha 0.2 (cut away), its right half alpha 1
@@ -138,6 +140,12 @@ t = b.texture(halves)
 m = b.material(g.Material(pbrMetallicRoughness=pbr(texture=t, transform={"offset": [0.5, 0.0]})))
 b.mesh(quad(), m)
 b.save("texture_transform.gltf", ["KHR_texture_transform"])
+
+b = Builder()
+t = b.texture(halves)
+m = b.material(g.Material(pbrMetallicRoughness=pbr(texture=t, transform={"rotation": 1.5707963267948966})))
+b.mesh(quad(), m)
+b.save("texture_rotation.gltf", ["KHR_texture_transform"])
 
 b = Builder()
 m = b.material(
