@@ -104,6 +104,18 @@ fn vs_gbuffer(v: VertexIn, e: ExtraIn) -> GBufferVertexOut {
     return out;
 }
 
+// The shadow map's alpha-masked casters (ShadowPass): the base color texture's alpha (through
+// TEXCOORD_0 and its transform; the vertex colors and a second UV set are not read here)
+// against the cutoff.
+@fragment
+fn fs_shadow_mask(in: VertexOut) {
+    let base = textureSample(base_color_tex, base_color_sampler,
+        texture_uv(material.base_uv_row0, material.base_uv_row1, in.uv, in.uv));
+    if material.alpha.x * base.a < material.alpha.y {
+        discard;
+    }
+}
+
 struct GBufferOut {
     @location(0) albedo: vec4<f32>,
     @location(1) normal: vec4<f32>,

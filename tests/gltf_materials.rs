@@ -118,6 +118,35 @@ fn alpha_mask_cuts_away_what_is_under_the_cutoff() {
 }
 
 #[test]
+fn an_alpha_masked_model_casts_a_cut_out_shadow() {
+    // The masked quad laid flat 2 m above the ground, the sun behind it: its shadow falls 3 m
+    // toward -z. Under the cut-away half (x < 0) the ground is lit, under the kept half shaded.
+    let mut p = test_preset();
+    p.scene.models = vec![ModelParams {
+        path: fixture("alpha_mask.gltf"),
+        translation: [0.0, 2.0, 0.0],
+        rotation_degrees: [-90.0, 0.0, 0.0],
+        scale: [1.0; 3],
+    }];
+    p.scene.ground_height = 0.0;
+    p.lights = vec![Light::directional([0.0, 1.0, 1.5], [1.0; 3], 3.0)];
+    p.camera.position = [0.0, 9.0, 5.0];
+    p.camera.target = [0.0, 0.0, -3.0];
+    p.camera.near = 0.1;
+    p.domain.min = [5000.0, 5000.0, 5000.0];
+    p.domain.max = [6000.0, 6000.0, 6000.0];
+    let img = cloudscape_suite::render_sized(&p, DebugView::Final, 160, 90);
+    let ground = |x: f32| {
+        let (px, py) = cloudscape_suite::project(&p, 160, 90, [x, 0.0, -3.0]);
+        let c = img.pixels[(py * 160 + px) as usize];
+        0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+    };
+    let (cut, kept, open) = (ground(-0.5), ground(0.5), ground(3.0));
+    assert!(kept < 0.5 * open, "the kept half casts no shadow: {kept} vs open ground {open}");
+    assert!(cut > 0.9 * open, "the cut-away half casts a shadow: {cut} vs open ground {open}");
+}
+
+#[test]
 fn single_sided_materials_cull_their_back_faces_even_when_mirrored() {
     // Both quads face away from the camera: the left one is double-sided, the right one not.
     let d = draw("double_sided.gltf", Mat4::IDENTITY);

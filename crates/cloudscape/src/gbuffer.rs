@@ -495,6 +495,15 @@ impl MaterialUniforms {
 /// Bytes per vertex: position, normal, uv (8 floats). GPU meshes handed to
 /// [`GBufferPass::add_gpu_mesh`] use this layout.
 pub const VERTEX_STRIDE: u64 = 32;
+/// What [`GBufferPass::draw_instances`] draws for.
+#[derive(Clone, Copy)]
+pub(crate) enum Draw<'a> {
+    /// The G-buffer: its own pipelines and materials.
+    GBuffer,
+    /// The shadow map: depth only, alpha-masked materials through their own pipeline.
+    Shadow { opaque: &'a wgpu::RenderPipeline, masked: &'a wgpu::RenderPipeline },
+}
+
 /// A material sampler's settings: magnification and minification nearest, wrapping.
 type SamplerKey = (bool, bool, [TextureWrap; 2]);
 
@@ -510,6 +519,8 @@ struct GpuMesh {
     index_count: u32,
     /// Vertex colors and second UVs, per vertex; `None`: the shared white default.
     extras: Option<wgpu::Buffer>,
+    /// An alpha-masked material: the shadow pass tests its texture's alpha too.
+    masked: bool,
     base_color: [f32; 4],
     material: wgpu::BindGroup,
     bounds: Bounds,
@@ -827,6 +838,7 @@ impl GBufferPass {
             indices,
             index_count,
             extras: None,
+            masked: material.alpha_cutoff.is_some(),
             base_color: material.base_color,
             material: material_group,
             bounds,
@@ -1031,29 +1043,40 @@ impl GBufferPass {
             multiview_mask: None,
         });
         pass.set_bind_group(0, &self.camera_bind_group, &[]);
-        self.draw_instances(&mut pass, true);
+        self.draw_instances(&mut pass, Draw::GBuffer);
     }
 
-    /// Draws every instance (vertex buffers, group 1 and, with `materials`, the G-buffer's
-    /// pipelines, group 2 and the second vertex buffer) into a pass whose group 0 is set
-    /// (and, without `materials`, its pipeline: the shadow pass shares this).
-    pub(crate) fn draw_instances(&self, pass: &mut wgpu::RenderPass<'_>, materials: bool) {
+    /// Draws every instance (vertex buffers, groups 1 and 2, the pipeline each mesh needs) into
+    /// a pass whose group 0 is set: the G-buffer's, or the shadow pass's (which shares this).
+    pub(crate) fn draw_instances(&self, pass: &mut wgpu::RenderPass<'_>, draw: Draw<'_>) {
         let Some((_, bind_group)) = &self.instance_buffer else {
             return;
         };
-        let mut bound = None;
+        let mut bound: Option<*const wgpu::RenderPipeline> = None;
+        let mut set_pipeline = |pass: &mut wgpu::RenderPass<'_>, p: &wgpu::RenderPipeline| {
+            if bound != Some(p as *const _) {
+                pass.set_pipeline(p);
+                bound = Some(p as *const _);
+            }
+        };
         for (i, inst) in self.instances.iter().enumerate() {
             let mesh = self.mesh(inst.mesh);
             pass.set_bind_group(1, bind_group, &[(i as u64 * self.instance_stride) as u32]);
-            if materials {
-                // Per-vertex extras need the pipeline that steps them per vertex.
-                let per_vertex = mesh.extras.is_some();
-                if bound != Some(per_vertex) {
-                    pass.set_pipeline(if per_vertex { &self.pipeline_extras } else { &self.pipeline });
-                    bound = Some(per_vertex);
+            match draw {
+                Draw::GBuffer => {
+                    // Per-vertex extras need the pipeline that steps them per vertex.
+                    set_pipeline(pass, if mesh.extras.is_some() { &self.pipeline_extras } else { &self.pipeline });
+                    pass.set_bind_group(2, &mesh.material, &[]);
+                    pass.set_vertex_buffer(1, mesh.extras.as_ref().unwrap_or(&self.default_extras).slice(..));
                 }
-                pass.set_bind_group(2, &mesh.material, &[]);
-                pass.set_vertex_buffer(1, mesh.extras.as_ref().unwrap_or(&self.default_extras).slice(..));
+                Draw::Shadow { opaque, masked } => {
+                    if mesh.masked {
+                        set_pipeline(pass, masked);
+                        pass.set_bind_group(2, &mesh.material, &[]);
+                    } else {
+                        set_pipeline(pass, opaque);
+                    }
+                }
             }
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
@@ -1077,6 +1100,11 @@ impl GBufferPass {
     /// The layouts of groups 0 (camera) and 1 (instance), for passes that reuse the vertex stage.
     pub(crate) fn vertex_layouts(&self) -> (&wgpu::BindGroupLayout, &wgpu::BindGroupLayout) {
         (&self.camera_layout, &self.instance_layout)
+    }
+
+    /// The layout of group 2 (the material), for the shadow pass's alpha-masked casters.
+    pub(crate) fn material_layout(&self) -> &wgpu::BindGroupLayout {
+        &self.material_layout
     }
 
     /// Albedo target (linear albedo, sRGB-encoded storage).

@@ -7,10 +7,12 @@
 //! from the first directional light, with an orthographic projection fitted around their
 //! bounds. The cloud pass compares against it with hardware percentage-closer filtering for
 //! surfaces and for every view-ray sample inside the clouds. Points outside the map are lit.
-//! The vertex stage is the G-buffer's (`shaders/gbuffer.wgsl`).
+//! The vertex stage is the G-buffer's (`shaders/gbuffer.wgsl`); alpha-masked materials (glTF
+//! `MASK`) are drawn through a second pipeline whose fragment stage discards what their base
+//! color texture cuts away, so that cut-outs cast cut-out shadows.
 
 use crate::error::{Error, Result};
-use crate::gbuffer::{vertex_layout, Bounds, GBufferPass, DEPTH_FORMAT};
+use crate::gbuffer::{vertex_layout, Bounds, Draw, GBufferPass, DEPTH_FORMAT};
 use crate::gpu::{catch, uniform_buffer};
 use glam::{Mat4, Vec3};
 
@@ -30,6 +32,8 @@ impl Default for ShadowDescriptor {
 /// Renders the sun's shadow map.
 pub struct ShadowPass {
     pipeline: wgpu::RenderPipeline,
+    /// Alpha-masked casters: their texture's alpha against the cutoff.
+    masked_pipeline: wgpu::RenderPipeline,
     camera_buffer: wgpu::Buffer,
     camera_bind_group: wgpu::BindGroup,
     texture: wgpu::Texture,
@@ -51,33 +55,45 @@ impl ShadowPass {
                 label: Some("cloudscape shadow shader"),
                 source: wgpu::ShaderSource::Wgsl(crate::shaders::gbuffer_module().into()),
             });
-            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("cloudscape shadow pipeline layout"),
-                bind_group_layouts: &[Some(camera_layout), Some(instance_layout)],
-                immediate_size: 0,
-            });
-            let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("cloudscape shadow pipeline"),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(vertex_layout())],
-                },
-                primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: Default::default(),
-                    bias: wgpu::DepthBiasState { constant: 2, slope_scale: 2.0, clamp: 0.0 },
-                }),
-                multisample: Default::default(),
-                fragment: None,
-                multiview_mask: None,
-                cache: None,
-            });
+            // Opaque casters write depth only; alpha-masked ones test their texture's alpha
+            // (fs_shadow_mask, with the material as group 2).
+            let create = |label: &str, masked: bool| {
+                let groups = [Some(camera_layout), Some(instance_layout), Some(gbuffer.material_layout())];
+                let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some(label),
+                    bind_group_layouts: if masked { &groups } else { &groups[..2] },
+                    immediate_size: 0,
+                });
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&layout),
+                    vertex: wgpu::VertexState {
+                        module: &module,
+                        entry_point: Some("vs_main"),
+                        compilation_options: Default::default(),
+                        buffers: &[Some(vertex_layout())],
+                    },
+                    primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+                    depth_stencil: Some(wgpu::DepthStencilState {
+                        format: DEPTH_FORMAT,
+                        depth_write_enabled: Some(true),
+                        depth_compare: Some(wgpu::CompareFunction::Less),
+                        stencil: Default::default(),
+                        bias: wgpu::DepthBiasState { constant: 2, slope_scale: 2.0, clamp: 0.0 },
+                    }),
+                    multisample: Default::default(),
+                    fragment: masked.then(|| wgpu::FragmentState {
+                        module: &module,
+                        entry_point: Some("fs_shadow_mask"),
+                        compilation_options: Default::default(),
+                        targets: &[],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
+            let pipeline = create("cloudscape shadow pipeline", false);
+            let masked_pipeline = create("cloudscape shadow pipeline (alpha mask)", true);
             let camera_buffer = uniform_buffer(device, "cloudscape shadow camera", 64);
             let camera_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("cloudscape shadow camera bind group"),
@@ -97,6 +113,7 @@ impl ShadowPass {
             let view = texture.create_view(&Default::default());
             Self {
                 pipeline,
+                masked_pipeline,
                 camera_buffer,
                 camera_bind_group,
                 texture,
@@ -141,9 +158,8 @@ impl ShadowPass {
             multiview_mask: None,
         });
         if self.light_view_proj.is_some() {
-            pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &self.camera_bind_group, &[]);
-            gbuffer.draw_instances(&mut pass, false);
+            gbuffer.draw_instances(&mut pass, Draw::Shadow { opaque: &self.pipeline, masked: &self.masked_pipeline });
         }
     }
 
