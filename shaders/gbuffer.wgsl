@@ -43,6 +43,12 @@ struct MaterialUniforms {
     alpha: vec4<f32>,
 }
 
+// What the mesh's material needs (GBufferPass sets them per pipeline): a base color texture
+// to sample, emission to sample and write, an alpha test. Off, the work is not issued.
+override BASE_TEXTURE: bool = true;
+override EMISSIVE: bool = true;
+override ALPHA_MASK: bool = true;
+
 @group(0) @binding(0) var<uniform> camera: CameraUniforms;
 @group(1) @binding(0) var<uniform> instance: InstanceUniforms;
 // The material's base color texture (sRGB texels, linear when sampled); white when absent.
@@ -132,14 +138,22 @@ fn texture_uv(row0: vec4<f32>, row1: vec4<f32>, uv0: vec2<f32>, uv1: vec2<f32>) 
 fn fs_main(in: GBufferVertexOut, @builtin(front_facing) facing: bool) -> GBufferOut {
     var out: GBufferOut;
     // Every texture is sampled before any discard (uniform control flow).
-    let base = textureSample(base_color_tex, base_color_sampler,
-        texture_uv(material.base_uv_row0, material.base_uv_row1, in.uv, in.uv1));
-    let glow = textureSample(emissive_tex, emissive_sampler,
-        texture_uv(material.emissive_uv_row0, material.emissive_uv_row1, in.uv, in.uv1));
+    var base = vec4<f32>(1.0);
+    if BASE_TEXTURE {
+        base = textureSample(base_color_tex, base_color_sampler,
+            texture_uv(material.base_uv_row0, material.base_uv_row1, in.uv, in.uv1));
+    }
+    var glow = vec3<f32>(0.0);
+    if EMISSIVE {
+        glow = material.emissive.rgb * textureSample(emissive_tex, emissive_sampler,
+            texture_uv(material.emissive_uv_row0, material.emissive_uv_row1, in.uv, in.uv1)).rgb;
+    }
     // A mirroring transform turns front faces clockwise.
     let front = facing == (instance.albedo.w > 0.0);
-    let alpha = material.alpha.x * base.a * in.color.a;
-    if (!front && material.alpha.z < 0.5) || alpha < material.alpha.y {
+    if !front && material.alpha.z < 0.5 {
+        discard;
+    }
+    if ALPHA_MASK && material.alpha.x * base.a * in.color.a < material.alpha.y {
         discard;
     }
     out.albedo = vec4<f32>(instance.albedo.rgb * base.rgb * in.color.rgb, 1.0);
@@ -148,6 +162,6 @@ fn fs_main(in: GBufferVertexOut, @builtin(front_facing) facing: bool) -> GBuffer
         n = -n;
     }
     out.normal = vec4<f32>(n, 1.0);
-    out.emission = vec4<f32>(material.emissive.rgb * glow.rgb, 1.0);
+    out.emission = vec4<f32>(glow, 1.0);
     return out;
 }
