@@ -865,6 +865,11 @@ impl EditorApp {
             // Look at the file again soon even when nothing else happens.
             ctx.request_repaint_after(std::time::Duration::from_millis(500));
         }
+        // One copy of the state for the buttons' checks.
+        let (can_undo, can_redo) = {
+            let state = self.edit_state();
+            (self.undoer.has_undo(&state), self.undoer.has_redo(&state))
+        };
         egui::Panel::left("parameters").resizable(true).default_size(380.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 ui.heading("Cloudscape");
@@ -877,18 +882,10 @@ impl EditorApp {
                     ui.colored_label(egui::Color32::from_rgb(230, 80, 60), format!("render: {e}"));
                 }
                 ui.horizontal(|ui| {
-                    if ui
-                        .add_enabled(self.undoer.has_undo(&self.edit_state()), egui::Button::new("Undo"))
-                        .on_hover_text("Ctrl+Z")
-                        .clicked()
-                    {
+                    if ui.add_enabled(can_undo, egui::Button::new("Undo")).on_hover_text("Ctrl+Z").clicked() {
                         self.undo();
                     }
-                    if ui
-                        .add_enabled(self.undoer.has_redo(&self.edit_state()), egui::Button::new("Redo"))
-                        .on_hover_text("Ctrl+Shift+Z")
-                        .clicked()
-                    {
+                    if ui.add_enabled(can_redo, egui::Button::new("Redo")).on_hover_text("Ctrl+Shift+Z").clicked() {
                         self.redo();
                     }
                 });

@@ -61,12 +61,7 @@ impl Viewport {
         }
         let size = (size.0.max(1), size.1.max(1));
         let wanted = (preset.clone(), debug, size, time.to_bits());
-        let same_weather = match (&self.weather, &self.weather_applied) {
-            (None, None) => true,
-            (Some(a), Some(b)) => Arc::ptr_eq(a, b),
-            _ => false,
-        };
-        let changed = self.shown.as_ref() != Some(&wanted) || (!same_weather && self.renderer.is_some());
+        let changed = self.shown.as_ref() != Some(&wanted) || (self.weather_pending() && self.renderer.is_some());
         if !changed && self.converging == 0 {
             return self.texture;
         }
@@ -124,13 +119,9 @@ impl Viewport {
                 }
             }
         }
+        let pending = self.weather_pending();
         let r = self.renderer.as_mut().expect("created above");
-        let same_weather = match (&self.weather, &self.weather_applied) {
-            (None, None) => true,
-            (Some(a), Some(b)) => Arc::ptr_eq(a, b),
-            _ => false,
-        };
-        if !same_weather {
+        if pending {
             // Taken as applied even when it fails: the error shows, and the next map tries again.
             self.weather_applied = self.weather.clone();
             r.set_weather_override(device, queue, self.weather.as_ref().map(|w| (w.side, w.rgba.as_slice())))?;
@@ -190,6 +181,15 @@ impl Viewport {
     /// True while frames are still being rendered after a change (temporal convergence).
     pub fn is_converging(&self) -> bool {
         self.converging > 0
+    }
+
+    /// Whether the map to show is not the one the renderer holds.
+    fn weather_pending(&self) -> bool {
+        match (&self.weather, &self.weather_applied) {
+            (None, None) => false,
+            (Some(a), Some(b)) => !Arc::ptr_eq(a, b),
+            _ => true,
+        }
     }
 
     /// Shows a painted weather map on the cloud layers in place of the preset's (`None`: the

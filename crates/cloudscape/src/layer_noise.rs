@@ -180,14 +180,15 @@ impl NoiseTextures {
 
     /// Replaces the procedural weather map with RGBA8 texels (red = coverage, green = cloud
     /// type, blue = density), or goes back to the procedural one (`None`). `name` names the
-    /// source in errors. The texture views change: bind the cloud pass again.
+    /// source in errors. Returns whether the texture views changed (then bind the cloud pass
+    /// again): a new image of the size of the image shown is written into its texture.
     pub fn set_weather_image(
         &mut self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         image: Option<(u32, &[u8])>,
         name: &str,
-    ) -> Result<()> {
+    ) -> Result<bool> {
         match image {
             Some((side, rgba)) => {
                 if !WEATHER_PNG_SIDES.contains(&side) || rgba.len() != (side * side * 4) as usize {
@@ -198,6 +199,20 @@ impl NoiseTextures {
                             rgba.len()
                         ),
                     });
+                }
+                if self.weather_from_image && self.weather.0.width() == side && self.weather.0.height() == side {
+                    // A map being painted: the same texture, new texels.
+                    queue.write_texture(
+                        self.weather.0.as_image_copy(),
+                        rgba,
+                        wgpu::TexelCopyBufferLayout {
+                            offset: 0,
+                            bytes_per_row: Some(side * 4),
+                            rows_per_image: Some(side),
+                        },
+                        self.weather.0.size(),
+                    );
+                    return Ok(false);
                 }
                 let texture = crate::density::weather_map_from_rgba8(device, queue, side, side, rgba)?;
                 let view = texture.create_view(&Default::default());
@@ -221,9 +236,9 @@ impl NoiseTextures {
                 );
                 self.baked = None;
             }
-            None => {}
+            None => return Ok(false),
         }
-        Ok(())
+        Ok(true)
     }
 
     /// Reads a weather-map PNG for [`set_weather_image`](Self::set_weather_image): square, 8-bit

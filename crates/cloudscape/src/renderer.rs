@@ -257,29 +257,26 @@ impl Renderer {
     }
 
     /// The cloud layers' noise textures (when the layers are on) and their weather map.
-    fn load_layer_noise(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<()> {
+    /// Returns whether the weather map's views changed (bind the cloud pass again).
+    fn load_layer_noise(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<bool> {
         if !self.preset.layer.enabled {
-            return Ok(());
+            return Ok(false);
         }
         self.density.enable_noise(device, self.preset.quality.noise_size)?;
-        let image = match (&self.weather_override, &self.preset.layer.weather_map) {
-            (Some(image), _) => Some(image.clone()),
+        // The app's own map, else the preset's PNG, else the procedural one.
+        let from_file = match (&self.weather_override, &self.preset.layer.weather_map) {
             (None, Some(path)) => Some(crate::NoiseTextures::read_weather_png(path)?),
-            (None, None) => None,
+            _ => None,
         };
         let name = match (&self.weather_override, &self.preset.layer.weather_map) {
             (Some(_), _) => "the weather override".to_string(),
             (None, path) => path.as_ref().map_or(String::new(), |p| p.display().to_string()),
         };
-        if let Some(noise) = self.density.noise_mut() {
-            noise.set_weather_image(
-                device,
-                queue,
-                image.as_ref().map(|(side, rgba)| (*side, rgba.as_slice())),
-                &name,
-            )?;
+        let image = self.weather_override.as_ref().or(from_file.as_ref()).map(|(side, rgba)| (*side, rgba.as_slice()));
+        match self.density.noise_mut() {
+            Some(noise) => noise.set_weather_image(device, queue, image, &name),
+            None => Ok(false),
         }
-        Ok(())
     }
 
     /// Loads `density.file` into the volume, or goes back to a generated volume of
@@ -544,10 +541,16 @@ impl Renderer {
             }
         }
         let old = std::mem::replace(&mut self.weather_override, image.map(|(side, rgba)| (side, rgba.to_vec())));
-        if let Err(e) = self.load_layer_noise(device, queue).and_then(|_| self.rebind(device)) {
+        // A painted map of the same size is written in place: nothing to bind again.
+        let rebound = self.load_layer_noise(device, queue).and_then(|changed| match changed {
+            true => self.rebind(device),
+            false => Ok(()),
+        });
+        if let Err(e) = rebound {
             self.weather_override = old;
             return Err(e);
         }
+        // The clouds changed under a still camera: new history, and the ground-shadow map baked again.
         self.clouds.reset_history();
         Ok(())
     }
