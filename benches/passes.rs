@@ -31,8 +31,18 @@
 //!
 //! The `flight` rows (`CLOUDSCAPE_BENCH_ONLY=flight` alone) time the flight example's frame
 //! along the autopilot's path (`flight_frames`).
+//!
+//! **Accuracy (issue 18).** "FLIP vs naive" compares with a march that is itself a few percent
+//! off the truth, so each box configuration (and each `QualityLevel`, the `level` rows) is also
+//! measured against the path tracer: the hold-out scenes of `tests/references/holdout/`
+//! (Mitsuba 3; issue 15) rendered at 160x90 with the configuration's quality, the camera still
+//! (a temporal subset n converged over 2n^2 frames, as `still` renders it), by the mean
+//! relative error `sum |ours - ref| / sum ref`, single scattering (`error_vs_reference_ss`)
+//! and multiple scattering (`error_vs_reference_ms`, the octave model's error included). The
+//! layer rows have no references (n/a). `target/bench/accuracy.png` plots the errors against
+//! the clouds' milliseconds of the 640x360 box rows. `CLOUDSCAPE_BENCH_NO_ACCURACY=1` skips it.
 
-use cloudscape::{HeadlessGpu, LinearImage, Preset, QualityParams, Renderer, RendererDescriptor};
+use cloudscape::{HeadlessGpu, LinearImage, Preset, QualityLevel, QualityParams, Renderer, RendererDescriptor};
 use std::fmt::Write as _;
 
 fn stats(mut v: Vec<f64>) -> Option<(f64, f64)> {
@@ -74,6 +84,8 @@ struct Record {
     cpu: (f64, f64),
     speedup: f64,
     flip: f32,
+    /// Mean relative error against the path-traced hold-out references: [single, multiple].
+    error: Option<[f32; 2]>,
 }
 
 /// Moves the camera for frame `frame`: the box orbits 0.25 degrees a frame around its target;
@@ -183,6 +195,80 @@ fn density_wall(gpu: &HeadlessGpu, volume: u32, runs: usize, layer: bool) -> (f6
     stats(v).unwrap_or((f64::NAN, f64::NAN))
 }
 
+/// The errors of every box configuration against the path-traced hold-out scenes (each
+/// distinct quality measured once), and the plot of error against time.
+fn accuracy(gpu: &HeadlessGpu, records: &mut [Record]) {
+    use cloudscape_suite::validation::{load_holdout, Yardstick};
+    eprintln!("measuring the accuracy against the path-traced hold-out references ...");
+    let all = load_holdout().unwrap_or_else(|e| panic!("{e}"));
+    let mut yard = Yardstick::new(gpu, &all).unwrap_or_else(|e| panic!("{e}"));
+    let mut measured: Vec<(QualityParams, [f32; 2])> = Vec::new();
+    for r in records.iter_mut().filter(|r| r.config.domain == "box") {
+        let q = &r.config.quality;
+        let e = match measured.iter().find(|(m, _)| m == q) {
+            Some((_, e)) => *e,
+            None => {
+                let e = yard.errors(gpu, q).unwrap_or_else(|e| panic!("{e}"));
+                measured.push((q.clone(), e));
+                e
+            }
+        };
+        r.error = Some(e);
+    }
+    // The plot: the 640x360 box rows at the first volume size.
+    let rows: Vec<&Record> = records
+        .iter()
+        .filter(|r| r.config.domain == "box" && (r.config.width, r.config.height) == (640, 360) && r.error.is_some())
+        .collect();
+    let Some(volume) = rows.iter().find(|r| r.config.mode != "level").map(|r| r.config.volume) else { return };
+    // The levels at their own volume sizes; the other rows at the group's.
+    let rows: Vec<&Record> =
+        rows.into_iter().filter(|r| r.config.mode == "level" || r.config.volume == volume).collect();
+    let pick = |levels: bool, k: usize| -> Vec<(f64, f64, String)> {
+        rows.iter()
+            .filter(|r| (r.config.mode == "level") == levels)
+            .map(|r| {
+                let label =
+                    if levels { r.config.name.trim_start_matches("level ").to_string() } else { short(&r.config.name) };
+                (r.cloud.0, r.error.unwrap()[k] as f64 * 100.0, label)
+            })
+            .collect()
+    };
+    use cloudscape_suite::plot::{draw, Chart, Series};
+    let chart = Chart {
+        title: format!("Error against the path tracer vs time (640x360, {volume}^3, lavapipe)"),
+        x_label: "clouds ms (march + upscale), median".into(),
+        y_label: "relative L1 error, %".into(),
+        series: vec![
+            Series { name: "quality levels, single".into(), color: [20, 90, 200], points: pick(true, 0), lines: true },
+            Series {
+                name: "quality levels, multiple".into(),
+                color: [200, 60, 30],
+                points: pick(true, 1),
+                lines: true,
+            },
+            Series { name: "other rows, single".into(), color: [120, 160, 220], points: pick(false, 0), lines: false },
+            Series {
+                name: "other rows, multiple".into(),
+                color: [230, 150, 120],
+                points: pick(false, 1),
+                lines: false,
+            },
+        ],
+    };
+    let (w, h) = (960, 600);
+    let dir = cloudscape_suite::repo_root().join("target/bench");
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let path = dir.join("accuracy.png");
+    cloudscape::write_png(&path, w, h, &draw(&chart, w, h)).unwrap_or_else(|e| panic!("{e}"));
+    eprintln!("wrote {}", path.display());
+}
+
+/// A short label for a plotted row.
+fn short(name: &str) -> String {
+    name.replace("interactive", "int.").replace(", full res", "").replace(" res", "").replace("naive + ", "+")
+}
+
 fn fmt(v: Option<(f64, f64)>) -> String {
     v.map_or("n/a".into(), |(m, p)| format!("{m:.1} / {p:.1}"))
 }
@@ -251,6 +337,15 @@ fn main() {
                 make("naive + 1/2 res", "still", &QualityParams { resolution_scale: 0.5, ..naive.clone() }),
             ]);
         }
+        if domain == "box" && (w, h) == (640, 360) {
+            // Each quality level as users get it (jitter on, as in the other rows).
+            configs.extend(QualityLevel::ALL.map(|level| {
+                let name = format!("level {}", level.name());
+                let q = QualityParams { jitter: 1.0, ..level.params() };
+                // The level's own volume size (Low's 64^3 is part of its cost).
+                Config { volume: q.volume_size[0], ..make(&name, "level", &q) }
+            }));
+        }
         if domain == "box" {
             configs.extend([
                 make("still, full res", "still", &still),
@@ -291,6 +386,7 @@ fn main() {
                 cpu: stats(cpu).unwrap_or((f64::NAN, f64::NAN)),
                 speedup: naive_ms / cloud.0,
                 flip,
+                error: None,
                 config,
             });
         }
@@ -312,15 +408,19 @@ fn main() {
         })
         .collect();
 
+    if std::env::var_os("CLOUDSCAPE_BENCH_NO_ACCURACY").is_none() {
+        accuracy(&gpu, &mut records);
+    }
+
     let mut md = String::new();
     let _ = writeln!(md, "Adapter: {adapter}. Default scene, 64 view steps, 6 light steps; box: camera orbiting 0.25 degrees a frame; layer: camera flying 10 m a frame (animated: the time advancing 1/30 s a frame); {frames} frames after 3 of warm-up; times in ms, median / p95.\n");
-    let _ = writeln!(md, "| configuration | domain | mode | size | volume / noise | clouds (march + upscale) | march | upscale | G-buffer | tonemap | frame (CPU) | speed-up vs naive | FLIP vs naive |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| configuration | domain | mode | size | volume / noise | clouds (march + upscale) | march | upscale | G-buffer | tonemap | frame (CPU) | speed-up vs naive | FLIP vs naive | error vs path tracer, single / multiple |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in &records {
         let c = &r.config;
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {}x{} | {}^3 | {} | {} | {} | {} | {} | {} | {:.1}x | {:.4} |",
+            "| {} | {} | {} | {}x{} | {}^3 | {} | {} | {} | {} | {} | {} | {:.1}x | {:.4} | {} |",
             c.name,
             c.domain,
             c.mode,
@@ -334,7 +434,8 @@ fn main() {
             fmt(r.tonemap),
             fmt(Some(r.cpu)),
             r.speedup,
-            r.flip
+            r.flip,
+            r.error.map_or("n/a".to_string(), |[ss, ms]| format!("{:.1}% / {:.1}%", ss * 100.0, ms * 100.0))
         );
     }
     let only = std::env::var("CLOUDSCAPE_BENCH_ONLY").ok();
@@ -386,6 +487,8 @@ fn main() {
                 "frame_cpu_median_ms": r.cpu.0,
                 "march_median_ms": r.march.map(|m| m.0),
                 "upscale_median_ms": r.upscale.map(|m| m.0),
+                "error_vs_reference_ss": r.error.map(|e| e[0]),
+                "error_vs_reference_ms": r.error.map(|e| e[1]),
             })
         })
         .collect();

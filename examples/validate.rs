@@ -1,18 +1,22 @@
-//! Compares Cloudscape with the Mitsuba 3 references of `tests/references/validation/`
-//! (see `tools/reference/`), prints the mean relative errors as a markdown table, and writes a
-//! side-by-side picture. `--sweep` searches the multiple-scattering factors that fit the
-//! path-traced images best (how the defaults were chosen).
+//! Compares Cloudscape with the Mitsuba 3 references (see `tools/reference/`): the in-sample
+//! set of `tests/references/validation/` (the blob the multiple-scattering constants were
+//! fitted on) and the hold-out set of `tests/references/holdout/` (issue 15: clouds no constant
+//! was fitted to). It prints the mean relative errors as a markdown table, with each set's
+//! mean, and writes a side-by-side picture. `--ms` measures another multiple-scattering model;
+//! `--sweep` searches the octave factors that fit the in-sample images best (how the defaults
+//! were chosen).
 //!
 //! ```text
 //! cargo run --release --example validate                       # the table, target/validation/
-//! cargo run --release --example validate -- --picture docs/validation.png
+//! cargo run --release --example validate -- --set holdout --picture docs/validation.png
+//! cargo run --release --example validate -- --set holdout --ms 8,0.5,0.5,0.5
 //! cargo run --release --example validate -- --sweep
 //! ```
 
 use clap::Parser;
 use cloudscape::{HeadlessGpu, LinearImage, MultipleScattering, Preset, Renderer, RendererDescriptor};
 use cloudscape_suite::cli::exit_on_error;
-use cloudscape_suite::validation::{load_scenes, mean, preset, reference, relative_error, Scene, Scenes};
+use cloudscape_suite::validation::{load_holdout, load_scenes, mean, preset, reference, relative_error, Scene, Scenes};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -30,6 +34,48 @@ struct Args {
     /// Exposure of the picture.
     #[arg(long, default_value_t = 3.0)]
     exposure: f32,
+    /// A directory of references of your own (a `scenes.json` as `tools/reference/` writes it,
+    /// and its files), measured in place of --set.
+    #[arg(long, value_name = "DIR")]
+    dir: Option<std::path::PathBuf>,
+    /// Which references: `validation` (in-sample), `holdout`, or `both`.
+    #[arg(long, default_value = "both", value_parser = ["validation", "holdout", "both"])]
+    set: String,
+    /// The multiple-scattering model to measure: `OCTAVES,A,B,C` (octave count, contribution,
+    /// extinction, eccentricity factors); default the fitted `3,0.4,0.4,0.5`.
+    #[arg(long, value_name = "OCTAVES,A,B,C", value_parser = parse_ms)]
+    ms: Option<MultipleScattering>,
+    /// Experiment: scale the octaves' extinction factor by (kappa / kappa_fit)^(1/(N-1)), kappa
+    /// the diffusion decay sqrt(3 (1 - albedo) (1 - albedo g)) of the scene's medium.
+    #[arg(long)]
+    kappa_scale: Option<f32>,
+    /// Experiment: scale the contribution factor by (albedo / 0.99)^X.
+    #[arg(long)]
+    albedo_power: Option<f32>,
+    /// The model's `similarity` (0 = Wrenninge's fixed octaves, 1 = carried to each medium).
+    #[arg(long)]
+    similarity: Option<f32>,
+}
+
+fn kappa(albedo: f32, g: f32) -> f32 {
+    (3.0 * (1.0 - albedo) * (1.0 - albedo * g)).max(0.0).sqrt()
+}
+
+fn parse_ms(s: &str) -> Result<MultipleScattering, String> {
+    let v: Vec<&str> = s.split(',').collect();
+    let [o, a, b, c] = v[..] else { return Err("expected OCTAVES,A,B,C".into()) };
+    let f = |t: &str| t.trim().parse::<f32>().map_err(|e| format!("{t}: {e}"));
+    let ms = MultipleScattering {
+        octaves: o.trim().parse().map_err(|e| format!("{o}: {e}"))?,
+        contribution: f(a)?,
+        extinction: f(b)?,
+        eccentricity: f(c)?,
+        ..MultipleScattering::on()
+    };
+    if !(1..=8).contains(&ms.octaves) {
+        return Err("OCTAVES must be 1 to 8".into());
+    }
+    Ok(ms)
 }
 
 struct Case {
@@ -74,7 +120,7 @@ fn sweep(gpu: &HeadlessGpu, cases: &mut [Case]) -> Result<(), String> {
         for contribution in [0.35f32, 0.4, 0.45] {
             for extinction in [0.35f32, 0.4, 0.45] {
                 for eccentricity in [0.4f32, 0.5, 0.6, 0.7] {
-                    let ms = MultipleScattering { octaves, contribution, extinction, eccentricity };
+                    let ms = MultipleScattering { octaves, contribution, extinction, eccentricity, similarity: 0.0 };
                     let mut errors = Vec::new();
                     for case in cases.iter_mut() {
                         let img = render(gpu, case, &ms)?;
@@ -100,60 +146,111 @@ fn main() -> std::process::ExitCode {
     cloudscape_suite::cli::init_logging();
     let args = Args::parse();
     exit_on_error((|| {
-        let all = load_scenes()?;
         let gpu = HeadlessGpu::new().map_err(|e| e.to_string())?;
         println!("adapter: {}", gpu.adapter_description());
-        let mut cases = cases(&gpu, &all)?;
         if args.sweep {
+            let mut cases = cases(&gpu, &load_scenes()?)?;
             return sweep(&gpu, &mut cases);
+        }
+        let mut ms_model = args.ms.clone().unwrap_or_else(MultipleScattering::on);
+        if let Some(w) = args.similarity {
+            ms_model.similarity = w;
+        }
+        println!("multiple scattering: {ms_model:?}");
+        let mut sets = Vec::new();
+        if let Some(dir) = &args.dir {
+            sets.push(("own", cloudscape_suite::validation::load_set(dir)?));
+        } else if args.set != "holdout" {
+            sets.push(("in-sample", load_scenes()?));
+        }
+        if args.dir.is_none() && args.set != "validation" {
+            sets.push(("hold-out", load_holdout()?));
         }
         let out = cloudscape_suite::repo_root().join("target/validation");
         std::fs::create_dir_all(&out).map_err(|e| e.to_string())?;
-        println!("| scene | single scattering | multiple scattering | single scattering only vs path-traced | reference noise (single / multi) |");
-        println!("|---|---|---|---|---|");
-        let (w, h) = (all.width as usize, all.height as usize);
+        println!("| set | scene | albedo, g | single scattering | multiple scattering | single scattering only vs path-traced | reference noise (single / multi) |");
+        println!("|---|---|---|---|---|---|---|");
         let mut rows: Vec<Vec<u8>> = Vec::new();
-        for case in &mut cases {
-            let single = render(&gpu, case, &MultipleScattering::off())?;
-            let multi = render(&gpu, case, &MultipleScattering::on())?;
-            let e_single = relative_error(&single, &case.ref_single);
-            let e_multi = relative_error(&multi, &case.ref_multi);
-            let e_only = relative_error(&single, &case.ref_multi);
-            let noise = |n: Option<f32>| n.map_or("?".to_string(), |n| format!("{:.1}%", n * 100.0));
-            println!(
-                "| {} | {:.1}% | {:.1}% | {:.1}% | {} / {} |",
-                case.scene.name,
-                e_single * 100.0,
-                e_multi * 100.0,
-                e_only * 100.0,
-                noise(case.scene.noise_single),
-                noise(case.scene.noise_multi)
-            );
-            println!(
-                "<!-- {}: mean radiance ours/ref: single {:.5}/{:.5}, multi {:.5}/{:.5} -->",
-                case.scene.name,
-                mean(&single),
-                mean(&case.ref_single),
-                mean(&multi),
-                mean(&case.ref_multi)
-            );
-            for (img, tag) in [(&single, "ours_single"), (&multi, "ours_multi")] {
-                img.write_exr(out.join(format!("{}_{tag}.exr", case.scene.name))).map_err(|e| e.to_string())?;
-            }
-            // One row of the picture: ours single, Mitsuba single, ours multi, Mitsuba multi.
-            let tiles = [&single, &case.ref_single, &multi, &case.ref_multi]
-                .map(|i| cloudscape::tonemap_image(&i.pixels, args.exposure));
-            for y in 0..h {
-                let mut row = Vec::with_capacity(4 * w * 4);
-                for t in &tiles {
-                    row.extend_from_slice(&t[y * w * 4..(y + 1) * w * 4]);
+        let mut width = 0;
+        for (set, all) in &sets {
+            let (w, h) = (all.width as usize, all.height as usize);
+            width = 4 * all.width;
+            let mut sums = [0.0f32; 3];
+            let mut worst = [0.0f32; 3];
+            let mut cases = cases(&gpu, all)?;
+            for case in &mut cases {
+                let single = render(&gpu, case, &MultipleScattering::off())?;
+                let mut model = ms_model.clone();
+                let m = case.scene.medium().clone();
+                if let Some(p) = args.kappa_scale {
+                    let ratio = kappa(m.albedo, m.phase_g) / kappa(0.99, 0.6);
+                    model.extinction =
+                        (model.extinction * ratio.powf(p / (model.octaves.max(2) - 1) as f32)).clamp(0.0, 1.0);
                 }
-                rows.push(row);
+                if let Some(p) = args.albedo_power {
+                    model.contribution = (model.contribution * (m.albedo / 0.99).powf(p)).clamp(0.0, 1.0);
+                }
+                let multi = render(&gpu, case, &model)?;
+                let e = [
+                    relative_error(&single, &case.ref_single),
+                    relative_error(&multi, &case.ref_multi),
+                    relative_error(&single, &case.ref_multi),
+                ];
+                for k in 0..3 {
+                    sums[k] += e[k];
+                    worst[k] = worst[k].max(e[k]);
+                }
+                let noise = |n: Option<f32>| n.map_or("?".to_string(), |n| format!("{:.1}%", n * 100.0));
+                let m = case.scene.medium();
+                println!(
+                    "| {set} | {} | {}, {} | {:.1}% | {:.1}% | {:.1}% | {} / {} |",
+                    case.scene.name,
+                    m.albedo,
+                    m.phase_g,
+                    e[0] * 100.0,
+                    e[1] * 100.0,
+                    e[2] * 100.0,
+                    noise(case.scene.noise_single),
+                    noise(case.scene.noise_multi)
+                );
+                println!(
+                    "<!-- {}: mean radiance ours/ref: single {:.5}/{:.5}, multi {:.5}/{:.5} -->",
+                    case.scene.name,
+                    mean(&single),
+                    mean(&case.ref_single),
+                    mean(&multi),
+                    mean(&case.ref_multi)
+                );
+                for (img, tag) in [(&single, "ours_single"), (&multi, "ours_multi")] {
+                    img.write_exr(out.join(format!("{}_{tag}.exr", case.scene.name))).map_err(|e| e.to_string())?;
+                }
+                // One row of the picture: ours single, Mitsuba single, ours multi, Mitsuba multi,
+                // each tile exposed so that the reference's mean is mid-grey-ish.
+                let exposure = args.exposure * 0.0149 / mean(&case.ref_multi).max(1.0e-6);
+                let tiles = [&single, &case.ref_single, &multi, &case.ref_multi]
+                    .map(|i| cloudscape::tonemap_image(&i.pixels, exposure));
+                for y in 0..h {
+                    let mut row = Vec::with_capacity(4 * w * 4);
+                    for t in &tiles {
+                        row.extend_from_slice(&t[y * w * 4..(y + 1) * w * 4]);
+                    }
+                    rows.push(row);
+                }
             }
+            let n = cases.len().max(1) as f32;
+            println!(
+                "| {set} | **mean** (worst) | | {:.1}% ({:.1}%) | {:.1}% ({:.1}%) | {:.1}% ({:.1}%) | |",
+                sums[0] / n * 100.0,
+                worst[0] * 100.0,
+                sums[1] / n * 100.0,
+                worst[1] * 100.0,
+                sums[2] / n * 100.0,
+                worst[2] * 100.0
+            );
         }
         if let Some(path) = &args.picture {
             let rgba: Vec<u8> = rows.concat();
-            cloudscape::write_png(path, 4 * all.width, rows.len() as u32, &rgba).map_err(|e| e.to_string())?;
+            cloudscape::write_png(path, width, rows.len() as u32, &rgba).map_err(|e| e.to_string())?;
             println!("wrote {}", path.display());
         }
         Ok(())

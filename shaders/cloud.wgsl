@@ -145,6 +145,15 @@ struct CloudUniforms {
     // Altitude above sea level of world y = 0, meters.
     air_altitude: f32,
     _pad1: u32,
+    _pad2: u32,
+    _pad3: u32,
+    _pad4: u32,
+    _pad5: u32,
+    // Octave o's extinction is ms_extinction^o times ms_extinction_scale[o / 4][o % 4], its
+    // scattering ms_contribution^o times ms_contribution_scale (the medium's similarity
+    // scaling, `MultipleScattering::octave_scales`).
+    ms_extinction_scale: array<vec4<f32>, 2>,
+    ms_contribution_scale: array<vec4<f32>, 2>,
 }
 
 // Pipeline-overridable switches: each CloudPass pipeline is compiled for one combination, so

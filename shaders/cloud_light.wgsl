@@ -35,7 +35,8 @@ fn light_at(i: u32, q: vec3<f32>) -> LightSample {
 }
 
 // Optical depth (integral of density, before the absorption factor) from q toward a light,
-// over the part of the ray inside the domain, at most `light_march_distance` long.
+// over the part of the ray inside the domain, at most `light_march_distance` long, by
+// `light_steps` samples spaced by `light_step_end`.
 fn light_optical_depth(q: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32 {
     let r = ray_box(q, dir, u.domain_min.xyz, u.domain_max.xyz);
     let t0 = max(r.x, 0.0);
@@ -43,12 +44,16 @@ fn light_optical_depth(q: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32 {
     if t1 <= t0 || u.light_steps == 0u {
         return 0.0;
     }
-    let dt = (t1 - t0) / f32(u.light_steps);
+    // Intervals growing away from q (light_step_end in common.wgsl).
+    let len = t1 - t0;
     var sum = 0.0;
+    var prev = 0.0;
     for (var j = 0u; j < u.light_steps; j++) {
-        sum += sample_density(q + dir * (t0 + (f32(j) + 0.5) * dt));
+        let end = light_step_end(j, u.light_steps);
+        sum += sample_density(q + dir * (t0 + 0.5 * (prev + end) * len)) * (end - prev);
+        prev = end;
     }
-    return sum * dt;
+    return sum * len;
 }
 
 // The same optical depth, from the light volume when it holds this light: points outside
@@ -219,7 +224,8 @@ struct SampleLights {
 // `octave_t[octaves - 1]` falls below the cutoff.
 // This model (Wrenninge 2013): octave o scatters a^o sigma_s, is extinguished by b^o sigma_t
 // along the view and light rays (each octave its own view transmittance), with the phase
-// eccentricity c^o g.
+// eccentricity c^o g; a^o and b^o are scaled per octave to the medium
+// (`ms_contribution_scale`, `ms_extinction_scale`: 1 for Wrenninge's fixed factors).
 fn multiple_scattering(
     sigma: f32,
     dt: f32,
@@ -235,19 +241,21 @@ fn multiple_scattering(
         a *= u.ms_contribution;
         b *= u.ms_extinction;
         c *= u.ms_eccentricity;
+        let a_o = a * u.ms_contribution_scale[o / 4u][o % 4u];
+        let b_o = b * u.ms_extinction_scale[o / 4u][o % 4u];
         var octave_source = vec3<f32>(0.0);
         for (var k = 0u; k < (*lights).count; k++) {
-            octave_source += (*lights).radiance[k] * light_response((*lights).od[k], (*lights).cos_theta[k], b, c);
+            octave_source += (*lights).radiance[k] * light_response((*lights).od[k], (*lights).cos_theta[k], b_o, c);
         }
-        let x = sigma * b * dt;
+        let x = sigma * b_o * dt;
         let step_o = exp(-x);
         if u.energy_conserving != 0u {
             // Integral over the step of T(s) a^o sigma_s: T a^o albedo (1 - e^(-x)) / b, with
             // x = b sigma dt; its series sigma dt (1 - x / 2) where x is tiny (b -> 0).
-            let integral = select((1.0 - step_o) / max(b, 1.0e-12), sigma * dt * (1.0 - 0.5 * x), x < 1.0e-3);
-            scattered += (*octave_t)[o] * octave_source * u.albedo * a * integral;
+            let integral = select((1.0 - step_o) / max(b_o, 1.0e-12), sigma * dt * (1.0 - 0.5 * x), x < 1.0e-3);
+            scattered += (*octave_t)[o] * octave_source * u.albedo * a_o * integral;
         } else {
-            scattered += (*octave_t)[o] * octave_source * u.albedo * a * sigma * dt;
+            scattered += (*octave_t)[o] * octave_source * u.albedo * a_o * sigma * dt;
         }
         (*octave_t)[o] *= step_o;
     }

@@ -3,7 +3,8 @@
 // cs_light_volume: the light volume. For each texel (half the density resolution, at least 64), the
 //   optical depth toward each of up to four directional lights (one per channel) over the
 //   part of the light ray inside the domain, at most `light_march_distance` long, with
-//   `light_steps` samples: the same integral as the per-sample light march of cloud.wgsl,
+//   `light_steps` samples spaced by `light_step_end` (common.wgsl): the same integral as the
+//   per-sample light march of cloud.wgsl,
 //   precomputed so that the view march does one lookup instead of a march per sample
 //   (a transmittance/shadow volume as in Hillaire 2016, section 5.4, "volumetric shadows").
 // cs_max_grid: the empty-space grid. For each cell of `grid_cell`^3 voxels, the maximum
@@ -55,12 +56,15 @@ fn cs_light_volume(@builtin(global_invocation_id) id: vec3<u32>) {
         if t1 <= t0 {
             continue;
         }
-        let dt = (t1 - t0) / f32(v.light_steps);
+        let len = t1 - t0;
         var sum = 0.0;
+        var prev = 0.0;
         for (var j = 0u; j < v.light_steps; j++) {
-            sum += density_at(p + dir * (t0 + (f32(j) + 0.5) * dt));
+            let end = light_step_end(j, v.light_steps);
+            sum += density_at(p + dir * (t0 + 0.5 * (prev + end) * len)) * (end - prev);
+            prev = end;
         }
-        od[k] = sum * dt;
+        od[k] = sum * len;
     }
     textureStore(light_out, vec3<i32>(id), od);
 }

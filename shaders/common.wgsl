@@ -63,3 +63,16 @@ fn fullscreen_position(vertex_index: u32) -> vec4<f32> {
     let uv = vec2<f32>(f32((vertex_index << 1u) & 2u), f32(vertex_index & 2u));
     return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
 }
+
+// Light-march sample spacing (the box's per-sample light march and its light volume): the end
+// of interval j of n along a light ray, as a fraction of the ray's length. The intervals grow
+// linearly, x (1 + LIGHT_SPACING_GROWTH x) / (1 + LIGHT_SPACING_GROWTH): the first is about
+// 1 / (1 + growth) of a uniform step, the last (1 + 2 growth) / (1 + growth) of it. Fine steps
+// where the light enters the cloud near the sample (the sunlit skin under a low sun, where
+// the optical depth changes fastest), long ones deep toward the light, where the
+// transmittance is small anyway; each sample weighs its interval (midpoint rule).
+const LIGHT_SPACING_GROWTH: f32 = 2.0;
+fn light_step_end(j: u32, n: u32) -> f32 {
+    let x = f32(j + 1u) / f32(n);
+    return x * (1.0 + LIGHT_SPACING_GROWTH * x) / (1.0 + LIGHT_SPACING_GROWTH);
+}

@@ -122,6 +122,11 @@ pub struct StillArgs {
     /// at each frame's time.
     #[arg(long, value_name = "FILE.ron")]
     pub camera_path: Option<PathBuf>,
+    /// Also write the box's density volume, as generated (or loaded) for this frame, to a NumPy
+    /// file (.npy: float32, C order, `[z][y][x]`, voxel centers at `min + (i + 0.5) / n * size`
+    /// of the domain box): the input of a path tracer (`tools/reference/`).
+    #[arg(long, value_name = "PATH.npy", conflicts_with = "frames")]
+    pub write_density: Option<PathBuf>,
     /// With --frames: skip the frames whose file already exists.
     #[arg(long, requires = "frames")]
     pub resume: bool,
@@ -490,6 +495,20 @@ impl StillArgs {
         }
         if let Some(b) = bar {
             b.finish_and_clear();
+        }
+        if let Some(path) = &self.write_density {
+            if preset.layer.enabled {
+                return Err("--write-density: the cloud layers have no density box; add --box".into());
+            }
+            let grid = renderer.read_density_grid(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+            std::fs::write(path, grid.to_npy()).map_err(|e| format!("--write-density {}: {e}", path.display()))?;
+            let [x, y, z] = grid.size;
+            println!(
+                "wrote {} ({x}x{y}x{z} voxels over {:?}..{:?} m)",
+                path.display(),
+                preset.domain.min,
+                preset.domain.max
+            );
         }
         let fmt = |v: Option<f64>| v.map_or("n/a".to_string(), |ms| format!("{ms:.2} ms"));
         let v = renderer.density_pass().size();

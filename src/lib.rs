@@ -321,6 +321,7 @@ pub fn mean_luminance(img: &LinearImage, x0: u32, y0: u32, x1: u32, y1: u32) -> 
 pub mod cli;
 pub mod flight;
 pub mod gltf_gen;
+pub mod plot;
 pub mod scenes;
 pub mod validation;
 

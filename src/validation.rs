@@ -14,21 +14,16 @@ use cloudscape::{LinearImage, Preset};
 use serde::Deserialize;
 use std::path::PathBuf;
 
-/// The validation scenes: what they share, and each camera and sun.
+/// A set of validation scenes (`scenes.json`): what they share, and each camera, sun and
+/// medium. The in-sample set (`tests/references/validation/`: the blob the multiple-scattering
+/// constants were fitted on) gives the medium once for all scenes; the hold-out set
+/// (`tests/references/holdout/`, issue 15: clouds, media and suns no constant was fitted to)
+/// gives it per scene. [`load_set`] resolves both into each [`Scene`]'s own [`Medium`].
 #[derive(Clone, Debug, Deserialize)]
 pub struct Scenes {
-    /// The density grid (`.npy`), relative to the scenes file.
-    pub density_file: String,
-    /// Lower corner of the domain, meters.
-    pub domain_min: [f32; 3],
-    /// Upper corner of the domain, meters.
-    pub domain_max: [f32; 3],
-    /// Extinction per meter at density 1.
-    pub sigma_t_scale: f32,
-    /// Single-scattering albedo.
-    pub albedo: f32,
-    /// Henyey-Greenstein g.
-    pub phase_g: f32,
+    /// The medium every scene has unless it names its own (the in-sample set's blob).
+    #[serde(flatten)]
+    pub shared: MediumFields,
     /// Sun irradiance.
     pub sun_irradiance: f32,
     /// Constant environment radiance.
@@ -39,6 +34,40 @@ pub struct Scenes {
     pub height: u32,
     /// The scenes.
     pub scenes: Vec<Scene>,
+}
+
+/// The medium fields of `scenes.json`, at the top level or in a scene; each may be absent.
+#[derive(Clone, Debug, Default, Deserialize)]
+pub struct MediumFields {
+    /// The density grid (`.npy`), relative to the scenes file.
+    pub density_file: Option<String>,
+    /// Lower corner of the domain, meters.
+    pub domain_min: Option<[f32; 3]>,
+    /// Upper corner of the domain, meters.
+    pub domain_max: Option<[f32; 3]>,
+    /// Extinction per meter at density 1.
+    pub sigma_t_scale: Option<f32>,
+    /// Single-scattering albedo.
+    pub albedo: Option<f32>,
+    /// Henyey-Greenstein g.
+    pub phase_g: Option<f32>,
+}
+
+/// A scene's medium, resolved.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Medium {
+    /// The density grid (`.npy`).
+    pub density_file: PathBuf,
+    /// Lower corner of the domain, meters.
+    pub domain_min: [f32; 3],
+    /// Upper corner of the domain, meters.
+    pub domain_max: [f32; 3],
+    /// Extinction per meter at density 1.
+    pub sigma_t_scale: f32,
+    /// Single-scattering albedo.
+    pub albedo: f32,
+    /// Henyey-Greenstein g.
+    pub phase_g: f32,
 }
 
 /// One validation scene.
@@ -54,6 +83,15 @@ pub struct Scene {
     pub fov: f32,
     /// Direction toward the sun.
     pub sun_dir: [f32; 3],
+    /// The scene's own medium fields (the hold-out set's), over the set's.
+    #[serde(flatten)]
+    pub own: MediumFields,
+    /// The medium, resolved by [`load_set`].
+    #[serde(skip)]
+    pub medium: Option<Medium>,
+    /// The directory of the scene's files, set by [`load_set`].
+    #[serde(skip)]
+    pub dir: PathBuf,
     /// Relative L1 noise of the single-scattering reference (see the script).
     #[serde(default)]
     pub noise_single: Option<f32>,
@@ -62,16 +100,57 @@ pub struct Scene {
     pub noise_multi: Option<f32>,
 }
 
-/// The directory of the validation references.
+impl Scene {
+    /// The scene's medium (resolved by [`load_set`]).
+    pub fn medium(&self) -> &Medium {
+        self.medium.as_ref().expect("scenes are resolved by validation::load_set")
+    }
+}
+
+/// The directory of the in-sample validation references.
 pub fn dir() -> PathBuf {
     crate::repo_root().join("tests/references/validation")
 }
 
-/// Reads `scenes.json`.
+/// The directory of the hold-out references (issue 15).
+pub fn holdout_dir() -> PathBuf {
+    crate::repo_root().join("tests/references/holdout")
+}
+
+/// Reads the in-sample set, `tests/references/validation/scenes.json`.
 pub fn load_scenes() -> Result<Scenes, String> {
-    let path = dir().join("scenes.json");
+    load_set(&dir())
+}
+
+/// Reads the hold-out set, `tests/references/holdout/scenes.json`.
+pub fn load_holdout() -> Result<Scenes, String> {
+    load_set(&holdout_dir())
+}
+
+/// Reads the `scenes.json` of a directory and gives each scene its medium (its own fields over
+/// the set's); a field neither gives is an error.
+pub fn load_set(dir: &std::path::Path) -> Result<Scenes, String> {
+    let path = dir.join("scenes.json");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    let mut all: Scenes = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let shared = all.shared.clone();
+    for scene in &mut all.scenes {
+        let missing = |field: &str| format!("{}: scene {}: no {field}", path.display(), scene.name);
+        let own = &scene.own;
+        let medium = Medium {
+            density_file: dir.join(
+                own.density_file.as_ref().or(shared.density_file.as_ref()).ok_or_else(|| missing("density_file"))?,
+            ),
+            domain_min: own.domain_min.or(shared.domain_min).ok_or_else(|| missing("domain_min"))?,
+            domain_max: own.domain_max.or(shared.domain_max).ok_or_else(|| missing("domain_max"))?,
+            sigma_t_scale: own.sigma_t_scale.or(shared.sigma_t_scale).ok_or_else(|| missing("sigma_t_scale"))?,
+            albedo: own.albedo.or(shared.albedo).ok_or_else(|| missing("albedo"))?,
+            phase_g: own.phase_g.or(shared.phase_g).ok_or_else(|| missing("phase_g"))?,
+        };
+        scene.medium = Some(medium);
+        scene.dir = dir.to_path_buf();
+    }
+    Ok(all)
 }
 
 fn list(v: [f32; 3]) -> String {
@@ -80,14 +159,14 @@ fn list(v: [f32; 3]) -> String {
 
 /// The `still` command line of a scene (after the program name).
 pub fn still_flags(all: &Scenes, scene: &Scene, multiple_scattering: bool) -> Vec<String> {
-    let density = dir().join(&all.density_file);
+    let m = scene.medium();
     [
-        ("--density-file", density.display().to_string()),
-        ("--domain-min", list(all.domain_min)),
-        ("--domain-max", list(all.domain_max)),
-        ("--extinction", all.sigma_t_scale.to_string()),
-        ("--albedo", all.albedo.to_string()),
-        ("--forward-scattering", all.phase_g.to_string()),
+        ("--density-file", m.density_file.display().to_string()),
+        ("--domain-min", list(m.domain_min)),
+        ("--domain-max", list(m.domain_max)),
+        ("--extinction", m.sigma_t_scale.to_string()),
+        ("--albedo", m.albedo.to_string()),
+        ("--forward-scattering", m.phase_g.to_string()),
         ("--sun-dir", list(scene.sun_dir)),
         ("--sun-irradiance", all.sun_irradiance.to_string()),
         ("--constant-radiance", list(all.ambient_radiance)),
@@ -124,7 +203,7 @@ pub fn preset(all: &Scenes, scene: &Scene, multiple_scattering: bool) -> Result<
 
 /// A reference image, `<scene>_single.exr` or `<scene>_multi.exr`.
 pub fn reference(scene: &Scene, multiple_scattering: bool) -> Result<LinearImage, String> {
-    let path = dir().join(format!("{}_{}.exr", scene.name, if multiple_scattering { "multi" } else { "single" }));
+    let path = scene.dir.join(format!("{}_{}.exr", scene.name, if multiple_scattering { "multi" } else { "single" }));
     LinearImage::read_exr(&path).map_err(|e| format!("{}: {e} (render it with tools/reference/)", path.display()))
 }
 
@@ -145,4 +224,70 @@ pub fn relative_error(ours: &LinearImage, reference: &LinearImage) -> f32 {
 pub fn mean(img: &LinearImage) -> f32 {
     let sum: f64 = img.pixels.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum();
     (sum / (3 * img.pixels.len().max(1)) as f64) as f32
+}
+
+/// The absolute yardstick of the bench (issue 18): a set's scenes, each with a renderer and
+/// its two references, to measure what a [`QualityParams`] loses against the path tracer.
+pub struct Yardstick {
+    cases: Vec<YardCase>,
+}
+
+struct YardCase {
+    renderer: cloudscape::Renderer,
+    single: Preset,
+    multi: Preset,
+    ref_single: LinearImage,
+    ref_multi: LinearImage,
+}
+
+impl Yardstick {
+    /// Renderers and references for every scene of `all`.
+    pub fn new(gpu: &cloudscape::HeadlessGpu, all: &Scenes) -> Result<Self, String> {
+        let cases = all
+            .scenes
+            .iter()
+            .map(|scene| {
+                let single = preset(all, scene, false)?;
+                let desc = cloudscape::RendererDescriptor::new(all.width, all.height);
+                let renderer =
+                    cloudscape::Renderer::new(&gpu.device, &gpu.queue, &single, &desc).map_err(|e| e.to_string())?;
+                Ok(YardCase {
+                    renderer,
+                    multi: preset(all, scene, true)?,
+                    single,
+                    ref_single: reference(scene, false)?,
+                    ref_multi: reference(scene, true)?,
+                })
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        Ok(Self { cases })
+    }
+
+    /// The mean relative errors `[single, multiple scattering]` over the scenes at `quality`
+    /// (the volume size stays the density file's), each scene rendered with the camera still as
+    /// `still` renders it: `2 n^2` frames for a temporal subset `n` (converged), else one.
+    pub fn errors(
+        &mut self,
+        gpu: &cloudscape::HeadlessGpu,
+        quality: &cloudscape::QualityParams,
+    ) -> Result<[f32; 2], String> {
+        let mut sums = [0.0f32; 2];
+        let n = quality.temporal_subset.max(1);
+        let frames = if n > 1 { 2 * n * n } else { 1 };
+        for case in &mut self.cases {
+            for (k, base) in [&case.single, &case.multi].into_iter().enumerate() {
+                let mut p = base.clone();
+                p.quality = cloudscape::QualityParams { volume_size: p.quality.volume_size, ..quality.clone() };
+                case.renderer.set_preset(&gpu.device, &gpu.queue, &p).map_err(|e| e.to_string())?;
+                case.renderer.reset_history();
+                for _ in 0..frames {
+                    case.renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+                }
+                let img = case.renderer.read_hdr(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
+                sums[k] += relative_error(&img, if k == 0 { &case.ref_single } else { &case.ref_multi });
+            }
+        }
+        let n = self.cases.len().max(1) as f32;
+        Ok(sums.map(|s| s / n))
+    }
 }

@@ -18,7 +18,7 @@
 //!   and under a fixed ceiling (25%).
 
 use cloudscape::DebugView;
-use cloudscape_suite::validation::{load_scenes, mean, preset, reference, relative_error};
+use cloudscape_suite::validation::{load_holdout, load_scenes, mean, preset, reference, relative_error, Scenes};
 use cloudscape_suite::{render_sized, write_preview};
 
 const SINGLE_TOLERANCE: f32 = 0.05;
@@ -27,32 +27,43 @@ const MULTI_CEILING: f32 = 0.25;
 /// The multiple-scattering error must be at most this fraction of the single-only error.
 const MULTI_FRACTION: f32 = 0.35;
 
-#[test]
-fn single_and_multiple_scattering_match_the_path_tracer() {
-    let all = load_scenes().unwrap_or_else(|e| panic!("{e}"));
-    assert!(all.scenes.len() >= 3, "expected at least three validation scenes");
+/// Errors of one scene: single, multiple, and single-only against the multiple reference.
+struct Errors {
+    single: f32,
+    multi: f32,
+    single_only: f32,
+}
+
+/// Renders every scene of a set at the reference quality, single and multiple scattering,
+/// writes previews and `target/validation/<file>`, and gives each scene's errors.
+fn measure(all: &Scenes, prefix: &str, file: &str) -> Vec<(String, Errors)> {
     let out = cloudscape_suite::repo_root().join("target/validation");
     let mut report = String::new();
-    let mut failures = Vec::new();
+    let mut rows = Vec::new();
     for scene in &all.scenes {
         let render = |ms: bool| {
-            let p = preset(&all, scene, ms).unwrap_or_else(|e| panic!("{}: {e}", scene.name));
+            let p = preset(all, scene, ms).unwrap_or_else(|e| panic!("{}: {e}", scene.name));
             render_sized(&p, DebugView::Final, all.width, all.height)
         };
         let (ours_single, ours_multi) = (render(false), render(true));
         let ref_single = reference(scene, false).unwrap_or_else(|e| panic!("{e}"));
         let ref_multi = reference(scene, true).unwrap_or_else(|e| panic!("{e}"));
-        write_preview(&out.join(format!("{}_ours_single.png", scene.name)), &ours_single);
-        write_preview(&out.join(format!("{}_ours_multi.png", scene.name)), &ours_multi);
-        let single = relative_error(&ours_single, &ref_single);
-        let multi = relative_error(&ours_multi, &ref_multi);
-        let single_only = relative_error(&ours_single, &ref_multi);
+        write_preview(&out.join(format!("{prefix}{}_ours_single.png", scene.name)), &ours_single);
+        write_preview(&out.join(format!("{prefix}{}_ours_multi.png", scene.name)), &ours_multi);
+        let e = Errors {
+            single: relative_error(&ours_single, &ref_single),
+            multi: relative_error(&ours_multi, &ref_multi),
+            single_only: relative_error(&ours_single, &ref_multi),
+        };
         let line = format!(
-            "{}: single {single:.4} (ref noise {:?}), multi {multi:.4} (ref noise {:?}), single-only vs multi {single_only:.4}; \
+            "{}: single {:.4} (ref noise {:?}), multi {:.4} (ref noise {:?}), single-only vs multi {:.4}; \
              mean radiance ours/ref single {:.4}/{:.4}, multi {:.4}/{:.4}\n",
             scene.name,
+            e.single,
             scene.noise_single,
+            e.multi,
             scene.noise_multi,
+            e.single_only,
             mean(&ours_single),
             mean(&ref_single),
             mean(&ours_multi),
@@ -60,18 +71,62 @@ fn single_and_multiple_scattering_match_the_path_tracer() {
         );
         eprint!("{line}");
         report.push_str(&line);
-        if single > SINGLE_TOLERANCE {
-            failures.push(format!("{}: single-scattering error {single:.4} > {SINGLE_TOLERANCE}", scene.name));
+        rows.push((scene.name.clone(), e));
+    }
+    std::fs::create_dir_all(&out).ok();
+    std::fs::write(out.join(file), &report).ok();
+    rows
+}
+
+#[test]
+fn single_and_multiple_scattering_match_the_path_tracer() {
+    let all = load_scenes().unwrap_or_else(|e| panic!("{e}"));
+    assert!(all.scenes.len() >= 3, "expected at least three validation scenes");
+    let mut failures = Vec::new();
+    for (name, e) in measure(&all, "", "errors.txt") {
+        if e.single > SINGLE_TOLERANCE {
+            failures.push(format!("{name}: single-scattering error {:.4} > {SINGLE_TOLERANCE}", e.single));
         }
-        if multi > MULTI_FRACTION * single_only || multi > MULTI_CEILING {
+        if e.multi > MULTI_FRACTION * e.single_only || e.multi > MULTI_CEILING {
             failures.push(format!(
-                "{}: multiple-scattering error {multi:.4} not below {MULTI_FRACTION} x the single-only error {single_only:.4} \
+                "{name}: multiple-scattering error {:.4} not below {MULTI_FRACTION} x the single-only error {:.4} \
                  and {MULTI_CEILING}",
-                scene.name
+                e.multi, e.single_only
             ));
         }
     }
-    std::fs::create_dir_all(&out).ok();
-    std::fs::write(out.join("errors.txt"), &report).ok();
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Hold-out bounds (issue 15): single scattering, each scene.
+const HOLDOUT_SINGLE: f32 = 0.05;
+/// Hold-out bounds: multiple scattering, the mean over the scenes and the worst scene.
+const HOLDOUT_MULTI_MEAN: f32 = 0.30;
+const HOLDOUT_MULTI_WORST: f32 = 0.45;
+
+/// The hold-out set (`tests/references/holdout/`, issue 15): a thin stratus slab, a dense
+/// cumulonimbus tower and a broken cumulus field baked from Cloudscape's own noise, seen from
+/// outside, from below and from inside, at albedos 0.9 to 0.999, g 0.3 to 0.85 and suns 5 to
+/// 90 degrees high; no constant of the renderer was fitted to them. Same metric; the bounds
+/// are today's figures with a margin (see the constants), so that a change that loses accuracy
+/// on clouds it was not tuned for fails even when the in-sample figures hold.
+#[test]
+fn holdout_scenes_match_the_path_tracer() {
+    let all = load_holdout().unwrap_or_else(|e| panic!("{e}"));
+    assert!(all.scenes.len() >= 6, "expected at least six hold-out scenes");
+    let rows = measure(&all, "holdout_", "holdout_errors.txt");
+    let mut failures = Vec::new();
+    for (name, e) in &rows {
+        if e.single > HOLDOUT_SINGLE {
+            failures.push(format!("{name}: single-scattering error {:.4} > {HOLDOUT_SINGLE}", e.single));
+        }
+        if e.multi > HOLDOUT_MULTI_WORST {
+            failures.push(format!("{name}: multiple-scattering error {:.4} > {HOLDOUT_MULTI_WORST}", e.multi));
+        }
+    }
+    let mean_multi = rows.iter().map(|(_, e)| e.multi).sum::<f32>() / rows.len() as f32;
+    if mean_multi > HOLDOUT_MULTI_MEAN {
+        failures.push(format!("mean multiple-scattering error {mean_multi:.4} > {HOLDOUT_MULTI_MEAN}"));
+    }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -46,7 +46,8 @@ fn the_validation_blob_as_vdb_is_the_same_grid_in_the_same_box() {
     let grid = check_against_openvdb("blob", "../validation/blob.npy");
     let scenes = validation::load_scenes().unwrap();
     let bounds = grid.domain().unwrap();
-    assert_eq!((bounds.min, bounds.max), (scenes.domain_min, scenes.domain_max));
+    let m = scenes.scenes[0].medium();
+    assert_eq!((bounds.min, bounds.max), (m.domain_min, m.domain_max));
 }
 
 #[test]

@@ -141,10 +141,10 @@ def _smoothstep(e0, e1, x):
     return t * t * (3.0 - 2.0 * t)
 
 
-def _value_noise(points, cell, rng):
+def _value_noise(points, cell, rng, box=(DOMAIN_MIN, DOMAIN_MAX)):
     """Deterministic trilinear value noise in [-1, 1] with lattice spacing `cell` (m)."""
-    lo = np.array(DOMAIN_MIN) - cell
-    hi = np.array(DOMAIN_MAX) + cell
+    lo = np.array(box[0]) - cell
+    hi = np.array(box[1]) + cell
     n = np.ceil((hi - lo) / cell).astype(int) + 2
     lattice = rng.uniform(-1.0, 1.0, size=tuple(n))  # indexed [x][y][z]
     u = (points - lo) / cell
@@ -198,6 +198,138 @@ def make_density():
     dens[:, 0, :] = dens[:, -1, :] = 0.0
     dens[:, :, 0] = dens[:, :, -1] = 0.0
     return np.ascontiguousarray(dens)
+
+
+# ----------------------------------------------------------------------------
+# The hold-out set (issue 15): other clouds, media and suns, used by no fit
+# ----------------------------------------------------------------------------
+
+def _voxel_centres(shape, lo, hi):
+    nz, ny, nx = shape
+    lo, hi = np.array(lo), np.array(hi)
+    xs = lo[0] + (np.arange(nx) + 0.5) / nx * (hi[0] - lo[0])
+    ys = lo[1] + (np.arange(ny) + 0.5) / ny * (hi[1] - lo[1])
+    zs = lo[2] + (np.arange(nz) + 0.5) / nz * (hi[2] - lo[2])
+    Z, Y, X = np.meshgrid(zs, ys, xs, indexing="ij")  # [z][y][x]
+    return np.stack([X, Y, Z], axis=-1)
+
+
+def _zero_border(dens):
+    dens = np.clip(dens, 0.0, 1.0).astype(np.float32)
+    dens[0, :, :] = dens[-1, :, :] = 0.0
+    dens[:, 0, :] = dens[:, -1, :] = 0.0
+    dens[:, :, 0] = dens[:, :, -1] = 0.0
+    return np.ascontiguousarray(dens)
+
+
+STRATUS_BOX = ((-2000.0, 800.0, -2000.0), (2000.0, 1200.0, 2000.0))
+STRATUS_SHAPE = (64, 16, 64)  # 62.5 m x 25 m voxels
+
+
+def make_stratus():
+    """A thin stratus slab: 4 km wide, about 200 m thick (base 900 m, a lumpy top near
+    1100 m), fading out over the outer 600 m of the box so that its edges show."""
+    lo, hi = STRATUS_BOX
+    P = _voxel_centres(STRATUS_SHAPE, lo, hi)
+    rng = np.random.default_rng(777)
+    n = 0.6 * _value_noise(P, 500.0, rng, STRATUS_BOX) + 0.4 * _value_noise(P, 180.0, rng, STRATUS_BOX)
+    top = 1100.0 + 60.0 * n
+    Y = P[..., 1]
+    dens = _smoothstep(890.0, 940.0, Y) * (1.0 - _smoothstep(top - 40.0, top + 10.0, Y))
+    r = np.maximum(np.abs(P[..., 0]), np.abs(P[..., 2]))
+    dens *= 1.0 - _smoothstep(1400.0 + 150.0 * n, 1900.0, r)
+    dens *= 0.8 + 0.2 * n
+    return _zero_border(dens)
+
+
+TOWER_BOX = ((-1600.0, 400.0, -1600.0), (1600.0, 4400.0, 1600.0))
+TOWER_SHAPE = (40, 50, 40)  # 80 m voxels
+
+
+def make_tower():
+    """A dense cumulonimbus tower: a 1.6 km column from a flat base at 600 m to about
+    3.6 km, narrowing with height, under a flattened anvil near 3.9 km that reaches out 1.4 km
+    on the -X side (downwind)."""
+    lo, hi = TOWER_BOX
+    P = _voxel_centres(TOWER_SHAPE, lo, hi)
+    rng = np.random.default_rng(4242)
+    n = 0.6 * _value_noise(P, 400.0, rng, TOWER_BOX) + 0.4 * _value_noise(P, 160.0, rng, TOWER_BOX)
+    X, Y, Z = P[..., 0], P[..., 1], P[..., 2]
+    radius = 850.0 - 0.12 * (Y - 600.0)
+    column = np.sqrt(X ** 2 + Z ** 2) - radius
+    anvil = (np.sqrt(((X + 350.0) / 1400.0) ** 2 + ((Y - 3850.0) / 260.0) ** 2 + (Z / 1050.0) ** 2) - 1.0) * 260.0
+    sdf = np.minimum(column, anvil) + 120.0 * n
+    dens = 1.0 - _smoothstep(-80.0, 80.0, sdf)
+    dens *= _smoothstep(560.0, 680.0, Y) * (1.0 - _smoothstep(3950.0, 4250.0, Y - 200.0 * n))
+    dens *= 0.8 + 0.2 * n
+    return _zero_border(dens)
+
+
+FIELD_BOX = ((-1500.0, 600.0, -1500.0), (1500.0, 1600.0, 1500.0))
+FIELD_COMMAND = ("cargo run --release --example still -- --box --quality low "
+                 "--write-density field_raw.npy --out /tmp/field.png")
+
+
+def load_field(out_dir):
+    """A broken cumulus field from Cloudscape's own noise: the default box preset's volume at
+    `--quality low` (64^3 over 3 x 1 x 3 km), baked by FIELD_COMMAND into field_raw.npy
+    (kept beside the references), with its outermost voxel layer set to zero."""
+    raw = os.path.join(out_dir, "field_raw.npy")
+    if not os.path.exists(raw):
+        sys.exit(f"{raw} is missing: bake it with `{FIELD_COMMAND}` and move it there")
+    field = np.load(raw).astype(np.float64)
+    # The noise runs into the box's sides: fade it out over the outer four voxels of x and z,
+    # so that no cloud is cut flat by a face (a silhouette the pixel filters would see apart).
+    nz, ny, nx = field.shape
+    wx = _smoothstep(0.5, 4.5, np.minimum(np.arange(nx), nx - 1 - np.arange(nx)))
+    wz = _smoothstep(0.5, 4.5, np.minimum(np.arange(nz), nz - 1 - np.arange(nz)))
+    return _zero_border(field * wz[:, None, None] * wx[None, None, :])
+
+
+# density name -> (generator, box, sigma_t scale)
+HOLDOUT_DENSITIES = {
+    "stratus": (lambda out: make_stratus(), STRATUS_BOX, 0.03),
+    "tower": (lambda out: make_tower(), TOWER_BOX, 0.04),
+    "field": (load_field, FIELD_BOX, 0.04),
+}
+
+
+def _sun(elevation_deg, azimuth_deg):
+    """Toward the sun: elevation above the horizon, azimuth from +X toward +Z."""
+    e, a = math.radians(elevation_deg), math.radians(azimuth_deg)
+    return [round(math.cos(e) * math.cos(a), 6), round(math.sin(e), 6), round(math.cos(e) * math.sin(a), 6)]
+
+
+HOLDOUT_SCENES = [
+    {"name": "stratus_grazing", "density": "stratus", "albedo": 0.9, "phase_g": 0.6,
+     "camera_pos": [0.0, 1900.0, 5200.0], "camera_target": [0.0, 1000.0, 0.0], "fov": 40.0,
+     "sun_dir": _sun(5.0, 0.0),
+     "description": "Thin slab, absorbing (albedo 0.9), the sun 5 degrees above the horizon from +X."},
+    {"name": "stratus_overhead_below", "density": "stratus", "albedo": 0.999, "phase_g": 0.85,
+     "camera_pos": [300.0, 0.0, 2600.0], "camera_target": [0.0, 1000.0, 0.0], "fov": 50.0,
+     "sun_dir": _sun(90.0, 0.0),
+     "description": "The slab's base from below, the sun straight overhead, albedo 0.999."},
+    {"name": "stratus_inside", "density": "stratus", "albedo": 0.99, "phase_g": 0.5,
+     "camera_pos": [-200.0, 1010.0, 300.0], "camera_target": [800.0, 1040.0, -300.0], "fov": 60.0,
+     "sun_dir": _sun(60.0, 200.0),
+     "description": "Seen from inside the slab, the sun 60 degrees high behind the camera's left."},
+    {"name": "tower_backlit", "density": "tower", "albedo": 0.99, "phase_g": 0.85,
+     "camera_pos": [0.0, 1800.0, -9500.0], "camera_target": [0.0, 2300.0, 0.0], "fov": 30.0,
+     "sun_dir": _sun(15.0, 90.0),
+     "description": "Dense tower (sigma_t 0.04/m) against a sun 15 degrees high behind it: the light diffused through."},
+    {"name": "tower_side", "density": "tower", "albedo": 0.99, "phase_g": 0.3,
+     "camera_pos": [1500.0, 1500.0, 9500.0], "camera_target": [0.0, 2300.0, 0.0], "fov": 30.0,
+     "sun_dir": _sun(45.0, 0.0),
+     "description": "The tower lit from +X at 45 degrees, a weakly forward phase (g 0.3)."},
+    {"name": "field_above", "density": "field", "albedo": 0.99, "phase_g": 0.6,
+     "camera_pos": [0.0, 2600.0, 3600.0], "camera_target": [0.0, 1000.0, 0.0], "fov": 50.0,
+     "sun_dir": _sun(30.0, -60.0),
+     "description": "Broken cumulus from Cloudscape's noise, from above, the sun 30 degrees high."},
+    {"name": "field_low_sun", "density": "field", "albedo": 0.9, "phase_g": 0.75,
+     "camera_pos": [-4600.0, 250.0, -2000.0], "camera_target": [0.0, 1100.0, 0.0], "fov": 45.0,
+     "sun_dir": _sun(10.0, 20.0),
+     "description": "The field from below its edge toward a sun 10 degrees high, albedo 0.9, g 0.75."},
+]
 
 
 # ----------------------------------------------------------------------------
@@ -260,18 +392,20 @@ def check_orientation():
     return ok
 
 
-def build_scene(density, sc, max_depth, rr_depth):
+def build_scene(density, sc, max_depth, rr_depth, medium_desc=None):
+    """`medium_desc`: (box, sigma_t scale, albedo, g); the validation blob's by default."""
     T = mi.ScalarTransform4f
-    lo, hi = np.array(DOMAIN_MIN), np.array(DOMAIN_MAX)
+    box, scale, albedo, g = medium_desc or ((DOMAIN_MIN, DOMAIN_MAX), SIGMA_T_SCALE, ALBEDO, PHASE_G)
+    lo, hi = np.array(box[0]), np.array(box[1])
     size = hi - lo
     centre = 0.5 * (lo + hi)
     sun = np.array(sc["sun_dir"], dtype=float)
     sun /= np.linalg.norm(sun)
     medium = {
         "type": "heterogeneous",
-        "albedo": ALBEDO,
-        "scale": SIGMA_T_SCALE,
-        "phase": {"type": "hg", "g": PHASE_G},
+        "albedo": albedo,
+        "scale": scale,
+        "phase": {"type": "hg", "g": g},
         "sigma_t": {
             "type": "gridvolume",
             "data": mi.TensorXf(density[..., None]),
@@ -281,10 +415,16 @@ def build_scene(density, sc, max_depth, rr_depth):
             "to_world": T().translate(lo.tolist()).scale(size.tolist()),
         },
     }
+    # A camera inside the box starts its rays in the medium: Mitsuba must be told (the
+    # sensor's `medium`), or the rays would start in vacuum and see the box from inside.
+    inside = bool(np.all(np.array(sc["camera_pos"]) > lo) and np.all(np.array(sc["camera_pos"]) < hi))
+    sensor_medium = {"medium": {"type": "ref", "id": "cloud"}} if inside else {}
     return mi.load_dict({
         "type": "scene",
         "integrator": {"type": "volpath", "max_depth": max_depth, "rr_depth": rr_depth},
+        "cloud": medium,
         "sensor": {
+            **sensor_medium,
             "type": "perspective",
             "fov_axis": "y",
             "fov": sc["fov"],
@@ -307,7 +447,7 @@ def build_scene(density, sc, max_depth, rr_depth):
             "type": "cube",
             "to_world": T().translate(centre.tolist()).scale((0.5 * size).tolist()),
             "bsdf": {"type": "null"},
-            "interior": medium,
+            "interior": {"type": "ref", "id": "cloud"},
         },
     })
 
@@ -356,6 +496,91 @@ def write_preview(path, img, k):
     Image.fromarray((v * 255.0 + 0.5).astype(np.uint8)).save(path)
 
 
+def render_entry(entry, sc, density, medium_desc, args):
+    """Render one scene's single and multiple scattering images into `args.out_dir`, and
+    record spp, seconds, noise and mean radiance in `entry`."""
+    kinds = [k for k in (("single", 2, args.spp_single), ("multi", -1, args.spp_multi))
+             if k[0] in args.kinds.split(",")]
+    for kind, depth, spp in kinds:
+        scene = build_scene(density, sc, depth, args.rr_depth, medium_desc)
+        img, a, b, secs, spp_done = render_passes(scene, spp, args.max_pass_spp, args.seed)
+        nz = noise_metric(a, b)
+        mean = float(img.mean())
+        path = os.path.join(args.out_dir, f"{sc['name']}_{kind}.exr")
+        write_exr(path, img)
+        entry[f"spp_{kind}"] = spp_done
+        entry[f"seconds_{kind}"] = round(secs, 1)
+        entry[f"noise_{kind}"] = round(nz, 5)
+        entry[f"mean_{kind}"] = round(mean, 7)
+        print(f"{sc['name']:>10} {kind:>6}: {spp_done} spp, {secs:7.1f} s, "
+              f"noise {nz:.5f}, mean {mean:.6f}, max {img.max():.4f} -> {path}",
+              flush=True)
+        if args.preview_dir:
+            p = os.path.join(args.preview_dir, f"{sc['name']}_{kind}.png")
+            try:
+                write_preview(p, img, args.preview_k)
+            except ImportError:
+                print("  (Pillow not installed: preview skipped)")
+    if entry.get("mean_single") and entry.get("mean_multi"):
+        entry["ratio_multi_over_single"] = round(entry["mean_multi"] / entry["mean_single"], 4)
+
+
+def main_holdout(args):
+    """The hold-out set: its density files and references in `args.out_dir`."""
+    names = [s["name"] for s in HOLDOUT_SCENES]
+    wanted = names if args.scenes is None else [s.strip() for s in args.scenes.split(",") if s.strip()]
+    unknown = set(wanted) - set(names)
+    if unknown:
+        sys.exit(f"unknown hold-out scene(s): {sorted(unknown)}")
+    os.makedirs(args.out_dir, exist_ok=True)
+    if args.preview_dir:
+        os.makedirs(args.preview_dir, exist_ok=True)
+    grids = {}
+    for key, (make, box, scale) in HOLDOUT_DENSITIES.items():
+        grids[key] = make(args.out_dir)
+        np.save(os.path.join(args.out_dir, f"{key}.npy"), grids[key])
+        g = grids[key]
+        print(f"{key}.npy: shape {g.shape}, max {g.max():.3f}, mean {g.mean():.4f}, "
+              f"nonzero {np.count_nonzero(g)}")
+    json_path = os.path.join(args.out_dir, "scenes.json")
+    old = {}
+    if os.path.exists(json_path):
+        with open(json_path) as f:
+            old = {s["name"]: s for s in json.load(f).get("scenes", [])}
+    out_scenes = []
+    for sc in HOLDOUT_SCENES:
+        _, box, scale = HOLDOUT_DENSITIES[sc["density"]]
+        entry = dict(old.get(sc["name"], {}))
+        entry.update({k: sc[k] for k in ("name", "camera_pos", "camera_target", "fov", "sun_dir",
+                                          "albedo", "phase_g", "description")})
+        entry.update({"density_file": f"{sc['density']}.npy", "domain_min": list(box[0]),
+                      "domain_max": list(box[1]), "sigma_t_scale": scale})
+        if sc["name"] in wanted and not args.no_render:
+            render_entry(entry, sc, grids[sc["density"]], (box, scale, sc["albedo"], sc["phase_g"]), args)
+        out_scenes.append(entry)
+    doc = {
+        "comment": ("Hold-out Mitsuba 3 references (issue 15): scenes no constant of the "
+                    "renderer was fitted to, generated by tools/reference/make_references.py "
+                    "--set holdout. Each scene names its own density file, domain, sigma_t "
+                    "scale, albedo and HG g; the conventions are those of the validation "
+                    "set's scenes.json. field_raw.npy is Cloudscape's own noise, baked by: "
+                    + FIELD_COMMAND),
+        "sun_irradiance": SUN_IRRADIANCE,
+        "ambient_radiance": [0.0, 0.0, 0.0],
+        "width": WIDTH,
+        "height": HEIGHT,
+        "near_clip": NEAR_CLIP,
+        "far_clip": FAR_CLIP,
+        "mitsuba_version": mi.__version__,
+        "mitsuba_variant": args.variant,
+        "scenes": out_scenes,
+    }
+    with open(json_path, "w") as f:
+        json.dump(doc, f, indent=2)
+        f.write("\n")
+    print(f"wrote {json_path}")
+
+
 # ----------------------------------------------------------------------------
 # main
 # ----------------------------------------------------------------------------
@@ -366,9 +591,15 @@ def main():
                     help="Mitsuba variant (llvm_ad_rgb is fastest; scalar_rgb needs no LLVM)")
     ap.add_argument("--spp-single", type=int, default=4096, help="spp for *_single.exr")
     ap.add_argument("--spp-multi", type=int, default=2048, help="spp for *_multi.exr")
-    ap.add_argument("--scenes", default=",".join(s["name"] for s in SCENES),
-                    help="comma-separated subset of scenes to render")
-    ap.add_argument("--out-dir", default="tests/references/validation")
+    ap.add_argument("--set", choices=["validation", "holdout"], default="validation",
+                    help="validation: the blob the multiple-scattering constants were fitted on; "
+                         "holdout: the scenes of issue 15 that no fit uses")
+    ap.add_argument("--scenes", default=None,
+                    help="comma-separated subset of the set's scenes to render (default: all)")
+    ap.add_argument("--kinds", default="single,multi",
+                    help="which images to render: single, multi or both")
+    ap.add_argument("--out-dir", default=None,
+                    help="default tests/references/validation or tests/references/holdout")
     ap.add_argument("--threads", type=int, default=1,
                     help="Dr.Jit worker threads (0 = Dr.Jit default = all cores)")
     ap.add_argument("--rr-depth", type=int, default=64, help="Russian roulette start depth (multi)")
@@ -396,6 +627,13 @@ def main():
     if args.check_orientation:
         sys.exit(0 if check_orientation() else 1)
 
+    if args.out_dir is None:
+        args.out_dir = f"tests/references/{args.set}"
+    if args.set == "holdout":
+        return main_holdout(args)
+    if args.scenes is None:
+        args.scenes = ",".join(s["name"] for s in SCENES)
+
     os.makedirs(args.out_dir, exist_ok=True)
     density = make_density()
     np.save(os.path.join(args.out_dir, "blob.npy"), density)
@@ -420,28 +658,7 @@ def main():
         entry = dict(old.get(sc["name"], {}))
         entry.update({k: sc[k] for k in ("name", "camera_pos", "camera_target", "fov", "sun_dir")})
         if sc["name"] in wanted and not args.no_render:
-            for kind, depth, spp in (("single", 2, args.spp_single), ("multi", -1, args.spp_multi)):
-                scene = build_scene(density, sc, depth, args.rr_depth)
-                img, a, b, secs, spp_done = render_passes(scene, spp, args.max_pass_spp, args.seed)
-                nz = noise_metric(a, b)
-                mean = float(img.mean())
-                path = os.path.join(args.out_dir, f"{sc['name']}_{kind}.exr")
-                write_exr(path, img)
-                entry[f"spp_{kind}"] = spp_done
-                entry[f"seconds_{kind}"] = round(secs, 1)
-                entry[f"noise_{kind}"] = round(nz, 5)
-                entry[f"mean_{kind}"] = round(mean, 7)
-                print(f"{sc['name']:>10} {kind:>6}: {spp_done} spp, {secs:7.1f} s, "
-                      f"noise {nz:.5f}, mean {mean:.6f}, max {img.max():.4f} -> {path}",
-                      flush=True)
-                if args.preview_dir:
-                    p = os.path.join(args.preview_dir, f"{sc['name']}_{kind}.png")
-                    try:
-                        write_preview(p, img, args.preview_k)
-                    except ImportError:
-                        print("  (Pillow not installed: preview skipped)")
-            if entry.get("mean_single"):
-                entry["ratio_multi_over_single"] = round(entry["mean_multi"] / entry["mean_single"], 4)
+            render_entry(entry, sc, density, None, args)
         out_scenes.append(entry)
 
     doc = {

@@ -984,6 +984,16 @@ impl Renderer {
         read_texture(device, queue, self.density.texture())
     }
 
+    /// The density volume as a [`DensityGrid`] (the box's generated or loaded density, read
+    /// back from the GPU; half-float precision): for exporting it (`DensityGrid::to_npy`), e.g.
+    /// as a path tracer's input. Its domain is the preset's `domain`.
+    pub fn read_density_grid(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<crate::DensityGrid> {
+        let bytes = self.read_density(device, queue)?;
+        let texels: &[u16] = bytemuck::cast_slice(&bytes);
+        let data = texels.chunks_exact(4).map(|t| half::f16::from_bits(t[0]).to_f32()).collect();
+        crate::DensityGrid::new(self.density.size(), data)
+    }
+
     /// The density pass.
     pub fn density_pass(&self) -> &DensityPass {
         &self.density

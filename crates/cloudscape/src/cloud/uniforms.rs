@@ -131,8 +131,21 @@ crate::gpu::uniforms! {
         pub sky_model: u32,
         /// Altitude above sea level of world y = 0, meters (aerial perspective).
         pub air_altitude: f32,
-        /// Padding.
+        /// Padding (the arrays below start on 16 bytes).
         pub _pad1: u32,
+        /// Padding.
+        pub _pad2: u32,
+        /// Padding.
+        pub _pad3: u32,
+        /// Padding.
+        pub _pad4: u32,
+        /// Padding.
+        pub _pad5: u32,
+        /// Octave o's extinction is `ms_extinction^o` times `ms_extinction_scale[o / 4][o % 4]`
+        /// (the medium's similarity scaling, `MultipleScattering::octave_scales`).
+        pub ms_extinction_scale: [[f32; 4]; 2],
+        /// Octave o's scattering is `ms_contribution^o` times this.
+        pub ms_contribution_scale: [[f32; 4]; 2],
     }
 }
 
@@ -272,6 +285,9 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
     };
     let (view_extinction, light_extinction, albedo) = params.lighting.coefficients();
     let ms = &params.lighting.multiple_scattering;
+    let g = params.lighting.forward_scattering * (1.0 - params.lighting.lobe_blend)
+        + params.lighting.back_scattering * params.lighting.lobe_blend;
+    let scales = ms.octave_scales(albedo, g);
     let ap = if atmosphere { air.aerial_perspective } else { 0.0 };
     let rayleigh = crate::atmosphere::RAYLEIGH_SCATTERING.map(|b| b * air.rayleigh * ap);
     let mie = (crate::atmosphere::MIE_SCATTERING + crate::atmosphere::MIE_ABSORPTION) * air.mie * ap;
@@ -337,6 +353,12 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
         sky_model: atmosphere as u32,
         air_altitude: air.altitude,
         _pad1: 0,
+        _pad2: 0,
+        _pad3: 0,
+        _pad4: 0,
+        _pad5: 0,
+        ms_extinction_scale: pack8(scales.extinction),
+        ms_contribution_scale: pack8(scales.contribution),
     }
 }
 
@@ -361,4 +383,9 @@ pub(super) fn pack_volume(params: &CloudParams) -> VolumeUniforms {
         light_march_distance: params.quality.light_march_distance,
         _pad: 0,
     }
+}
+
+/// Eight per-octave values as two vec4.
+fn pack8(v: [f32; 8]) -> [[f32; 4]; 2] {
+    [[v[0], v[1], v[2], v[3]], [v[4], v[5], v[6], v[7]]]
 }

@@ -85,7 +85,20 @@ crate::params! {
         pub extinction: f32 = 0.4, range(0.0, 1.0);
         /// Phase eccentricity factor `c` per octave.
         pub eccentricity: f32 = 0.5, range(0.0, 1.0);
+        /// How far the octaves follow the medium (0 = Wrenninge's fixed factors, 1 = carried
+        /// from the medium they were fitted on to this one's albedo and phase by similarity
+        /// theory; see [`MultipleScattering::octave_scales`]).
+        pub similarity: f32 = 0.0, range(0.0, 1.0);
     }
+}
+
+/// Per-octave scales of the octave factors for one medium ([`MultipleScattering::octave_scales`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OctaveScales {
+    /// Octave o's extinction is `extinction^o * extinction_scale[o]`.
+    pub extinction: [f32; 8],
+    /// Octave o's scattering is `contribution^o * contribution_scale[o]`.
+    pub contribution: [f32; 8],
 }
 
 impl MultipleScattering {
@@ -102,6 +115,37 @@ impl MultipleScattering {
     /// True when more than one octave is summed.
     pub fn is_on(&self) -> bool {
         self.octaves > 1
+    }
+
+    /// The albedo the default factors were fitted at (the validation blob, `tools/reference/`).
+    pub const FIT_ALBEDO: f32 = 0.99;
+    /// The Henyey-Greenstein g the default factors were fitted at.
+    pub const FIT_G: f32 = 0.6;
+
+    /// The per-octave scales for a medium of single-scattering `albedo` and mean cosine `g`.
+    ///
+    /// With `similarity` 0 they are 1: Wrenninge's octaves, the same factors in every medium.
+    /// Fitted on one medium (albedo 0.99, g 0.6), those put about twice the path tracer's light
+    /// into a cloud of albedo 0.9 and too little into one of albedo 0.999 (the hold-out scenes,
+    /// issue 15): in a thick cloud, multiply scattered light decays as the diffusion mode
+    /// `exp(-kappa tau)`, `kappa = sqrt(3 (1 - albedo) (1 - albedo g))` (diffusion theory of
+    /// the similarity-reduced medium; Ishimaru 1978, Koerner et al. 2014), and kappa is 0.11 in
+    /// the fitted medium, 0.37 at albedo 0.9 and 0.02 at 0.999 with g 0.85. With `similarity` 1
+    /// octave o's extinction is scaled by `(kappa / kappa_fit)^(o / (N - 1))`, so that the last
+    /// of the N octaves decays with the medium's diffusion mode as the fitted one did with the
+    /// fitted medium's; the contributions stay. Values in between blend the exponent. In the
+    /// fitted medium both models are the same. An albedo above 0.9999 counts as 0.9999 (the
+    /// artistic mode's albedo 1 would otherwise take all extinction from the higher octaves).
+    pub fn octave_scales(&self, albedo: f32, g: f32) -> OctaveScales {
+        let kappa = |albedo: f32, g: f32| (3.0 * (1.0 - albedo).max(1.0e-4) * (1.0 - albedo * g).max(1.0e-4)).sqrt();
+        let ratio = kappa(albedo.clamp(0.0, 1.0), g.clamp(-0.99, 0.99)) / kappa(Self::FIT_ALBEDO, Self::FIT_G);
+        let w = self.similarity.clamp(0.0, 1.0);
+        let last = self.octaves.clamp(2, 8) - 1;
+        let mut out = OctaveScales { extinction: [1.0; 8], contribution: [1.0; 8] };
+        for (o, e) in out.extinction.iter_mut().enumerate() {
+            *e = ratio.powf(w * o as f32 / last as f32);
+        }
+        out
     }
 }
 
@@ -258,5 +302,29 @@ pub fn normalize(v: [f32; 3]) -> Option<[f32; 3]> {
         Some([v[0] / len, v[1] / len, v[2] / len])
     } else {
         None
+    }
+}
+
+#[cfg(test)]
+mod octave_tests {
+    use super::MultipleScattering;
+
+    #[test]
+    fn similarity_scales_the_octaves_to_the_medium() {
+        let fixed = MultipleScattering::on();
+        let carried = MultipleScattering { similarity: 1.0, ..MultipleScattering::on() };
+        // Wrenninge's fixed factors, and any model in the medium it was fitted on: no scaling.
+        assert_eq!(fixed.octave_scales(0.9, 0.3).extinction, [1.0; 8]);
+        let fit = carried.octave_scales(MultipleScattering::FIT_ALBEDO, MultipleScattering::FIT_G);
+        assert!(fit.extinction.iter().all(|e| (e - 1.0).abs() < 1.0e-5), "{fit:?}");
+        // A more absorbing medium: multiply scattered light decays faster, more so in the
+        // higher octaves; the last of the 3 octaves by kappa's ratio (0.371 / 0.110).
+        let dark = carried.octave_scales(0.9, 0.6);
+        assert!(dark.extinction[1] > 1.0 && dark.extinction[2] > dark.extinction[1]);
+        assert!((dark.extinction[2] - 3.37).abs() < 0.02, "{dark:?}");
+        // A brighter one: it reaches deeper.
+        let bright = carried.octave_scales(0.999, 0.85);
+        assert!(bright.extinction[2] < bright.extinction[1] && bright.extinction[1] < 1.0);
+        assert_eq!(dark.contribution, [1.0; 8]);
     }
 }

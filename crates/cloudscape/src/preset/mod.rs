@@ -27,7 +27,8 @@ mod view;
 pub use density::{DensityParams, Domain};
 pub use layer::{Layer, LayerParams, MAX_LAYERS};
 pub use lighting::{
-    normalize, sun, validate_lights, Light, LightKind, LightingMode, LightingParams, MultipleScattering, Sun,
+    normalize, sun, validate_lights, Light, LightKind, LightingMode, LightingParams, MultipleScattering, OctaveScales,
+    Sun,
 };
 pub use quality::{QualityLevel, QualityParams};
 pub use scene::{ModelParams, Primitive, SceneParams, Shape, TerrainParams};
