@@ -16,7 +16,9 @@
 use clap::Parser;
 use cloudscape::{HeadlessGpu, LinearImage, MultipleScattering, Preset, Renderer, RendererDescriptor};
 use cloudscape_suite::cli::exit_on_error;
-use cloudscape_suite::validation::{load_holdout, load_scenes, mean, preset, reference, relative_error, Scene, Scenes};
+use cloudscape_suite::validation::{
+    downsample, load_holdout, load_scenes, mean, preset, reference, relative_error, Scene, Scenes, SUPERSAMPLE,
+};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -91,7 +93,7 @@ fn render(gpu: &HeadlessGpu, case: &mut Case, ms: &MultipleScattering) -> Result
     p.lighting.multiple_scattering = ms.clone();
     case.renderer.set_preset(&gpu.device, &gpu.queue, &p).map_err(|e| e.to_string())?;
     case.renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
-    case.renderer.read_hdr(&gpu.device, &gpu.queue).map_err(|e| e.to_string())
+    Ok(downsample(&case.renderer.read_hdr(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?, SUPERSAMPLE))
 }
 
 fn cases(gpu: &HeadlessGpu, all: &Scenes) -> Result<Vec<Case>, String> {
@@ -99,7 +101,7 @@ fn cases(gpu: &HeadlessGpu, all: &Scenes) -> Result<Vec<Case>, String> {
         .iter()
         .map(|scene| {
             let preset = preset(all, scene, true)?;
-            let desc = RendererDescriptor::new(all.width, all.height);
+            let desc = RendererDescriptor::new(all.width * SUPERSAMPLE, all.height * SUPERSAMPLE);
             let renderer = Renderer::new(&gpu.device, &gpu.queue, &preset, &desc).map_err(|e| e.to_string())?;
             Ok(Case {
                 scene: scene.clone(),

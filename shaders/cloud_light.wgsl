@@ -69,10 +69,27 @@ fn optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
     if r.y <= max(r.x, 0.0) {
         return 0.0;
     }
-    let entry = q + l.dir * max(r.x, 0.0);
-    let od = textureSampleLevel(light_volume, density_sampler, volume_uvw(entry), 0.0);
-    return od[l.channel];
+    let t0 = max(r.x, 0.0);
+    // The near field, marched: the first LIGHT_NEAR_TEXELS (2) light-volume texels toward the light
+    // by LIGHT_NEAR_SAMPLES (2) samples, and the volume's optical depth from there on. Interpolating
+    // the volume at the sample itself averages the texels on both sides of a sunlit surface, so
+    // a sample in the sunlit skin (where most of a thick cloud's single scattering comes from)
+    // would take some of the optical depth of the texel behind it and come out too dark (10-12%
+    // darker than the path tracer on the hold-out's grazing slab and backlit tower at High).
+    let texel = (u.domain_max.xyz - u.domain_min.xyz) / vec3<f32>(textureDimensions(light_volume));
+    let near = min(LIGHT_NEAR_TEXELS * dot(abs(l.dir), texel), r.y - t0);
+    var od_near = 0.0;
+    for (var j = 0u; j < LIGHT_NEAR_SAMPLES; j++) {
+        od_near += sample_density(q + l.dir * (t0 + (f32(j) + 0.5) / f32(LIGHT_NEAR_SAMPLES) * near));
+    }
+    let far = q + l.dir * (t0 + near);
+    let od = textureSampleLevel(light_volume, density_sampler, volume_uvw(far), 0.0);
+    return od_near * near / f32(LIGHT_NEAR_SAMPLES) + od[l.channel];
 }
+
+// The light volume's near field (see `optical_depth`).
+const LIGHT_NEAR_TEXELS: f32 = 2.0;
+const LIGHT_NEAR_SAMPLES: u32 = 2u;
 
 // Fraction of light `i` that solids let through to the world point p (1 = lit), from the
 // shadow map, with `taps` x `taps` percentage-closer filtering on top of the hardware's 2x2.

@@ -207,6 +207,33 @@ pub fn reference(scene: &Scene, multiple_scattering: bool) -> Result<LinearImage
     LinearImage::read_exr(&path).map_err(|e| format!("{}: {e} (render it with tools/reference/)", path.display()))
 }
 
+/// Rays per reference pixel, on each axis: Cloudscape renders the scenes at this multiple of
+/// the references' 160x90 and averages each block ([`downsample`]), because Mitsuba's pixels
+/// average their footprint (a box filter) while ours are point samples at the pixel centers.
+/// At 1x that alone costs up to 6% on a scene with sub-pixel detail (the stratus slab seen at
+/// a grazing angle: 6.0% at 1x, 1.9% at 2x, 1.5% at 4x, against a reference noise of 1.4%).
+pub const SUPERSAMPLE: u32 = 2;
+
+/// The mean of each `factor` x `factor` block of pixels.
+pub fn downsample(img: &LinearImage, factor: u32) -> LinearImage {
+    let f = factor.max(1) as usize;
+    let (w, h) = (img.width as usize / f, img.height as usize / f);
+    let mut pixels = vec![[0.0f32; 4]; w * h];
+    for (y, row) in pixels.chunks_mut(w).enumerate() {
+        for (x, out) in row.iter_mut().enumerate() {
+            for dy in 0..f {
+                for dx in 0..f {
+                    let p = img.pixels[(y * f + dy) * img.width as usize + x * f + dx];
+                    for c in 0..4 {
+                        out[c] += p[c] / (f * f) as f32;
+                    }
+                }
+            }
+        }
+    }
+    LinearImage { width: w as u32, height: h as u32, pixels }
+}
+
 /// The mean relative error `sum |ours - ref| / sum ref` over all pixels and RGB channels.
 pub fn relative_error(ours: &LinearImage, reference: &LinearImage) -> f32 {
     assert_eq!((ours.width, ours.height), (reference.width, reference.height), "image sizes differ");
@@ -248,7 +275,7 @@ impl Yardstick {
             .iter()
             .map(|scene| {
                 let single = preset(all, scene, false)?;
-                let desc = cloudscape::RendererDescriptor::new(all.width, all.height);
+                let desc = cloudscape::RendererDescriptor::new(all.width * SUPERSAMPLE, all.height * SUPERSAMPLE);
                 let renderer =
                     cloudscape::Renderer::new(&gpu.device, &gpu.queue, &single, &desc).map_err(|e| e.to_string())?;
                 Ok(YardCase {
@@ -263,18 +290,20 @@ impl Yardstick {
         Ok(Self { cases })
     }
 
-    /// The mean relative errors `[single, multiple scattering]` over the scenes at `quality`
-    /// (the volume size stays the density file's), each scene rendered with the camera still as
-    /// `still` renders it: `2 n^2` frames for a temporal subset `n` (converged), else one.
-    pub fn errors(
+    /// The relative errors `[single, multiple scattering]` of each scene at `quality` (the
+    /// volume size stays the density file's), each rendered at [`SUPERSAMPLE`] times the
+    /// references' size with the camera still, as `still` renders it: `2 n^2` frames for a
+    /// temporal subset `n` (converged), else one.
+    pub fn scene_errors(
         &mut self,
         gpu: &cloudscape::HeadlessGpu,
         quality: &cloudscape::QualityParams,
-    ) -> Result<[f32; 2], String> {
-        let mut sums = [0.0f32; 2];
+    ) -> Result<Vec<[f32; 2]>, String> {
         let n = quality.temporal_subset.max(1);
         let frames = if n > 1 { 2 * n * n } else { 1 };
+        let mut out = Vec::new();
         for case in &mut self.cases {
+            let mut e = [0.0f32; 2];
             for (k, base) in [&case.single, &case.multi].into_iter().enumerate() {
                 let mut p = base.clone();
                 p.quality = cloudscape::QualityParams { volume_size: p.quality.volume_size, ..quality.clone() };
@@ -283,11 +312,25 @@ impl Yardstick {
                 for _ in 0..frames {
                     case.renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
                 }
-                let img = case.renderer.read_hdr(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
-                sums[k] += relative_error(&img, if k == 0 { &case.ref_single } else { &case.ref_multi });
+                let img = downsample(
+                    &case.renderer.read_hdr(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?,
+                    SUPERSAMPLE,
+                );
+                e[k] = relative_error(&img, if k == 0 { &case.ref_single } else { &case.ref_multi });
             }
+            out.push(e);
         }
-        let n = self.cases.len().max(1) as f32;
-        Ok(sums.map(|s| s / n))
+        Ok(out)
+    }
+
+    /// The mean of [`Yardstick::scene_errors`] over the scenes.
+    pub fn errors(
+        &mut self,
+        gpu: &cloudscape::HeadlessGpu,
+        quality: &cloudscape::QualityParams,
+    ) -> Result<[f32; 2], String> {
+        let all = self.scene_errors(gpu, quality)?;
+        let n = all.len().max(1) as f32;
+        Ok([0, 1].map(|k| all.iter().map(|e| e[k]).sum::<f32>() / n))
     }
 }

@@ -309,3 +309,32 @@ fn ctrl_c_finishes_the_current_frame_and_resume_completes_the_sequence() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn write_density_exports_the_box_volume_and_the_layers_are_refused() {
+    let dir = std::env::temp_dir().join(format!("cloudscape-write-density-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let npy = dir.join("box.npy");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["still", "--width", "32", "--height", "18", "--quality", "low"];
+        let out = dir.join("box.exr");
+        args.extend(["--out", out.to_str().unwrap(), "--write-density", npy.to_str().unwrap()]);
+        args.extend(extra);
+        let cli = Cli::try_parse_from(args).unwrap();
+        let preset = cli.still.apply(cli.still.base_preset(cloudscape_suite::layer_preset())?)?;
+        cli.still.render(&preset, "box")
+    };
+    let err = run(&[]).unwrap_err();
+    assert!(err.contains("--write-density") && err.contains("--box"), "{err}");
+    run(&["--box"]).unwrap();
+    let grid = cloudscape::DensityGrid::load(&npy).unwrap();
+    assert_eq!(grid.size, [64, 64, 64], "Low's volume");
+    let max = grid.max();
+    assert!(max > 0.1 && grid.data.iter().filter(|&&d| d > 0.0).count() > 1000, "an empty volume (max {max})");
+    // Read back in as the box's density file, it renders the same clouds.
+    let a = render(&["--box", "--quality", "low", "--width", "64", "--height", "36"]);
+    let b = render(&["--density-file", npy.to_str().unwrap(), "--quality", "low", "--width", "64", "--height", "36"]);
+    let diff = cloudscape_suite::difference(&b, &a).0.flip_mean;
+    assert!(diff < 0.02, "the exported volume renders differently: FLIP {diff}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -18,7 +18,9 @@
 //!   and under a fixed ceiling (25%).
 
 use cloudscape::DebugView;
-use cloudscape_suite::validation::{load_holdout, load_scenes, mean, preset, reference, relative_error, Scenes};
+use cloudscape_suite::validation::{
+    downsample, load_holdout, load_scenes, mean, preset, reference, relative_error, Scenes, SUPERSAMPLE,
+};
 use cloudscape_suite::{render_sized, write_preview};
 
 const SINGLE_TOLERANCE: f32 = 0.05;
@@ -43,7 +45,8 @@ fn measure(all: &Scenes, prefix: &str, file: &str) -> Vec<(String, Errors)> {
     for scene in &all.scenes {
         let render = |ms: bool| {
             let p = preset(all, scene, ms).unwrap_or_else(|e| panic!("{}: {e}", scene.name));
-            render_sized(&p, DebugView::Final, all.width, all.height)
+            let f = SUPERSAMPLE;
+            downsample(&render_sized(&p, DebugView::Final, all.width * f, all.height * f), f)
         };
         let (ours_single, ours_multi) = (render(false), render(true));
         let ref_single = reference(scene, false).unwrap_or_else(|e| panic!("{e}"));
