@@ -77,7 +77,7 @@ fn optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
     // would take some of the optical depth of the texel behind it and come out too dark (10-12%
     // darker than the path tracer on the hold-out's grazing slab and backlit tower at High).
     let texel = (u.domain_max.xyz - u.domain_min.xyz) / vec3<f32>(textureDimensions(light_volume));
-    let near = min(LIGHT_NEAR_TEXELS * dot(abs(l.dir), texel), r.y - t0);
+    let near = min(LIGHT_NEAR_TEXELS * dot(abs(l.dir), texel), min(r.y - t0, u.light_march_distance));
     var od_near = 0.0;
     for (var j = 0u; j < LIGHT_NEAR_SAMPLES; j++) {
         od_near += sample_density(q + l.dir * (t0 + (f32(j) + 0.5) / f32(LIGHT_NEAR_SAMPLES) * near));
@@ -87,8 +87,7 @@ fn optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
     return od_near * near / f32(LIGHT_NEAR_SAMPLES) + od[l.channel];
 }
 
-// The light volume's near field (see `optical_depth`).
-const LIGHT_NEAR_TEXELS: f32 = 2.0;
+// The light volume's near field (see `optical_depth`; LIGHT_NEAR_TEXELS is in common.wgsl).
 const LIGHT_NEAR_SAMPLES: u32 = 2u;
 
 // Fraction of light `i` that solids let through to the world point p (1 = lit), from the

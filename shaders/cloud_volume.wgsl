@@ -52,7 +52,13 @@ fn cs_light_volume(@builtin(global_invocation_id) id: vec3<u32>) {
         let dir = light.xyz;
         let r = ray_box(p, dir, v.domain_min.xyz, v.domain_max.xyz);
         let t0 = max(r.x, 0.0);
-        let t1 = min(r.y, t0 + v.light_march_distance);
+        // The view march marches the first LIGHT_NEAR_TEXELS texels toward the light itself and
+        // looks this volume up there (`optical_depth` in cloud_light.wgsl): the volume's rays are
+        // shorter by as much, so that the two together reach `light_march_distance`, as the
+        // per-sample light march does.
+        let texel = (v.domain_max.xyz - v.domain_min.xyz) / vec3<f32>(dims);
+        let near = LIGHT_NEAR_TEXELS * dot(abs(dir), texel);
+        let t1 = min(r.y, t0 + max(v.light_march_distance - near, 0.0));
         if t1 <= t0 {
             continue;
         }

@@ -76,3 +76,8 @@ fn light_step_end(j: u32, n: u32) -> f32 {
     let x = f32(j + 1u) / f32(n);
     return x * (1.0 + LIGHT_SPACING_GROWTH * x) / (1.0 + LIGHT_SPACING_GROWTH);
 }
+
+// The light volume's near field: the view march marches this many light-volume texels toward
+// a light itself and looks the volume up beyond them (cloud_light.wgsl), and the volume's rays
+// are that much shorter (cloud_volume.wgsl).
+const LIGHT_NEAR_TEXELS: f32 = 2.0;

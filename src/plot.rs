@@ -15,6 +15,8 @@ pub struct Series {
     pub points: Vec<(f64, f64, String)>,
     /// Join the points with lines.
     pub lines: bool,
+    /// Write each point's label beside it.
+    pub labels: bool,
 }
 
 /// A chart to draw.
@@ -141,7 +143,7 @@ pub fn draw(chart: &Chart, width: u32, height: u32) -> Vec<u8> {
     }
     cv.line((left, top), (left, top + plot_h), black, 2);
     cv.line((left, top + plot_h), (left + plot_w, top + plot_h), black, 2);
-    cv.text(left as i64, 12, &chart.title, black, 2, false);
+    cv.text(left as i64, 14, &chart.title, black, 1, false);
     let xl = &chart.x_label;
     cv.text((left + plot_w / 2.0) as i64 - 4 * xl.len() as i64, h as i64 - 22, xl, black, 1, false);
     let yl = &chart.y_label;
@@ -157,7 +159,9 @@ pub fn draw(chart: &Chart, width: u32, height: u32) -> Vec<u8> {
         for p in &finite {
             let at = map(p.0, p.1);
             cv.dot(at, 4, s.color);
-            cv.text(at.0 as i64 + 7, at.1 as i64 - 12, &p.2, s.color, 1, false);
+            if s.labels {
+                cv.text(at.0 as i64 + 7, at.1 as i64 - 12, &p.2, s.color, 1, false);
+            }
         }
     }
     for (k, s) in chart.series.iter().enumerate() {
@@ -190,6 +194,7 @@ mod tests {
                 color: [200, 0, 0],
                 points: vec![(1.0, 1.0, "p".into()), (2.0, 3.0, "q".into()), (f64::NAN, 1.0, "nan".into())],
                 lines: true,
+                labels: true,
             }],
         };
         let rgba = draw(&chart, 320, 200);

@@ -69,10 +69,12 @@ fn the_light_volume_matches_the_per_sample_light_march() {
         // Tolerance: the light volume holds the same optical depth, but at texel centers,
         // interpolated trilinearly; the ground's cloud shadows (looked up where the sun ray
         // enters the domain) and the self-shadowing at sharp density edges come out slightly
-        // softer. Measured FLIP 0.0219 and 0.0214, RMSE 0.027 (the renders are deterministic on
-        // this adapter): the bounds sit 15-20% above, so a change of the light volume's lookup
-        // shows.
-        let d = compare(name, &render_once(&p), &reference, 0.025, 0.032);
+        // softer. The view march marches the volume's first two texels toward the sun itself
+        // (the sunlit skin), with two samples where the per-sample march has one in its first
+        // 44 m. Measured FLIP 0.0267 and 0.0261, RMSE 0.0163 and 0.0162 (the renders are
+        // deterministic on this adapter; before the near field: FLIP 0.0219 and 0.0214, RMSE
+        // 0.027): the bounds sit 15-20% above, so a change of the light volume's lookup shows.
+        let d = compare(name, &render_once(&p), &reference, 0.031, 0.019);
         // It acts: a light volume that was not used would give the reference exactly.
         assert!(d.flip_mean > 1.0e-3, "{name}: the light volume changed nothing (FLIP {})", d.flip_mean);
     }

@@ -5,8 +5,8 @@
 //! Mitsuba 3 references, by the mean relative error `sum |ours - ref| / sum ref`
 //! (`cloudscape_suite::validation::Yardstick`).
 //!
-//! Each level has a bound per scattering mode and per set: the worst scene's error, measured
-//! (lavapipe, this commit) and set about 10% above it, so that a change that loses accuracy at
+//! Each level has a bound per scattering mode and per set (see `BOUNDS`), measured (lavapipe,
+//! this commit) and set about 10% above the figure, so that a change that loses accuracy at
 //! a level fails here even when the reference quality stays right. The hold-out set (issue 15:
 //! clouds, media and suns no constant was fitted to) is the honest figure; the in-sample blob
 //! is kept because its references are the least noisy. Single scattering has no fitted
@@ -16,22 +16,33 @@ use cloudscape::QualityLevel;
 use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick};
 
 /// (level, in-sample single, in-sample multiple, hold-out single, hold-out multiple): bounds
-/// on the worst scene, about 10% above the measured worst (see `measured` in the report,
-/// `target/validation/quality_errors.txt`).
+/// on the worst scene, except the hold-out's multiple scattering, bounded on the mean over its
+/// scenes (its worst scene is the octave model's 2x at albedo 0.9, which would hide any loss);
+/// each about 10% above the measured figure (lavapipe, `target/validation/quality_errors.txt`):
+/// - Low: in-sample 4.5% / 18.0%, hold-out worst single 20.6% (field_low_sun), mean multi 40.9%;
+/// - Medium: 4.1% / 18.1%, 18.3% (tower_backlit), 40.4%;
+/// - High: 3.3% / 18.0%, 9.4% (tower_backlit), 39.1%;
+/// - Ultra: 3.4% / 18.1%, 9.3% (tower_backlit), 39.2%.
+///
+/// What High loses on the hold-out (the reference quality gives 1.9-4.7%): the light volume,
+/// its optical depth interpolated across sunlit surfaces (grazing slab 12.9% and backlit tower
+/// 15.9% before its near field was marched; 4.5% and 6.7% with the light marched at every
+/// sample instead), and the 800 m light march at a low sun (the field at 10 degrees).
 const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
-    (QualityLevel::Low, 0.20, 0.25, 0.40, 1.30),
-    (QualityLevel::Medium, 0.20, 0.25, 0.40, 1.30),
-    (QualityLevel::High, 0.20, 0.25, 0.40, 1.30),
-    (QualityLevel::Ultra, 0.20, 0.25, 0.40, 1.30),
+    (QualityLevel::Low, 0.050, 0.198, 0.227, 0.450),
+    (QualityLevel::Medium, 0.045, 0.199, 0.202, 0.444),
+    (QualityLevel::High, 0.037, 0.198, 0.104, 0.430),
+    (QualityLevel::Ultra, 0.038, 0.199, 0.103, 0.431),
 ];
 
-fn worst(gpu: &cloudscape::HeadlessGpu, all: &Scenes, level: QualityLevel, report: &mut String) -> [f32; 2] {
+/// [worst single, worst multiple, mean multiple] over a set's scenes at a level.
+fn measure(gpu: &cloudscape::HeadlessGpu, all: &Scenes, level: QualityLevel, report: &mut String) -> [f32; 3] {
     let mut yard = Yardstick::new(gpu, all).unwrap_or_else(|e| panic!("{e}"));
     let errors = yard.scene_errors(gpu, &level.params()).unwrap_or_else(|e| panic!("{e}"));
-    let mut w = [0.0f32; 2];
+    let mut w = [0.0f32; 3];
     for (scene, e) in all.scenes.iter().zip(&errors) {
         report.push_str(&format!("{} {}: single {:.4} multi {:.4}\n", level.name(), scene.name, e[0], e[1]));
-        w = [w[0].max(e[0]), w[1].max(e[1])];
+        w = [w[0].max(e[0]), w[1].max(e[1]), w[2] + e[1] / errors.len() as f32];
     }
     w
 }
@@ -50,16 +61,20 @@ fn every_quality_level_stays_within_its_error_bound() {
         for ((set, all), (single_bound, multi_bound)) in
             sets.iter().zip([(in_single, in_multi), (out_single, out_multi)])
         {
-            let [single, multi] = worst(gpu, all, level, &mut report);
+            let [single, worst_multi, mean_multi] = measure(gpu, all, level, &mut report);
             report.push_str(&format!(
-                "measured {} {set}: worst single {single:.4}, worst multi {multi:.4}\n",
+                "measured {} {set}: worst single {single:.4}, worst multi {worst_multi:.4}, mean multi {mean_multi:.4}\n",
                 level.name()
             ));
+            let (multi, what) = if *set == "hold-out" { (mean_multi, "mean") } else { (worst_multi, "worst scene's") };
             if single > single_bound {
                 failures.push(format!("{} {set}: single-scattering error {single:.4} > {single_bound}", level.name()));
             }
             if multi > multi_bound {
-                failures.push(format!("{} {set}: multiple-scattering error {multi:.4} > {multi_bound}", level.name()));
+                failures.push(format!(
+                    "{} {set}: {what} multiple-scattering error {multi:.4} > {multi_bound}",
+                    level.name()
+                ));
             }
         }
     }
