@@ -254,7 +254,7 @@ pub fn mean(img: &LinearImage) -> f32 {
 }
 
 /// The absolute yardstick of the bench (issue 18): a set's scenes, each with a renderer and
-/// its two references, to measure what a [`QualityParams`] loses against the path tracer.
+/// its two references, to measure what a [`QualityParams`](cloudscape::QualityParams) loses against the path tracer.
 pub struct Yardstick {
     cases: Vec<YardCase>,
 }

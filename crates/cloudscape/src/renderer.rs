@@ -984,7 +984,7 @@ impl Renderer {
         read_texture(device, queue, self.density.texture())
     }
 
-    /// The density volume as a [`DensityGrid`] (the box's generated or loaded density, read
+    /// The density volume as a [`DensityGrid`](crate::DensityGrid) (the box's generated or loaded density, read
     /// back from the GPU; half-float precision): for exporting it (`DensityGrid::to_npy`), e.g.
     /// as a path tracer's input. Its domain is the preset's `domain`.
     pub fn read_density_grid(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<crate::DensityGrid> {
