@@ -236,13 +236,17 @@ fn accuracy(gpu: &HeadlessGpu, records: &mut [Record]) {
     };
     use cloudscape_suite::plot::{draw, Chart, Series};
     let chart = Chart {
-        title: format!(
-            "Error against the path tracer (7 hold-out scenes, mean) vs time of the box rows, 640x360, {volume}^3 (levels: their own)"
-        ),
+        title: format!("Error vs path tracer (7 hold-out scenes, mean) against time, box rows, 640x360, {volume}^3"),
         x_label: "clouds ms (march + upscale), median".into(),
         y_label: "relative L1 error, %".into(),
         series: vec![
-            Series { name: "quality levels, single".into(), color: [20, 90, 200], points: pick(true, 0), lines: true, labels: true },
+            Series {
+                name: "quality levels, single".into(),
+                color: [20, 90, 200],
+                points: pick(true, 0),
+                lines: true,
+                labels: true,
+            },
             Series {
                 name: "quality levels, multiple".into(),
                 color: [200, 60, 30],
@@ -250,7 +254,13 @@ fn accuracy(gpu: &HeadlessGpu, records: &mut [Record]) {
                 lines: true,
                 labels: true,
             },
-            Series { name: "other rows, single".into(), color: [120, 160, 220], points: pick(false, 0), lines: false, labels: true },
+            Series {
+                name: "other rows, single".into(),
+                color: [120, 160, 220],
+                points: pick(false, 0),
+                lines: false,
+                labels: true,
+            },
             Series {
                 name: "other rows, multiple".into(),
                 color: [230, 150, 120],

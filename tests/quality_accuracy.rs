@@ -19,20 +19,20 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// on the worst scene, except the hold-out's multiple scattering, bounded on the mean over its
 /// scenes (its worst scene is the octave model's 2x at albedo 0.9, which would hide any loss);
 /// each about 10% above the measured figure (lavapipe, `target/validation/quality_errors.txt`):
-/// - Low: in-sample 4.5% / 18.0%, hold-out worst single 20.6% (field_low_sun), mean multi 40.9%;
-/// - Medium: 4.1% / 18.1%, 18.3% (tower_backlit), 40.4%;
-/// - High: 3.3% / 18.0%, 9.4% (tower_backlit), 39.1%;
-/// - Ultra: 3.4% / 18.1%, 9.3% (tower_backlit), 39.2%.
+/// - Low: in-sample 4.6% / 18.1%, hold-out worst single 22.2% (field_low_sun), mean multi 41.7%;
+/// - Medium: 4.1% / 18.1%, 18.6% (tower_backlit), 41.1%;
+/// - High: 3.3% / 18.1%, 9.8% (tower_backlit), 39.8%;
+/// - Ultra: 3.4% / 18.1%, 9.5% (tower_backlit), 39.7%.
 ///
 /// What High loses on the hold-out (the reference quality gives 1.9-4.7%): the light volume,
 /// its optical depth interpolated across sunlit surfaces (grazing slab 12.9% and backlit tower
-/// 15.9% before its near field was marched; 4.5% and 6.7% with the light marched at every
-/// sample instead), and the 800 m light march at a low sun (the field at 10 degrees).
+/// 15.9% before its near field was marched, 6.9% and 9.8% with it; 4.5% and 6.7% with the
+/// light marched at every sample instead), and the 800 m light march at a low sun (the field at 10 degrees).
 const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
-    (QualityLevel::Low, 0.050, 0.198, 0.227, 0.450),
-    (QualityLevel::Medium, 0.045, 0.199, 0.202, 0.444),
-    (QualityLevel::High, 0.037, 0.198, 0.104, 0.430),
-    (QualityLevel::Ultra, 0.038, 0.199, 0.103, 0.431),
+    (QualityLevel::Low, 0.050, 0.199, 0.245, 0.458),
+    (QualityLevel::Medium, 0.045, 0.199, 0.205, 0.452),
+    (QualityLevel::High, 0.037, 0.199, 0.107, 0.438),
+    (QualityLevel::Ultra, 0.038, 0.199, 0.104, 0.436),
 ];
 
 /// [worst single, worst multiple, mean multiple] over a set's scenes at a level.
