@@ -496,6 +496,25 @@ def write_preview(path, img, k):
     Image.fromarray((v * 255.0 + 0.5).astype(np.uint8)).save(path)
 
 
+def write_scenes_json(json_path, doc, out_scenes, args):
+    """Write `doc` (a set's own fields) with the fields every set shares and its scenes."""
+    doc.update({
+        "sun_irradiance": SUN_IRRADIANCE,
+        "ambient_radiance": [0.0, 0.0, 0.0],
+        "width": WIDTH,
+        "height": HEIGHT,
+        "near_clip": NEAR_CLIP,
+        "far_clip": FAR_CLIP,
+        "mitsuba_version": mi.__version__,
+        "mitsuba_variant": args.variant,
+        "scenes": out_scenes,
+    })
+    with open(json_path, "w") as f:
+        json.dump(doc, f, indent=2)
+        f.write("\n")
+    print(f"wrote {json_path}")
+
+
 def render_entry(entry, sc, density, medium_desc, args):
     """Render one scene's single and multiple scattering images into `args.out_dir`, and
     record spp, seconds, noise and mean radiance in `entry`."""
@@ -565,20 +584,8 @@ def main_holdout(args):
                     "scale, albedo and HG g; the conventions are those of the validation "
                     "set's scenes.json. field_raw.npy is Cloudscape's own noise, baked by: "
                     + FIELD_COMMAND),
-        "sun_irradiance": SUN_IRRADIANCE,
-        "ambient_radiance": [0.0, 0.0, 0.0],
-        "width": WIDTH,
-        "height": HEIGHT,
-        "near_clip": NEAR_CLIP,
-        "far_clip": FAR_CLIP,
-        "mitsuba_version": mi.__version__,
-        "mitsuba_variant": args.variant,
-        "scenes": out_scenes,
     }
-    with open(json_path, "w") as f:
-        json.dump(doc, f, indent=2)
-        f.write("\n")
-    print(f"wrote {json_path}")
+    write_scenes_json(json_path, doc, out_scenes, args)
 
 
 # ----------------------------------------------------------------------------
@@ -679,20 +686,8 @@ def main():
         "sigma_t_scale": SIGMA_T_SCALE,
         "albedo": ALBEDO,
         "phase_g": PHASE_G,
-        "sun_irradiance": SUN_IRRADIANCE,
-        "ambient_radiance": [0.0, 0.0, 0.0],
-        "width": WIDTH,
-        "height": HEIGHT,
-        "near_clip": NEAR_CLIP,
-        "far_clip": FAR_CLIP,
-        "mitsuba_version": mi.__version__,
-        "mitsuba_variant": args.variant,
-        "scenes": out_scenes,
     }
-    with open(json_path, "w") as f:
-        json.dump(doc, f, indent=2)
-        f.write("\n")
-    print(f"wrote {json_path}")
+    write_scenes_json(json_path, doc, out_scenes, args)
 
 
 if __name__ == "__main__":
