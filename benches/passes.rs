@@ -27,7 +27,8 @@
 //! `CLOUDSCAPE_BENCH_QUICK=1` runs only 640x360 with a 128^3 volume (`CLOUDSCAPE_BENCH_QUICK_VOLUME=N`
 //! for another volume); `CLOUDSCAPE_BENCH_ONLY=text` runs only the configurations whose name
 //! contains it; `CLOUDSCAPE_BENCH_DOMAIN=box|layer` runs one domain's rows;
-//! `CLOUDSCAPE_BENCH_STILL_CAMERA=1` holds the camera still.
+//! `CLOUDSCAPE_BENCH_STILL_CAMERA=1` holds the camera still. The light volume's rebuild (after a
+//! density or light change) is timed per quality level by CPU wall time (`light_volume_rebuild`).
 //!
 //! The `flight` rows (`CLOUDSCAPE_BENCH_ONLY=flight` alone) time the flight example's frame
 //! along the autopilot's path (`flight_frames`).
@@ -193,6 +194,36 @@ fn density_wall(gpu: &HeadlessGpu, volume: u32, runs: usize, layer: bool) -> (f6
         }
     }
     stats(v).unwrap_or((f64::NAN, f64::NAN))
+}
+
+/// What a rebuild of the light volume and the empty-space grid adds to a frame at `level`
+/// (box, 640x360, the level's volume size): the median CPU wall time of frames whose sun moves
+/// by 0.1 degree (each one rebuilds them) minus that of frames with the sun still; wall time,
+/// because lavapipe's compute timestamps read near zero. Returns (rebuild ms, frame ms).
+fn light_volume_wall(gpu: &HeadlessGpu, level: QualityLevel, frames: usize) -> (f64, f64) {
+    let mut preset = base_preset("box");
+    preset.quality = level.params();
+    let sun = preset.sun().map(|s| s.index).expect("the default preset has a sun");
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor::new(640, 360))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let mut still = Vec::new();
+    let mut moving = Vec::new();
+    for i in 0..2 * (frames + 3) {
+        let phase = i / (frames + 3);
+        if phase == 1 {
+            let a = (i as f32 * 0.1).to_radians();
+            preset.lights[sun].kind =
+                cloudscape::LightKind::Directional { direction: [a.cos() * 0.6, 0.8, a.sin() * 0.6] };
+            r.set_preset(&gpu.device, &gpu.queue, &preset).unwrap_or_else(|e| panic!("{e}"));
+        }
+        let t = r.render(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("{e}"));
+        if i % (frames + 3) >= 3 {
+            [&mut still, &mut moving][phase].push(t.cpu_ms);
+        }
+    }
+    let (s, _) = stats(still).unwrap_or((f64::NAN, f64::NAN));
+    let (m, _) = stats(moving).unwrap_or((f64::NAN, f64::NAN));
+    (m - s, m)
 }
 
 /// The errors of every box configuration against the path-traced hold-out scenes (each
@@ -413,6 +444,17 @@ fn main() {
             (v, density_wall(&gpu, v, if v >= 256 { frames.min(10) } else { frames }, false))
         })
         .collect();
+    let light_volume: Vec<(QualityLevel, (f64, f64))> = if only_domain.as_deref() == Some("layer") {
+        Vec::new()
+    } else {
+        QualityLevel::ALL
+            .iter()
+            .map(|&level| {
+                eprintln!("timing the light volume's rebuild at {} ...", level.name());
+                (level, light_volume_wall(&gpu, level, frames.min(10)))
+            })
+            .collect()
+    };
     let noise_sizes: Vec<u32> = if quick { vec![64] } else { vec![64, 128] };
     let bakes: Vec<(u32, (f64, f64))> = noise_sizes
         .iter()
@@ -476,6 +518,13 @@ fn main() {
     for (v, (m, p)) in &density {
         let _ = writeln!(md, "| {v}^3 | {m:.1} | {p:.1} |");
     }
+    let _ = writeln!(
+        md,
+        "\n| light volume + grid rebuild, box 640x360 (CPU wall: frames with the sun moving minus frames without) | rebuild ms | frame ms with it |\n|---|---|---|"
+    );
+    for (level, (rebuild, frame)) in &light_volume {
+        let _ = writeln!(md, "| {} | {rebuild:.1} | {frame:.1} |", level.name());
+    }
     let _ = writeln!(md, "\n| layer noise bake (CPU wall) | median ms | p95 ms |\n|---|---|---|");
     for (v, (m, p)) in &bakes {
         let _ = writeln!(md, "| {v}^3 base, {}^3 detail | {m:.1} | {p:.1} |", v / 2);
@@ -515,6 +564,9 @@ fn main() {
         })).collect::<Vec<_>>(),
         "flight": flight.iter().map(|(name, (m, p, level))| serde_json::json!({
             "name": name, "median_ms": m, "p95_ms": p, "governor_rung": level
+        })).collect::<Vec<_>>(),
+        "light_volume_rebuild": light_volume.iter().map(|(level, (rebuild, frame))| serde_json::json!({
+            "level": level.name(), "rebuild_ms": rebuild, "frame_ms": frame
         })).collect::<Vec<_>>(),
         "layer_noise_bake": bakes.iter().map(|(v, (m, p))| serde_json::json!({
             "noise_size": v, "median_ms": m, "p95_ms": p

@@ -144,9 +144,10 @@ struct CloudUniforms {
     sky_model: u32,
     // Altitude above sea level of world y = 0, meters.
     air_altitude: f32,
-    _pad1: u32,
-    _pad2: u32,
-    _pad3: u32,
+    // Texels of the light volume in use per axis (the texture is allocated larger).
+    light_volume_x: f32,
+    light_volume_y: f32,
+    light_volume_z: f32,
     _pad4: u32,
     _pad5: u32,
     // Octave o's extinction is ms_extinction^o times ms_extinction_scale[o / 4][o % 4], its

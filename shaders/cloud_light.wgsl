@@ -76,14 +76,17 @@ fn optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
     // a sample in the sunlit skin (where most of a thick cloud's single scattering comes from)
     // would take some of the optical depth of the texel behind it and come out too dark (10-12%
     // darker than the path tracer on the hold-out's grazing slab and backlit tower at High).
-    let texel = (u.domain_max.xyz - u.domain_min.xyz) / vec3<f32>(textureDimensions(light_volume));
-    let near = min(LIGHT_NEAR_TEXELS * dot(abs(l.dir), texel), min(r.y - t0, u.light_march_distance));
+    let used = vec3<f32>(u.light_volume_x, u.light_volume_y, u.light_volume_z);
+    let texel = (u.domain_max.xyz - u.domain_min.xyz) / used;
+    let near = min(LIGHT_NEAR_TEXELS * dot(abs(l.dir), texel), r.y - t0);
     var od_near = 0.0;
     for (var j = 0u; j < LIGHT_NEAR_SAMPLES; j++) {
         od_near += sample_density(q + l.dir * (t0 + (f32(j) + 0.5) / f32(LIGHT_NEAR_SAMPLES) * near));
     }
     let far = q + l.dir * (t0 + near);
-    let od = textureSampleLevel(light_volume, density_sampler, volume_uvw(far), 0.0);
+    // The part of the texture in use, clamped to its outer texels' centres (clamp to edge).
+    let at = clamp(volume_uvw(far) * used, vec3<f32>(0.5), used - 0.5);
+    let od = textureSampleLevel(light_volume, density_sampler, at / vec3<f32>(textureDimensions(light_volume)), 0.0);
     return od_near * near / f32(LIGHT_NEAR_SAMPLES) + od[l.channel];
 }
 

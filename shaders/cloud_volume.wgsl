@@ -1,12 +1,15 @@
 // Cloudscape CloudPass volume preprocessing, run once per change of the density or lights.
 //
-// cs_light_volume: the light volume. For each texel (half the density resolution, at least 64), the
-//   optical depth toward each of up to four directional lights (one per channel) over the
-//   part of the light ray inside the domain, at most `light_march_distance` long, with
-//   `light_steps` samples spaced by `light_step_end` (common.wgsl): the same integral as the
-//   per-sample light march of cloud.wgsl,
-//   precomputed so that the view march does one lookup instead of a march per sample
-//   (a transmittance/shadow volume as in Hillaire 2016, section 5.4, "volumetric shadows").
+// cs_light_volume: the light volume. For each texel (half the density resolution, at least
+//   LIGHT_VOLUME_MIN_TEXELS a side: crates/cloudscape/src/cloud/mod.rs), the optical depth
+//   toward each of up to four directional lights (one per channel) over the whole part of the
+//   light ray inside the domain, with `light_steps` samples (at least LIGHT_VOLUME_MIN_STEPS)
+//   spaced by `light_step_end` (common.wgsl): the integral of the per-sample light march of
+//   cloud.wgsl, precomputed so that the view march does one lookup instead of a march per
+//   sample (a transmittance/shadow volume as in Hillaire 2016, section 5.4, "volumetric
+//   shadows"). Being computed once per change, its rays are not cut at
+//   `light_march_distance`: a low sun's light crosses kilometres of a cloud field (cut at
+//   800 m, the hold-out's field under a 10-degree sun came out 9% too bright at High).
 // cs_max_grid: the empty-space grid. For each cell of `grid_cell`^3 voxels, the maximum
 //   density over the voxels a trilinear lookup inside the cell can touch (the cell and a
 //   one-voxel margin), so a zero cell is exactly empty (the report's idea 4.2).
@@ -16,12 +19,15 @@
 struct VolumeUniforms {
     domain_min: vec4<f32>,
     domain_max: vec4<f32>,
-    // xyz: unit direction toward directional light k; w: 1 when the channel is in use.
+    // xyz: unit direction toward directional light k (the first light_count are in use).
     light_dirs: array<vec4<f32>, 4>,
     light_steps: u32,
     grid_cell: u32,
-    light_march_distance: f32,
-    _pad: u32,
+    // Directional lights in light_dirs (0 to 4).
+    light_count: u32,
+    _pad0: u32,
+    // Texels to compute (xyz): the part of light_out in use.
+    size: vec4<u32>,
 }
 
 @group(0) @binding(0) var<uniform> v: VolumeUniforms;
@@ -35,44 +41,40 @@ fn density_at(p: vec3<f32>) -> f32 {
     return textureSampleLevel(density_tex, density_sampler, uvw, 0.0).r;
 }
 
-@compute @workgroup_size(4, 4, 4)
-fn cs_light_volume(@builtin(global_invocation_id) id: vec3<u32>) {
-    let dims = textureDimensions(light_out);
-    if any(id >= dims) {
+// One invocation per column (x, z) of texels, looping up through it (as density.wgsl does):
+// lavapipe pays a fixed cost per invocation that one texel's few samples do not cover, and
+// the loop over the lights ends at the number in use (a loop whose trip count is uniform
+// issues no work for the lights past it; a skipped `if` body would still be issued).
+@compute @workgroup_size(8, 8, 1)
+fn cs_light_volume(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let dims = v.size.xyz;
+    if gid.x >= dims.x || gid.y >= dims.z {
         return;
     }
-    let uvw = (vec3<f32>(id) + 0.5) / vec3<f32>(dims);
-    let p = v.domain_min.xyz + uvw * (v.domain_max.xyz - v.domain_min.xyz);
-    var od = vec4<f32>(0.0);
-    for (var k = 0; k < 4; k++) {
-        let light = v.light_dirs[k];
-        if light.w < 0.5 || v.light_steps == 0u {
-            continue;
+    let size = v.domain_max.xyz - v.domain_min.xyz;
+    for (var y = 0u; y < dims.y; y++) {
+        let id = vec3<u32>(gid.x, y, gid.y);
+        let p = v.domain_min.xyz + (vec3<f32>(id) + 0.5) / vec3<f32>(dims) * size;
+        var od = vec4<f32>(0.0);
+        for (var k = 0u; k < v.light_count; k++) {
+            let dir = v.light_dirs[k].xyz;
+            let r = ray_box(p, dir, v.domain_min.xyz, v.domain_max.xyz);
+            let t0 = max(r.x, 0.0);
+            // The view march marches the first LIGHT_NEAR_TEXELS texels toward the light itself
+            // and looks this volume up there (`optical_depth` in cloud_light.wgsl), so the volume
+            // holds the optical depth from the texel to the domain's boundary.
+            let len = max(r.y - t0, 0.0);
+            var sum = 0.0;
+            var prev = 0.0;
+            for (var j = 0u; j < v.light_steps; j++) {
+                let end = light_step_end(j, v.light_steps);
+                sum += density_at(p + dir * (t0 + 0.5 * (prev + end) * len)) * (end - prev);
+                prev = end;
+            }
+            od[k] = sum * len;
         }
-        let dir = light.xyz;
-        let r = ray_box(p, dir, v.domain_min.xyz, v.domain_max.xyz);
-        let t0 = max(r.x, 0.0);
-        // The view march marches the first LIGHT_NEAR_TEXELS texels toward the light itself and
-        // looks this volume up there (`optical_depth` in cloud_light.wgsl): the volume's rays are
-        // shorter by as much, so that the two together reach `light_march_distance`, as the
-        // per-sample light march does.
-        let texel = (v.domain_max.xyz - v.domain_min.xyz) / vec3<f32>(dims);
-        let near = LIGHT_NEAR_TEXELS * dot(abs(dir), texel);
-        let t1 = min(r.y, t0 + max(v.light_march_distance - near, 0.0));
-        if t1 <= t0 {
-            continue;
-        }
-        let len = t1 - t0;
-        var sum = 0.0;
-        var prev = 0.0;
-        for (var j = 0u; j < v.light_steps; j++) {
-            let end = light_step_end(j, v.light_steps);
-            sum += density_at(p + dir * (t0 + 0.5 * (prev + end) * len)) * (end - prev);
-            prev = end;
-        }
-        od[k] = sum * len;
+        textureStore(light_out, vec3<i32>(id), od);
     }
-    textureStore(light_out, vec3<i32>(id), od);
 }
 
 @compute @workgroup_size(4, 4, 4)

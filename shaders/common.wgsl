@@ -78,6 +78,6 @@ fn light_step_end(j: u32, n: u32) -> f32 {
 }
 
 // The light volume's near field: the view march marches this many light-volume texels toward
-// a light itself and looks the volume up beyond them (cloud_light.wgsl), and the volume's rays
-// are that much shorter (cloud_volume.wgsl).
+// a light itself and looks the volume up beyond them (cloud_light.wgsl), where the volume holds
+// the optical depth on to the domain's boundary (cloud_volume.wgsl).
 const LIGHT_NEAR_TEXELS: f32 = 2.0;

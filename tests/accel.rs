@@ -62,7 +62,11 @@ fn scene_with_wall() -> Preset {
 
 #[test]
 fn the_light_volume_matches_the_per_sample_light_march() {
-    for (name, base) in [("light_volume_default", test_preset()), ("light_volume_wall", scene_with_wall())] {
+    for (name, mut base) in [("light_volume_default", test_preset()), ("light_volume_wall", scene_with_wall())] {
+        // The same integral: the light volume's rays reach the domain's boundary with at least
+        // 16 samples, so the per-sample march does as well.
+        base.quality.light_march_distance = 1.0e5;
+        base.quality.light_steps = base.quality.light_steps.max(16);
         let reference = render_once(&base);
         let mut p = base.clone();
         p.quality.light_volume = true;
@@ -71,10 +75,10 @@ fn the_light_volume_matches_the_per_sample_light_march() {
         // enters the domain) and the self-shadowing at sharp density edges come out slightly
         // softer. The view march marches the volume's first two texels toward the sun itself
         // (the sunlit skin), with two samples where the per-sample march has one in its first
-        // 44 m. Measured FLIP 0.0267 and 0.0261, RMSE 0.0163 and 0.0162 (the renders are
-        // deterministic on this adapter; before the near field: FLIP 0.0219 and 0.0214, RMSE
-        // 0.027): the bounds sit 15-20% above, so a change of the light volume's lookup shows.
-        let d = compare(name, &render_once(&p), &reference, 0.031, 0.019);
+        // 44 m. Measured FLIP 0.0193 and 0.0191, RMSE 0.0038 and 0.0038 (the renders are
+        // deterministic on this adapter; 64 texels a side instead of 128: FLIP 0.0223, RMSE
+        // 0.0075, and it fails): the bounds sit about 15% above, so a change of the light volume's lookup shows.
+        let d = compare(name, &render_once(&p), &reference, 0.022, 0.0045);
         // It acts: a light volume that was not used would give the reference exactly.
         assert!(d.flip_mean > 1.0e-3, "{name}: the light volume changed nothing (FLIP {})", d.flip_mean);
     }

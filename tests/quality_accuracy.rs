@@ -19,20 +19,23 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// on the worst scene, except the hold-out's multiple scattering, bounded on the mean over its
 /// scenes (its worst scene is the octave model's 2x at albedo 0.9, which would hide any loss);
 /// each about 10% above the measured figure (lavapipe, `target/validation/quality_errors.txt`):
-/// - Low: in-sample 4.6% / 18.1%, hold-out worst single 22.2% (field_low_sun), mean multi 41.7%;
-/// - Medium: 4.1% / 18.1%, 18.6% (tower_backlit), 41.1%;
-/// - High: 3.3% / 18.1%, 9.8% (tower_backlit), 39.8%;
-/// - Ultra: 3.4% / 18.1%, 9.5% (tower_backlit), 39.7%.
+/// - Low: in-sample 3.9% / 18.1%, hold-out worst single 18.5% (tower_backlit), mean multi 41.1%;
+/// - Medium: 4.0% / 18.1%, 18.6% (tower_backlit), 40.6%;
+/// - High: 3.0% / 18.0%, 4.6% (tower_backlit), 38.6%;
+/// - Ultra: 3.1% / 18.0%, 4.7% (tower_backlit), 38.6%.
 ///
-/// What High loses on the hold-out (the reference quality gives 1.9-4.7%): the light volume,
-/// its optical depth interpolated across sunlit surfaces (grazing slab 12.9% and backlit tower
-/// 15.9% before its near field was marched, 6.9% and 9.8% with it; 4.5% and 6.7% with the
-/// light marched at every sample instead), and the 800 m light march at a low sun (the field at 10 degrees).
+/// High reaches the reference quality's own figures (a light march at every sample, 384 view
+/// and 96 light steps: 3.0% mean and 4.9% worst single scattering on the hold-out) since the
+/// light volume has 128 texels a side and its rays reach the domain's boundary (before: 9.8%
+/// worst, the backlit tower; and the field under a 10-degree sun 8.8%, its light cut at
+/// 800 m). With 64 texels a side High measures 9.1% and fails here. Low and Medium keep a
+/// 64-texel volume (quick to rebuild while the sun moves) and lose most of the rest to their
+/// half resolution.
 const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
-    (QualityLevel::Low, 0.050, 0.199, 0.245, 0.458),
-    (QualityLevel::Medium, 0.045, 0.199, 0.205, 0.452),
-    (QualityLevel::High, 0.037, 0.199, 0.107, 0.438),
-    (QualityLevel::Ultra, 0.038, 0.199, 0.104, 0.436),
+    (QualityLevel::Low, 0.043, 0.199, 0.204, 0.452),
+    (QualityLevel::Medium, 0.044, 0.199, 0.205, 0.447),
+    (QualityLevel::High, 0.034, 0.199, 0.051, 0.425),
+    (QualityLevel::Ultra, 0.034, 0.199, 0.052, 0.425),
 ];
 
 /// [worst single, worst multiple, mean multiple] over a set's scenes at a level.

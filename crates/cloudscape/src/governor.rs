@@ -43,6 +43,11 @@ pub const LADDER: [Rung; 8] = [
     Rung { resolution_scale: 1.0, temporal_subset: 1, steps_fraction: 1.0 },
 ];
 
+/// The light volume's largest side on the governor's rungs with temporal reuse: it is
+/// rebuilt after every change of the density or the lights, and at 128 texels a side that
+/// takes about 0.45 s on lavapipe against 0.05-0.08 s at 64 (the bench's rebuild table).
+pub const INTERACTIVE_LIGHT_VOLUME_TEXELS: u32 = 64;
+
 /// Frames to wait after a change before acting on the measurements again.
 const SETTLE_FRAMES: u32 = 3;
 /// Target fraction of the budget when choosing a rung.
@@ -90,13 +95,21 @@ impl Governor {
         self.smoothed
     }
 
-    /// `quality` with the current rung's resolution, temporal subset and steps.
+    /// `quality` with the current rung's resolution, temporal subset and steps; on the rungs
+    /// with temporal reuse, also a light volume of at most [`INTERACTIVE_LIGHT_VOLUME_TEXELS`]
+    /// a side, so that dragging the sun or editing the density stays interactive.
     pub fn apply(&self, quality: &QualityParams) -> QualityParams {
         let r = self.rung();
+        let light_volume_texels = if r.temporal_subset > 1 {
+            quality.light_volume_texels.min(INTERACTIVE_LIGHT_VOLUME_TEXELS)
+        } else {
+            quality.light_volume_texels
+        };
         QualityParams {
             resolution_scale: r.resolution_scale,
             temporal_subset: r.temporal_subset,
             primary_steps: ((quality.primary_steps as f32 * r.steps_fraction).round() as u32).max(8),
+            light_volume_texels,
             ..quality.clone()
         }
     }

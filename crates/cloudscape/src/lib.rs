@@ -105,7 +105,7 @@ pub use gbuffer::{
     Bounds, GBufferDescriptor, GBufferPass, Material, Mesh, MeshId, MeshInstance, TextureImage, TextureLookup,
     TextureWrap, ALBEDO_FORMAT, DEPTH_FORMAT, NORMAL_FORMAT, VERTEX_STRIDE,
 };
-pub use governor::{Governor, Rung, LADDER as GOVERNOR_LADDER};
+pub use governor::{Governor, Rung, INTERACTIVE_LIGHT_VOLUME_TEXELS, LADDER as GOVERNOR_LADDER};
 #[cfg(feature = "fault-injection")]
 pub use gpu::fault;
 pub use gpu::{block_on, f16_to_f32, map_read, read_rgba16f, read_texture, HeadlessGpu};

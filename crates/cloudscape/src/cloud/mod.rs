@@ -15,8 +15,8 @@
 //! Each acceleration is a [`QualityParams`] switch, and each is tested against the exact
 //! reference mode ([`QualityParams::reference`]):
 //! - **Light volume** (`light_volume`): the optical depth toward the first four directional
-//!   lights is precomputed at half the density resolution (at least 64 texels a side;
-//!   `shaders/cloud_volume.wgsl`) after
+//!   lights, to the domain's boundary, is precomputed at half the density resolution (at
+//!   least `light_volume_texels` a side, 128 by default; `shaders/cloud_volume.wgsl`) after
 //!   each change of the density or the lights, and the march looks it up instead of marching
 //!   toward the light at every sample.
 //! - **Empty-space skipping** (`empty_space_skipping`): a max-density grid of 8^3-voxel cells;
@@ -719,8 +719,8 @@ impl CloudPass {
             wgpu::BindGroupEntry { binding: 17, resource: wgpu::BindingResource::Sampler(noise_sampler) },
         ];
         catch(device, "binding the cloud pass inputs", || {
-            // Half the density resolution, but not below 64 (or the density's own) per side.
-            let light_size = volume_size.map(|s| s.div_ceil(2).max(s.min(64)));
+            let light_size =
+                light_volume_size(volume_size, LIGHT_VOLUME_MAX_TEXELS, device.limits().max_texture_dimension_3d);
             let grid_size = volume_size.map(|s| s.div_ceil(GRID_CELL).max(1));
             // Kept across binds of same-sized volumes (e.g. the animation's swaps).
             let reuse = self.volumes.take().filter(|v| {
@@ -799,7 +799,7 @@ impl CloudPass {
             self.noise_bound = noise.is_some();
             self.last_layer = None;
             self.last_layer_shadow = None;
-            self.volumes = Some(Volumes { light, grid, bind_group: volume_group });
+            self.volumes = Some(Volumes { light, grid, bind_group: volume_group, density_size: volume_size });
             let t = &self.targets;
             self.resolve_groups = (0..2)
                 .map(|i| {
@@ -917,7 +917,14 @@ impl CloudPass {
         }
 
         // The light volume and grid: rebuilt when the density or what they depend on changed.
-        let volume = uniforms::pack_volume(params);
+        // The part of the light volume in use (allocated for LIGHT_VOLUME_MAX_TEXELS).
+        let light_volume = self.volumes.as_ref().map_or([1; 3], |v| {
+            let t = &v.light.0;
+            let allocated = [t.width(), t.height(), t.depth_or_array_layers()];
+            let used = light_volume_size(v.density_size, q.light_volume_texels, u32::MAX);
+            [0, 1, 2].map(|k| used[k].min(allocated[k]))
+        });
+        let volume = uniforms::pack_volume(params, light_volume);
         if self.last_volume != Some(volume) {
             self.volume_dirty = true;
             self.last_volume = Some(volume);
@@ -1000,6 +1007,7 @@ impl CloudPass {
             sky: self.sky.as_ref().map(|s| &s.scaled).filter(|_| sky),
             features,
             temporal,
+            light_volume,
         };
         let u = uniforms::pack(params, &frame);
         queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
@@ -1117,11 +1125,17 @@ impl CloudPass {
                 {
                     let s = texture.size();
                     pass.set_pipeline(pipeline);
-                    pass.dispatch_workgroups(
-                        s.width.div_ceil(4),
-                        s.height.div_ceil(4),
-                        s.depth_or_array_layers.div_ceil(4),
-                    );
+                    if std::ptr::eq(pipeline, &self.light_volume_pipeline) {
+                        // One invocation per column (x, z) of the part in use: cloud_volume.wgsl.
+                        let used = self.last_volume.map_or([0; 4], |v| v.size);
+                        pass.dispatch_workgroups(used[0].div_ceil(8), used[2].div_ceil(8), 1);
+                    } else {
+                        pass.dispatch_workgroups(
+                            s.width.div_ceil(4),
+                            s.height.div_ceil(4),
+                            s.depth_or_array_layers.div_ceil(4),
+                        );
+                    }
                 }
             }
             if let Some(group) = shadow_group {
@@ -1233,3 +1247,23 @@ fn create_blue_noise(device: &wgpu::Device) -> (wgpu::Texture, wgpu::TextureView
     let size = crate::blue_noise::SIZE as u32;
     create_sampled_2d(device, "cloudscape blue noise", (size, size), wgpu::TextureFormat::R32Float)
 }
+
+/// Texels of the light volume per side for a density of `volume_size` voxels: half the
+/// density's, but at least `least` or 4 per density voxel, whichever is less, and at most
+/// `max_dimension`. Its error is the interpolation of the optical depth across texels, where a
+/// sunlit skin is a few texels deep: a small grid over kilometres, or a thin slab's few voxels
+/// across, would get coarse texels exactly there. The texture is allocated for
+/// [`LIGHT_VOLUME_MAX_TEXELS`] and `QualityParams::light_volume_texels` picks the part in use.
+pub(crate) fn light_volume_size(volume_size: [u32; 3], least: u32, max_dimension: u32) -> [u32; 3] {
+    volume_size.map(|s| s.div_ceil(2).max(least.min(4 * s)).clamp(1, max_dimension.max(1)))
+}
+
+/// The largest `QualityParams::light_volume_texels`, for which the light volume is allocated
+/// (16 MiB for densities up to 256 a side). Measured on the hold-out scenes at High (lavapipe,
+/// mean / worst single-scattering error, the volume's rays to the domain's boundary): 64
+/// texels 4.4% / 9.2%, 96 3.5% / 5.4%, 128 3.3% / 5.2%, against 3.0% / 4.9% with the light
+/// marched at every sample; the march costs 0-3% more at 128 than at 64 (the bench's High row).
+pub(crate) const LIGHT_VOLUME_MAX_TEXELS: u32 = 128;
+
+/// The light volume's least number of samples per ray (see `pack_volume`).
+pub(crate) const LIGHT_VOLUME_MIN_STEPS: u32 = 16;

@@ -131,13 +131,14 @@ crate::gpu::uniforms! {
         pub sky_model: u32,
         /// Altitude above sea level of world y = 0, meters (aerial perspective).
         pub air_altitude: f32,
+        /// Texels of the light volume in use along x, y and z (`QualityParams::light_volume_texels`;
+        /// the texture is allocated for the largest).
+        pub light_volume_x: f32,
+        /// See `light_volume_x`.
+        pub light_volume_y: f32,
+        /// See `light_volume_x`.
+        pub light_volume_z: f32,
         /// Padding (the arrays below start on 16 bytes).
-        pub _pad1: u32,
-        /// Padding.
-        pub _pad2: u32,
-        /// Padding.
-        pub _pad3: u32,
-        /// Padding.
         pub _pad4: u32,
         /// Padding.
         pub _pad5: u32,
@@ -164,10 +165,12 @@ crate::gpu::uniforms! {
         pub light_steps: u32,
         /// Edge of a max-grid cell in voxels.
         pub grid_cell: u32,
-        /// Longest light ray, meters.
-        pub light_march_distance: f32,
+        /// Directional lights in `light_dirs` (0 to 4).
+        pub light_count: u32,
         /// Padding.
-        pub _pad: u32,
+        pub _pad0: u32,
+        /// Texels of the light volume to compute (xyz; the texture is allocated larger), w: 0.
+        pub size: [u32; 4],
     }
 }
 
@@ -191,6 +194,8 @@ pub(super) struct Frame<'a> {
     pub(super) sky: Option<&'a Sky>,
     pub(super) features: Features,
     pub(super) temporal: TemporalFrame,
+    /// Texels of the light volume in use per side (the texture is allocated larger).
+    pub(super) light_volume: [u32; 3],
 }
 
 /// Checks the per-frame parameters that a [`Preset`] does not hold (the groups it does hold are
@@ -352,9 +357,9 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
         ms_eccentricity: ms.eccentricity,
         sky_model: atmosphere as u32,
         air_altitude: air.altitude,
-        _pad1: 0,
-        _pad2: 0,
-        _pad3: 0,
+        light_volume_x: frame.light_volume[0] as f32,
+        light_volume_y: frame.light_volume[1] as f32,
+        light_volume_z: frame.light_volume[2] as f32,
         _pad4: 0,
         _pad5: 0,
         ms_extinction_scale: pack8(scales.extinction),
@@ -364,24 +369,33 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
 
 /// The uniforms of the light volume and max-grid prepass: the domain, the directions of the
 /// first [`LIGHT_VOLUME_CHANNELS`] directional lights (one channel each), the light march.
-pub(super) fn pack_volume(params: &CloudParams) -> VolumeUniforms {
+pub(super) fn pack_volume(params: &CloudParams, light_volume: [u32; 3]) -> VolumeUniforms {
     let mut light_dirs = [[0.0; 4]; 4];
     let directional = params.lights.iter().filter_map(|l| match l.kind {
         LightKind::Directional { direction } => Some(normalize(direction).unwrap_or([0.0, 1.0, 0.0])),
         LightKind::Point { .. } => None,
     });
+    let mut light_count = 0;
     for (slot, d) in light_dirs.iter_mut().zip(directional) {
         *slot = [d[0], d[1], d[2], 1.0];
+        light_count += 1;
     }
     let v4 = |v: [f32; 3]| [v[0], v[1], v[2], 0.0];
     VolumeUniforms {
         domain_min: v4(params.domain.min),
         domain_max: v4(params.domain.max),
         light_dirs,
-        light_steps: params.quality.light_steps,
+        // Precomputed once per change, the volume's rays reach the domain's boundary and take
+        // at least LIGHT_VOLUME_MIN_STEPS samples: their length costs no frame time. 0 stays 0
+        // (no light march: fully lit).
+        light_steps: match params.quality.light_steps {
+            0 => 0,
+            n => n.max(super::LIGHT_VOLUME_MIN_STEPS),
+        },
         grid_cell: GRID_CELL,
-        light_march_distance: params.quality.light_march_distance,
-        _pad: 0,
+        light_count,
+        _pad0: 0,
+        size: [light_volume[0], light_volume[1], light_volume[2], 0],
     }
 }
 

@@ -1,12 +1,14 @@
 //! The light volume (optical depth toward the first four directional lights, at half the
-//! density resolution, at least 64 a side) and the max-density grid of empty-space skipping
-//! (8^3-voxel cells), both computed by `shaders/cloud_volume.wgsl` after the density or the
-//! lights change.
+//! density resolution, at least `light_volume_texels` a side: `light_volume_size`) and the
+//! max-density grid of empty-space skipping (8^3-voxel cells), both computed by
+//! `shaders/cloud_volume.wgsl` after the density or the lights change.
 
 pub(super) struct Volumes {
     pub(super) light: (wgpu::Texture, wgpu::TextureView),
     pub(super) grid: (wgpu::Texture, wgpu::TextureView),
     pub(super) bind_group: Option<wgpu::BindGroup>,
+    /// The density's size in voxels, which the light volume's is derived from.
+    pub(super) density_size: [u32; 3],
 }
 
 pub(super) const LIGHT_VOLUME_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;

@@ -16,9 +16,12 @@ crate::params! {
         pub noise_size: u32 = 64, range(16.0, 256.0);
         /// Samples along each view ray inside the domain (the box, or the thickest layer).
         pub primary_steps: u32 = 64, range(1.0, 4096.0);
-        /// Samples along each light ray.
+        /// Samples along each light ray marched per sample (point lights, the layers, the box
+        /// without the light volume); the light volume's rays take at least 16. 0: no light
+        /// march (fully lit).
         pub light_steps: u32 = 6, range(0.0, 256.0);
-        /// Longest light ray.
+        /// Longest light ray marched per sample (as `light_steps`). The light volume's rays,
+        /// computed once per change, always reach the domain's boundary.
         pub light_march_distance: f32 = 800.0, range(1.0, 1.0e6).unit("m");
         /// Per-pixel jitter of the sample positions (0 = none, 1 = a full step); hides banding.
         pub jitter: f32 = 1.0, range(0.0, 1.0);
@@ -27,11 +30,17 @@ crate::params! {
         /// Side of the sun's shadow map of the solids in texels (0 turns solid shadows off).
         pub shadow_map_resolution: u32 = 2048, range(0.0, 8192.0);
         /// Light volume: the optical depth toward each of the first four directional lights is
-        /// precomputed into a 3D texture (half the density resolution, at least 64 a side) once per
-        /// density or light change, and looked up at every sample. `false` marches toward the light
-        /// at every sample (the exact reference mode). Point lights are always marched. The box
+        /// precomputed into a 3D texture (half the density resolution, at least
+        /// `light_volume_texels` a side) once per density or light change, its rays reaching the
+        /// domain's boundary, and looked up at every sample. `false` marches toward the light at
+        /// every sample (the exact reference mode). Point lights are always marched. The box
         /// only: the cloud layers always march toward the light.
         pub light_volume: bool = true, flag();
+        /// The light volume's least side in texels: each side is the larger of this and half
+        /// the density's (and at most 4 texels per density voxel). Finer texels follow a
+        /// sunlit skin more closely, and cost a longer rebuild after each change of the
+        /// density or the lights (about 8x from 64 to 128); the march's lookups cost the same.
+        pub light_volume_texels: u32 = 128, range(16.0, 128.0);
         /// Empty-space skipping. The box: a coarse grid of the maximum density (8^3 voxels a cell)
         /// lets view rays jump over empty cells; lossless, the samples taken are the same as
         /// without it. The layers: coarse then fine, every 2nd to 4th sample through empty air.
@@ -82,7 +91,7 @@ impl QualityParams {
     /// The fields that do not apply to the domain in use (the editor greys them out).
     pub fn unused_fields(layer: bool) -> &'static [&'static str] {
         if layer {
-            &["volume_size", "light_volume"]
+            &["volume_size", "light_volume", "light_volume_texels"]
         } else {
             &["noise_size"]
         }
@@ -98,9 +107,11 @@ impl QualityParams {
 /// light volume and empty-space skipping; [`QualityParams::reference`] is the exact mode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum QualityLevel {
-    /// 64^3 volume, 32 steps, half resolution, 1/16 of the pixels per frame.
+    /// 64^3 volume, 32 steps, half resolution, 1/16 of the pixels per frame, a light volume
+    /// of 64 texels a side (quick to rebuild while the sun moves).
     Low,
-    /// 128^3 volume, 48 steps, half resolution, 1/4 of the pixels per frame.
+    /// 128^3 volume, 48 steps, half resolution, 1/4 of the pixels per frame, a light volume of
+    /// 64 texels a side.
     Medium,
     /// 128^3 volume, 64 steps, full resolution, no temporal reuse (the default).
     High,
@@ -119,15 +130,20 @@ impl QualityLevel {
         match self {
             QualityLevel::Low => QualityParams {
                 volume_size: [64, 64, 64],
+                light_volume_texels: 64,
                 primary_steps: 32,
                 light_steps: 4,
                 resolution_scale: 0.5,
                 temporal_subset: 4,
                 ..base
             },
-            QualityLevel::Medium => {
-                QualityParams { primary_steps: 48, resolution_scale: 0.5, temporal_subset: 2, ..base }
-            }
+            QualityLevel::Medium => QualityParams {
+                primary_steps: 48,
+                resolution_scale: 0.5,
+                temporal_subset: 2,
+                light_volume_texels: 64,
+                ..base
+            },
             QualityLevel::High => base,
             QualityLevel::Ultra => {
                 QualityParams { volume_size: [192, 192, 192], primary_steps: 128, light_steps: 8, ..base }
