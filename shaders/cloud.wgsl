@@ -155,6 +155,9 @@ struct CloudUniforms {
     // scaling, `MultipleScattering::octave_scales`).
     ms_extinction_scale: array<vec4<f32>, 2>,
     ms_contribution_scale: array<vec4<f32>, 2>,
+    // A still view's accumulation (crates/cloudscape/src/cloud/temporal.rs): x the weight of
+    // this frame's samples in the history (1 = replace), y the shift of the step jitter.
+    accumulation: vec4<f32>,
 }
 
 // Pipeline-overridable switches: each CloudPass pipeline is compiled for one combination, so
@@ -241,9 +244,10 @@ fn sample_density(q: vec3<f32>) -> f32 {
     return textureSampleLevel(density_tex, density_sampler, volume_uvw(q), 0.0).r;
 }
 
+// The step jitter of pixel `pix`, shifted for each sample of a still view's accumulation.
 fn blue_noise_at(pix: vec2<u32>) -> f32 {
     let size = textureDimensions(blue_noise);
-    return textureLoad(blue_noise, vec2<i32>(pix % size), 0).r;
+    return fract(textureLoad(blue_noise, vec2<i32>(pix % size), 0).r + u.accumulation.y);
 }
 
 fn heatmap(x: f32) -> vec3<f32> {

@@ -34,13 +34,17 @@ fn fs_resolve(@builtin(position) frag: vec4<f32>) -> CloudOut {
     let n = u.temporal.x;
     let block = cp / n;
     let fresh_hi = fresh_max();
+    let flags = u.temporal.w;
     if all(cp % n == u.temporal.yz) {
-        // Marched this frame.
+        // Marched this frame: replaces the history, or is averaged into it (a still view's
+        // accumulation: weight 1/k for its k-th sample, temporal.rs).
         out.color = textureLoad(fresh_color, vec2<i32>(block), 0);
         out.aux = textureLoad(fresh_aux, vec2<i32>(block), 0);
+        if (flags & HISTORY_STILL) != 0u {
+            out.color = mix(textureLoad(history_color, vec2<i32>(cp), 0), out.color, u.accumulation.x);
+        }
         return out;
     }
-    let flags = u.temporal.w;
     let ndc = ndc_of(vec2<f32>(cp) + 0.5, u.cloud_viewport.zw);
     let s = surface_at(output_pixel(cp), ndc);
     if (flags & HISTORY_STILL) != 0u {

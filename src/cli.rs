@@ -479,12 +479,9 @@ impl StillArgs {
         } else {
             renderer.regenerate_density(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?
         };
-        // With a temporal subset n each frame marches 1/n² of the pixels. After n² unchanged
-        // frames the history is taken as exact, and one more Bayer cycle replaces the pixels
-        // clamped before that: 2n² frames give the image of the subset off, exactly (the
-        // timings are the last frame's).
-        let n = preset.quality.temporal_subset.max(1);
-        let frames = if n > 1 { 2 * n * n } else { 1 };
+        // With a temporal subset each frame marches part of the pixels: the view converges
+        // over `converged_frames` (the timings are the last frame's).
+        let frames = preset.quality.converged_frames();
         let bar =
             (frames > 1 || self.quality.as_deref() == Some("reference")).then(|| progress_bar(frames as u64, "frames"));
         let mut t = renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
@@ -566,8 +563,7 @@ impl StillArgs {
         }
         let bar = progress_bar((frames - self.first_frame) as u64, "frames");
         let start = self.time.unwrap_or(0.0);
-        let n = preset.quality.temporal_subset.max(1);
-        let converge = if n > 1 { 2 * n * n } else { 1 };
+        let converge = preset.quality.converged_frames();
         let mut written = 0;
         for k in self.first_frame..frames {
             if stop.load(std::sync::atomic::Ordering::SeqCst) {

@@ -292,15 +292,14 @@ impl Yardstick {
 
     /// The relative errors `[single, multiple scattering]` of each scene at `quality` (the
     /// volume size stays the density file's), each rendered at [`SUPERSAMPLE`] times the
-    /// references' size with the camera still, as `still` renders it: `2 n^2` frames for a
-    /// temporal subset `n` (converged), else one.
+    /// references' size with the camera still, as `still` renders it: converged over
+    /// `QualityParams::converged_frames`.
     pub fn scene_errors(
         &mut self,
         gpu: &cloudscape::HeadlessGpu,
         quality: &cloudscape::QualityParams,
     ) -> Result<Vec<[f32; 2]>, String> {
-        let n = quality.temporal_subset.max(1);
-        let frames = if n > 1 { 2 * n * n } else { 1 };
+        let frames = quality.converged_frames();
         let mut out = Vec::new();
         for case in &mut self.cases {
             let mut e = [0.0f32; 2];

@@ -192,6 +192,43 @@ fn temporal_reprojection_with_a_still_camera_converges_to_the_still_image() {
     }
 }
 
+#[test]
+fn a_still_view_accumulates_toward_the_integral_along_its_rays() {
+    // Few, jittered steps: each placement of the samples is off the integral along the ray by
+    // its own error; the accumulation averages `STILL_SAMPLES` placements.
+    let mut p = test_preset();
+    p.quality.resolution_scale = 0.5;
+    p.quality.primary_steps = 12;
+    p.quality.jitter = 1.0;
+    p.quality.temporal_subset = 2;
+    let mut truth = p.clone();
+    truth.quality.primary_steps = 384;
+    truth.quality.jitter = 0.0;
+    truth.quality.temporal_subset = 1;
+    let truth = render_once(&truth);
+    let n2 = 4;
+    // After two Bayer cycles: one sample per pixel, the still image without temporal reuse.
+    let one = render_frames(&p, 2 * n2, |_, _| 0.0);
+    let converged = render_frames(&p, p.quality.converged_frames() as usize, |_, _| 0.0);
+    let (d1, _) = difference(&one, &truth);
+    let (d8, _) = difference(&converged, &truth);
+    eprintln!(
+        "accumulation: relative RMSE to 384 steps, 1 sample {:.4}, {} samples {:.4}",
+        d1.rel_rmse,
+        cloudscape::STILL_SAMPLES,
+        d8.rel_rmse
+    );
+    // It acts, and toward the integral: measured 0.0466 -> 0.0155 (a third); half fails a
+    // shift that repeats the same placement (no gain) or an average that drifts.
+    assert!(
+        d8.rel_rmse < 0.5 * d1.rel_rmse,
+        "accumulation: {} samples {} vs 1 sample {}",
+        cloudscape::STILL_SAMPLES,
+        d8.rel_rmse,
+        d1.rel_rmse
+    );
+}
+
 /// An orbit step of the test camera: `deg` degrees about the domain's center per frame.
 fn orbit(p: &mut Preset, i: usize, deg: f32) {
     let c = glam::Vec3::new(0.0, 650.0, 0.0);

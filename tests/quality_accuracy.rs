@@ -1,6 +1,6 @@
 //! The accuracy users get at each quality level (issue 18): the path-traced scenes rendered at
 //! `QualityLevel::Low`, `Medium`, `High` (the default still quality) and `Ultra` as `still`
-//! renders them (the camera still; a temporal subset converged over its 2n^2 frames), at
+//! renders them (the camera still; a temporal subset converged: `converged_frames`), at
 //! `validation::SUPERSAMPLE` times the references' size and box-filtered to it, against the
 //! Mitsuba 3 references, by the mean relative error `sum |ours - ref| / sum ref`
 //! (`cloudscape_suite::validation::Yardstick`).
@@ -19,8 +19,8 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// on the worst scene, except the hold-out's multiple scattering, bounded on the mean over its
 /// scenes (its worst scene is the octave model's 2x at albedo 0.9, which would hide any loss);
 /// each about 10% above the measured figure (lavapipe, `target/validation/quality_errors.txt`):
-/// - Low: in-sample 3.9% / 18.1%, hold-out worst single 18.5% (tower_backlit), mean multi 41.1%;
-/// - Medium: 4.0% / 18.1%, 18.6% (tower_backlit), 40.6%;
+/// - Low: in-sample 3.9% / 18.1%, hold-out worst single 18.6% (tower_backlit), mean multi 40.4%;
+/// - Medium: 4.0% / 18.1%, 18.7% (tower_backlit), 40.4%;
 /// - High: 3.0% / 18.0%, 4.6% (tower_backlit), 38.6%;
 /// - Ultra: 3.1% / 18.0%, 4.7% (tower_backlit), 38.6%.
 ///
@@ -30,7 +30,7 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// worst, the backlit tower; and the field under a 10-degree sun 8.8%, its light cut at
 /// 800 m). With 64 texels a side High measures 9.1% and fails here. Low and Medium keep a
 /// 64-texel volume (quick to rebuild while the sun moves) and lose most of the rest to their
-/// half resolution.
+/// half resolution (their still views average `STILL_SAMPLES` placements of the steps).
 const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
     (QualityLevel::Low, 0.043, 0.199, 0.204, 0.452),
     (QualityLevel::Medium, 0.044, 0.199, 0.205, 0.447),

@@ -303,6 +303,9 @@ fn a_still_of_a_preset_with_a_temporal_subset_is_the_whole_image() {
     }
     let mut preset = test_preset();
     preset.quality = cloudscape::QualityLevel::Low.params();
+    // Without jitter the still view's accumulation averages equal samples, so the converged
+    // image is exactly the image with the subset off.
+    preset.quality.jitter = 0.0;
     let out = std::env::temp_dir().join(format!("cloudscape-still-subset-{}.exr", std::process::id()));
     let cli = Cli::parse_from(["still", "--width", "96", "--height", "54", "--out", out.to_str().unwrap()]);
     cli.still.render(&preset, "subset").unwrap();

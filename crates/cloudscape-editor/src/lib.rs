@@ -719,13 +719,9 @@ impl EditorApp {
         let desc = cloudscape::RendererDescriptor::new(w, h);
         let mut r = cloudscape::Renderer::new(device, queue, &self.preset, &desc).map_err(|e| e.to_string())?;
         r.set_debug_view(self.debug_view());
-        // At the animation's time, and converged: with a temporal subset n, each frame marches
-        // 1/n² of the pixels. After n² unchanged frames the history is taken as exact, and one
-        // more Bayer cycle replaces the pixels clamped before that: 2n² frames give the image
-        // of the subset off, exactly.
+        // At the animation's time, and converged (`QualityParams::converged_frames`).
         r.set_time(self.time);
-        let n = self.preset.quality.temporal_subset.max(1);
-        let frames = if n > 1 { 2 * n * n } else { 1 };
+        let frames = self.preset.quality.converged_frames();
         for _ in 0..frames {
             r.render(device, queue).map_err(|e| e.to_string())?;
         }

@@ -292,6 +292,9 @@ fn the_screenshot_is_converged_and_at_the_animation_time() {
     h.run();
     let app = h.state_mut();
     app.preset.quality = cloudscape::QualityLevel::Low.params();
+    // Without jitter the still view's accumulation averages equal samples (its jitter shifts
+    // move nothing), so the converged image is exactly the image without temporal reuse.
+    app.preset.quality.jitter = 0.0;
     app.preset.animation.wind = [60.0, 0.0, 0.0];
     app.time = 30.0;
     app.shot_size = [96, 54];

@@ -1,6 +1,15 @@
 //! Temporal reprojection's per-frame state: which pixel of each `n x n` block is marched this
 //! frame (Bayer order), whether the history is valid or exact, and which history buffer is
 //! written. The reprojection itself is `fs_resolve` in `shaders/cloud_composite.wgsl`.
+//!
+//! **Accumulation.** Once nothing has changed for two Bayer cycles (the history is exact), each
+//! further cycle marches its pixels again with the step jitter shifted by the golden ratio's
+//! next multiple, and the resolve averages them into the history (weight 1/k for the k-th
+//! sample, down to 1/[`MAX_SAMPLES`]). A still view thus converges to the integral along
+//! each ray rather than to one placement of its steps (`QualityParams::converged_frames`).
+//! Offsetting the rays inside the cloud pixel as well (the R2 sequence) was measured and
+//! dropped: at half resolution the box filter it adds to the upsampling's blurred thin rims
+//! (the hold-out's backlit tower 18.5% -> 23.5%).
 
 use super::CloudParams;
 use glam::Mat4;
@@ -20,6 +29,17 @@ pub fn bayer_offset(n: u32, frame: u64) -> [u32; 2] {
         }
         _ => [0, 0],
     }
+}
+
+/// Samples averaged per pixel by a still view's accumulation before the weights stop falling
+/// (`1 / k` up to here, then an exponential average of this length).
+pub const MAX_SAMPLES: u64 = 64;
+
+/// The shift of the step jitter of accumulation sample `k` (1: none), in [0, 1): the golden
+/// ratio's multiples, the best-spread 1D sequence.
+pub(super) fn jitter_shift(k: u64) -> f32 {
+    const G: f64 = 0.618_033_988_749_894_8;
+    (G * k.saturating_sub(1) as f64).fract() as f32
 }
 
 /// What the image depends on apart from the camera: the parameters with the view, the
@@ -50,6 +70,9 @@ pub(super) struct TemporalFrame {
     pub(super) prev_view_proj: Mat4,
     /// The history buffer written this frame.
     pub(super) history: usize,
+    /// Accumulation (see the module): the weight of this frame's samples in the history (1 =
+    /// replace), and the shift of the step jitter.
+    pub(super) accumulation: [f32; 4],
 }
 
 /// The per-frame state of the temporal reprojection.
@@ -96,10 +119,16 @@ impl Temporal {
         let offset = bayer_offset(subset, self.frame);
         let flags = history_valid as u32 | (still as u32) << 1;
         let history = if subset > 1 { 1 - self.history } else { self.history };
+        // Sample k of each pixel: the second cycle replaces the first (exact from then on),
+        // each later one is averaged in.
+        let cycle = self.frames_unchanged / (subset * subset) as u64;
+        let k = if still && subset > 1 { cycle } else { 1 };
+        let weight = 1.0 / k.clamp(1, MAX_SAMPLES) as f32;
         let frame = TemporalFrame {
             uniforms: [subset, offset[0], offset[1], flags],
             prev_view_proj: self.prev_view_proj.unwrap_or(view_proj),
             history,
+            accumulation: [weight, jitter_shift(k), 0.0, 0.0],
         };
         self.history = history;
         self.key = Some(key);

@@ -147,6 +147,9 @@ crate::gpu::uniforms! {
         pub ms_extinction_scale: [[f32; 4]; 2],
         /// Octave o's scattering is `ms_contribution^o` times this.
         pub ms_contribution_scale: [[f32; 4]; 2],
+        /// A still view's accumulation (`temporal.rs`): x the weight of this frame's samples in
+        /// the history (1 = replace), y the shift of the step jitter, zw 0.
+        pub accumulation: [f32; 4],
     }
 }
 
@@ -364,6 +367,7 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
         _pad5: 0,
         ms_extinction_scale: pack8(scales.extinction),
         ms_contribution_scale: pack8(scales.contribution),
+        accumulation: frame.temporal.accumulation,
     }
 }
 

@@ -30,7 +30,7 @@ pub use lighting::{
     normalize, sun, validate_lights, Light, LightKind, LightingMode, LightingParams, MultipleScattering, OctaveScales,
     Sun,
 };
-pub use quality::{QualityLevel, QualityParams};
+pub use quality::{QualityLevel, QualityParams, STILL_SAMPLES};
 pub use scene::{ModelParams, Primitive, SceneParams, Shape, TerrainParams};
 pub use sky::{AtmosphereParams, SkyModel, SkyParams};
 pub use view::{AnimationParams, CameraParams, OutputParams};

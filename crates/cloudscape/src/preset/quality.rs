@@ -101,7 +101,28 @@ impl QualityParams {
     pub fn is_interactive(&self) -> bool {
         self.temporal_subset > 1
     }
+
+    /// Frames a still view takes to converge (1 without temporal reuse). With a temporal
+    /// subset n each frame marches 1/n^2 of the pixels: after n^2 unchanged frames the
+    /// history is exact, one more Bayer cycle replaces the pixels clamped before that, and each
+    /// further cycle marches every pixel again from another point of it (and another placement
+    /// of its steps) and averages it in. This returns n^2 (1 + [`STILL_SAMPLES`]): the average
+    /// of that many samples per pixel. Rendering on keeps refining it, up to 64 samples.
+    pub fn converged_frames(&self) -> u32 {
+        let n = self.temporal_subset.max(1);
+        if n > 1 {
+            n * n * (1 + STILL_SAMPLES)
+        } else {
+            1
+        }
+    }
 }
+
+/// Samples per pixel that [`QualityParams::converged_frames`] averages. Measured on the
+/// hold-out scenes (lavapipe, mean single-scattering error), 1 sample -> 8: Low 9.1% -> 8.0%
+/// (the cumulus field under a 10-degree sun 16.4% -> 10.3%), Medium 7.9% -> 7.7%; the worst
+/// scene (the backlit tower's thin rims, 18.6%) is bound by the half resolution.
+pub const STILL_SAMPLES: u32 = 8;
 
 /// Quality levels: complete [`QualityParams`] from cheap to expensive. Every level uses the
 /// light volume and empty-space skipping; [`QualityParams::reference`] is the exact mode.
