@@ -45,7 +45,7 @@ pub const LADDER: [Rung; 8] = [
 
 /// The light volume's largest side on the governor's rungs with temporal reuse: it is
 /// rebuilt after every change of the density or the lights, and at 128 texels a side that
-/// takes about 0.45 s on lavapipe against 0.05-0.08 s at 64 (the bench's rebuild table).
+/// takes 0.5-0.7 s on lavapipe against 0.07-0.13 s at 64 (the bench's rebuild table).
 pub const INTERACTIVE_LIGHT_VOLUME_TEXELS: u32 = 64;
 
 /// Frames to wait after a change before acting on the measurements again.
@@ -229,5 +229,18 @@ mod tests {
         assert_eq!(a.resolution_scale, g.rung().resolution_scale);
         assert_eq!(a.primary_steps, (100.0 * g.rung().steps_fraction).round() as u32);
         assert!(a.validate().is_ok());
+    }
+
+    #[test]
+    fn temporal_rungs_cap_the_light_volume_and_the_still_rung_keeps_it() {
+        let q = QualityParams::default();
+        assert_eq!(q.light_volume_texels, 128);
+        let mut g = Governor::new(1.0e6);
+        assert!(g.rung().temporal_subset > 1);
+        assert_eq!(g.apply(&q).light_volume_texels, INTERACTIVE_LIGHT_VOLUME_TEXELS);
+        // A lot of headroom climbs to the top rung: full resolution, no temporal reuse.
+        simulate(&mut g, 200, 0.0, 1.0);
+        assert_eq!(g.rung().temporal_subset, 1);
+        assert_eq!(g.apply(&q).light_volume_texels, 128);
     }
 }

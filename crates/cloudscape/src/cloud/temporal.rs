@@ -138,3 +138,40 @@ impl Temporal {
         frame
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_still_view_replaces_for_two_cycles_then_averages_with_shifted_jitter() {
+        let mut t = Temporal::default();
+        let scene = Scene::new(&CloudParams::from_preset(&crate::Preset::default(), 16.0 / 9.0), 0, 1.0);
+        let n = 2u32;
+        let frames: Vec<TemporalFrame> =
+            (0..5 * n * n).map(|_| t.advance((64, 36, n, 0), scene.clone(), Mat4::IDENTITY, [0.0; 3], false)).collect();
+        // The first two Bayer cycles replace the history with one sample at the step jitter.
+        for f in &frames[..(2 * n * n) as usize] {
+            assert_eq!(f.accumulation, [1.0, 0.0, 0.0, 0.0]);
+        }
+        // Then cycle k averages its k-th sample in, with the jitter shifted.
+        for (k, cycle) in frames[(2 * n * n) as usize..].chunks((n * n) as usize).enumerate() {
+            let k = k as u64 + 2;
+            for f in cycle {
+                assert_eq!(f.accumulation[0], 1.0 / k as f32, "cycle {k}");
+                assert_eq!(f.accumulation[1], jitter_shift(k));
+                assert!(f.accumulation[1] > 0.0 && f.accumulation[1] < 1.0);
+            }
+        }
+        // A change starts over.
+        let moved = t.advance((64, 36, n, 0), scene, Mat4::from_translation(glam::Vec3::X), [0.0; 3], false);
+        assert_eq!(moved.accumulation[0], 1.0);
+        // Without temporal reuse there is no history to average into.
+        let mut single = Temporal::default();
+        let scene = Scene::new(&CloudParams::from_preset(&crate::Preset::default(), 16.0 / 9.0), 0, 1.0);
+        for _ in 0..10 {
+            let f = single.advance((64, 36, 1, 0), scene.clone(), Mat4::IDENTITY, [0.0; 3], false);
+            assert_eq!(f.accumulation[0], 1.0);
+        }
+    }
+}
