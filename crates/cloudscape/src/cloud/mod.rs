@@ -1120,23 +1120,18 @@ impl CloudPass {
             });
             if let Some(group) = volume_group {
                 pass.set_bind_group(0, group, &[]);
-                for (pipeline, texture) in
-                    [(&self.light_volume_pipeline, &volumes.light.0), (&self.grid_pipeline, &volumes.grid.0)]
-                {
-                    let s = texture.size();
-                    pass.set_pipeline(pipeline);
-                    if std::ptr::eq(pipeline, &self.light_volume_pipeline) {
-                        // One invocation per column (x, z) of the part in use: cloud_volume.wgsl.
-                        let used = self.last_volume.map_or([0; 4], |v| v.size);
-                        pass.dispatch_workgroups(used[0].div_ceil(8), used[2].div_ceil(8), 1);
-                    } else {
-                        pass.dispatch_workgroups(
-                            s.width.div_ceil(4),
-                            s.height.div_ceil(4),
-                            s.depth_or_array_layers.div_ceil(4),
-                        );
-                    }
-                }
+                // The light volume: one invocation per column (x, z) of the part in use
+                // (cloud_volume.wgsl); the grid: one per cell.
+                let used = self.last_volume.map_or([0; 4], |v| v.size);
+                pass.set_pipeline(&self.light_volume_pipeline);
+                pass.dispatch_workgroups(used[0].div_ceil(8), used[2].div_ceil(8), 1);
+                let g = volumes.grid.0.size();
+                pass.set_pipeline(&self.grid_pipeline);
+                pass.dispatch_workgroups(
+                    g.width.div_ceil(4),
+                    g.height.div_ceil(4),
+                    g.depth_or_array_layers.div_ceil(4),
+                );
             }
             if let Some(group) = shadow_group {
                 pass.set_bind_group(0, group, &[]);
