@@ -201,6 +201,14 @@ const HISTORY_STILL: u32 = 2u;
 const FAR: f32 = 1.0e8;
 
 @group(0) @binding(0) var<uniform> u: CloudUniforms;
+// The same block again, read wherever an `if` condition or a loop bound depends on nothing but
+// parameters (and constants): `u_cf.primary_steps`, never `u.primary_steps`, in a loop bound.
+// On lavapipe it is a read-only storage buffer (gpu::split_params_source): Mesa 22.3 inlines
+// uniform values that such conditions read, recompiling the shader at every draw, while
+// storage buffers are never inlined; and the values the arithmetic reads stay in the uniform
+// buffer, about twice as fast to load there as from storage (issue 17). Elsewhere both are
+// uniform buffers.
+@group(0) @binding(19) var<uniform> u_cf: CloudUniforms;
 @group(0) @binding(1) var density_tex: texture_3d<f32>;
 @group(0) @binding(2) var density_sampler: sampler;
 // G-buffer mode: linear albedo. Host mode: the host's linear color.

@@ -34,7 +34,7 @@ fn fs_resolve(@builtin(position) frag: vec4<f32>) -> CloudOut {
     let n = u.temporal.x;
     let block = cp / n;
     let fresh_hi = fresh_max();
-    let flags = u.temporal.w;
+    let flags = u_cf.temporal.w;
     if all(cp % n == u.temporal.yz) {
         // Marched this frame: replaces the history, or is averaged into it (a still view's
         // accumulation: weight 1/k for its k-th sample, temporal.rs).
@@ -163,8 +163,9 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
         if LAYER {
             // The lowest layer at that height fraction, over one weather tile centered on the
             // camera (x left to right, z top to bottom).
+            // (u_cf: layer_shape_in branches on the height fraction, here a parameter.)
             let lay = lu.layers[0];
-            let h = mix(lay.altitude.x, lay.altitude.y, u.slice_height);
+            let h = mix(lay.altitude.x, lay.altitude.y, u_cf.slice_height);
             let xz = (uvw.xz - 0.5) / lu.noise.x;
             d = layer_density(0u, vec3<f32>(xz.x, h - lu.planet.y, xz.y), h, 1.0);
         } else {
@@ -174,10 +175,11 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
     }
     let s = surface_at(pix, ndc);
     let clouds = upsample_clouds(pix, s.t);
-    if u.debug_view == DEBUG_DENSITY || u.debug_view == DEBUG_TRANSMITTANCE {
+    let debug_view = u_cf.debug_view;
+    if debug_view == DEBUG_DENSITY || debug_view == DEBUG_TRANSMITTANCE {
         return vec4<f32>(clouds.rgb, 1.0);
     }
-    if u.debug_view == DEBUG_STEPS {
+    if debug_view == DEBUG_STEPS {
         // Alpha: the samples taken as a fraction of primary_steps.
         return clouds;
     }
@@ -185,7 +187,7 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
     var surface: vec3<f32>;
     if HOST_SURFACE {
         surface = textureLoad(color_tex, pix, 0).rgb;
-        if !s.background && u.host_shadow > 0.0 && u.light_count > 0u {
+        if !s.background && u_cf.host_shadow > 0.0 && u_cf.light_count > 0u {
             let q = s.pos - u.volume_offset.xyz;
             let l = light_at(0u, q);
             var od: f32;
@@ -207,9 +209,9 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
         var n = textureLoad(normal_tex, pix, 0, 0).xyz;
         // What the solid emits (glTF emissive), added to what it reflects.
         var glow = textureLoad(normal_tex, pix, 1, 0).rgb;
-        if LAYER && s.background && lu.ground_on != 0u {
+        if LAYER && s.background && lu_cf.ground_on != 0u {
             let hit = sphere_hits(rd, lu.ground.w);
-            if lu.planet.y > lu.ground.w && hit.x > 0.0 {
+            if lu_cf.planet.y > lu_cf.ground.w && hit.x > 0.0 {
                 let x = rd * hit.x;
                 pos = ro + x;
                 t = hit.x;
@@ -229,7 +231,7 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
                 let air = exp(-t / lu.planet.w);
                 surface = surface * air + sky_light(rd) * (1.0 - air);
             }
-        } else if u.draw_sky != 0u {
+        } else if u_cf.draw_sky != 0u {
             surface = sky_radiance(rd);
         } else {
             surface = vec3<f32>(0.0);

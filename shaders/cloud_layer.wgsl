@@ -76,6 +76,9 @@ struct LayerUniforms {
 }
 
 @group(0) @binding(12) var<uniform> lu: LayerUniforms;
+// The same block, read where a condition or a loop bound depends on parameters alone (see
+// `u_cf` in cloud.wgsl).
+@group(0) @binding(20) var<uniform> lu_cf: LayerUniforms;
 @group(0) @binding(13) var shape_tex: texture_3d<f32>;
 @group(0) @binding(14) var detail_tex: texture_3d<f32>;
 @group(0) @binding(15) var curl_tex: texture_2d<f32>;
@@ -206,7 +209,7 @@ fn layer_shape_in(l: u32, x: vec3<f32>, h: f32, w: vec4<f32>) -> LayerShape {
 fn layer_erode(l: u32, s: LayerShape, detail: f32) -> f32 {
     let lay = lu.layers[l];
     var c = s.c;
-    if detail > 0.0 && lu.noise.z > 0.0 {
+    if detail > 0.0 && lu_cf.noise.z > 0.0 {
         let curl = textureSampleLevel(curl_tex, repeat_sampler, s.xz * lu.noise.y + lu.curl_offset.xy, 0.0).xy;
         let q = s.p * lay.shape_offset.w + lay.detail_offset.xyz + vec3<f32>(curl.x, 0.0, curl.y) * lu.noise.w * (1.0 - s.hf);
         let d = textureSampleLevel(detail_tex, repeat_sampler, q, 0.0);
@@ -228,7 +231,7 @@ fn layer_density(l: u32, x: vec3<f32>, h: f32, detail: f32) -> f32 {
 // without the erosion, under the weather of the start point (the light ray's few hundred
 // meters cross a few texels of the weather map: one lookup instead of one per sample).
 fn layer_light_depth(l: u32, x: vec3<f32>, h: f32, dir: vec3<f32>, max_dist: f32) -> f32 {
-    let n = lu.light_steps;
+    let n = lu_cf.light_steps;
     if n == 0u {
         return 0.0;
     }
@@ -261,7 +264,8 @@ fn layers_column_depth(x: vec3<f32>, h: f32, dir: vec3<f32>, steps: u32) -> f32 
         return 0.0;
     }
     var od = 0.0;
-    for (var l = 0u; l < lu.layer_count; l++) {
+    let count = min(lu_cf.layer_count, MAX_LAYERS);
+    for (var l = 0u; l < count; l++) {
         let lay = lu.layers[l];
         let t0 = max(lay.altitude.x - h, 0.0) / dir.y;
         let t1 = max(lay.altitude.y - h, 0.0) / dir.y;

@@ -16,21 +16,19 @@ struct LightSample {
 // Light `i` seen from the volume-space point q.
 fn light_at(i: u32, q: vec3<f32>) -> LightSample {
     let light = u.lights[i];
+    // Both kinds computed and one selected, with no branch on the parameters (see u_cf).
+    let directional = light.vector.w < 0.5;
+    let to_light = light.vector.xyz - (q + u.volume_offset.xyz);
+    let d2 = max(dot(to_light, to_light), 1.0e-4);
+    let d = sqrt(d2);
     var s: LightSample;
-    s.channel = i32(light.radiance.w);
-    if light.vector.w < 0.5 {
-        s.dir = light.vector.xyz;
-        s.radiance = light.radiance.rgb;
-        s.max_dist = INF;
-    } else {
-        let to_light = light.vector.xyz - (q + u.volume_offset.xyz);
-        let d2 = max(dot(to_light, to_light), 1.0e-4);
-        let d = sqrt(d2);
-        s.dir = to_light / d;
-        s.radiance = light.radiance.rgb / d2;
-        s.max_dist = d;
-        s.channel = -1;
-    }
+    s.dir = select(to_light / d, light.vector.xyz, directional);
+    s.radiance = select(light.radiance.rgb / d2, light.radiance.rgb, directional);
+    s.max_dist = select(d, INF, directional);
+    // `optical_depth` branches on the channel: read through u_cf (the host composite asks for
+    // light 0, a constant index, so the condition would depend on the parameters alone).
+    let control = u_cf.lights[i];
+    s.channel = select(-1, i32(control.radiance.w), control.vector.w < 0.5);
     return s;
 }
 
@@ -41,15 +39,16 @@ fn light_optical_depth(q: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32 {
     let r = ray_box(q, dir, u.domain_min.xyz, u.domain_max.xyz);
     let t0 = max(r.x, 0.0);
     let t1 = min(min(r.y, max_dist), t0 + u.light_march_distance);
-    if t1 <= t0 || u.light_steps == 0u {
+    let n = u_cf.light_steps;
+    if t1 <= t0 || n == 0u {
         return 0.0;
     }
     // Intervals growing away from q (light_step_end in common.wgsl).
     let len = t1 - t0;
     var sum = 0.0;
     var prev = 0.0;
-    for (var j = 0u; j < u.light_steps; j++) {
-        let end = light_step_end(j, u.light_steps);
+    for (var j = 0u; j < n; j++) {
+        let end = light_step_end(j, n);
         sum += sample_density(q + dir * (t0 + 0.5 * (prev + end) * len)) * (end - prev);
         prev = end;
     }
@@ -96,7 +95,7 @@ const LIGHT_NEAR_SAMPLES: u32 = 2u;
 // Fraction of light `i` that solids let through to the world point p (1 = lit), from the
 // shadow map, with `taps` x `taps` percentage-closer filtering on top of the hardware's 2x2.
 fn solid_visibility(i: u32, p: vec3<f32>, taps: i32) -> f32 {
-    if !SHADOW_MAP || i != u.shadow_light {
+    if !SHADOW_MAP || i != u_cf.shadow_light {
         return 1.0;
     }
     let c = u.shadow_view_proj * vec4<f32>(p, 1.0);
@@ -143,11 +142,11 @@ fn air_transmittance(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
 // The background: the sky and the sun disks.
 fn sky_radiance(rd: vec3<f32>) -> vec3<f32> {
     var c = sky_light(rd);
-    for (var i = 0u; i < min(u.light_count, MAX_LIGHTS); i++) {
+    let count = min(u_cf.light_count, MAX_LIGHTS);
+    for (var i = 0u; i < count; i++) {
         let light = u.lights[i];
-        if light.vector.w < 0.5 && dot(rd, light.vector.xyz) > u.sun_disk_cos {
-            c += light.radiance.rgb * u.sun_disk_intensity;
-        }
+        let disk = light.vector.w < 0.5 && dot(rd, light.vector.xyz) > u.sun_disk_cos;
+        c += select(vec3<f32>(0.0), light.radiance.rgb * u.sun_disk_intensity, disk);
     }
     return c;
 }
@@ -157,7 +156,8 @@ fn sky_radiance(rd: vec3<f32>) -> vec3<f32> {
 fn shade_surface(p: vec3<f32>, n: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
     var c = albedo * u.ambient.rgb;
     let q = p - u.volume_offset.xyz;
-    for (var i = 0u; i < min(u.light_count, MAX_LIGHTS); i++) {
+    let count = min(u_cf.light_count, MAX_LIGHTS);
+    for (var i = 0u; i < count; i++) {
         let l = light_at(i, q);
         let ndl = dot(n, l.dir);
         if ndl > 0.0 {
@@ -178,7 +178,7 @@ fn shade_surface(p: vec3<f32>, n: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
 // ground-shadow map where the sun's ray from p crosses the lowest base (0 for other lights
 // and outside the map's far level).
 fn layer_surface_depth(i: u32, p: vec3<f32>, dir: vec3<f32>) -> f32 {
-    if i != lu.shadow_light || dir.y <= 0.01 {
+    if i != lu_cf.shadow_light || dir.y <= 0.01 {
         return 0.0;
     }
     let x = p - u.camera_pos.xyz;
@@ -203,7 +203,7 @@ fn layer_surface_depth(i: u32, p: vec3<f32>, dir: vec3<f32>) -> f32 {
 // Dual-lobe Henyey-Greenstein phase with both eccentricities scaled by `scale`.
 fn phase(cos_theta: f32, scale: f32) -> f32 {
     let forward = henyey_greenstein(cos_theta, u.forward_scattering * scale);
-    if u.lobe_blend <= 0.0 {
+    if u_cf.lobe_blend <= 0.0 {
         return forward;
     }
     return mix(forward, henyey_greenstein(cos_theta, u.back_scattering * scale), u.lobe_blend);
@@ -215,7 +215,7 @@ fn phase(cos_theta: f32, scale: f32) -> f32 {
 fn light_response(od: f32, cos_theta: f32, b: f32, c: f32) -> f32 {
     let tau = od * u.light_absorption;
     var r = phase(cos_theta, c) * exp(-b * tau);
-    if u.powder > 0.0 {
+    if u_cf.powder > 0.0 {
         r *= mix(1.0, 2.0 * (1.0 - exp(-2.0 * tau)), u.powder);
     }
     return r;
@@ -268,7 +268,7 @@ fn multiple_scattering(
         }
         let x = sigma * b_o * dt;
         let step_o = exp(-x);
-        if u.energy_conserving != 0u {
+        if u_cf.energy_conserving != 0u {
             // Integral over the step of T(s) a^o sigma_s: T a^o albedo (1 - e^(-x)) / b, with
             // x = b sigma dt; its series sigma dt (1 - x / 2) where x is tiny (b -> 0).
             let integral = select((1.0 - step_o) / max(b_o, 1.0e-12), sigma * dt * (1.0 - 0.5 * x), x < 1.0e-3);

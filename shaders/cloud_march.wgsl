@@ -55,7 +55,7 @@ fn march_state() -> MarchState {
     for (var o = 0u; o < MAX_OCTAVES; o++) {
         s.octave_t[o] = 1.0;
     }
-    s.octaves = select(1u, clamp(u.ms_octaves, 1u, MAX_OCTAVES), MULTIPLE_SCATTERING);
+    s.octaves = select(1u, clamp(u_cf.ms_octaves, 1u, MAX_OCTAVES), MULTIPLE_SCATTERING);
     s.depth_sum = 0.0;
     s.weight_sum = 0.0;
     s.steps = 0u;
@@ -86,7 +86,7 @@ fn scatter_step(s: ptr<function, MarchState>, at: SamplePoint, rd: vec3<f32>, t:
     // optical depth, radiance (cut by solids) and phase angle are kept for the
     // multiple-scattering octaves.
     var seen: SampleLights;
-    seen.count = min(u.light_count, MAX_LIGHTS);
+    seen.count = min(u_cf.light_count, MAX_LIGHTS);
     var source = ambient;
     for (var k = 0u; k < seen.count; k++) {
         let l = light_at(k, at.q);
@@ -107,7 +107,7 @@ fn scatter_step(s: ptr<function, MarchState>, at: SamplePoint, rd: vec3<f32>, t:
         }
     }
     let transmittance = (*s).transmittance;
-    if u.energy_conserving != 0u {
+    if u_cf.energy_conserving != 0u {
         (*s).scattered += transmittance * source * u.albedo * (1.0 - step_t);
     } else {
         (*s).scattered += transmittance * source * u.albedo * sigma * dt;
@@ -147,17 +147,18 @@ fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> M
     let r = ray_box(ro, rd, u.domain_min.xyz, u.domain_max.xyz);
     let t_enter = max(r.x, 0.0);
     let t_exit = min(r.y, t_max);
-    if t_exit <= t_enter || u.primary_steps == 0u {
+    let steps = u_cf.primary_steps;
+    if t_exit <= t_enter || steps == 0u {
         return march_result(s);
     }
-    let dt = (t_exit - t_enter) / f32(u.primary_steps);
+    let dt = (t_exit - t_enter) / f32(steps);
     let offset = mix(0.5, noise, u.jitter);
     let height = u.domain_max.y - u.domain_min.y;
     var i = 0u;
     // End of the occupied grid cell the ray is in: no grid lookups until it leaves it.
     var occupied_until = -1.0;
     loop {
-        if i >= u.primary_steps {
+        if i >= steps {
             break;
         }
         let t = t_enter + (f32(i) + offset) * dt;
@@ -202,7 +203,7 @@ const DETAIL_FAR: f32 = 45000.0;
 fn march_layers(rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
     var s = march_state();
     let offset = mix(0.5, noise, u.jitter);
-    let count = min(lu.layer_count, MAX_LAYERS);
+    let count = min(lu_cf.layer_count, MAX_LAYERS);
     let max_distance = lu.planet.z;
     var done = false;
     for (var k = 0u; k < count; k++) {
@@ -312,15 +313,16 @@ fn march_pixel(cp: vec2<u32>) -> CloudOut {
         scattered = scattered * air + sky_light(rd) * (1.0 - air) * (1.0 - m.transmittance);
     }
     out.color = vec4<f32>(scattered, m.transmittance);
-    if u.debug_view == DEBUG_DENSITY {
+    let debug_view = u_cf.debug_view;
+    if debug_view == DEBUG_DENSITY {
         out.color = vec4<f32>(vec3<f32>(1.0 - m.transmittance), 0.0);
-    } else if u.debug_view == DEBUG_TRANSMITTANCE {
+    } else if debug_view == DEBUG_TRANSMITTANCE {
         out.color = vec4<f32>(vec3<f32>(m.transmittance), 0.0);
-    } else if u.debug_view == DEBUG_STEPS {
+    } else if debug_view == DEBUG_STEPS {
         var budget = u.primary_steps;
         if LAYER {
             budget = 0u;
-            for (var l = 0u; l < min(lu.layer_count, MAX_LAYERS); l++) {
+            for (var l = 0u; l < min(lu_cf.layer_count, MAX_LAYERS); l++) {
                 budget += lu.layers[l].steps.x;
             }
         }

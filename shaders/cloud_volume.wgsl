@@ -31,6 +31,8 @@ struct VolumeUniforms {
 }
 
 @group(0) @binding(0) var<uniform> v: VolumeUniforms;
+// The same block, read by the loop bounds (see `u_cf` in cloud.wgsl).
+@group(0) @binding(5) var<uniform> v_cf: VolumeUniforms;
 @group(0) @binding(1) var density_tex: texture_3d<f32>;
 @group(0) @binding(2) var density_sampler: sampler;
 @group(0) @binding(3) var light_out: texture_storage_3d<rgba16float, write>;
@@ -52,11 +54,14 @@ fn cs_light_volume(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let size = v.domain_max.xyz - v.domain_min.xyz;
-    for (var y = 0u; y < dims.y; y++) {
+    let rows = v_cf.size.y;
+    let lights = v_cf.light_count;
+    let steps = v_cf.light_steps;
+    for (var y = 0u; y < rows; y++) {
         let id = vec3<u32>(gid.x, y, gid.y);
         let p = v.domain_min.xyz + (vec3<f32>(id) + 0.5) / vec3<f32>(dims) * size;
         var od = vec4<f32>(0.0);
-        for (var k = 0u; k < v.light_count; k++) {
+        for (var k = 0u; k < lights; k++) {
             let dir = v.light_dirs[k].xyz;
             let r = ray_box(p, dir, v.domain_min.xyz, v.domain_max.xyz);
             let t0 = max(r.x, 0.0);
@@ -66,8 +71,8 @@ fn cs_light_volume(@builtin(global_invocation_id) gid: vec3<u32>) {
             let len = max(r.y - t0, 0.0);
             var sum = 0.0;
             var prev = 0.0;
-            for (var j = 0u; j < v.light_steps; j++) {
-                let end = light_step_end(j, v.light_steps);
+            for (var j = 0u; j < steps; j++) {
+                let end = light_step_end(j, steps);
                 sum += density_at(p + dir * (t0 + 0.5 * (prev + end) * len)) * (end - prev);
                 prev = end;
             }

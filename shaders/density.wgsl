@@ -46,6 +46,9 @@ struct DensityUniforms {
 }
 
 @group(0) @binding(0) var<uniform> u: DensityUniforms;
+// The same block, read wherever a condition or a loop bound depends on parameters alone (see
+// `u_cf` in cloud.wgsl).
+@group(0) @binding(5) var<uniform> u_cf: DensityUniforms;
 @group(0) @binding(1) var density_out: texture_storage_3d<rgba16float, write>;
 // Weather map: r = coverage in [0, 1], g = cloud type in [0, 1] (0 stratus .. 1 cumulonimbus).
 @group(0) @binding(2) var weather_map: texture_2d<f32>;
@@ -92,14 +95,14 @@ fn noise_position(id: vec3<u32>) -> vec3<f32> {
 
 // Coverage and cloud type of the column (x, z): computed once per column, not per voxel.
 fn column_coverage(x: u32, z: u32) -> vec2<f32> {
-    if u.use_weather_map != 0u {
+    if u_cf.use_weather_map != 0u {
         let uv = (vec2<f32>(f32(x), f32(z)) + 0.5) / vec2<f32>(u.size.xz);
         let w = textureSampleLevel(weather_map, weather_sampler, uv, 0.0);
         return vec2<f32>(saturate(w.r), saturate(w.g) * 3.0);
     }
     // 2D coverage map: simplex fBm sampled on a horizontal plane.
     let q = noise_position(vec3<u32>(x, 0u, z));
-    let c = fbm01(vec3<f32>(q.x, 0.0, q.z) * u.coverage_frequency, min(u.octaves, 4u),
+    let c = fbm01(vec3<f32>(q.x, 0.0, q.z) * u.coverage_frequency, min(u_cf.octaves, 4u),
         u.gain, u.lacunarity, u.octave_offset.xyz);
     // `coverage` is the fraction of the sky the map lets clouds into.
     return vec2<f32>(saturate(remap(c, 1.0 - u.coverage, 1.0, 0.0, 1.0)), u.cloud_type);
@@ -114,24 +117,25 @@ fn voxel_density(id: vec3<u32>, column: vec2<f32>) -> f32 {
     var density = 0.0;
     if s > 1.0e-4 {
         var base = 0.0;
-        if u.worley_mix < 1.0 {
-            base = fbm01(q * u.frequency, u.octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
+        let worley_mix = u_cf.worley_mix;
+        if worley_mix < 1.0 {
+            base = fbm01(q * u.frequency, u_cf.octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
         }
         // Worley noise is at most 1: when even that cannot lift the base over the coverage
         // threshold, the voxel is empty and the 81 Worley cells are not evaluated (exact).
-        if u.worley_mix > 0.0 && mix(base, 1.0, u.worley_mix) > 1.0 - s {
+        if worley_mix > 0.0 && mix(base, 1.0, u.worley_mix) > 1.0 - s {
             base = mix(base, worley_fbm01(q * u.worley_frequency, u.seed), u.worley_mix);
-        } else if u.worley_mix > 0.0 {
+        } else if worley_mix > 0.0 {
             base = 0.0;
         }
         // Coverage threshold: the base noise shows through where it exceeds 1 - s.
         var d = saturate(remap(base, 1.0 - s, 1.0, 0.0, 1.0));
-        if d > 0.0 && u.detail_strength > 0.0 {
+        if d > 0.0 && u_cf.detail_strength > 0.0 {
             var dq = q * u.detail_frequency;
-            if u.curl_strength > 0.0 {
+            if u_cf.curl_strength > 0.0 {
                 dq += curl3(q * u.curl_frequency) * u.curl_strength;
             }
-            let detail = fbm01(dq, u.detail_octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
+            let detail = fbm01(dq, u_cf.detail_octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
             d = max(d - u.detail_strength * detail, 0.0);
         }
         density = d * u.density_max;
@@ -153,7 +157,8 @@ fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if column.x <= 0.0 {
         return;
     }
-    for (var y = 0u; y < u.size.y; y++) {
+    let rows = u_cf.size.y;
+    for (var y = 0u; y < rows; y++) {
         let voxel = vec3<u32>(id.x, y, id.y);
         let d = voxel_density(voxel, column);
         if d > 0.0 {
@@ -169,7 +174,8 @@ fn cs_main_buffer(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let column = column_coverage(id.x, id.y);
-    for (var y = 0u; y < u.size.y; y++) {
+    let rows = u_cf.size.y;
+    for (var y = 0u; y < rows; y++) {
         let voxel = vec3<u32>(id.x, y, id.y);
         var d = 0.0;
         if column.x > 0.0 {

@@ -23,6 +23,6 @@ fn cs_layer_shadow(@builtin(global_invocation_id) id: vec3<u32>) {
     let xz = lu.curl_offset.zw + (uv * 2.0 - 1.0) * extent;
     let base = lowest_base();
     let x = vec3<f32>(xz.x, base - lu.planet.y, xz.y);
-    let od = layers_column_depth(x, base, lu.shadow_dir.xyz, max(lu.light_steps, 4u));
+    let od = layers_column_depth(x, base, lu_cf.shadow_dir.xyz, max(lu_cf.light_steps, 4u));
     textureStore(shadow_out, vec2<i32>(id.xy), vec4<f32>(od, 0.0, 0.0, 1.0));
 }

@@ -16,9 +16,11 @@
 //! buffer is cloned, specialized to the buffer's values and compiled again at each draw after
 //! its bind group is set, and the clones live as long as the pipeline (found with heaptrack and
 //! an allocation-site count: `ralloc` under `nir_shader_clone`; Mesa 22.3's
-//! `update_inline_shader_state`). The cloud, density and noise passes now bind their parameter
-//! blocks as read-only storage buffers on lavapipe (`gpu::params_in_storage`), which are never
-//! inlined; [`a_short_soak_does_not_grow`] in the suite fails without that.
+//! `update_inline_shader_state`). The cloud, density and noise passes now read every parameter
+//! that a branch or a loop bound depends on alone from a read-only storage buffer on lavapipe
+//! (`u_cf` in shaders/cloud.wgsl, `gpu::split_params_source`), which is never inlined;
+//! [`a_short_soak_does_not_grow`] and [`no_pipeline_variant_recompiles_per_frame`] in the suite
+//! fail without that.
 
 use cloudscape::{Preset, Renderer, RendererDescriptor};
 
@@ -40,6 +42,68 @@ fn the_renderer_does_not_grow() {
 #[test]
 fn a_short_soak_does_not_grow() {
     soak(900, 600, 25);
+}
+
+/// The pipeline variants that the soak's presets do not reach (the debug views and the density
+/// slice in both domains, a point light), and two that it does (the box and the layers): 40
+/// frames of each at 64x36 with the camera moving, after 10 frames of warm-up, grow the
+/// resident memory by less than 16 MB. A branch or loop bound that reads a uniform buffer alone
+/// is inlined on lavapipe and recompiled at every draw (see the module's docs, and `u_cf` in
+/// shaders/cloud.wgsl): checked by breaking the code once, fs_march's debug-view branch read
+/// from `u` grew the memory by 57 to 91 MB over each variant's 40 frames.
+#[test]
+fn no_pipeline_variant_recompiles_per_frame() {
+    let gpu = cloudscape_suite::gpu();
+    let small = |key: &str| {
+        let mut p = cloudscape::builtin_preset(key).unwrap();
+        p.quality.noise_size = 32;
+        p.quality.volume_size = [32, 24, 32];
+        p.quality.primary_steps = 24;
+        p.quality.light_steps = 3;
+        p.quality.shadow_map_resolution = 256;
+        p
+    };
+    let point = |mut p: Preset| {
+        p.lights.push(cloudscape::Light {
+            kind: cloudscape::LightKind::Point { position: [0.0, 1500.0, 0.0] },
+            color: [1.0, 0.8, 0.6],
+            intensity: 1.0e6,
+        });
+        p
+    };
+    use cloudscape::DebugView as V;
+    let mut variants = Vec::new();
+    for key in ["default", "report-below"] {
+        for view in [V::Final, V::Density, V::Transmittance, V::Steps, V::DensitySlice(0.4)] {
+            variants.push((format!("{key}, {view:?}"), small(key), view));
+        }
+        variants.push((format!("{key}, a point light"), point(small(key)), V::Final));
+    }
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &variants[0].1, &RendererDescriptor::new(64, 36)).unwrap();
+    let mut grown = Vec::new();
+    for (name, preset, view) in &variants {
+        r.set_preset(&gpu.device, &gpu.queue, preset).unwrap();
+        r.set_debug_view(*view);
+        let mut before = 0;
+        for i in 0..50 {
+            let mut camera = preset.camera.clone();
+            camera.position[0] += i as f32 * 5.0;
+            camera.target[0] += i as f32 * 5.0;
+            r.set_camera(&camera).unwrap();
+            r.set_time(i as f64 / 30.0);
+            r.render(&gpu.device, &gpu.queue).unwrap();
+            if i == 9 {
+                before = resident_bytes();
+            }
+        }
+        let growth = resident_bytes() as f64 / 1.0e6 - before as f64 / 1.0e6;
+        eprintln!("{name}: {growth:+.1} MB over 40 frames");
+        if growth >= 16.0 {
+            grown.push(format!("{name}: {growth:+.1} MB"));
+        }
+    }
+    assert!(grown.is_empty(), "memory grew while rendering (a shader recompiled per draw?): {grown:?}");
+    assert!(gpu.uncaptured.lock().unwrap().is_empty());
 }
 
 /// `frames` frames; the resident memory sampled every `every` frames after `warmup`.

@@ -14,8 +14,8 @@
 
 use crate::error::{Error, Result};
 use crate::gpu::{
-    bgl_sampler, bgl_storage_buffer, bgl_texture, bgl_uniform, catch, linear_sampler, placeholder_view, storage_3d,
-    texture_entry, uniform_buffer,
+    bgl_sampler, bgl_storage_buffer, bgl_texture, bgl_uniform, bgl_uniform_values, catch, linear_sampler,
+    placeholder_view, storage_3d, texture_entry, uniform_buffer,
 };
 use crate::layer_noise::NoiseTextures;
 use crate::preset::{DensityParams, Domain};
@@ -190,13 +190,14 @@ impl DensityPass {
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("cloudscape density shader"),
                 source: wgpu::ShaderSource::Wgsl(
-                    crate::gpu::params_source(device, crate::shaders::density_module()).into(),
+                    crate::gpu::split_params_source(device, crate::shaders::density_module()).into(),
                 ),
             });
             let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape density bind group layout"),
                 entries: &[
-                    bgl_uniform(device, 0, std::mem::size_of::<DensityUniforms>()),
+                    bgl_uniform_values(0, std::mem::size_of::<DensityUniforms>()),
+                    bgl_uniform(device, 5, std::mem::size_of::<DensityUniforms>()),
                     if use_buffer { bgl_storage_buffer(4) } else { storage_3d(1, DENSITY_FORMAT) },
                     bgl_texture(2, wgpu::TextureSampleType::Float { filterable: true }, wgpu::TextureViewDimension::D2),
                     bgl_sampler(3, wgpu::SamplerBindingType::Filtering),
@@ -536,6 +537,7 @@ fn create_bind_group(
         layout,
         entries: &[
             wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 5, resource: uniforms.as_entire_binding() },
             output,
             texture_entry(2, weather),
             wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::Sampler(sampler) },

@@ -231,9 +231,10 @@ pub fn map_read(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u8>>
     Ok(data)
 }
 
-/// Whether the parameter blocks of the cloud, density and noise passes (the WGSL
-/// `var<uniform>` of those modules, bound with [`bgl_uniform`]) go in read-only storage
-/// buffers on this device instead of uniform buffers.
+/// Whether the parameter blocks bound with [`bgl_uniform`] go in read-only storage buffers on
+/// this device instead of uniform buffers: every block of the layer-noise module
+/// ([`params_source`]), and the control-flow views (`u_cf`) of the cloud, light-volume and
+/// density modules ([`split_params_source`]), whose values stay in uniform buffers.
 ///
 /// A workaround for lavapipe (Mesa's Vulkan on the CPU; measured on Mesa 22.3.6). Lavapipe
 /// *inlines uniforms*: when a shader's `if` conditions or loop bounds read a uniform buffer at a
@@ -259,6 +260,31 @@ pub(crate) fn params_source(device: &wgpu::Device, wgsl: String) -> String {
     } else {
         wgsl
     }
+}
+
+/// `wgsl` with its *control-flow views* of the parameter blocks (the `var<uniform>` declarations
+/// whose name ends in `_cf`) as read-only storage where [`params_in_storage`] says so; its other
+/// `var<uniform>` declarations stay uniform buffers.
+///
+/// A module that declares its block twice, `u` (bound with [`bgl_uniform_values`]) and `u_cf`
+/// (the same buffer, bound with [`bgl_uniform`]), and reads through `u_cf` wherever an `if`
+/// condition or a loop bound depends on parameters alone, keeps lavapipe from inlining (see
+/// [`params_in_storage`]) while its arithmetic loads from the uniform buffer: on lavapipe a
+/// one-step march at 640x360 took 61 ms with every parameter in storage and 34 ms with them
+/// in a uniform buffer (issue 17's measurement).
+pub(crate) fn split_params_source(device: &wgpu::Device, wgsl: String) -> String {
+    if !params_in_storage(device) {
+        return wgsl;
+    }
+    wgsl.lines()
+        .map(|line| match line.find("var<uniform> ") {
+            Some(at) if line[at..].split(':').next().is_some_and(|decl| decl.trim_end().ends_with("_cf")) => {
+                line.replacen("var<uniform>", "var<storage, read>", 1)
+            }
+            _ => line.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 /// A uniform buffer of `size` bytes, written with `Queue::write_buffer` (also a storage buffer
@@ -518,6 +544,21 @@ pub(crate) fn bgl_uniform(device: &wgpu::Device, binding: u32, size: usize) -> w
         visibility: wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE,
         ty: wgpu::BindingType::Buffer {
             ty,
+            has_dynamic_offset: false,
+            min_binding_size: wgpu::BufferSize::new(size as u64),
+        },
+        count: None,
+    }
+}
+
+/// A bind group layout entry: a parameter block of `size` bytes, always a uniform buffer (the
+/// values of a module made with [`split_params_source`]).
+pub(crate) fn bgl_uniform_values(binding: u32, size: usize) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT | wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
             has_dynamic_offset: false,
             min_binding_size: wgpu::BufferSize::new(size as u64),
         },

@@ -59,9 +59,9 @@ use crate::atmosphere::Sky;
 use crate::error::{Error, Result};
 use crate::gbuffer::GBufferPass;
 use crate::gpu::{
-    bgl_sampler, bgl_texture, bgl_uniform, catch, check_target_size, create_sampled_2d, fullscreen_pipeline_with,
-    linear_sampler, placeholder_view, render_target, storage_2d, storage_3d, texture_entry, uniform_buffer,
-    TwoStepResize,
+    bgl_sampler, bgl_texture, bgl_uniform, bgl_uniform_values, catch, check_target_size, create_sampled_2d,
+    fullscreen_pipeline_with, linear_sampler, placeholder_view, render_target, storage_2d, storage_3d, texture_entry,
+    uniform_buffer, TwoStepResize,
 };
 use crate::layer_noise::NoiseTextures;
 use crate::preset::{
@@ -403,13 +403,13 @@ impl CloudPass {
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("cloudscape cloud shader"),
                 source: wgpu::ShaderSource::Wgsl(
-                    crate::gpu::params_source(device, crate::shaders::cloud_module()).into(),
+                    crate::gpu::split_params_source(device, crate::shaders::cloud_module()).into(),
                 ),
             });
             let volume_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("cloudscape cloud volume shader"),
                 source: wgpu::ShaderSource::Wgsl(
-                    crate::gpu::params_source(device, crate::shaders::cloud_volume_module()).into(),
+                    crate::gpu::split_params_source(device, crate::shaders::cloud_volume_module()).into(),
                 ),
             });
             use wgpu::TextureViewDimension::{D2, D3};
@@ -418,7 +418,8 @@ impl CloudPass {
             let group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud bind group layout"),
                 entries: &[
-                    bgl_uniform(device, 0, std::mem::size_of::<CloudUniforms>()),
+                    bgl_uniform_values(0, std::mem::size_of::<CloudUniforms>()),
+                    bgl_uniform(device, 19, std::mem::size_of::<CloudUniforms>()),
                     bgl_texture(1, filterable, D3),
                     bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
                     bgl_texture(3, unfilterable, D2),
@@ -430,7 +431,8 @@ impl CloudPass {
                     bgl_texture(9, unfilterable, D3),
                     bgl_texture(10, unfilterable, D2),
                     bgl_texture(11, filterable, D2),
-                    bgl_uniform(device, 12, std::mem::size_of::<LayerUniforms>()),
+                    bgl_uniform_values(12, std::mem::size_of::<LayerUniforms>()),
+                    bgl_uniform(device, 20, std::mem::size_of::<LayerUniforms>()),
                     bgl_texture(13, filterable, D3),
                     bgl_texture(14, filterable, D3),
                     bgl_texture(15, filterable, D2),
@@ -442,7 +444,8 @@ impl CloudPass {
             let layer_shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape layer shadow bind group layout"),
                 entries: &[
-                    bgl_uniform(device, 12, std::mem::size_of::<LayerUniforms>()),
+                    bgl_uniform_values(12, std::mem::size_of::<LayerUniforms>()),
+                    bgl_uniform(device, 20, std::mem::size_of::<LayerUniforms>()),
                     bgl_texture(13, filterable, D3),
                     bgl_texture(14, filterable, D3),
                     bgl_texture(15, filterable, D2),
@@ -457,7 +460,8 @@ impl CloudPass {
             let resolve_base_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud resolve base bind group layout"),
                 entries: &[
-                    bgl_uniform(device, 0, std::mem::size_of::<CloudUniforms>()),
+                    bgl_uniform_values(0, std::mem::size_of::<CloudUniforms>()),
+                    bgl_uniform(device, 19, std::mem::size_of::<CloudUniforms>()),
                     bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
                     bgl_texture(5, unfilterable, D2),
                 ],
@@ -478,7 +482,8 @@ impl CloudPass {
             let volume_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud volume bind group layout"),
                 entries: &[
-                    bgl_uniform(device, 0, std::mem::size_of::<VolumeUniforms>()),
+                    bgl_uniform_values(0, std::mem::size_of::<VolumeUniforms>()),
+                    bgl_uniform(device, 5, std::mem::size_of::<VolumeUniforms>()),
                     bgl_texture(1, filterable, D3),
                     bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
                     storage_3d(3, LIGHT_VOLUME_FORMAT),
@@ -529,7 +534,7 @@ impl CloudPass {
             let layer_shadow_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("cloudscape layer shadow shader"),
                 source: wgpu::ShaderSource::Wgsl(
-                    crate::gpu::params_source(device, crate::shaders::layer_shadow_module()).into(),
+                    crate::gpu::split_params_source(device, crate::shaders::layer_shadow_module()).into(),
                 ),
             });
             let layer_shadow_pipeline = {
@@ -740,6 +745,7 @@ impl CloudPass {
                     layout: &self.volume_group_layout,
                     entries: &[
                         wgpu::BindGroupEntry { binding: 0, resource: self.volume_uniforms.as_entire_binding() },
+                        wgpu::BindGroupEntry { binding: 5, resource: self.volume_uniforms.as_entire_binding() },
                         texture_entry(1, density),
                         wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
                         texture_entry(3, &light.1),
@@ -752,6 +758,7 @@ impl CloudPass {
                 layout: &self.group_layout,
                 entries: &[
                     wgpu::BindGroupEntry { binding: 0, resource: self.uniforms.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 19, resource: self.uniforms.as_entire_binding() },
                     texture_entry(1, density),
                     wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
                     texture_entry(3, &color),
@@ -769,6 +776,7 @@ impl CloudPass {
                     entries[3].clone(),
                     entries[4].clone(),
                     entries[5].clone(),
+                    wgpu::BindGroupEntry { binding: 20, resource: self.layer_uniforms.as_entire_binding() },
                     texture_entry(18, &self.layer_shadow.1),
                 ],
             }));
@@ -777,6 +785,7 @@ impl CloudPass {
                 layout: &self.resolve_base_layout,
                 entries: &[
                     wgpu::BindGroupEntry { binding: 0, resource: self.uniforms.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 19, resource: self.uniforms.as_entire_binding() },
                     wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
                     texture_entry(5, &depth),
                 ],
@@ -787,6 +796,7 @@ impl CloudPass {
                     layout: &self.layer_shadow_layout,
                     entries: &[
                         wgpu::BindGroupEntry { binding: 12, resource: self.layer_shadow_uniforms.as_entire_binding() },
+                        wgpu::BindGroupEntry { binding: 20, resource: self.layer_shadow_uniforms.as_entire_binding() },
                         entries[1].clone(),
                         entries[2].clone(),
                         entries[3].clone(),
