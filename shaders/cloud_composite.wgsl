@@ -194,7 +194,7 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
             if LAYER {
                 od = layer_surface_depth(0u, s.pos, l.dir);
             } else {
-                od = optical_depth(l, q);
+                od = surface_optical_depth(l, q);
             }
             surface *= mix(1.0, exp(-od * u.light_absorption) * solid_visibility(0u, s.pos, 3), u.host_shadow);
         }

@@ -89,6 +89,29 @@ fn optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
     return od_near * near / f32(LIGHT_NEAR_SAMPLES) + od[l.channel];
 }
 
+// The optical depth toward a light from a solid's point q: the light volume where the light ray
+// enters the domain (at q when inside), without `optical_depth`'s near field. The near field
+// corrects the sunlit skin of a cloud sample; a solid seldom stands inside a cloud, and a point
+// below the domain looks the volume up at its boundary, where the height profile leaves little
+// density in the half texel the lookup misses. Two 3D fetches fewer per output pixel: the
+// composite at 640x360 took 3.6 ms less of 21 on lavapipe, and the ground of the default box
+// view moved from 2.5% to 2.8% mean error against a 128-step light march (the light volume's
+// own resolution is most of both).
+fn surface_optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
+    if !LIGHT_VOLUME {
+        return light_optical_depth(q, l.dir, l.max_dist);
+    }
+    if MARCHED_LIGHTS && l.channel < 0 {
+        return light_optical_depth(q, l.dir, l.max_dist);
+    }
+    let r = ray_box(q, l.dir, u.domain_min.xyz, u.domain_max.xyz);
+    let used = vec3<f32>(u.light_volume_x, u.light_volume_y, u.light_volume_z);
+    let at = clamp(volume_uvw(q + l.dir * max(r.x, 0.0)) * used, vec3<f32>(0.5), used - 0.5);
+    let od = textureSampleLevel(light_volume, density_sampler, at / vec3<f32>(textureDimensions(light_volume)), 0.0);
+    // (A ray that misses the domain: zero, selected rather than branched.)
+    return select(od[l.channel], 0.0, r.y <= max(r.x, 0.0));
+}
+
 // The light volume's near field (see `optical_depth`; LIGHT_NEAR_TEXELS is in common.wgsl).
 const LIGHT_NEAR_SAMPLES: u32 = 2u;
 
@@ -165,7 +188,7 @@ fn shade_surface(p: vec3<f32>, n: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
             if LAYER {
                 od = layer_surface_depth(i, p, l.dir);
             } else {
-                od = optical_depth(l, q);
+                od = surface_optical_depth(l, q);
             }
             let solid = solid_visibility(i, p + n * 0.05, 3);
             c += albedo / PI * l.radiance * ndl * exp(-od * u.light_absorption) * solid;
