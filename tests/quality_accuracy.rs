@@ -17,12 +17,16 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 
 /// (level, in-sample single, in-sample multiple, hold-out single, hold-out multiple): bounds
 /// on the worst scene, except the hold-out's multiple scattering, bounded on the mean over its
-/// scenes (its worst scene is the octave model's 2x at albedo 0.9, which would hide any loss);
+/// scenes (its worst scene, the octave model's 0.52x inside the albedo-0.99 slab, would hide
+/// any loss elsewhere);
 /// each about 10% above the measured figure (lavapipe, `target/validation/quality_errors.txt`):
-/// - Low: in-sample 3.9% / 18.1%, hold-out worst single 18.6% (tower_backlit), mean multi 40.4%;
-/// - Medium: 4.0% / 18.1%, 18.7% (tower_backlit), 40.4%;
-/// - High: 3.0% / 18.0%, 4.6% (tower_backlit), 38.6%;
-/// - Ultra: 3.1% / 18.0%, 4.7% (tower_backlit), 38.6%.
+/// - Low: in-sample 3.9% / 18.1%, hold-out worst single 18.6% (tower_backlit), mean multi 26.2%;
+/// - Medium: 4.0% / 18.1%, 18.7% (tower_backlit), 26.2%;
+/// - High: 3.0% / 18.0%, 4.6% (tower_backlit), 24.0%;
+/// - Ultra: 3.1% / 18.0%, 4.7% (tower_backlit), 24.0%.
+///
+/// (The hold-out's mean multiple scattering was 38.6-40.4% before the octaves carried the
+/// albedo of their scattering orders, `MultipleScattering::octave_scales`.)
 ///
 /// High reaches the reference quality's own figures (a light march at every sample, 384 view
 /// and 96 light steps: 3.0% mean and 4.9% worst single scattering on the hold-out) since the
@@ -32,10 +36,10 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// 64-texel volume (quick to rebuild while the sun moves) and lose most of the rest to their
 /// half resolution (their still views average `STILL_SAMPLES` placements of the steps).
 const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
-    (QualityLevel::Low, 0.043, 0.199, 0.204, 0.452),
-    (QualityLevel::Medium, 0.044, 0.199, 0.205, 0.447),
-    (QualityLevel::High, 0.034, 0.199, 0.051, 0.425),
-    (QualityLevel::Ultra, 0.034, 0.199, 0.052, 0.425),
+    (QualityLevel::Low, 0.043, 0.199, 0.204, 0.288),
+    (QualityLevel::Medium, 0.044, 0.199, 0.205, 0.288),
+    (QualityLevel::High, 0.034, 0.199, 0.051, 0.264),
+    (QualityLevel::Ultra, 0.034, 0.199, 0.052, 0.264),
 ];
 
 /// [worst single, worst multiple, mean multiple] over a set's scenes at a level.

@@ -105,11 +105,14 @@ fn single_and_multiple_scattering_match_the_path_tracer() {
 /// (tower_backlit: the sharp rim of a g = 0.85 cloud against the sun; 3.8% at 4x4 rays per
 /// pixel), plus 10%. The others measure 1.9-3.1%, against reference noises of 1.4-2.1%.
 const HOLDOUT_SINGLE: f32 = 0.052;
-/// Hold-out bounds, multiple scattering (the fitted octaves, today's default): the mean over
-/// the scenes, measured 38.4%, and the worst scene, 110.6% (stratus_grazing, albedo 0.9: twice
-/// the path tracer's light), each plus about 10%. The issue's target is 10% and 15%.
-const HOLDOUT_MULTI_MEAN: f32 = 0.42;
-const HOLDOUT_MULTI_WORST: f32 = 1.22;
+/// Hold-out bounds, multiple scattering (the fitted octaves, today's default, each carrying
+/// the albedo of its scattering orders): the mean over the scenes, measured 23.8%, and the
+/// worst scene, 47.5% (stratus_inside: half the path tracer's light deep in an albedo-0.99
+/// slab), each plus about 10%. Before the albedo weighting: 38.4% and 110.6% (stratus_grazing,
+/// albedo 0.9, twice the light); with it removed this test fails. The issue's target is 10%
+/// and 15%.
+const HOLDOUT_MULTI_MEAN: f32 = 0.262;
+const HOLDOUT_MULTI_WORST: f32 = 0.523;
 
 /// The hold-out set (`tests/references/holdout/`, issue 15): a thin stratus slab, a dense
 /// cumulonimbus tower and a broken cumulus field baked from Cloudscape's own noise, seen from

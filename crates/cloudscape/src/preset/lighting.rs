@@ -136,6 +136,18 @@ impl MultipleScattering {
     /// fitted medium's; the contributions stay. Values in between blend the exponent. In the
     /// fitted medium both models are the same. An albedo above 0.9999 counts as 0.9999 (the
     /// artistic mode's albedo 1 would otherwise take all extinction from the higher octaves).
+    ///
+    /// Whatever the similarity, each octave's contribution follows the albedo of the light's
+    /// scattering orders: light that scattered n times carries albedo^n, so octave o, fitted
+    /// at `FIT_ALBEDO`, is scaled by `(albedo / FIT_ALBEDO)^(n_o - 1)` (the shader multiplies
+    /// by the albedo once), where n_o is the number of scattering events the octave stands
+    /// for. Octave o reaches `extinction^-o` times as deep as single scattering; diffusing
+    /// light penetrates as the square root of its event count, so n_o = `extinction^(-2 o)`
+    /// (1 for single scattering, 6.25 and 39 for the fitted 0.4), at most
+    /// [`MAX_OCTAVE_EVENTS`](Self::MAX_OCTAVE_EVENTS). Nothing was fitted: on the hold-out
+    /// scenes (issue 15) it cut the mean multiple-scattering error from 38.4% to 23.8% and the
+    /// worst from 110.6% (the absorbing stratus, albedo 0.9, twice too bright) to 47.5%; in
+    /// the fitted medium it is 1.
     pub fn octave_scales(&self, albedo: f32, g: f32) -> OctaveScales {
         let kappa = |albedo: f32, g: f32| (3.0 * (1.0 - albedo).max(1.0e-4) * (1.0 - albedo * g).max(1.0e-4)).sqrt();
         let ratio = kappa(albedo.clamp(0.0, 1.0), g.clamp(-0.99, 0.99)) / kappa(Self::FIT_ALBEDO, Self::FIT_G);
@@ -145,8 +157,19 @@ impl MultipleScattering {
         for (o, e) in out.extinction.iter_mut().enumerate() {
             *e = ratio.powf(w * o as f32 / last as f32);
         }
+        let per_order = (albedo.clamp(0.0, 0.9999) / Self::FIT_ALBEDO).max(1.0e-6);
+        let deeper = 1.0 / self.extinction.clamp(0.05, 1.0);
+        for (o, c) in out.contribution.iter_mut().enumerate() {
+            let events = deeper.powf(2.0 * o as f32).min(Self::MAX_OCTAVE_EVENTS);
+            *c = per_order.powf(events - 1.0);
+        }
         out
     }
+
+    /// The most scattering events an octave stands for in [`octave_scales`](Self::octave_scales)'s
+    /// albedo weighting (the artistic mode's albedo 1, taken as 0.9999, scales such an octave
+    /// by 2.7).
+    pub const MAX_OCTAVE_EVENTS: f32 = 100.0;
 }
 
 impl LightingParams {
@@ -325,6 +348,23 @@ mod octave_tests {
         // A brighter one: it reaches deeper.
         let bright = carried.octave_scales(0.999, 0.85);
         assert!(bright.extinction[2] < bright.extinction[1] && bright.extinction[1] < 1.0);
-        assert_eq!(dark.contribution, [1.0; 8]);
+        assert_eq!(fit.contribution, [1.0; 8]);
+    }
+
+    #[test]
+    fn each_octave_carries_the_albedo_of_its_scattering_orders() {
+        let ms = MultipleScattering::on();
+        // Octave o stands for 0.4^(-2 o) events: 1, 6.25, 39.06.
+        let dark = ms.octave_scales(0.9, 0.6).contribution;
+        assert_eq!(dark[0], 1.0);
+        let r: f32 = 0.9 / MultipleScattering::FIT_ALBEDO;
+        assert!((dark[1] - r.powf(5.25)).abs() < 1.0e-4, "{dark:?}");
+        assert!((dark[2] - r.powf(38.0625)).abs() < 1.0e-4, "{dark:?}");
+        let bright = ms.octave_scales(0.999, 0.85).contribution;
+        assert!(bright[2] > bright[1] && bright[1] > 1.0, "{bright:?}");
+        // Bounded for albedo 1 and many octaves.
+        let all = MultipleScattering { octaves: 8, ..ms }.octave_scales(1.0, 0.6).contribution;
+        let most = (0.9999f32 / MultipleScattering::FIT_ALBEDO).powf(MultipleScattering::MAX_OCTAVE_EVENTS - 1.0);
+        assert!(all.iter().all(|c| c.is_finite() && *c <= most * 1.0001), "{all:?}");
     }
 }
