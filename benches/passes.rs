@@ -19,7 +19,8 @@
 //! - `still`: light volume + empty-space skipping + early termination, full or half
 //!   resolution, no temporal reuse;
 //! - `interactive`: the same at half resolution with temporal reprojection (1/4 or 1/16 of
-//!   the pixels marched per frame), the camera moving.
+//!   the pixels marched per frame), the camera moving, and the light volume of the governor's
+//!   interactive rungs (`INTERACTIVE_LIGHT_VOLUME_TEXELS`, 64 texels a side).
 //!
 //! Each configuration's last frame is compared with the naive configuration's last frame at
 //! the same camera (FLIP mean on the fixed tonemap). The table is printed as markdown and
@@ -329,9 +330,12 @@ fn main() {
     let naive = base.clone().naive();
     let still = base.clone();
     let still_half = QualityParams { resolution_scale: 0.5, ..base.clone() };
-    let inter2 = QualityParams { resolution_scale: 0.5, temporal_subset: 2, ..base.clone() };
-    let inter4 = QualityParams { resolution_scale: 0.5, temporal_subset: 4, ..base.clone() };
-    let quarter2 = QualityParams { resolution_scale: 0.25, temporal_subset: 2, ..base.clone() };
+    // The interactive rows have the light volume of the governor's rungs with temporal reuse
+    // (what the editor's Interactive mode renders while the camera moves).
+    let moving = QualityParams { light_volume_texels: cloudscape::INTERACTIVE_LIGHT_VOLUME_TEXELS, ..base.clone() };
+    let inter2 = QualityParams { resolution_scale: 0.5, temporal_subset: 2, ..moving.clone() };
+    let inter4 = QualityParams { resolution_scale: 0.5, temporal_subset: 4, ..moving.clone() };
+    let quarter2 = QualityParams { resolution_scale: 0.25, temporal_subset: 2, ..moving.clone() };
     let quick_volume = std::env::var("CLOUDSCAPE_BENCH_QUICK_VOLUME").ok().and_then(|s| s.parse().ok()).unwrap_or(128);
     let mut groups: Vec<(u32, u32, u32, &str)> = vec![(640, 360, quick_volume, "box"), (640, 360, 64, "layer")];
     if !quick {
