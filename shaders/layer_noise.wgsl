@@ -25,6 +25,8 @@ struct NoiseUniforms {
     _pad1: u32,
 }
 
+// A uniform buffer everywhere: no condition or loop bound below depends on it alone (see
+// `u_cf` in cloud.wgsl).
 @group(0) @binding(0) var<uniform> n: NoiseUniforms;
 @group(0) @binding(1) var shape_out: texture_storage_3d<rgba8unorm, write>;
 @group(0) @binding(2) var detail_out: texture_storage_3d<rgba8unorm, write>;

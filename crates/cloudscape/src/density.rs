@@ -14,7 +14,7 @@
 
 use crate::error::{Error, Result};
 use crate::gpu::{
-    bgl_sampler, bgl_storage_buffer, bgl_texture, bgl_uniform, bgl_uniform_values, catch, linear_sampler,
+    bgl_sampler, bgl_storage_buffer, bgl_texture, bgl_uniform_cf, bgl_uniform_values, catch, linear_sampler,
     placeholder_view, storage_3d, texture_entry, uniform_buffer,
 };
 use crate::layer_noise::NoiseTextures;
@@ -197,7 +197,7 @@ impl DensityPass {
                 label: Some("cloudscape density bind group layout"),
                 entries: &[
                     bgl_uniform_values(0, std::mem::size_of::<DensityUniforms>()),
-                    bgl_uniform(device, 5, std::mem::size_of::<DensityUniforms>()),
+                    bgl_uniform_cf(device, 5, std::mem::size_of::<DensityUniforms>()),
                     if use_buffer { bgl_storage_buffer(4) } else { storage_3d(1, DENSITY_FORMAT) },
                     bgl_texture(2, wgpu::TextureSampleType::Float { filterable: true }, wgpu::TextureViewDimension::D2),
                     bgl_sampler(3, wgpu::SamplerBindingType::Filtering),

@@ -231,10 +231,10 @@ pub fn map_read(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u8>>
     Ok(data)
 }
 
-/// Whether the parameter blocks bound with [`bgl_uniform`] go in read-only storage buffers on
-/// this device instead of uniform buffers: every block of the layer-noise module
-/// ([`params_source`]), and the control-flow views (`u_cf`) of the cloud, light-volume and
-/// density modules ([`split_params_source`]), whose values stay in uniform buffers.
+/// Whether the parameter blocks bound with [`bgl_uniform_cf`] go in read-only storage buffers on
+/// this device instead of uniform buffers: the control-flow views (`u_cf`) of the cloud,
+/// light-volume and density modules ([`split_params_source`]), whose values stay in uniform
+/// buffers.
 ///
 /// A workaround for lavapipe (Mesa's Vulkan on the CPU; measured on Mesa 22.3.6). Lavapipe
 /// *inlines uniforms*: when a shader's `if` conditions or loop bounds read a uniform buffer at a
@@ -252,22 +252,12 @@ pub(crate) fn params_in_storage(device: &wgpu::Device) -> bool {
         && std::env::var_os("CLOUDSCAPE_UNIFORM_PARAMS").is_none_or(|v| v != "1")
 }
 
-/// `wgsl` with its `var<uniform>` declarations as read-only storage when
-/// [`params_in_storage`] says so.
-pub(crate) fn params_source(device: &wgpu::Device, wgsl: String) -> String {
-    if params_in_storage(device) {
-        wgsl.replace("var<uniform>", "var<storage, read>")
-    } else {
-        wgsl
-    }
-}
-
 /// `wgsl` with its *control-flow views* of the parameter blocks (the `var<uniform>` declarations
 /// whose name ends in `_cf`) as read-only storage where [`params_in_storage`] says so; its other
 /// `var<uniform>` declarations stay uniform buffers.
 ///
 /// A module that declares its block twice, `u` (bound with [`bgl_uniform_values`]) and `u_cf`
-/// (the same buffer, bound with [`bgl_uniform`]), and reads through `u_cf` wherever an `if`
+/// (the same buffer, bound with [`bgl_uniform_cf`]), and reads through `u_cf` wherever an `if`
 /// condition or a loop bound depends on parameters alone, keeps lavapipe from inlining (see
 /// [`params_in_storage`]) while its arithmetic loads from the uniform buffer: on lavapipe a
 /// one-step march at 640x360 took 61 ms with every parameter in storage and 34 ms with them
@@ -530,10 +520,10 @@ pub(crate) fn bgl_texture(
     }
 }
 
-/// A bind group layout entry: a parameter block of `size` bytes (a uniform buffer, or a
-/// read-only storage buffer where [`params_in_storage`]; the module must come through
-/// [`params_source`]).
-pub(crate) fn bgl_uniform(device: &wgpu::Device, binding: u32, size: usize) -> wgpu::BindGroupLayoutEntry {
+/// A bind group layout entry: the control-flow view (`u_cf`) of a parameter block of `size`
+/// bytes: a uniform buffer, or a read-only storage buffer where [`params_in_storage`]; the
+/// module must come through [`split_params_source`].
+pub(crate) fn bgl_uniform_cf(device: &wgpu::Device, binding: u32, size: usize) -> wgpu::BindGroupLayoutEntry {
     let ty = if params_in_storage(device) {
         wgpu::BufferBindingType::Storage { read_only: true }
     } else {

@@ -91,13 +91,16 @@ impl NoiseTextures {
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("cloudscape layer noise shader"),
                 source: wgpu::ShaderSource::Wgsl(
-                    crate::gpu::params_source(device, crate::shaders::layer_noise_module()).into(),
+                    // No condition or loop bound of the bake reads its parameters (the seed and
+                    // the weather's period only enter the arithmetic), so its block stays a
+                    // uniform buffer on lavapipe too (see gpu::split_params_source).
+                    crate::gpu::split_params_source(device, crate::shaders::layer_noise_module()).into(),
                 ),
             });
             let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape layer noise bind group layout"),
                 entries: &[
-                    crate::gpu::bgl_uniform(device, 0, std::mem::size_of::<NoiseUniforms>()),
+                    crate::gpu::bgl_uniform_values(0, std::mem::size_of::<NoiseUniforms>()),
                     storage_3d(1, wgpu::TextureFormat::Rgba8Unorm),
                     storage_3d(2, wgpu::TextureFormat::Rgba8Unorm),
                     storage_2d(3, wgpu::TextureFormat::Rgba16Float),

@@ -59,7 +59,7 @@ use crate::atmosphere::Sky;
 use crate::error::{Error, Result};
 use crate::gbuffer::GBufferPass;
 use crate::gpu::{
-    bgl_sampler, bgl_texture, bgl_uniform, bgl_uniform_values, catch, check_target_size, create_sampled_2d,
+    bgl_sampler, bgl_texture, bgl_uniform_cf, bgl_uniform_values, catch, check_target_size, create_sampled_2d,
     fullscreen_pipeline_with, linear_sampler, placeholder_view, render_target, storage_2d, storage_3d, texture_entry,
     uniform_buffer, TwoStepResize,
 };
@@ -419,7 +419,7 @@ impl CloudPass {
                 label: Some("cloudscape cloud bind group layout"),
                 entries: &[
                     bgl_uniform_values(0, std::mem::size_of::<CloudUniforms>()),
-                    bgl_uniform(device, 19, std::mem::size_of::<CloudUniforms>()),
+                    bgl_uniform_cf(device, 19, std::mem::size_of::<CloudUniforms>()),
                     bgl_texture(1, filterable, D3),
                     bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
                     bgl_texture(3, unfilterable, D2),
@@ -432,7 +432,7 @@ impl CloudPass {
                     bgl_texture(10, unfilterable, D2),
                     bgl_texture(11, filterable, D2),
                     bgl_uniform_values(12, std::mem::size_of::<LayerUniforms>()),
-                    bgl_uniform(device, 20, std::mem::size_of::<LayerUniforms>()),
+                    bgl_uniform_cf(device, 20, std::mem::size_of::<LayerUniforms>()),
                     bgl_texture(13, filterable, D3),
                     bgl_texture(14, filterable, D3),
                     bgl_texture(15, filterable, D2),
@@ -445,7 +445,7 @@ impl CloudPass {
                 label: Some("cloudscape layer shadow bind group layout"),
                 entries: &[
                     bgl_uniform_values(12, std::mem::size_of::<LayerUniforms>()),
-                    bgl_uniform(device, 20, std::mem::size_of::<LayerUniforms>()),
+                    bgl_uniform_cf(device, 20, std::mem::size_of::<LayerUniforms>()),
                     bgl_texture(13, filterable, D3),
                     bgl_texture(14, filterable, D3),
                     bgl_texture(15, filterable, D2),
@@ -461,7 +461,7 @@ impl CloudPass {
                 label: Some("cloudscape cloud resolve base bind group layout"),
                 entries: &[
                     bgl_uniform_values(0, std::mem::size_of::<CloudUniforms>()),
-                    bgl_uniform(device, 19, std::mem::size_of::<CloudUniforms>()),
+                    bgl_uniform_cf(device, 19, std::mem::size_of::<CloudUniforms>()),
                     bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
                     bgl_texture(5, unfilterable, D2),
                 ],
@@ -483,7 +483,7 @@ impl CloudPass {
                 label: Some("cloudscape cloud volume bind group layout"),
                 entries: &[
                     bgl_uniform_values(0, std::mem::size_of::<VolumeUniforms>()),
-                    bgl_uniform(device, 5, std::mem::size_of::<VolumeUniforms>()),
+                    bgl_uniform_cf(device, 5, std::mem::size_of::<VolumeUniforms>()),
                     bgl_texture(1, filterable, D3),
                     bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
                     storage_3d(3, LIGHT_VOLUME_FORMAT),
