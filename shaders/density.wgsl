@@ -49,13 +49,12 @@ struct DensityUniforms {
 // The same block, read wherever a condition or a loop bound depends on parameters alone (see
 // `u_cf` in cloud.wgsl).
 @group(0) @binding(5) var<uniform> u_cf: DensityUniforms;
-@group(0) @binding(1) var density_out: texture_storage_3d<rgba16float, write>;
-// Weather map: r = coverage in [0, 1], g = cloud type in [0, 1] (0 stratus .. 1 cumulonimbus).
 @group(0) @binding(2) var weather_map: texture_2d<f32>;
 @group(0) @binding(3) var weather_sampler: sampler;
-// Fallback output for wgpu's GL backend, which binds only the first slice of a 3D storage
-// texture: texels packed as rgba16float (two u32 each), rows of `size.w` u32, copied into
-// the volume afterwards.
+// The volume's r16float texels, two to a u32 (x even in the low half), in rows of `size.w` u32
+// (the rows padded for copy_buffer_to_texture), copied into the texture after the dispatch:
+// r16float is not a storage format in WebGPU, and samples twice as fast as rgba16float on
+// lavapipe at 128^3 (211 against 92 M/s).
 @group(0) @binding(4) var<storage, read_write> density_buffer: array<u32>;
 
 // Vertical layer of a cloud type, as fractions of the domain height:
@@ -143,47 +142,30 @@ fn voxel_density(id: vec3<u32>, column: vec2<f32>) -> f32 {
     return density;
 }
 
-// One invocation per column (x, z) of the slab [z_begin, z_end), looping up through the column: the coverage is computed
-// once, and columns without coverage cost no 3D noise. The volume is cleared to zero before
-// this pass (render-pass clears of its slices), so only non-zero voxels are stored: storage
-// writes are the expensive part on software rasterizers.
+// One invocation per pair of columns (2x, z) and (2x + 1, z) of the slab [z_begin, z_end),
+// looping up through them: the coverage is computed once per column, and each iteration
+// writes the two columns' voxels as one u32. The slab of the buffer is cleared before this
+// pass, so a pair without coverage returns at once (when all the lanes of a SIMD group do,
+// its loop is not issued).
 @compute @workgroup_size(8, 8, 1)
 fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let id = vec2<u32>(gid.x, gid.y + u.z_begin);
-    if id.x >= u.size.x || id.y >= u.z_end {
+    let pair = vec2<u32>(gid.x, gid.y + u.z_begin);
+    let x0 = 2u * pair.x;
+    if x0 >= u.size.x || pair.y >= u.z_end {
         return;
     }
-    let column = column_coverage(id.x, id.y);
-    if column.x <= 0.0 {
+    let x1 = min(x0 + 1u, u.size.x - 1u);
+    let has_second = x0 + 1u < u.size.x;
+    let c0 = column_coverage(x0, pair.y);
+    let c1 = column_coverage(x1, pair.y);
+    if c0.x <= 0.0 && (c1.x <= 0.0 || !has_second) {
         return;
     }
     let rows = u_cf.size.y;
     for (var y = 0u; y < rows; y++) {
-        let voxel = vec3<u32>(id.x, y, id.y);
-        let d = voxel_density(voxel, column);
-        if d > 0.0 {
-            textureStore(density_out, vec3<i32>(voxel), vec4<f32>(d, 0.0, 0.0, 1.0));
-        }
-    }
-}
-
-@compute @workgroup_size(8, 8, 1)
-fn cs_main_buffer(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let id = vec2<u32>(gid.x, gid.y + u.z_begin);
-    if id.x >= u.size.x || id.y >= u.z_end {
-        return;
-    }
-    let column = column_coverage(id.x, id.y);
-    let rows = u_cf.size.y;
-    for (var y = 0u; y < rows; y++) {
-        let voxel = vec3<u32>(id.x, y, id.y);
-        var d = 0.0;
-        if column.x > 0.0 {
-            d = voxel_density(voxel, column);
-        }
-        let i = (voxel.z * u.size.y + voxel.y) * u.size.w + voxel.x * 2u;
-        density_buffer[i] = f16_bits(d); // r = density, g = 0
-        density_buffer[i + 1u] = 0x3c000000u; // b = 0, a = 1.0
+        let d0 = select(0.0, voxel_density(vec3<u32>(x0, y, pair.y), c0), c0.x > 0.0);
+        let d1 = select(0.0, voxel_density(vec3<u32>(x1, y, pair.y), c1), c1.x > 0.0 && has_second);
+        density_buffer[(pair.y * u.size.y + y) * u.size.w + pair.x] = f16_bits(d0) | (f16_bits(d1) << 16u);
     }
 }
 

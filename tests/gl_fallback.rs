@@ -10,7 +10,7 @@ fn volume(gpu: &HeadlessGpu) -> Vec<f32> {
     let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor::new(16, 16)).unwrap();
     r.regenerate_density(&gpu.device, &gpu.queue).unwrap();
     let bytes = r.read_density(&gpu.device, &gpu.queue).unwrap();
-    bytemuck::cast_slice::<u8, u16>(&bytes).chunks(4).map(|t| cloudscape::f16_to_f32(t[0])).collect()
+    bytemuck::cast_slice::<u8, u16>(&bytes).iter().map(|t| cloudscape::f16_to_f32(*t)).collect()
 }
 
 #[test]

@@ -6,23 +6,24 @@
 //! fBm blended with inverted Worley fBm, a coverage-threshold remap, and higher-frequency
 //! detail fBm displaced by curl noise and subtracted. See `shaders/density.wgsl`.
 //!
-//! The texture is `rgba16float` (density in the red channel; the other channels are
-//! unspecified) so that it can be both written as a storage texture and sampled with filtering
-//! on any WebGPU device without extra features. One invocation walks each (x, z) column: the
-//! coverage is computed once per column, empty columns cost almost nothing, and only non-zero
-//! voxels are stored into the volume, which is cleared first by a render-pass clear per slice.
+//! The texture is `r16float`: filterable on every WebGPU device, and sampled twice as fast as
+//! `rgba16float` on lavapipe at 128^3 (211 against 92 M fetches/s; the march samples it several
+//! times a step). WebGPU cannot store to it from a shader, so the shader writes its texels
+//! into a buffer, two to a u32, and the pass copies the buffer into the texture. One invocation
+//! walks a pair of (x, z) columns: the coverage is computed once per column, and pairs without
+//! coverage return at once into the buffer's cleared slab.
 
 use crate::error::{Error, Result};
 use crate::gpu::{
     bgl_sampler, bgl_storage_buffer, bgl_texture, bgl_uniform_cf, bgl_uniform_values, catch, linear_sampler,
-    placeholder_view, storage_3d, texture_entry, uniform_buffer,
+    placeholder_view, texture_entry, uniform_buffer,
 };
 use crate::layer_noise::NoiseTextures;
 use crate::preset::{DensityParams, Domain};
 use std::path::Path;
 
-/// Texture format of the density volume (density in `r`; other channels unspecified).
-pub const DENSITY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+/// Texture format of the density volume.
+pub const DENSITY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R16Float;
 /// Workgroup size of the column dispatch (x and z; each invocation loops over y).
 const WORKGROUP: u32 = 8;
 
@@ -100,8 +101,10 @@ crate::gpu::uniforms! {
 }
 
 /// Bytes per row of the GL fallback buffer: 8 bytes per texel, padded for buffer-to-texture copies.
+/// Bytes of one row of the staging buffer: `width` r16float texels, padded for
+/// `copy_buffer_to_texture` (so also a whole number of u32).
 fn padded_row_bytes(width: u32) -> u32 {
-    (width * 8).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
+    (width * 2).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
 }
 
 impl DensityUniforms {
@@ -164,8 +167,8 @@ pub struct DensityPass {
     weather: Option<wgpu::TextureView>,
     texture: wgpu::Texture,
     view: wgpu::TextureView,
-    /// GL backend only: the buffer the shader writes, copied into `texture` (see density.wgsl).
-    staging: Option<wgpu::Buffer>,
+    /// The buffer the shader writes, copied into `texture` (see density.wgsl).
+    staging: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     size: [u32; 3],
     /// The z slices the next `record` writes (set by `prepare` / `prepare_slab`).
@@ -184,8 +187,6 @@ impl DensityPass {
     /// `max_texture_dimension_3d`, and [`Error::InvalidParameter`] for a zero side.
     pub fn new(device: &wgpu::Device, desc: &DensityDescriptor) -> Result<Self> {
         check_volume(device, desc.size)?;
-        // wgpu's GL backend binds only the first slice of a 3D storage texture.
-        let use_buffer = device.adapter_info().backend == wgpu::Backend::Gl;
         catch(device, "creating the density pass", || {
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("cloudscape density shader"),
@@ -198,7 +199,7 @@ impl DensityPass {
                 entries: &[
                     bgl_uniform_values(0, std::mem::size_of::<DensityUniforms>()),
                     bgl_uniform_cf(device, 5, std::mem::size_of::<DensityUniforms>()),
-                    if use_buffer { bgl_storage_buffer(4) } else { storage_3d(1, DENSITY_FORMAT) },
+                    bgl_storage_buffer(4),
                     bgl_texture(2, wgpu::TextureSampleType::Float { filterable: true }, wgpu::TextureViewDimension::D2),
                     bgl_sampler(3, wgpu::SamplerBindingType::Filtering),
                 ],
@@ -212,7 +213,7 @@ impl DensityPass {
                 label: Some("cloudscape density pipeline"),
                 layout: Some(&pipeline_layout),
                 module: &module,
-                entry_point: Some(if use_buffer { "cs_main_buffer" } else { "cs_main" }),
+                entry_point: Some("cs_main"),
                 compilation_options: Default::default(),
                 cache: None,
             });
@@ -221,9 +222,8 @@ impl DensityPass {
             let sampler = linear_sampler(device, "cloudscape weather sampler");
             let default_weather = placeholder_view(device, "cloudscape default weather map");
             let (texture, view) = create_volume(device, desc.size);
-            let staging = use_buffer.then(|| create_staging(device, desc.size));
-            let bind_group =
-                create_bind_group(device, &layout, &uniforms, &view, staging.as_ref(), &default_weather, &sampler);
+            let staging = create_staging(device, desc.size);
+            let bind_group = create_bind_group(device, &layout, &uniforms, &staging, &default_weather, &sampler);
             Self {
                 pipeline,
                 layout,
@@ -285,10 +285,9 @@ impl DensityPass {
         if size == self.size {
             return Ok(());
         }
-        let use_buffer = self.staging.is_some();
         let (texture, view, staging) = catch(device, "resizing the density volume", || {
             let (texture, view) = create_volume(device, size);
-            (texture, view, use_buffer.then(|| create_staging(device, size)))
+            (texture, view, create_staging(device, size))
         })?;
         self.texture = texture;
         self.view = view;
@@ -321,7 +320,7 @@ impl DensityPass {
             queue.write_texture(
                 self.texture.as_image_copy(),
                 bytemuck::cast_slice(&texels),
-                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w * 8), rows_per_image: Some(h) },
+                wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(w * 2), rows_per_image: Some(h) },
                 wgpu::Extent3d { width: w, height: h, depth_or_array_layers: d },
             )
         })?;
@@ -344,15 +343,8 @@ impl DensityPass {
 
     fn rebind(&mut self, device: &wgpu::Device) {
         let weather = self.weather.as_ref().unwrap_or(&self.default_weather);
-        self.bind_group = create_bind_group(
-            device,
-            &self.layout,
-            &self.uniforms,
-            &self.view,
-            self.staging.as_ref(),
-            weather,
-            &self.sampler,
-        );
+        self.bind_group =
+            create_bind_group(device, &self.layout, &self.uniforms, &self.staging, weather, &self.sampler);
     }
 
     /// Validates the parameters and uploads them for the next [`record`](Self::record).
@@ -407,25 +399,10 @@ impl DensityPass {
             return;
         }
         let (z_begin, z_end) = self.slab.get();
-        if self.staging.is_none() {
-            // Zero the volume (the shader stores only non-zero voxels): a cleared render pass
-            // per slice.
-            for slice in z_begin..z_end {
-                encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("cloudscape density clear"),
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &self.view,
-                        depth_slice: Some(slice),
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })],
-                    ..Default::default()
-                });
-            }
-        }
+        let row = padded_row_bytes(self.size[0]) as u64;
+        let slab_offset = z_begin as u64 * self.size[1] as u64 * row;
+        // The shader writes only the columns with coverage.
+        encoder.clear_buffer(&self.staging, slab_offset, Some((z_end - z_begin) as u64 * self.size[1] as u64 * row));
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("cloudscape density pass"),
@@ -433,15 +410,16 @@ impl DensityPass {
             });
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &self.bind_group, &[]);
-            pass.dispatch_workgroups(self.size[0].div_ceil(WORKGROUP), (z_end - z_begin).max(1).div_ceil(WORKGROUP), 1);
+            // One invocation per pair of columns.
+            let pairs = self.size[0].div_ceil(2);
+            pass.dispatch_workgroups(pairs.div_ceil(WORKGROUP), (z_end - z_begin).max(1).div_ceil(WORKGROUP), 1);
         }
-        if let Some(staging) = &self.staging {
-            let row = padded_row_bytes(self.size[0]) as u64;
+        {
             encoder.copy_buffer_to_texture(
                 wgpu::TexelCopyBufferInfo {
-                    buffer: staging,
+                    buffer: &self.staging,
                     layout: wgpu::TexelCopyBufferLayout {
-                        offset: z_begin as u64 * self.size[1] as u64 * row,
+                        offset: slab_offset,
                         bytes_per_row: Some(row as u32),
                         rows_per_image: Some(self.size[1]),
                     },
@@ -457,7 +435,7 @@ impl DensityPass {
         }
     }
 
-    /// The density volume (`rgba16float`, density in `r`).
+    /// The density volume (`r16float`).
     pub fn texture(&self) -> &wgpu::Texture {
         &self.texture
     }
@@ -496,11 +474,7 @@ fn create_volume(device: &wgpu::Device, size: [u32; 3]) -> (wgpu::Texture, wgpu:
         sample_count: 1,
         dimension: wgpu::TextureDimension::D3,
         format: DENSITY_FORMAT,
-        usage: wgpu::TextureUsages::STORAGE_BINDING
-            | wgpu::TextureUsages::TEXTURE_BINDING
-            | wgpu::TextureUsages::RENDER_ATTACHMENT
-            | wgpu::TextureUsages::COPY_SRC
-            | wgpu::TextureUsages::COPY_DST,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_SRC | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
     let view = texture.create_view(&wgpu::TextureViewDescriptor {
@@ -512,9 +486,9 @@ fn create_volume(device: &wgpu::Device, size: [u32; 3]) -> (wgpu::Texture, wgpu:
 
 fn create_staging(device: &wgpu::Device, size: [u32; 3]) -> wgpu::Buffer {
     device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("cloudscape density staging (GL)"),
+        label: Some("cloudscape density staging"),
         size: padded_row_bytes(size[0]) as u64 * size[1] as u64 * size[2] as u64,
-        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     })
 }
@@ -523,22 +497,17 @@ fn create_bind_group(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
     uniforms: &wgpu::Buffer,
-    volume: &wgpu::TextureView,
-    staging: Option<&wgpu::Buffer>,
+    staging: &wgpu::Buffer,
     weather: &wgpu::TextureView,
     sampler: &wgpu::Sampler,
 ) -> wgpu::BindGroup {
-    let output = match staging {
-        Some(buffer) => wgpu::BindGroupEntry { binding: 4, resource: buffer.as_entire_binding() },
-        None => texture_entry(1, volume),
-    };
     device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("cloudscape density bind group"),
         layout,
         entries: &[
             wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() },
             wgpu::BindGroupEntry { binding: 5, resource: uniforms.as_entire_binding() },
-            output,
+            wgpu::BindGroupEntry { binding: 4, resource: staging.as_entire_binding() },
             texture_entry(2, weather),
             wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::Sampler(sampler) },
         ],

@@ -192,12 +192,11 @@ impl DensityGrid {
         out
     }
 
-    /// The voxels as `rgba16float` texels (density in red), for a [`DENSITY_FORMAT`] texture.
+    /// The voxels as `r16float` texels, for a [`DENSITY_FORMAT`] texture.
     ///
     /// [`DENSITY_FORMAT`]: crate::DENSITY_FORMAT
     pub fn texels_f16(&self) -> Vec<u16> {
-        let zero = half::f16::ZERO.to_bits();
-        self.data.iter().flat_map(|v| [half::f16::from_f32(*v).to_bits(), zero, zero, zero]).collect()
+        self.data.iter().map(|v| half::f16::from_f32(*v).to_bits()).collect()
     }
 
     /// The largest density.

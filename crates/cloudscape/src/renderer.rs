@@ -979,7 +979,7 @@ impl Renderer {
         read_texture(device, queue, &self.ldr)
     }
 
-    /// The density volume's raw texels (`rgba16float`, x fastest, then y, then z).
+    /// The density volume's raw texels (`r16float`, x fastest, then y, then z).
     pub fn read_density(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Vec<u8>> {
         read_texture(device, queue, self.density.texture())
     }
@@ -990,7 +990,7 @@ impl Renderer {
     pub fn read_density_grid(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<crate::DensityGrid> {
         let bytes = self.read_density(device, queue)?;
         let texels: &[u16] = bytemuck::cast_slice(&bytes);
-        let data = texels.chunks_exact(4).map(|t| half::f16::from_bits(t[0]).to_f32()).collect();
+        let data = texels.iter().map(|t| half::f16::from_bits(*t).to_f32()).collect();
         crate::DensityGrid::new(self.density.size(), data)
     }
 
