@@ -83,11 +83,22 @@ fn optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
         od_near += sample_density(q + l.dir * (t0 + (f32(j) + 0.5) / f32(LIGHT_NEAR_SAMPLES) * near));
     }
     let far = q + l.dir * (t0 + near);
-    // The part of the texture in use, clamped to its outer texels' centres (clamp to edge).
-    let at = clamp(volume_uvw(far) * used, vec3<f32>(0.5), used - 0.5);
-    let od = textureSampleLevel(light_volume, density_sampler, at / vec3<f32>(textureDimensions(light_volume)), 0.0);
-    return od_near * near / f32(LIGHT_NEAR_SAMPLES) + od[l.channel];
+    return od_near * near / f32(LIGHT_NEAR_SAMPLES) + light_volume_at(far, l.channel);
 }
+
+// The light volume's optical depth at volume-space point q toward the light of `channel`: its
+// slot of the texture (the lights are stacked along z, cloud/volumes.rs), the part in use,
+// clamped to its outer texels' centres (clamp to edge, and no filtering across slots).
+fn light_volume_at(q: vec3<f32>, channel: i32) -> f32 {
+    let used = vec3<f32>(u.light_volume_x, u.light_volume_y, u.light_volume_z);
+    let dims = vec3<f32>(textureDimensions(light_volume));
+    var at = clamp(volume_uvw(q) * used, vec3<f32>(0.5), used - 0.5);
+    at.z += f32(max(channel, 0)) * (dims.z / f32(LIGHT_SLOTS));
+    return textureSampleLevel(light_volume, density_sampler, at / dims, 0.0).r;
+}
+
+// Lights the light volume holds (cloud/volumes.rs).
+const LIGHT_SLOTS: u32 = 4u;
 
 // The optical depth toward a light from a solid's point q: the light volume where the light ray
 // enters the domain (at q when inside), without `optical_depth`'s near field. The near field
@@ -105,11 +116,9 @@ fn surface_optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
         return light_optical_depth(q, l.dir, l.max_dist);
     }
     let r = ray_box(q, l.dir, u.domain_min.xyz, u.domain_max.xyz);
-    let used = vec3<f32>(u.light_volume_x, u.light_volume_y, u.light_volume_z);
-    let at = clamp(volume_uvw(q + l.dir * max(r.x, 0.0)) * used, vec3<f32>(0.5), used - 0.5);
-    let od = textureSampleLevel(light_volume, density_sampler, at / vec3<f32>(textureDimensions(light_volume)), 0.0);
+    let od = light_volume_at(q + l.dir * max(r.x, 0.0), l.channel);
     // (A ray that misses the domain: zero, selected rather than branched.)
-    return select(od[l.channel], 0.0, r.y <= max(r.x, 0.0));
+    return select(od, 0.0, r.y <= max(r.x, 0.0));
 }
 
 // The light volume's near field (see `optical_depth`; LIGHT_NEAR_TEXELS is in common.wgsl).

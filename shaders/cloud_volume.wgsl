@@ -1,8 +1,9 @@
 // Cloudscape CloudPass volume preprocessing, run once per change of the density or lights.
 //
 // cs_light_volume: the light volume. For each texel (half the density resolution, at least
-//   LIGHT_VOLUME_MIN_TEXELS a side: crates/cloudscape/src/cloud/mod.rs), the optical depth
-//   toward each of up to four directional lights (one per channel) over the whole part of the
+//   `light_volume_texels` a side: crates/cloudscape/src/cloud/mod.rs), the optical depth
+//   toward each of up to four directional lights (one slot of the texture's depth each, see
+//   cloud/volumes.rs) over the whole part of the
 //   light ray inside the domain, with `light_steps` samples (at least LIGHT_VOLUME_MIN_STEPS)
 //   spaced by `light_step_end` (common.wgsl): the integral of the per-sample light march of
 //   cloud.wgsl, precomputed so that the view march does one lookup instead of a march per
@@ -25,8 +26,9 @@ struct VolumeUniforms {
     grid_cell: u32,
     // Directional lights in light_dirs (0 to 4).
     light_count: u32,
-    _pad0: u32,
-    // Texels to compute (xyz): the part of light_out in use.
+    // Depth of one light's slot of the light volume (the lights are stacked along z).
+    slot_depth: u32,
+    // Texels to compute (xyz): the part of each slot in use; w: u32 words per row of light_out.
     size: vec4<u32>,
 }
 
@@ -35,7 +37,11 @@ struct VolumeUniforms {
 @group(0) @binding(5) var<uniform> v_cf: VolumeUniforms;
 @group(0) @binding(1) var density_tex: texture_3d<f32>;
 @group(0) @binding(2) var density_sampler: sampler;
-@group(0) @binding(3) var light_out: texture_storage_3d<rgba16float, write>;
+// The light volume's r16float texels, two to a u32 (even x in the low half), slot k (light k)
+// at z + k slot_depth, in rows of size.w u32 and images of size.y rows (the part in use);
+// copied into the r16float texture after the pass
+// (WebGPU cannot store to r16float, which lavapipe samples twice as fast as rgba16float).
+@group(0) @binding(3) var<storage, read_write> light_out: array<u32>;
 @group(0) @binding(4) var grid_out: texture_storage_3d<r32float, write>;
 
 fn density_at(p: vec3<f32>) -> f32 {
@@ -43,43 +49,51 @@ fn density_at(p: vec3<f32>) -> f32 {
     return textureSampleLevel(density_tex, density_sampler, uvw, 0.0).r;
 }
 
-// One invocation per column (x, z) of texels, looping up through it (as density.wgsl does):
-// lavapipe pays a fixed cost per invocation that one texel's few samples do not cover, and
-// the loop over the lights ends at the number in use (a loop whose trip count is uniform
-// issues no work for the lights past it; a skipped `if` body would still be issued).
+// One invocation per pair of columns (x, z) of texels, looping up through them (as
+// density.wgsl does): lavapipe pays a fixed cost per invocation that one texel's few samples
+// do not cover, and the loop over the lights ends at the number in use (a loop whose trip
+// count is uniform issues no work for the lights past it; a skipped `if` body would still be
+// issued).
 @compute @workgroup_size(8, 8, 1)
 fn cs_light_volume(@builtin(global_invocation_id) gid: vec3<u32>) {
     let dims = v.size.xyz;
-    if gid.x >= dims.x || gid.y >= dims.z {
+    let x0 = 2u * gid.x;
+    if x0 >= dims.x || gid.y >= dims.z {
         return;
     }
+    let x1 = min(x0 + 1u, dims.x - 1u);
     let size = v.domain_max.xyz - v.domain_min.xyz;
     let rows = v_cf.size.y;
     let lights = v_cf.light_count;
-    let steps = v_cf.light_steps;
     for (var y = 0u; y < rows; y++) {
-        let id = vec3<u32>(gid.x, y, gid.y);
-        let p = v.domain_min.xyz + (vec3<f32>(id) + 0.5) / vec3<f32>(dims) * size;
-        var od = vec4<f32>(0.0);
         for (var k = 0u; k < lights; k++) {
-            let dir = v.light_dirs[k].xyz;
-            let r = ray_box(p, dir, v.domain_min.xyz, v.domain_max.xyz);
-            let t0 = max(r.x, 0.0);
-            // The view march marches the first LIGHT_NEAR_TEXELS texels toward the light itself
-            // and looks this volume up there (`optical_depth` in cloud_light.wgsl), so the volume
-            // holds the optical depth from the texel to the domain's boundary.
-            let len = max(r.y - t0, 0.0);
-            var sum = 0.0;
-            var prev = 0.0;
-            for (var j = 0u; j < steps; j++) {
-                let end = light_step_end(j, steps);
-                sum += density_at(p + dir * (t0 + 0.5 * (prev + end) * len)) * (end - prev);
-                prev = end;
-            }
-            od[k] = sum * len;
+            let od0 = texel_optical_depth(vec3<u32>(x0, y, gid.y), k, size);
+            let od1 = texel_optical_depth(vec3<u32>(x1, y, gid.y), k, size);
+            let z = k * v.slot_depth + gid.y;
+            light_out[(z * rows + y) * v.size.w + gid.x] = f16_bits(od0) | (f16_bits(od1) << 16u);
         }
-        textureStore(light_out, vec3<i32>(id), od);
     }
+}
+
+// The optical depth from the centre of texel `id` toward directional light k.
+fn texel_optical_depth(id: vec3<u32>, k: u32, size: vec3<f32>) -> f32 {
+    let p = v.domain_min.xyz + (vec3<f32>(id) + 0.5) / vec3<f32>(v.size.xyz) * size;
+    let dir = v.light_dirs[k].xyz;
+    let r = ray_box(p, dir, v.domain_min.xyz, v.domain_max.xyz);
+    let t0 = max(r.x, 0.0);
+    // The view march marches the first LIGHT_NEAR_TEXELS texels toward the light itself and
+    // looks this volume up there (`optical_depth` in cloud_light.wgsl), so the volume holds the
+    // optical depth from the texel to the domain's boundary.
+    let len = max(r.y - t0, 0.0);
+    let steps = v_cf.light_steps;
+    var sum = 0.0;
+    var prev = 0.0;
+    for (var j = 0u; j < steps; j++) {
+        let end = light_step_end(j, steps);
+        sum += density_at(p + dir * (t0 + 0.5 * (prev + end) * len)) * (end - prev);
+        prev = end;
+    }
+    return sum * len;
 }
 
 @compute @workgroup_size(4, 4, 4)

@@ -2,7 +2,8 @@
 //
 // Ray / axis-aligned box intersection (the slab method, Kay & Kajiya 1986), integer hashing
 // (PCG3D, Jarzynski & Olano, "Hash Functions for GPU Rendering", JCGT 2020), the
-// Henyey-Greenstein phase function (Henyey & Greenstein 1941) and small remapping helpers.
+// Henyey-Greenstein phase function (Henyey & Greenstein 1941), small remapping helpers and
+// the half-float packing of the buffers that fill r16float textures.
 // WGSL has no #include: the Rust side prepends this file to each pass's source.
 
 const PI: f32 = 3.14159265358979;
@@ -81,3 +82,24 @@ fn light_step_end(j: u32, n: u32) -> f32 {
 // a light itself and looks the volume up beyond them (cloud_light.wgsl), where the volume holds
 // the optical depth on to the domain's boundary (cloud_volume.wgsl).
 const LIGHT_NEAR_TEXELS: f32 = 2.0;
+
+// IEEE half-precision bits of a float, rounded to nearest even; values below the normal range
+// flush to zero. (pack2x16float would need a float16 capability that not every device has.)
+fn f16_bits(x: f32) -> u32 {
+    let b = bitcast<u32>(x);
+    let sign = (b >> 16u) & 0x8000u;
+    let e = i32((b >> 23u) & 0xffu) - 127 + 15;
+    let m = b & 0x7fffffu;
+    if e <= 0 {
+        return sign;
+    }
+    if e >= 31 {
+        return sign | 0x7c00u;
+    }
+    var h = sign | (u32(e) << 10u) | (m >> 13u);
+    let rest = m & 0x1fffu;
+    if rest > 0x1000u || (rest == 0x1000u && (h & 1u) == 1u) {
+        h += 1u;
+    }
+    return h;
+}

@@ -168,24 +168,3 @@ fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         density_buffer[(pair.y * u.size.y + y) * u.size.w + pair.x] = f16_bits(d0) | (f16_bits(d1) << 16u);
     }
 }
-
-// IEEE half-precision bits of a float, rounded to nearest even; values below the normal range
-// flush to zero. (pack2x16float would need a float16 capability that not every device has.)
-fn f16_bits(x: f32) -> u32 {
-    let b = bitcast<u32>(x);
-    let sign = (b >> 16u) & 0x8000u;
-    let e = i32((b >> 23u) & 0xffu) - 127 + 15;
-    let m = b & 0x7fffffu;
-    if e <= 0 {
-        return sign;
-    }
-    if e >= 31 {
-        return sign | 0x7c00u;
-    }
-    var h = sign | (u32(e) << 10u) | (m >> 13u);
-    let rest = m & 0x1fffu;
-    if rest > 0x1000u || (rest == 0x1000u && (h & 1u) == 1u) {
-        h += 1u;
-    }
-    return h;
-}

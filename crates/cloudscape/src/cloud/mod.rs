@@ -59,9 +59,9 @@ use crate::atmosphere::Sky;
 use crate::error::{Error, Result};
 use crate::gbuffer::GBufferPass;
 use crate::gpu::{
-    bgl_sampler, bgl_texture, bgl_uniform_cf, bgl_uniform_values, catch, check_target_size, create_sampled_2d,
-    fullscreen_pipeline_with, linear_sampler, placeholder_view, render_target, storage_2d, storage_3d, texture_entry,
-    uniform_buffer, TwoStepResize,
+    bgl_sampler, bgl_storage_buffer, bgl_texture, bgl_uniform_cf, bgl_uniform_values, catch, check_target_size,
+    create_sampled_2d, fullscreen_pipeline_with, linear_sampler, placeholder_view, render_target, storage_2d,
+    storage_3d, texture_entry, uniform_buffer, TwoStepResize,
 };
 use crate::layer_noise::NoiseTextures;
 use crate::preset::{
@@ -74,7 +74,7 @@ use pipelines::{cached_pipeline, Features, PipelineKey};
 use sky::{create_sky_table, SkyCache};
 use temporal::{Scene, Temporal};
 use uniforms::GRID_CELL;
-use volumes::{create_3d, Volumes, GRID_FORMAT, LIGHT_VOLUME_FORMAT};
+use volumes::{create_3d, create_light_volume, Volumes, GRID_FORMAT, LIGHT_SLOTS};
 
 /// Format of the HDR output.
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
@@ -486,7 +486,7 @@ impl CloudPass {
                     bgl_uniform_cf(device, 5, std::mem::size_of::<VolumeUniforms>()),
                     bgl_texture(1, filterable, D3),
                     bgl_sampler(2, wgpu::SamplerBindingType::Filtering),
-                    storage_3d(3, LIGHT_VOLUME_FORMAT),
+                    bgl_storage_buffer(3),
                     storage_3d(4, GRID_FORMAT),
                 ],
             });
@@ -724,20 +724,25 @@ impl CloudPass {
             wgpu::BindGroupEntry { binding: 17, resource: wgpu::BindingResource::Sampler(noise_sampler) },
         ];
         catch(device, "binding the cloud pass inputs", || {
-            let light_size =
-                light_volume_size(volume_size, LIGHT_VOLUME_MAX_TEXELS, device.limits().max_texture_dimension_3d);
+            // One light's slot; the texture stacks LIGHT_SLOTS of them along z.
+            let light_size = light_volume_size(
+                volume_size,
+                LIGHT_VOLUME_MAX_TEXELS,
+                device.limits().max_texture_dimension_3d / LIGHT_SLOTS,
+            );
             let grid_size = volume_size.map(|s| s.div_ceil(GRID_CELL).max(1));
             // Kept across binds of same-sized volumes (e.g. the animation's swaps).
             let reuse = self.volumes.take().filter(|v| {
                 let size = |t: &wgpu::Texture| [t.width(), t.height(), t.depth_or_array_layers()];
-                size(&v.light.0) == light_size && size(&v.grid.0) == grid_size
+                let [x, y, z] = light_size;
+                size(&v.light.0) == [x, y, LIGHT_SLOTS * z] && size(&v.grid.0) == grid_size
             });
-            let (light, grid) = match reuse {
-                Some(v) => (v.light, v.grid),
-                None => (
-                    create_3d(device, "cloudscape light volume", light_size, LIGHT_VOLUME_FORMAT),
-                    create_3d(device, "cloudscape max density grid", grid_size, GRID_FORMAT),
-                ),
+            let (light, light_staging, grid) = match reuse {
+                Some(v) => (v.light, v.light_staging, v.grid),
+                None => {
+                    let (light, staging) = create_light_volume(device, light_size);
+                    (light, staging, create_3d(device, "cloudscape max density grid", grid_size, GRID_FORMAT))
+                }
             };
             let volume_group = self.volumes_supported.then(|| {
                 device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -748,7 +753,7 @@ impl CloudPass {
                         wgpu::BindGroupEntry { binding: 5, resource: self.volume_uniforms.as_entire_binding() },
                         texture_entry(1, density),
                         wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&self.sampler) },
-                        texture_entry(3, &light.1),
+                        wgpu::BindGroupEntry { binding: 3, resource: light_staging.as_entire_binding() },
                         texture_entry(4, &grid.1),
                     ],
                 })
@@ -809,7 +814,8 @@ impl CloudPass {
             self.noise_bound = noise.is_some();
             self.last_layer = None;
             self.last_layer_shadow = None;
-            self.volumes = Some(Volumes { light, grid, bind_group: volume_group, density_size: volume_size });
+            self.volumes =
+                Some(Volumes { light, light_staging, grid, bind_group: volume_group, density_size: volume_size });
             let t = &self.targets;
             self.resolve_groups = (0..2)
                 .map(|i| {
@@ -930,11 +936,15 @@ impl CloudPass {
         // The part of the light volume in use (allocated for LIGHT_VOLUME_MAX_TEXELS).
         let light_volume = self.volumes.as_ref().map_or([1; 3], |v| {
             let t = &v.light.0;
-            let allocated = [t.width(), t.height(), t.depth_or_array_layers()];
+            let allocated = [t.width(), t.height(), t.depth_or_array_layers() / LIGHT_SLOTS];
             let used = light_volume_size(v.density_size, q.light_volume_texels, u32::MAX);
             [0, 1, 2].map(|k| used[k].min(allocated[k]))
         });
-        let volume = uniforms::pack_volume(params, light_volume);
+        let allocated = self.volumes.as_ref().map_or([1; 3], |v| {
+            let t = &v.light.0;
+            [t.width(), t.height(), t.depth_or_array_layers() / LIGHT_SLOTS]
+        });
+        let volume = uniforms::pack_volume(params, light_volume, allocated);
         if self.last_volume != Some(volume) {
             self.volume_dirty = true;
             self.last_volume = Some(volume);
@@ -1130,11 +1140,11 @@ impl CloudPass {
             });
             if let Some(group) = volume_group {
                 pass.set_bind_group(0, group, &[]);
-                // The light volume: one invocation per column (x, z) of the part in use
-                // (cloud_volume.wgsl); the grid: one per cell.
+                // The light volume: one invocation per pair of columns (x, z) of the part in
+                // use (cloud_volume.wgsl); the grid: one per cell.
                 let used = self.last_volume.map_or([0; 4], |v| v.size);
                 pass.set_pipeline(&self.light_volume_pipeline);
-                pass.dispatch_workgroups(used[0].div_ceil(8), used[2].div_ceil(8), 1);
+                pass.dispatch_workgroups(used[0].div_ceil(2).div_ceil(8), used[2].div_ceil(8), 1);
                 let g = volumes.grid.0.size();
                 pass.set_pipeline(&self.grid_pipeline);
                 pass.dispatch_workgroups(
@@ -1147,6 +1157,29 @@ impl CloudPass {
                 pass.set_bind_group(0, group, &[]);
                 pass.set_pipeline(&self.layer_shadow_pipeline);
                 pass.dispatch_workgroups((2 * SHADOW_MAP_SIZE).div_ceil(8), SHADOW_MAP_SIZE.div_ceil(8), 1);
+            }
+            drop(pass);
+            if volume_group.is_some() {
+                // The light volume's texels from the buffer the build wrote: the part in use of
+                // each slot (rows of the allocated width, images of the used height).
+                let t = &volumes.light.0;
+                let used = self.last_volume.map_or([1; 4], |v| v.size);
+                encoder.copy_buffer_to_texture(
+                    wgpu::TexelCopyBufferInfo {
+                        buffer: &volumes.light_staging,
+                        layout: wgpu::TexelCopyBufferLayout {
+                            offset: 0,
+                            bytes_per_row: Some(volumes::light_row_bytes(t.width())),
+                            rows_per_image: Some(used[1]),
+                        },
+                    },
+                    t.as_image_copy(),
+                    wgpu::Extent3d {
+                        width: used[0],
+                        height: used[1],
+                        depth_or_array_layers: t.depth_or_array_layers(),
+                    },
+                );
             }
         }
         let t = &self.targets;

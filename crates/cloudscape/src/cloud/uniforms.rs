@@ -170,9 +170,10 @@ crate::gpu::uniforms! {
         pub grid_cell: u32,
         /// Directional lights in `light_dirs` (0 to 4).
         pub light_count: u32,
-        /// Padding.
-        pub _pad0: u32,
-        /// Texels of the light volume to compute (xyz; the texture is allocated larger), w: 0.
+        /// Depth of one light's slot of the light volume texture (the lights are stacked along z).
+        pub slot_depth: u32,
+        /// Texels of the light volume to compute (xyz; the texture is allocated larger), w: u32
+        /// words per row of the staging buffer.
         pub size: [u32; 4],
     }
 }
@@ -373,7 +374,7 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
 
 /// The uniforms of the light volume and max-grid prepass: the domain, the directions of the
 /// first [`LIGHT_VOLUME_CHANNELS`] directional lights (one channel each), the light march.
-pub(super) fn pack_volume(params: &CloudParams, light_volume: [u32; 3]) -> VolumeUniforms {
+pub(super) fn pack_volume(params: &CloudParams, light_volume: [u32; 3], allocated: [u32; 3]) -> VolumeUniforms {
     let mut light_dirs = [[0.0; 4]; 4];
     let directional = params.lights.iter().filter_map(|l| match l.kind {
         LightKind::Directional { direction } => Some(normalize(direction).unwrap_or([0.0, 1.0, 0.0])),
@@ -398,8 +399,8 @@ pub(super) fn pack_volume(params: &CloudParams, light_volume: [u32; 3]) -> Volum
         },
         grid_cell: GRID_CELL,
         light_count,
-        _pad0: 0,
-        size: [light_volume[0], light_volume[1], light_volume[2], 0],
+        slot_depth: allocated[2],
+        size: [light_volume[0], light_volume[1], light_volume[2], super::volumes::light_row_bytes(allocated[0]) / 4],
     }
 }
 
