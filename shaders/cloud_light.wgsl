@@ -55,13 +55,16 @@ fn light_optical_depth(q: vec3<f32>, dir: vec3<f32>, max_dist: f32) -> f32 {
     return sum * len;
 }
 
+// Whether light l is marched rather than looked up in the light volume (no light volume in
+// this pipeline, or a light without a channel: a point light or a fifth directional one).
+fn marched(l: LightSample) -> bool {
+    return !LIGHT_VOLUME || (MARCHED_LIGHTS && l.channel < 0);
+}
+
 // The same optical depth, from the light volume when it holds this light: points outside
 // the domain look it up where their light ray enters the domain.
 fn optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
-    if !LIGHT_VOLUME {
-        return light_optical_depth(q, l.dir, l.max_dist);
-    }
-    if MARCHED_LIGHTS && l.channel < 0 {
+    if marched(l) {
         return light_optical_depth(q, l.dir, l.max_dist);
     }
     let r = ray_box(q, l.dir, u.domain_min.xyz, u.domain_max.xyz);
@@ -109,10 +112,7 @@ const LIGHT_SLOTS: u32 = 4u;
 // view moved from 2.5% to 2.8% mean error against a 128-step light march (the light volume's
 // own resolution is most of both).
 fn surface_optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
-    if !LIGHT_VOLUME {
-        return light_optical_depth(q, l.dir, l.max_dist);
-    }
-    if MARCHED_LIGHTS && l.channel < 0 {
+    if marched(l) {
         return light_optical_depth(q, l.dir, l.max_dist);
     }
     let r = ray_box(q, l.dir, u.domain_min.xyz, u.domain_max.xyz);

@@ -934,15 +934,11 @@ impl CloudPass {
 
         // The light volume and grid: rebuilt when the density or what they depend on changed.
         // The part of the light volume in use (allocated for LIGHT_VOLUME_MAX_TEXELS).
-        let light_volume = self.volumes.as_ref().map_or([1; 3], |v| {
+        let (light_volume, allocated) = self.volumes.as_ref().map_or(([1; 3], [1; 3]), |v| {
             let t = &v.light.0;
             let allocated = [t.width(), t.height(), t.depth_or_array_layers() / LIGHT_SLOTS];
             let used = light_volume_size(v.density_size, q.light_volume_texels, u32::MAX);
-            [0, 1, 2].map(|k| used[k].min(allocated[k]))
-        });
-        let allocated = self.volumes.as_ref().map_or([1; 3], |v| {
-            let t = &v.light.0;
-            [t.width(), t.height(), t.depth_or_array_layers() / LIGHT_SLOTS]
+            ([0, 1, 2].map(|k| used[k].min(allocated[k])), allocated)
         });
         let volume = uniforms::pack_volume(params, light_volume, allocated);
         if self.last_volume != Some(volume) {
