@@ -17,8 +17,10 @@
 //   extinction b^i sigma_t along the view ray (its own transmittance) and toward the lights,
 //   and phase eccentricity c^i g; one octave is single scattering. Beer-Powder (Schneider 2015), artistic mode only: the light is scaled
 //   by mix(1, 2 * (1 - exp(-2 tau)), powder).
-// - Ambient: isotropic in-scattering of the sky's ambient radiance, occluded with height
-//   (1 - ambient_occlusion at the bottom of the domain, 1 at the top).
+// - Ambient: isotropic in-scattering of two hemispheres, each half the sphere: the sky's
+//   ambient radiance from above, occluded toward the base (1 - ambient_occlusion at the
+//   bottom of the domain, 1 at the top), and the ground's from below (its albedo times the
+//   sun's and the sky's light, or the sky below the horizon), occluded toward the top.
 // - In-scattering per step uses the energy-conserving analytic integral of Hillaire,
 //   "Physically Based Sky, Atmosphere and Cloud Rendering in Frostbite" (SIGGRAPH 2016):
 //   T * S * (1 - exp(-sigma_t * dt)) / sigma_t * sigma_s; the report's Riemann sum
@@ -87,7 +89,13 @@ struct CloudUniforms {
     sky_zenith: vec4<f32>,
     sky_horizon: vec4<f32>,
     sky_ground: vec4<f32>,
+    // Ambient radiance from above (the sky) and from below (the ground), times
+    // ambient_strength.
     ambient: vec4<f32>,
+    ground_ambient: vec4<f32>,
+    // The ground's reflection of the directional lights, before the clouds' shadow (rgb), w:
+    // the ground's height (world y).
+    ground_sun: vec4<f32>,
     // Output: width, height, 1 / width, 1 / height.
     viewport: vec4<f32>,
     // Cloud buffer (the march resolution): width, height, 1 / width, 1 / height.
@@ -115,7 +123,8 @@ struct CloudUniforms {
     use_skipping: u32,
     // Edge of a max-grid cell in voxels.
     grid_cell: u32,
-    _pad0: u32,
+    // The light whose cloud shadow darkens ground_sun (the first directional one), or NO_SHADOW.
+    ground_light: u32,
     cloud_absorption: f32,
     light_absorption: f32,
     forward_scattering: f32,

@@ -46,7 +46,15 @@ struct MarchState {
     depth_sum: f32,
     weight_sum: f32,
     steps: u32,
+    // The ground's radiance below GROUND_TAPS points spread evenly over [ground_t.x,
+    // ground_t.x + ground_t.y] of the ray (see `ground_light`), interpolated between them for
+    // the samples: it lights them from below.
+    ground: array<vec3<f32>, GROUND_TAPS>,
+    ground_t: vec2<f32>,
 }
+
+// Points along a ray where the ground's light below it is looked up.
+const GROUND_TAPS: u32 = 4u;
 
 fn march_state() -> MarchState {
     var s: MarchState;
@@ -59,7 +67,64 @@ fn march_state() -> MarchState {
     s.depth_sum = 0.0;
     s.weight_sum = 0.0;
     s.steps = 0u;
+    for (var g = 0u; g < GROUND_TAPS; g++) {
+        s.ground[g] = u.ground_ambient.rgb;
+    }
+    s.ground_t = vec2<f32>(0.0, 1.0);
     return s;
+}
+
+// Looks the ground's light up below GROUND_TAPS points of the ray from ro (world space)
+// along rd, over [t0, t1]: a piecewise-linear profile, so that a sample is lit by the ground
+// below its own part of the ray (a cloud's base over its own shadow), at the cost of four
+// lookups per ray rather than one per sample.
+fn ground_profile(s: ptr<function, MarchState>, ro: vec3<f32>, rd: vec3<f32>, t0: f32, t1: f32) {
+    (*s).ground_t = vec2<f32>(t0, max(t1 - t0, 1.0e-3));
+    for (var g = 0u; g < GROUND_TAPS; g++) {
+        let t = t0 + (t1 - t0) * f32(g) / f32(GROUND_TAPS - 1u);
+        (*s).ground[g] = ground_light(ro + rd * t);
+    }
+}
+
+// The ground's light below the sample at distance t (ground_profile's interpolation).
+fn ground_at(s: ptr<function, MarchState>, t: f32) -> vec3<f32> {
+    let f = saturate((t - (*s).ground_t.x) / (*s).ground_t.y) * f32(GROUND_TAPS - 1u);
+    let i = min(u32(f), GROUND_TAPS - 2u);
+    return mix((*s).ground[i], (*s).ground[i + 1u], f - f32(i));
+}
+
+// The ground's radiance below the world point p, taken once per ray where it enters the
+// clouds: the sky's part, plus the directional lights' part darkened by the clouds' shadow of
+// light `ground_light` on the ground there (the light volume, or the layers' ground-shadow
+// map). In a cloud's shadow the ground sends little light up into its base.
+fn ground_light(p: vec3<f32>) -> vec3<f32> {
+    let g = vec3<f32>(p.x, u.ground_sun.w, p.z);
+    let k = min(u_cf.ground_light, MAX_LIGHTS - 1u);
+    var od: f32;
+    if LAYER {
+        // The ground-shadow map ends FAR_LEVEL times its near half side from the camera:
+        // faded out over its outer third (the ground there reflects the light unshadowed),
+        // rather than a sharp line across the distant bases.
+        let reach = lu.shadow_dir.w * FAR_LEVEL;
+        let fade = 1.0 - smoothstep(0.6 * reach, 0.95 * reach, length(g.xz - u.camera_pos.xz));
+        od = layer_surface_depth(u_cf.ground_light, g, light_at(k, g).dir) * fade;
+    } else {
+        // Where the light's ray from the ground enters the box, clamped into its footprint:
+        // beyond the box's own shadow the ground takes the shadow of the box's nearest edge,
+        // as if the cloud field went on (a point-sampled edge of the box's shadow would draw a
+        // sharp line across the cloud bases that see it).
+        let q = g - u.volume_offset.xyz;
+        let l = light_at(k, q);
+        let rise = max(u.domain_min.y - q.y, 0.0);
+        let inset = (u.domain_max.xyz - u.domain_min.xyz) * 1.0e-3;
+        let e = clamp(q + l.dir * (rise / max(l.dir.y, 0.05)), u.domain_min.xyz + inset, u.domain_max.xyz - inset);
+        if marched(l) {
+            od = light_optical_depth(e, l.dir, l.max_dist);
+        } else {
+            od = light_volume_at(e, l.channel);
+        }
+    }
+    return u.ground_ambient.rgb + u.ground_sun.rgb * exp(-od * u.light_absorption);
 }
 
 // Where a sample is: its volume-space position q (box: the world minus volume_offset; layers:
@@ -79,8 +144,10 @@ struct SamplePoint {
 // light left to add).
 fn scatter_step(s: ptr<function, MarchState>, at: SamplePoint, rd: vec3<f32>, t: f32, dt: f32, density: f32) -> bool {
     let sigma = density * u.cloud_absorption;
-    // Ambient sky light, occluded toward the cloud base.
-    let ambient = u.ambient.rgb * mix(1.0 - u.ambient_occlusion, 1.0, at.v);
+    // Ambient light, isotropic: half the sphere sees the sky, occluded toward the cloud base,
+    // and half the ground, occluded toward the top.
+    let ambient = 0.5 * (u.ambient.rgb * mix(1.0 - u.ambient_occlusion, 1.0, at.v)
+        + ground_at(s, t) * mix(1.0 - u.ambient_occlusion, 1.0, 1.0 - at.v));
     let step_t = exp(-sigma * dt);
     // Octave 0: single scattering of every light, plus the ambient light. Each light's
     // optical depth, radiance (cut by solids) and phase angle are kept for the
@@ -151,6 +218,7 @@ fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> M
     if t_exit <= t_enter || steps == 0u {
         return march_result(s);
     }
+    ground_profile(&s, ro_world, rd, t_enter, t_exit);
     let dt = (t_exit - t_enter) / f32(steps);
     let offset = mix(0.5, noise, u.jitter);
     let height = u.domain_max.y - u.domain_min.y;
@@ -216,6 +284,7 @@ fn march_layers(rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
             continue;
         }
         let lay = lu.layers[l];
+        ground_profile(&s, u.camera_pos.xyz, rd, t0, t1);
         let span = t1 - t0;
         let thickness = lay.altitude.y - lay.altitude.x;
         let p = 1.0 + saturate((span - 2.0 * thickness) / (20.0 * thickness));

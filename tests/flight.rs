@@ -270,9 +270,11 @@ fn the_flight_example_flies_the_autopilot_under_xvfb() {
     assert!(shot.with_extension("exr").exists(), "no EXR next to the PNG");
     let img = image::open(&shot).unwrap_or_else(|e| panic!("no screenshot at {}: {e}", shot.display())).to_rgba8();
     let h = img.height();
-    // Sky: the top rows are blue (blue over red).
+    // Sky: the top rows are the sky, or the cloud layer overhead lit by the sky and by the
+    // terrain below: no warmer than neutral (blue over red). (The clouds were bluer before the
+    // ground's light reached their bases: blue over red by 8 of 255 now.)
     let (sky, _) = mean_rgb(&img, 0, h / 8, |_| true);
-    assert!(sky[2] > sky[0] + 10.0, "the top of the view is not sky: {sky:?}");
+    assert!(sky[2] > sky[0] + 3.0, "the top of the view is not sky: {sky:?}");
     // Terrain: the bottom rows are darker than the sky, with relief (lit slopes and shadowed
     // ones: a spread of brightness a fog or a sky does not have).
     let (ground, _) = mean_rgb(&img, h * 7 / 8, h, |_| true);

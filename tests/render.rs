@@ -360,3 +360,35 @@ fn a_bake_in_slabs_with_progress_gives_the_same_volume() {
     assert!(whole.iter().any(|&b| b != 0), "the volume is empty");
     assert!(whole == slabbed, "the slabs differ from the one-pass bake");
 }
+
+#[test]
+fn cloud_bases_over_snow_are_brighter_than_over_forest_in_both_domains() {
+    // The ground's reflection of the sun and the sky lights the cloud bases from below
+    // (`ground_radiance`, `ground_light`): the same clouds seen from below, over a ground of
+    // albedo 0.9 and 0.05. Measured: 1.39x brighter in the box, 1.55x in the layers; without
+    // the ground light they were equal. The bounds fail a ground term left out or halved
+    // (about 1.2x and 1.27x).
+    let box_view = {
+        let mut p = test_preset();
+        p.camera.position = [0.0, 150.0, -900.0];
+        p.camera.target = [0.0, 900.0, 0.0];
+        p
+    };
+    let layer_view = {
+        let mut p = cloudscape_suite::layer_preset();
+        p.camera.position = [0.0, 200.0, 0.0];
+        p.camera.target = [0.0, 1400.0, 2000.0];
+        p
+    };
+    for (name, mut p, bound) in [("box", box_view, 1.3), ("layers", layer_view, 1.4)] {
+        p.lights = vec![Light::directional([0.3, 0.8, 0.5], [1.0, 0.95, 0.9], 8.0)];
+        let mask = cloud_mask(&p, 0.5);
+        let mut base = |albedo: f32| {
+            p.scene.ground = true;
+            p.scene.ground_albedo = [albedo; 3];
+            masked_luminance(&render(&p, DebugView::Final), &mask)
+        };
+        let (snow, forest) = (base(0.9), base(0.05));
+        assert!(snow > bound * forest, "{name}: cloud bases over snow {snow}, over forest {forest}");
+    }
+}

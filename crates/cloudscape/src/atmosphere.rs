@@ -13,8 +13,16 @@
 //! or the parameters change, with the sun's transmittance at each sample looked up in a
 //! transmittance table (altitude by elevation) built first, as in Hillaire's transmittance LUT. The sun's light reaching the clouds is its top-of-atmosphere
 //! irradiance times the transmittance of the air from the domain's center toward it, so a
-//! low sun comes out orange and red without hand-tuning. Multiple scattering in the air is
-//! left out (the sky is slightly too dark and saturated near the horizon at sunset).
+//! low sun comes out orange and red without hand-tuning.
+//!
+//! Multiple scattering in the air follows Hillaire 2020 (section 5.5): at each altitude and sun
+//! zenith angle, the light scattered twice (isotropically, the ground's Lambertian reflection
+//! included) is integrated over 64 directions of the sphere, and the higher orders are summed
+//! as the geometric series `1 / (1 - f_ms)` of the fraction `f_ms` that one more scattering
+//! keeps. That transfer `psi_ms` is tabulated once per atmosphere (it depends on neither the sun's
+//! direction nor the viewer) and adds `sigma_s * psi_ms` to every sample of the sky's march:
+//! it lifts the twilight sky and desaturates the horizon. `multiple_scattering` scales it (0
+//! gives the single-scattering sky).
 //!
 //! Aerial perspective (the air between the camera and the clouds or solids) is applied in
 //! `cloud.wgsl` with the same coefficients: `L * T + sky * (1 - T)`, `T` the transmittance of
@@ -146,6 +154,9 @@ pub struct Sky {
     /// Cosine-weighted mean radiance of the upper hemisphere (the sky's irradiance over pi):
     /// the ambient light of solids and clouds.
     pub ambient: [f32; 3],
+    /// The same mean of the lower hemisphere (the planet's ground and the air below the
+    /// horizon): the light from below, where the scene has no ground of its own.
+    pub ground_ambient: [f32; 3],
     /// Transmittance of the air from the domain's center toward the sun.
     pub sun_transmittance: [f32; 3],
 }
@@ -161,41 +172,35 @@ impl Sky {
         camera_altitude: f32,
         cloud_altitude: f32,
     ) -> Self {
+        Self::from_tables(&AtmosphereTables::new(params), sun_dir, sun_irradiance, camera_altitude, cloud_altitude)
+    }
+
+    /// [`compute`](Self::compute) with the atmosphere's tables already built (they depend on
+    /// neither the sun nor the viewer, so a moving sun reuses them).
+    pub fn from_tables(
+        tables: &AtmosphereTables,
+        sun_dir: [f32; 3],
+        sun_irradiance: [f32; 3],
+        camera_altitude: f32,
+        cloud_altitude: f32,
+    ) -> Self {
+        let params = &tables.params;
         let h_cam = camera_altitude.clamp(1.0, ATMOSPHERE_HEIGHT - 1000.0);
         let r_cam = params.planet_radius + h_cam;
         let sun = glam::Vec3::from(sun_dir).normalize_or(glam::Vec3::Y);
         let mut table = Vec::with_capacity((SKY_WIDTH * SKY_HEIGHT) as usize);
         let steps = 20;
-        let transmittance = TransmittanceTable::new(params);
         for y in 0..SKY_HEIGHT {
             for x in 0..SKY_WIDTH {
                 let d = glam::Vec3::from(sky_direction(x as f32 + 0.5, y as f32 + 0.5));
-                let l = single_scattering(params, &transmittance, r_cam, d, sun, steps);
+                let l = scattering(tables, r_cam, d, sun, steps);
                 table.push([l[0] * sun_irradiance[0], l[1] * sun_irradiance[1], l[2] * sun_irradiance[2], 1.0]);
             }
         }
-        // Cosine-weighted mean over the upper half of the table.
-        let mut ambient = [0.0f32; 3];
-        let mut weight = 0.0;
-        for y in SKY_HEIGHT / 2..SKY_HEIGHT {
-            for x in 0..SKY_WIDTH {
-                let d = sky_direction(x as f32 + 0.5, y as f32 + 0.5);
-                let s0 = (y as f32 / SKY_HEIGHT as f32 * 2.0 - 1.0).abs();
-                let s1 = ((y + 1) as f32 / SKY_HEIGHT as f32 * 2.0 - 1.0).abs();
-                // Solid angle of the row (elevation el = s |s| pi/2) times the cosine to zenith.
-                let el0 = s0 * s0 * std::f32::consts::FRAC_PI_2;
-                let el1 = s1 * s1 * std::f32::consts::FRAC_PI_2;
-                let w = (el1.sin() - el0.sin()).abs() * d[1].max(0.0);
-                let l = table[(y * SKY_WIDTH + x) as usize];
-                for c in 0..3 {
-                    ambient[c] += l[c] * w;
-                }
-                weight += w;
-            }
-        }
-        let ambient = ambient.map(|a| a / weight.max(1.0e-9));
+        let ambient = hemisphere_mean(&table, SKY_HEIGHT / 2..SKY_HEIGHT);
+        let ground_ambient = hemisphere_mean(&table, 0..SKY_HEIGHT / 2);
         let sun_transmittance = params.transmittance(cloud_altitude, sun.y);
-        Self { table, ambient, sun_transmittance }
+        Self { table, ambient, ground_ambient, sun_transmittance }
     }
 
     /// The same sky under a sun of irradiance `e` times this one's (radiance is linear in it).
@@ -203,6 +208,7 @@ impl Sky {
         Sky {
             table: self.table.iter().map(|t| [t[0] * e[0], t[1] * e[1], t[2] * e[2], t[3]]).collect(),
             ambient: [0, 1, 2].map(|c| self.ambient[c] * e[c]),
+            ground_ambient: [0, 1, 2].map(|c| self.ground_ambient[c] * e[c]),
             sun_transmittance: self.sun_transmittance,
         }
     }
@@ -213,10 +219,138 @@ impl Sky {
     }
 }
 
-/// Single-scattered radiance per unit sun irradiance seen from radius r_cam along d.
+/// The tables of one atmosphere, which depend on neither the sun nor the viewer: the
+/// transmittance toward the top of the atmosphere, and the multiple-scattering transfer
+/// `psi_ms` of Hillaire 2020 (both by altitude and zenith angle).
+#[derive(Clone, Debug, PartialEq)]
+pub struct AtmosphereTables {
+    params: AtmosphereParams,
+    transmittance: TransmittanceTable,
+    multiple_scattering: Vec<[f32; 3]>,
+}
+
+/// Rows (altitude, packed toward the ground like the transmittance table's) and columns (the
+/// sun's zenith cosine, -1 to 1) of the multiple-scattering table.
+const MS_ROWS: usize = 16;
+const MS_COLS: usize = 32;
+/// Directions of the sphere over which the second scattering is integrated (Hillaire's 64).
+const MS_DIRECTIONS: u32 = 64;
+/// Samples along each of those rays.
+const MS_STEPS: u32 = 20;
+
+impl AtmosphereTables {
+    /// Builds the tables (about 30 ms in release; [`Sky::from_tables`] reuses them).
+    pub fn new(params: &AtmosphereParams) -> Self {
+        let transmittance = TransmittanceTable::new(params);
+        let mut tables = Self { params: params.clone(), transmittance, multiple_scattering: Vec::new() };
+        if params.multiple_scattering > 0.0 {
+            let mut values = Vec::with_capacity(MS_ROWS * MS_COLS);
+            for i in 0..MS_ROWS {
+                let a = i as f32 / (MS_ROWS - 1) as f32;
+                let h = a * a * ATMOSPHERE_HEIGHT;
+                for j in 0..MS_COLS {
+                    let mu_s = j as f32 / (MS_COLS - 1) as f32 * 2.0 - 1.0;
+                    values.push(tables.transfer(h, mu_s).map(|v| v * params.multiple_scattering));
+                }
+            }
+            tables.multiple_scattering = values;
+        }
+        tables
+    }
+
+    /// The parameters the tables were built for.
+    pub fn params(&self) -> &AtmosphereParams {
+        &self.params
+    }
+
+    /// Hillaire 2020's `psi_ms` at altitude `h` under a sun of zenith cosine `mu_s`: the
+    /// radiance, per unit of sun irradiance and of scattering coefficient, scattered there by
+    /// light that has already scattered once or more (isotropic). Times the local scattering
+    /// coefficient, it is the multiple-scattering source of the sky's march. Zero with
+    /// `multiple_scattering = 0`.
+    pub fn multiple_scattering(&self, h: f32, mu_s: f32) -> [f32; 3] {
+        if self.multiple_scattering.is_empty() {
+            return [0.0; 3];
+        }
+        let top = ATMOSPHERE_HEIGHT;
+        let y = (h.clamp(0.0, top) / top).sqrt() * (MS_ROWS - 1) as f32;
+        let x = (mu_s.clamp(-1.0, 1.0) * 0.5 + 0.5) * (MS_COLS - 1) as f32;
+        bilinear(&self.multiple_scattering, MS_ROWS, MS_COLS, y, x)
+    }
+
+    /// `psi_ms` computed (Hillaire 2020, equations 5 to 10): from a point at altitude h, march
+    /// 64 directions of the sphere; along each, the light the sun scatters once toward the
+    /// point (isotropic phase) plus the ground's reflection gives `L_2`, and the scattering
+    /// itself gives `f_ms`, the part of a uniform radiance that scatters back. The orders
+    /// 2, 3, ... sum to `L_2 / (1 - f_ms)`.
+    fn transfer(&self, h: f32, mu_s: f32) -> [f32; 3] {
+        let p = &self.params;
+        let r0 = p.planet_radius + h.clamp(1.0, ATMOSPHERE_HEIGHT - 1.0);
+        let origin = glam::Vec3::new(0.0, r0, 0.0);
+        let sun = glam::Vec3::new((1.0 - mu_s * mu_s).max(0.0).sqrt(), mu_s, 0.0);
+        let isotropic = 1.0 / (4.0 * std::f32::consts::PI);
+        let (mut l2, mut f_ms) = ([0.0f32; 3], [0.0f32; 3]);
+        for k in 0..MS_DIRECTIONS {
+            // A spherical Fibonacci set: directions of equal solid angle.
+            let z = 1.0 - (2.0 * k as f32 + 1.0) / MS_DIRECTIONS as f32;
+            let phi = k as f32 * std::f32::consts::PI * (3.0 - 5.0f32.sqrt());
+            let s = (1.0 - z * z).max(0.0).sqrt();
+            let d = glam::Vec3::new(s * phi.cos(), z, s * phi.sin());
+            let ground = ray_hits_ground(r0, d.y, p.planet_radius);
+            let t_end = if ground {
+                ray_ground_hit(r0, d.y, p.planet_radius)
+            } else {
+                ray_sphere_exit(r0, d.y, p.top_radius())
+            };
+            let mut od = [0.0f32; 3];
+            for i in 0..MS_STEPS {
+                let (t, dt) = quadratic_step(i, MS_STEPS, t_end);
+                let x = origin + d * t;
+                let r = x.length();
+                let (rs, ms, ext) = p.coefficients(r - p.planet_radius);
+                let ts = self.transmittance.lookup(r - p.planet_radius, x.dot(sun) / r);
+                for c in 0..3 {
+                    let tv = (-(od[c] + 0.5 * ext[c] * dt)).exp();
+                    let sigma_s = rs[c] + ms;
+                    l2[c] += sigma_s * ts[c] * isotropic * tv * dt;
+                    f_ms[c] += sigma_s * tv * dt;
+                    od[c] += ext[c] * dt;
+                }
+            }
+            if ground {
+                let up = (origin + d * t_end).normalize();
+                let ts = self.transmittance.lookup(0.0, up.dot(sun));
+                let cos_sun = up.dot(sun).max(0.0);
+                for c in 0..3 {
+                    l2[c] += (-od[c]).exp() * ts[c] * cos_sun * p.ground_albedo / std::f32::consts::PI;
+                }
+            }
+        }
+        // The integrals over the sphere with the isotropic phase: 4 pi / N per direction,
+        // times 1 / (4 pi).
+        let n = MS_DIRECTIONS as f32;
+        [0, 1, 2].map(|c| l2[c] / n / (1.0 - f_ms[c] / n).max(1.0e-3))
+    }
+}
+
+/// Bilinear lookup at fractional texel (y, x) of a row-major rows x cols table.
+fn bilinear(values: &[[f32; 3]], rows: usize, cols: usize, y: f32, x: f32) -> [f32; 3] {
+    let (y0, x0) = ((y.max(0.0) as usize).min(rows - 2), (x.max(0.0) as usize).min(cols - 2));
+    let (fy, fx) = (y - y0 as f32, x - x0 as f32);
+    let at = |r: usize, c: usize| values[r * cols + c];
+    let mut out = [0.0f32; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let top_row = at(y0, x0)[k] * (1.0 - fx) + at(y0, x0 + 1)[k] * fx;
+        let bottom_row = at(y0 + 1, x0)[k] * (1.0 - fx) + at(y0 + 1, x0 + 1)[k] * fx;
+        *o = top_row * (1.0 - fy) + bottom_row * fy;
+    }
+    out
+}
+
 /// Transmittance toward the top of the atmosphere by altitude and elevation angle, tabulated
 /// once per sky: altitude rows packed toward the ground (h = (i / (rows - 1))^2 * 100 km),
 /// elevation columns packed toward the horizon like the sky-view table. Bilinear lookups.
+#[derive(Clone, Debug, PartialEq)]
 struct TransmittanceTable {
     values: Vec<[f32; 3]>,
 }
@@ -246,27 +380,40 @@ impl TransmittanceTable {
         let el = mu.clamp(-1.0, 1.0).asin() / std::f32::consts::FRAC_PI_2;
         let s = el.signum() * el.abs().sqrt();
         let x = (s * 0.5 + 0.5) * (T_COLS - 1) as f32;
-        let (y0, x0) = ((y as usize).min(T_ROWS - 2), (x as usize).min(T_COLS - 2));
-        let (fy, fx) = (y - y0 as f32, x - x0 as f32);
-        let at = |r: usize, c: usize| self.values[r * T_COLS + c];
-        let mut out = [0.0f32; 3];
-        for (k, o) in out.iter_mut().enumerate() {
-            let top_row = at(y0, x0)[k] * (1.0 - fx) + at(y0, x0 + 1)[k] * fx;
-            let bottom_row = at(y0 + 1, x0)[k] * (1.0 - fx) + at(y0 + 1, x0 + 1)[k] * fx;
-            *o = top_row * (1.0 - fy) + bottom_row * fy;
-        }
-        out
+        bilinear(&self.values, T_ROWS, T_COLS, y, x)
     }
 }
 
-fn single_scattering(
-    p: &AtmosphereParams,
-    table: &TransmittanceTable,
-    r_cam: f32,
-    d: glam::Vec3,
-    sun: glam::Vec3,
-    n: u32,
-) -> [f32; 3] {
+/// Cosine-weighted mean radiance of the table's rows `rows` (one hemisphere: the cosine is to
+/// the zenith for the upper rows, to the nadir for the lower).
+fn hemisphere_mean(table: &[[f32; 4]], rows: std::ops::Range<u32>) -> [f32; 3] {
+    let mut sum = [0.0f32; 3];
+    let mut weight = 0.0;
+    for y in rows {
+        for x in 0..SKY_WIDTH {
+            let d = sky_direction(x as f32 + 0.5, y as f32 + 0.5);
+            let s0 = (y as f32 / SKY_HEIGHT as f32 * 2.0 - 1.0).abs();
+            let s1 = ((y + 1) as f32 / SKY_HEIGHT as f32 * 2.0 - 1.0).abs();
+            // Solid angle of the row (elevation el = s |s| pi/2) times the cosine to the pole.
+            let el0 = s0 * s0 * std::f32::consts::FRAC_PI_2;
+            let el1 = s1 * s1 * std::f32::consts::FRAC_PI_2;
+            let w = (el1.sin() - el0.sin()).abs() * d[1].abs();
+            let l = table[(y * SKY_WIDTH + x) as usize];
+            for c in 0..3 {
+                sum[c] += l[c] * w;
+            }
+            weight += w;
+        }
+    }
+    sum.map(|a| a / weight.max(1.0e-9))
+}
+
+/// Radiance per unit sun irradiance seen from radius r_cam along d: the sun's light scattered
+/// once (Rayleigh and Mie phases), the multiple-scattering source `sigma_s * psi_ms`, and the
+/// ground's reflection where the ray ends on it.
+fn scattering(tables: &AtmosphereTables, r_cam: f32, d: glam::Vec3, sun: glam::Vec3, n: u32) -> [f32; 3] {
+    let p = &tables.params;
+    let table = &tables.transmittance;
     let mu = d.y;
     let ground = ray_hits_ground(r_cam, mu, p.planet_radius);
     let t_end =
@@ -284,9 +431,10 @@ fn single_scattering(
         let up = x / r;
         let (rs, ms, ext) = p.coefficients(r - p.planet_radius);
         let ts = table.lookup(r - p.planet_radius, up.dot(sun));
+        let psi = tables.multiple_scattering(r - p.planet_radius, up.dot(sun));
         for c in 0..3 {
             let tv = (-(od[c] + 0.5 * ext[c] * dt)).exp();
-            l[c] += (rs[c] * pr + ms * pm) * ts[c] * tv * dt;
+            l[c] += ((rs[c] * pr + ms * pm) * ts[c] + (rs[c] + ms) * psi[c]) * tv * dt;
             od[c] += ext[c] * dt;
         }
     }
@@ -364,6 +512,139 @@ mod tests {
             Sky::compute(&small, sun(30.0), [1.0; 3], 20_000.0, 1000.0),
         );
         assert_ne!(a.table, b.table);
+    }
+
+    #[test]
+    fn the_multiple_scattering_table_is_finite_grows_with_the_ground_and_switches_off() {
+        let with = AtmosphereParams::default();
+        let without = AtmosphereParams { multiple_scattering: 0.0, ..with.clone() };
+        // The higher orders are a geometric series with f_ms < 1 everywhere.
+        let t = AtmosphereTables::new(&with);
+        for h in [0.0, 2_000.0, 20_000.0, 90_000.0] {
+            for mu in [-0.2, 0.0, 0.5, 1.0] {
+                let psi = t.multiple_scattering(h, mu);
+                assert!(psi.iter().all(|v| v.is_finite() && *v >= 0.0), "psi({h}, {mu}) = {psi:?}");
+            }
+        }
+        // More light comes back from a brighter ground.
+        let snow = AtmosphereTables::new(&AtmosphereParams { ground_albedo: 0.9, ..with.clone() });
+        assert!(snow.multiple_scattering(500.0, 0.7)[1] > 1.5 * t.multiple_scattering(500.0, 0.7)[1]);
+        // And nothing with the switch off.
+        assert_eq!(AtmosphereTables::new(&without).multiple_scattering(500.0, 0.7), [0.0; 3]);
+    }
+
+    /// A Monte Carlo path tracer of the same atmosphere, for one channel: the radiance seen
+    /// from altitude `h` along `d` per unit sun irradiance, every order of scattering (delta
+    /// tracking against the sea-level extinction plus the ozone peak, next-event estimation
+    /// of the sun at each scattering and on the Lambertian ground, phases sampled uniformly and
+    /// weighted). The sun's transmittance is the same table's: what is tested is the scattering.
+    fn path_traced(tables: &AtmosphereTables, h: f32, d: glam::Vec3, sun: glam::Vec3, c: usize, paths: u32) -> f32 {
+        let p = &tables.params;
+        let mut state = 0x9e37_79b9_7f4a_7c15u64 ^ ((c as u64 + 1) * 0x1234_5678) ^ (d.x.to_bits() as u64) << 20;
+        let mut rand = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let majorant = p.coefficients(0.0).2[c] + OZONE_ABSORPTION[c] * p.ozone;
+        let pi = std::f32::consts::PI;
+        let mut sum = 0.0f64;
+        for _ in 0..paths {
+            let mut x = glam::Vec3::new(0.0, p.planet_radius + h, 0.0);
+            let mut dir = d;
+            let mut w = 1.0f32;
+            for _bounce in 0..64 {
+                let r = x.length();
+                let mu = x.dot(dir) / r;
+                let hits = ray_hits_ground(r, mu, p.planet_radius);
+                let t_max =
+                    if hits { ray_ground_hit(r, mu, p.planet_radius) } else { ray_sphere_exit(r, mu, p.top_radius()) };
+                // Delta tracking to the next real collision.
+                let mut t = 0.0;
+                let collided = loop {
+                    t -= (1.0 - rand()).max(1e-12).ln() / majorant;
+                    if t >= t_max {
+                        break false;
+                    }
+                    let (_, _, ext) = p.coefficients((x + dir * t).length() - p.planet_radius);
+                    if rand() < ext[c] / majorant {
+                        break true;
+                    }
+                };
+                if collided {
+                    x += dir * t;
+                    let up = x.normalize();
+                    let (rs, ms, ext) = p.coefficients(x.length() - p.planet_radius);
+                    w *= (rs[c] + ms) / ext[c];
+                    let ts = tables.transmittance.lookup(x.length() - p.planet_radius, up.dot(sun))[c];
+                    let phase = |cos: f32| (rs[c] * rayleigh_phase(cos) + ms * mie_phase(cos, p.mie_g)) / (rs[c] + ms);
+                    sum += (w * phase(dir.dot(sun)) * ts) as f64;
+                    // A uniform direction, weighted by the phase over its density 1 / (4 pi).
+                    let z = 1.0 - 2.0 * rand();
+                    let a = 2.0 * pi * rand();
+                    let s = (1.0 - z * z).max(0.0).sqrt();
+                    let next = glam::Vec3::new(s * a.cos(), z, s * a.sin());
+                    w *= phase(dir.dot(next)) * 4.0 * pi;
+                    dir = next;
+                } else if hits {
+                    x += dir * t_max;
+                    let up = x.normalize();
+                    let ts = tables.transmittance.lookup(0.0, up.dot(sun))[c];
+                    sum += (w * p.ground_albedo / pi * up.dot(sun).max(0.0) * ts) as f64;
+                    // A cosine-distributed direction about the ground's normal.
+                    let (r1, a) = (rand().sqrt(), 2.0 * pi * rand());
+                    let (t1, t2) = (up.any_orthonormal_vector(), up.cross(up.any_orthonormal_vector()));
+                    dir = (t1 * r1 * a.cos() + t2 * r1 * a.sin() + up * (1.0 - r1 * r1).max(0.0).sqrt()).normalize();
+                    x += up * 0.01;
+                    w *= p.ground_albedo;
+                } else {
+                    break;
+                }
+                if w < 1e-4 {
+                    break;
+                }
+            }
+        }
+        (sum / paths as f64) as f32
+    }
+
+    #[test]
+    fn multiple_scattering_matches_a_path_tracer_of_the_same_air() {
+        let with = AtmosphereParams::default();
+        let tables = AtmosphereTables::new(&with);
+        let single = AtmosphereTables::new(&AtmosphereParams { multiple_scattering: 0.0, ..with.clone() });
+        let r = with.planet_radius + 100.0;
+        for elevation in [60.0f32, 10.0, 2.0, -3.0] {
+            let s = glam::Vec3::from(sun(elevation));
+            let mut err = [[0.0f32; 3]; 3];
+            for view in [(90.0f32, 0.0f32), (30.0, 0.0), (30.0, 180.0), (10.0, 90.0), (5.0, 180.0)] {
+                let (e, a) = (view.0.to_radians(), view.1.to_radians());
+                let d = glam::Vec3::new(e.cos() * a.cos(), e.sin(), e.cos() * a.sin());
+                let ours = scattering(&tables, r, d, s, 64);
+                let ss = scattering(&single, r, d, s, 64);
+                for c in 0..3 {
+                    let mc = path_traced(&tables, 100.0, d, s, c, 40_000);
+                    err[0][c] += mc;
+                    err[1][c] += (ours[c] - mc).abs();
+                    err[2][c] += (ss[c] - mc).abs();
+                }
+            }
+            // Relative L1 over the five views, per channel. Measured (40k paths per view and
+            // channel, their noise about 1%): 1-2% at 60 degrees, 3-7% at 10 and 2 degrees,
+            // 5-15% at -3 degrees (Hillaire's isotropic higher orders are weakest in the
+            // Earth's shadow), against 12-45% for single scattering alone. The bounds fail a
+            // table without the series (14% off in blue at noon), or with a wrong 4 pi.
+            let ms = [0, 1, 2].map(|c| err[1][c] / err[0][c]);
+            let ss = [0, 1, 2].map(|c| err[2][c] / err[0][c]);
+            let bound = if elevation > 0.0 { 0.08 } else { 0.2 };
+            for c in 0..3 {
+                assert!(
+                    ms[c] < bound && ms[c] < 0.5 * ss[c],
+                    "sun at {elevation} degrees: error {ms:?}, single {ss:?}"
+                );
+            }
+        }
     }
 
     #[test]

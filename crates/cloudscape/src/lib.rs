@@ -92,7 +92,7 @@ mod terrain;
 mod tonemap;
 mod vdb;
 
-pub use atmosphere::{sky_direction, Sky};
+pub use atmosphere::{sky_direction, AtmosphereTables, Sky};
 pub use builtin::{builtin_preset, builtin_presets, BUILTIN_KEYS};
 pub use cloud::weather_map_uv;
 pub use cloud::{

@@ -55,7 +55,7 @@ use uniforms::Frame;
 pub(crate) use uniforms::GpuLight;
 pub(crate) use uniforms::{CloudUniforms, VolumeUniforms};
 
-use crate::atmosphere::Sky;
+use crate::atmosphere::{AtmosphereTables, Sky};
 use crate::error::{Error, Result};
 use crate::gbuffer::GBufferPass;
 use crate::gpu::{
@@ -179,9 +179,10 @@ pub struct CloudParams {
     /// The time the layers are drawn at, seconds: the wind has moved their noise by
     /// `wind * time` (no regeneration: the lookups move).
     pub time: f64,
-    /// With the layers, the planet's surface (albedo, altitude) that background pixels below
-    /// the horizon show beyond the solids, lit and shadowed by the clouds; `None` shows the
-    /// sky there.
+    /// The planet's surface (albedo, altitude). Its reflection of the sun and the sky lights
+    /// the cloud bases from below (both domains), and with the layers, background pixels
+    /// below the horizon show it beyond the solids, lit and shadowed by the clouds. `None`:
+    /// the sky below the horizon shows there and lights the bases.
     pub planet_ground: Option<([f32; 3], f32)>,
 }
 

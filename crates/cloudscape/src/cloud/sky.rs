@@ -1,14 +1,16 @@
 //! The physical sky of the cloud pass: the sky-view table of [`crate::Sky`], computed
 //! on the CPU per unit of sun irradiance when the sun, the camera's altitude (in 100 m or 5%
-//! steps) or the atmosphere change, rescaled when only the sun's irradiance changes, and
+//! steps) or the atmosphere change (the atmosphere's transmittance and multiple-scattering
+//! tables only with the atmosphere), rescaled when only the sun's irradiance changes, and
 //! uploaded to the texture the march samples.
 
 use super::*;
 
 impl CloudPass {
     /// The physical sky of [`SkyModel::Atmosphere`] for these parameters: recomputed per unit of
-    /// sun irradiance (on the CPU, about 10 ms in release) when the sun's direction, the camera's
-    /// altitude (in steps of 100 m or 5%) or the atmosphere changed, and scaled and uploaded when
+    /// sun irradiance (on the CPU, about 10 ms in release) when the sun's direction or the camera's
+    /// altitude (in steps of 100 m or 5%) changed, with the atmosphere's tables too (about 30 ms
+    /// more) when the atmosphere changed, and scaled and uploaded when
     /// the sun's irradiance changed too; `None` for the other sky models or without a
     /// directional light.
     pub(super) fn update_sky(&mut self, queue: &wgpu::Queue, params: &CloudParams) -> Option<&Sky> {
@@ -36,8 +38,13 @@ impl CloudPass {
         };
         let fresh = self.sky.as_ref().map(|s| &s.key) != Some(&key);
         if fresh {
-            let unit = Sky::compute(air, key.sun_dir, [1.0; 3], key.camera_altitude, key.cloud_altitude);
-            self.sky = Some(SkyCache { key, scaled: unit.clone(), unit, irradiance: sun.1 });
+            // The atmosphere's tables (transmittance, multiple scattering) outlive a moving sun.
+            let tables = match self.sky.take() {
+                Some(old) if old.tables.params() == air => old.tables,
+                _ => AtmosphereTables::new(air),
+            };
+            let unit = Sky::from_tables(&tables, key.sun_dir, [1.0; 3], key.camera_altitude, key.cloud_altitude);
+            self.sky = Some(SkyCache { key, tables, scaled: unit.clone(), unit, irradiance: sun.1 });
         }
         let cache = self.sky.as_mut()?;
         if fresh || cache.irradiance != sun.1 {
@@ -75,6 +82,7 @@ pub(super) fn cloud_altitude(params: &CloudParams) -> f32 {
 /// irradiance last uploaded.
 pub(super) struct SkyCache {
     pub(super) key: SkyKey,
+    pub(super) tables: AtmosphereTables,
     pub(super) unit: Sky,
     pub(super) irradiance: [f32; 3],
     pub(super) scaled: Sky,

@@ -45,8 +45,15 @@ crate::gpu::uniforms! {
         pub sky_horizon: [f32; 4],
         /// Sky radiance below the horizon.
         pub sky_ground: [f32; 4],
-        /// Ambient radiance.
+        /// Ambient radiance from above: the sky's cosine-weighted mean, times `ambient_strength`.
         pub ambient: [f32; 4],
+        /// Ambient radiance from below: the ground's reflection of the sky (or the sky below
+        /// the horizon), times `ambient_strength`.
+        pub ground_ambient: [f32; 4],
+        /// The ground's reflection of the directional lights (rgb, times `ambient_strength`;
+        /// darkened in the shader by the clouds' shadow where the ground is), w: the ground's
+        /// height (world y).
+        pub ground_sun: [f32; 4],
         /// Output width, height, 1/width, 1/height.
         pub viewport: [f32; 4],
         /// Cloud-buffer width, height, 1/width, 1/height.
@@ -83,8 +90,9 @@ crate::gpu::uniforms! {
         pub use_skipping: u32,
         /// Edge of a max-grid cell in voxels.
         pub grid_cell: u32,
-        /// Padding.
-        pub _pad0: u32,
+        /// Index of the light whose cloud shadow darkens `ground_sun` (the first directional
+        /// light), or `u32::MAX`.
+        pub ground_light: u32,
         /// Extinction of view rays per meter at density 1.
         pub cloud_absorption: f32,
         /// Extinction of light rays per meter at density 1.
@@ -239,6 +247,37 @@ pub(super) fn check_per_frame(params: &CloudParams) -> Result<()> {
     Ok(())
 }
 
+/// The radiance of the lower hemisphere, which lights the cloud bases from below, in two
+/// parts: what the sky gives, and what the directional lights give (which the shader darkens
+/// by the clouds' shadow on the ground below each ray). Over a ground (`planet_ground`), a
+/// Lambertian reflection: `albedo * ambient` and `albedo * E_lights / pi` (the lights'
+/// radiance after the air), so bases over snow are brighter than over forest. Without a
+/// ground, what the sky shows below the horizon, and no light part: the physical sky's lower
+/// hemisphere, the gradient's `below_horizon`, or the constant environment.
+pub(super) fn ground_radiance(
+    params: &CloudParams,
+    lights: &[GpuLight; MAX_LIGHTS],
+    ambient: [f32; 3],
+    sky: Option<&Sky>,
+) -> ([f32; 3], [f32; 3]) {
+    let Some((albedo, _)) = params.planet_ground else {
+        let below = match (sky, params.sky.model) {
+            (Some(sky), _) => sky.ground_ambient,
+            (None, SkyModel::Constant) => params.sky.constant_radiance,
+            (None, _) => params.sky.below_horizon,
+        };
+        return (below, [0.0; 3]);
+    };
+    let mut e = [0.0f32; 3];
+    for l in lights.iter().take(params.lights.len()) {
+        if l.vector[3] == 0.0 {
+            let cos = l.vector[1].max(0.0);
+            (0..3).for_each(|c| e[c] += l.radiance[c] * cos);
+        }
+    }
+    ([0, 1, 2].map(|c| albedo[c] * ambient[c]), [0, 1, 2].map(|c| albedo[c] * e[c] / std::f32::consts::PI))
+}
+
 /// Packs a frame's parameters (already [`validate`]d, and [`check_per_frame`]) for the
 /// shader.
 pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
@@ -292,6 +331,7 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
         Some(sky) if atmosphere => sky.ambient,
         _ => sky_params.ambient(),
     };
+    let (ground_ambient, ground_sun) = ground_radiance(params, &lights, ambient, sky.filter(|_| atmosphere));
     let (view_extinction, light_extinction, albedo) = params.lighting.coefficients();
     let ms = &params.lighting.multiple_scattering;
     let g = params.lighting.forward_scattering * (1.0 - params.lighting.lobe_blend)
@@ -313,6 +353,11 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
         sky_horizon: v4(gradient[1]),
         sky_ground: v4(gradient[2]),
         ambient: v4(ambient.map(|a| a * params.lighting.ambient_strength)),
+        ground_ambient: v4(ground_ambient.map(|a| a * params.lighting.ambient_strength)),
+        ground_sun: {
+            let g = ground_sun.map(|a| a * params.lighting.ambient_strength);
+            [g[0], g[1], g[2], params.planet_ground.map_or(0.0, |g| g.1)]
+        },
         viewport: [width as f32, height as f32, 1.0 / width as f32, 1.0 / height as f32],
         cloud_viewport: [cw as f32, ch as f32, 1.0 / cw as f32, 1.0 / ch as f32],
         air_rayleigh: [rayleigh[0], rayleigh[1], rayleigh[2], crate::atmosphere::RAYLEIGH_HEIGHT],
@@ -330,7 +375,11 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
         use_light_volume: f.light_volume as u32,
         use_skipping: f.skipping as u32,
         grid_cell: GRID_CELL,
-        _pad0: 0,
+        ground_light: params
+            .lights
+            .iter()
+            .position(|l| matches!(l.kind, LightKind::Directional { .. }))
+            .map_or(u32::MAX, |i| i as u32),
         cloud_absorption: view_extinction,
         light_absorption: light_extinction,
         forward_scattering: params.lighting.forward_scattering,

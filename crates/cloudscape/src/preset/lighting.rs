@@ -45,7 +45,8 @@ crate::params! {
         /// Scale of the ambient sky light inside the clouds and on solids.
         pub ambient_strength: f32 = 0.6, range(0.0, 100.0);
         /// Height-based occlusion of the ambient light inside the clouds: at the bottom of the
-        /// domain the ambient light is `1 - ambient_occlusion` of that at the top.
+        /// domain the sky's light is `1 - ambient_occlusion` of that at the top, and at the top
+        /// the ground's light is `1 - ambient_occlusion` of that at the bottom.
         pub ambient_occlusion: f32 = 0.5, range(0.0, 1.0);
         /// Integrate in-scattering analytically over each step (Hillaire 2016) instead of the
         /// report's `density * step` sum; converges with fewer steps.

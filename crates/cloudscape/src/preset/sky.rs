@@ -64,8 +64,12 @@ crate::params! {
         pub mie_g: f32 = 0.8, range(0.0, 0.99);
         /// Multiplier of the ozone absorption (what keeps the sky blue at twilight).
         pub ozone: f32 = 1.0, range(0.0, 10.0);
-        /// Albedo of the planet's ground, seen below the horizon.
+        /// Albedo of the planet's ground, seen below the horizon (and reflecting light back
+        /// into the air's multiple scattering).
         pub ground_albedo: f32 = 0.1, range(0.0, 1.0);
+        /// Strength of the air's multiple scattering (Hillaire 2020's transfer table: 1
+        /// physical, 0 single scattering only). It lifts the twilight sky and the horizon.
+        pub multiple_scattering: f32 = 1.0, range(0.0, 1.0);
         /// Strength of aerial perspective on the clouds and solids (0 off, 1 physical).
         pub aerial_perspective: f32 = 1.0, range(0.0, 10.0);
     }
