@@ -274,6 +274,18 @@ fn march_layers(rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
     let count = min(lu_cf.layer_count, MAX_LAYERS);
     let max_distance = lu.planet.z;
     var done = false;
+    // The ground's light: one profile over every layer the ray crosses (four lookups per ray,
+    // not per layer: a profile per layer cost 10% of the march on lavapipe).
+    var g0 = FAR;
+    var g1 = 0.0;
+    for (var k = 0u; k < count; k++) {
+        let seg = layer_segment(k, rd);
+        let a = max(seg.x, 0.0);
+        let b = min(min(seg.y, t_max), max_distance);
+        g0 = select(g0, min(g0, a), b > a);
+        g1 = select(g1, max(g1, b), b > a);
+    }
+    ground_profile(&s, u.camera_pos.xyz, rd, min(g0, g1), g1);
     for (var k = 0u; k < count; k++) {
         let l = select(count - 1u - k, k, rd.y >= 0.0);
         let seg = layer_segment(l, rd);
@@ -284,7 +296,6 @@ fn march_layers(rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
             continue;
         }
         let lay = lu.layers[l];
-        ground_profile(&s, u.camera_pos.xyz, rd, t0, t1);
         let span = t1 - t0;
         let thickness = lay.altitude.y - lay.altitude.x;
         let p = 1.0 + saturate((span - 2.0 * thickness) / (20.0 * thickness));
