@@ -239,7 +239,8 @@ const MS_DIRECTIONS: u32 = 64;
 const MS_STEPS: u32 = 20;
 
 impl AtmosphereTables {
-    /// Builds the tables (about 30 ms in release; [`Sky::from_tables`] reuses them).
+    /// Builds the tables: 655k samples for the multiple scattering, about seven times a sky-view
+    /// table's ([`Sky::from_tables`] reuses them while only the sun or the viewer moves).
     pub fn new(params: &AtmosphereParams) -> Self {
         let transmittance = TransmittanceTable::new(params);
         let mut tables = Self { params: params.clone(), transmittance, multiple_scattering: Vec::new() };

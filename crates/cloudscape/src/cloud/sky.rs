@@ -9,8 +9,8 @@ use super::*;
 impl CloudPass {
     /// The physical sky of [`SkyModel::Atmosphere`] for these parameters: recomputed per unit of
     /// sun irradiance (on the CPU, about 10 ms in release) when the sun's direction or the camera's
-    /// altitude (in steps of 100 m or 5%) changed, with the atmosphere's tables too (about 30 ms
-    /// more) when the atmosphere changed, and scaled and uploaded when
+    /// altitude (in steps of 100 m or 5%) changed, with the atmosphere's tables too when the
+    /// atmosphere changed (about seven times the sky-view table's samples), and scaled and uploaded when
     /// the sun's irradiance changed too; `None` for the other sky models or without a
     /// directional light.
     pub(super) fn update_sky(&mut self, queue: &wgpu::Queue, params: &CloudParams) -> Option<&Sky> {
