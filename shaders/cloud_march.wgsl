@@ -67,10 +67,7 @@ fn march_state() -> MarchState {
     s.depth_sum = 0.0;
     s.weight_sum = 0.0;
     s.steps = 0u;
-    for (var g = 0u; g < GROUND_TAPS; g++) {
-        s.ground[g] = u.ground_ambient.rgb;
-    }
-    s.ground_t = vec2<f32>(0.0, 1.0);
+    // (ground and ground_t: set by ground_profile before the first sample.)
     return s;
 }
 
