@@ -45,6 +45,12 @@
 //                sky, and adds the clouds, upsampled with depth-aware weights (bilateral
 //                upsampling) so that cloud edges stay sharp against solids:
 //                final = surface * transmittance + in-scattered light.
+//   fs_accumulate a still view below the output size (temporal.rs): the rays move inside
+//                their cloud pixel from one accumulation sample to the next (the R2 sequence),
+//                and each output pixel averages the samples that fall inside it, with the
+//                upsampled clouds as the prior where it has few (temporal super-resolution
+//                after Yang et al., "Amortized Supersampling", 2009, and Karis 2014), so that a
+//                still view converges to the output resolution's image.
 // - The volume may be drifted by `volume_offset` (wind since it was generated): the march
 //   runs in volume space, p - volume_offset.
 // - The sky-wide cloud layers (LAYER, the default domain): cloud_layer.wgsl's density over a
@@ -165,7 +171,8 @@ struct CloudUniforms {
     ms_extinction_scale: array<vec4<f32>, 2>,
     ms_contribution_scale: array<vec4<f32>, 2>,
     // A still view's accumulation (crates/cloudscape/src/cloud/temporal.rs): x the weight of
-    // this frame's samples in the history (1 = replace), y the shift of the step jitter.
+    // this frame's samples in the history (1 = replace), y the shift of the step jitter, zw
+    // the rays' offset from their cloud pixel's center (cloud pixels, in [-0.5, 0.5)).
     accumulation: vec4<f32>,
 }
 
@@ -205,6 +212,8 @@ const DEBUG_STEPS: u32 = 3u;
 const HISTORY_VALID: u32 = 1u;
 // Nothing moved since the last frame: the history is exact where it was marched.
 const HISTORY_STILL: u32 = 2u;
+// fs_accumulate starts over: the output-resolution history is empty.
+const ACCUMULATION_RESET: u32 = 4u;
 
 // Cloud distance stored for pixels without clouds, and surface distance of the background.
 const FAR: f32 = 1.0e8;
@@ -300,8 +309,13 @@ fn ndc_of(xy: vec2<f32>, inv_size: vec2<f32>) -> vec2<f32> {
 
 // The output pixel under the center of cloud-buffer pixel `cp`.
 fn output_pixel(cp: vec2<u32>) -> vec2<i32> {
-    let xy = (vec2<f32>(cp) + 0.5) * u.viewport.xy * u.cloud_viewport.zw;
-    return min(vec2<i32>(xy), vec2<i32>(u.viewport.xy) - 1);
+    return output_pixel_at(vec2<f32>(cp) + 0.5);
+}
+
+// The output pixel under position `xy` of the cloud buffer (pixel units).
+fn output_pixel_at(xy: vec2<f32>) -> vec2<i32> {
+    let o = xy * u.viewport.xy * u.cloud_viewport.zw;
+    return clamp(vec2<i32>(o), vec2<i32>(0), vec2<i32>(u.viewport.xy) - 1);
 }
 
 struct CloudOut {

@@ -12,6 +12,9 @@
 @group(1) @binding(1) var fresh_aux: texture_2d<f32>;
 @group(1) @binding(2) var history_color: texture_2d<f32>;
 @group(1) @binding(3) var history_aux: texture_2d<f32>;
+// fs_accumulate: bindings 0 and 1 are the resolved cloud buffer (the prior it upsamples),
+// 2 and 3 the output-resolution history (mean and weight), 4 this frame's marched rays.
+@group(1) @binding(4) var march_color: texture_2d<f32>;
 
 fn fresh_max() -> vec2<i32> {
     let n = u.temporal.x;
@@ -238,4 +241,55 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
         }
     }
     return vec4<f32>(surface * clouds.a + clouds.rgb, 1.0);
+}
+
+// fs_accumulate's targets: the running mean of the samples inside each output pixel, their
+// total weight (x), and the clouds the composite uses.
+struct AccumulateOut {
+    @location(0) mean: vec4<f32>,
+    @location(1) weight: vec4<f32>,
+    @location(2) clouds: vec4<f32>,
+}
+
+// Weight of the upsampled clouds against the mean of an output pixel's own samples: a pixel
+// with one sample takes 4/5 of it, one with eight 32/33 (each sample is a point of the pixel,
+// the prior a blur over 2 cloud pixels).
+const ACCUMULATION_PRIOR: f32 = 0.25;
+// Samples averaged per output pixel before the mean becomes an exponential average.
+const ACCUMULATION_MAX: f32 = 64.0;
+
+// Temporal super-resolution of a still view below the output size. This frame's rays left
+// their cloud pixels' centers by accumulation.zw; the one nearest output pixel `pix` is
+// averaged into the pixel's mean when it falls inside the pixel (a box filter, the output
+// pixel's own footprint: the mean converges to the pixel's average over its area, as at full
+// resolution). The composite then takes the mean, blended with the depth-aware upsampling of
+// the resolved cloud buffer by their weights.
+@fragment
+fn fs_accumulate(@builtin(position) frag: vec4<f32>) -> AccumulateOut {
+    var out: AccumulateOut;
+    let pix = vec2<i32>(frag.xy);
+    let s = surface_at(pix, ndc_of(frag.xy, u.viewport.zw));
+    // Cloud pixels per output pixel, and this pixel's center in cloud pixels.
+    let scale = u.cloud_viewport.xy * u.viewport.zw;
+    let pc = frag.xy * scale;
+    let n = f32(u.temporal.x);
+    let first = vec2<f32>(u.temporal.yz) + 0.5 + u.accumulation.zw;
+    // The marched ray nearest the pixel's center: ray b of the march target sits at
+    // b * n + first in the cloud buffer.
+    let b = clamp(vec2<i32>(round((pc - first) / n)), vec2<i32>(0), fresh_max());
+    let d = (vec2<f32>(b) * n + first - pc) / scale;
+    let w = select(0.0, 1.0, all(abs(d) <= vec2<f32>(0.5)));
+    let sample = textureLoad(march_color, b, 0);
+    var mean = vec4<f32>(0.0);
+    var weight = 0.0;
+    if (u_cf.temporal.w & ACCUMULATION_RESET) == 0u {
+        mean = textureLoad(history_color, pix, 0);
+        weight = textureLoad(history_aux, pix, 0).x;
+    }
+    let total = min(weight + w, ACCUMULATION_MAX);
+    out.mean = mix(mean, sample, w / max(total, 1.0e-6));
+    out.weight = vec4<f32>(total, 0.0, 0.0, 0.0);
+    let prior = upsample_clouds(pix, s.t);
+    out.clouds = (out.mean * total + prior * ACCUMULATION_PRIOR) / (total + ACCUMULATION_PRIOR);
+    return out;
 }

@@ -363,10 +363,13 @@ fn march_layers(rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
 // Marches cloud-buffer pixel `cp`.
 fn march_pixel(cp: vec2<u32>) -> CloudOut {
     var out: CloudOut;
-    let ndc = ndc_of(vec2<f32>(cp) + 0.5, u.cloud_viewport.zw);
+    // The ray through the pixel's center, or, while a still view accumulates, through this
+    // sample's point of the pixel (accumulation.zw).
+    let xy = vec2<f32>(cp) + 0.5 + u.accumulation.zw;
+    let ndc = ndc_of(xy, u.cloud_viewport.zw);
     let ro = u.camera_pos.xyz;
     let rd = normalize(unproject(ndc, 0.5) - ro);
-    let s = surface_at(output_pixel(cp), ndc);
+    let s = surface_at(output_pixel_at(xy), ndc);
     var t_max = INF;
     if !s.background {
         t_max = s.t;

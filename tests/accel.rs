@@ -195,37 +195,84 @@ fn temporal_reprojection_with_a_still_camera_converges_to_the_still_image() {
 #[test]
 fn a_still_view_accumulates_toward_the_integral_along_its_rays() {
     // Few, jittered steps: each placement of the samples is off the integral along the ray by
-    // its own error; the accumulation averages `STILL_SAMPLES` placements.
+    // its own error; the accumulation averages `still_samples` placements.
     let mut p = test_preset();
     p.quality.resolution_scale = 0.5;
     p.quality.primary_steps = 12;
     p.quality.jitter = 1.0;
     p.quality.temporal_subset = 2;
+    // The truth is the output resolution's converged still view: the accumulation also moves
+    // the rays over their cloud pixel and averages them per output pixel (super-resolution),
+    // so it tends to each output pixel's average over its area.
     let mut truth = p.clone();
     truth.quality.primary_steps = 384;
     truth.quality.jitter = 0.0;
-    truth.quality.temporal_subset = 1;
-    let truth = render_once(&truth);
+    truth.quality.resolution_scale = 1.0;
+    let truth = render_frames(&truth, truth.quality.converged_frames() as usize, |_, _| 0.0);
     let n2 = 4;
     // After two Bayer cycles: one sample per pixel, the still image without temporal reuse.
     let one = render_frames(&p, 2 * n2, |_, _| 0.0);
     let converged = render_frames(&p, p.quality.converged_frames() as usize, |_, _| 0.0);
-    let (d1, _) = difference(&one, &truth);
-    let (d8, _) = difference(&converged, &truth);
+    // Compared at the cloud pixel's scale (2 x 2 output pixels), where every sample of a cloud
+    // pixel counts wherever in it it fell: the resolution's part is the next test's.
+    let at_cloud_scale = |img: &LinearImage| cloudscape_suite::validation::downsample(img, 2);
+    let truth = at_cloud_scale(&truth);
+    let (d1, _) = difference(&at_cloud_scale(&one), &truth);
+    let (dn, _) = difference(&at_cloud_scale(&converged), &truth);
+    let samples = p.quality.still_samples();
     eprintln!(
-        "accumulation: relative RMSE to 384 steps, 1 sample {:.4}, {} samples {:.4}",
-        d1.rel_rmse,
-        cloudscape::STILL_SAMPLES,
-        d8.rel_rmse
+        "accumulation: relative RMSE to 384 steps, 1 sample {:.4}, {samples} samples {:.4}",
+        d1.rel_rmse, dn.rel_rmse
     );
-    // It acts, and toward the integral: measured 0.0466 -> 0.0155 (a third); half fails a
+    // It acts, and toward the integral: measured 0.0842 -> 0.0333 (16 samples); half fails a
     // shift that repeats the same placement (no gain) or an average that drifts.
     assert!(
-        d8.rel_rmse < 0.5 * d1.rel_rmse,
-        "accumulation: {} samples {} vs 1 sample {}",
-        cloudscape::STILL_SAMPLES,
-        d8.rel_rmse,
+        dn.rel_rmse < 0.5 * d1.rel_rmse,
+        "accumulation: {samples} samples {} vs 1 sample {}",
+        dn.rel_rmse,
         d1.rel_rmse
+    );
+}
+
+#[test]
+fn a_still_view_below_the_output_size_converges_to_the_output_resolution() {
+    // Half resolution, a quarter of the pixels per frame, in front of a wall: once the view
+    // stands still, each sample moves inside its cloud pixel and is averaged into the output
+    // pixel it falls in, so the image tends to the full-resolution one, thin cloud edges and
+    // the wall's outline included.
+    let base = scene_with_wall();
+    let mut full = base.clone();
+    full.quality.temporal_subset = 2;
+    let truth = render_frames(&full, full.quality.converged_frames() as usize, |_, _| 0.0);
+    let mut p = base.clone();
+    p.quality.resolution_scale = 0.5;
+    p.quality.temporal_subset = 2;
+    let frames = p.quality.converged_frames() as usize;
+    // After two Bayer cycles: the half-resolution image, upsampled.
+    let upsampled = render_frames(&p, 8, |_, _| 0.0);
+    let converged = render_frames(&p, frames, |_, _| 0.0);
+    let longer = render_frames(&p, 4 * frames, |_, _| 0.0);
+    let (du, _) = difference(&upsampled, &truth);
+    let (dc, _) = difference(&converged, &truth);
+    let (dl, _) = difference(&longer, &truth);
+    eprintln!(
+        "super-resolution: relative RMSE to full resolution, upsampled {:.4}, {frames} frames {:.4}, {} frames {:.4}",
+        du.rel_rmse,
+        dc.rel_rmse,
+        4 * frames,
+        dl.rel_rmse
+    );
+    // It acts, and toward the full-resolution image: measured 0.0311 upsampled, 0.0106 after
+    // the converged frames, 0.0041 after four times as many (the upsampling alone would not
+    // move once the history is exact; with the rays kept at the cloud pixels' centers it
+    // ends worse than the upsampling, 0.046).
+    assert!(dc.rel_rmse < 0.6 * du.rel_rmse, "super-resolution: {} vs upsampled {}", dc.rel_rmse, du.rel_rmse);
+    assert!(
+        dl.rel_rmse <= dc.rel_rmse * 1.05,
+        "rendering on drifts away: {} after {} vs {}",
+        dl.rel_rmse,
+        4 * frames,
+        dc.rel_rmse
     );
 }
 

@@ -41,6 +41,7 @@
 mod layer;
 mod pipelines;
 mod sky;
+mod super_resolution;
 mod temporal;
 mod uniforms;
 mod volumes;
@@ -72,6 +73,7 @@ use glam::Mat4;
 use layer::{LayerFrame, SHADOW_MAP_SIZE};
 use pipelines::{cached_pipeline, Features, PipelineKey};
 use sky::{create_sky_table, SkyCache};
+use super_resolution::SuperResolution;
 use temporal::{Scene, Temporal};
 use uniforms::GRID_CELL;
 use volumes::{create_3d, create_light_volume, Volumes, GRID_FORMAT, LIGHT_SLOTS};
@@ -265,6 +267,9 @@ struct Plan {
     subset: u32,
     /// History written this frame (when subset > 1).
     history: usize,
+    /// The output history `fs_accumulate` writes this frame (a still view below the output
+    /// size), if it runs.
+    accumulate: Option<usize>,
 }
 
 pub(crate) struct Targets {
@@ -302,6 +307,12 @@ pub struct CloudPass {
     march_pipelines: std::collections::HashMap<PipelineKey, wgpu::RenderPipeline>,
     composite_pipelines: std::collections::HashMap<PipelineKey, wgpu::RenderPipeline>,
     resolve: wgpu::RenderPipeline,
+    /// `fs_accumulate` (compiled on first use), its group-1 layout, and its output-resolution
+    /// history (made on first use, dropped on resize).
+    accumulate: Option<wgpu::RenderPipeline>,
+    accumulate_layout: wgpu::BindGroupLayout,
+    accumulate_pipeline_layout: wgpu::PipelineLayout,
+    super_resolution: Option<SuperResolution>,
     light_volume_pipeline: wgpu::ComputePipeline,
     grid_pipeline: wgpu::ComputePipeline,
     group_layout: wgpu::BindGroupLayout,
@@ -378,6 +389,7 @@ impl crate::gpu::TwoStepResize for CloudPass {
         self.bind_group = None;
         self.resolve_groups.clear();
         self.composite_groups.clear();
+        self.super_resolution = None;
         self.temporal = Temporal::default();
     }
 }
@@ -480,6 +492,18 @@ impl CloudPass {
                 label: Some("cloudscape cloud composite bind group layout"),
                 entries: &[bgl_texture(0, filterable, D2), bgl_texture(1, filterable, D2)],
             });
+            // fs_accumulate: the resolved cloud buffer (upsampled), the output history (mean,
+            // weight) and the marched rays.
+            let accumulate_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("cloudscape super-resolution bind group layout"),
+                entries: &[
+                    bgl_texture(0, filterable, D2),
+                    bgl_texture(1, filterable, D2),
+                    bgl_texture(2, unfilterable, D2),
+                    bgl_texture(3, unfilterable, D2),
+                    bgl_texture(4, unfilterable, D2),
+                ],
+            });
             let volume_group_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud volume bind group layout"),
                 entries: &[
@@ -507,6 +531,10 @@ impl CloudPass {
             let composite_pipeline_layout = pipeline_layout(
                 "cloudscape cloud composite pipeline layout",
                 &[Some(&group_layout), Some(&composite_group_layout)],
+            );
+            let accumulate_pipeline_layout = pipeline_layout(
+                "cloudscape super-resolution pipeline layout",
+                &[Some(&resolve_base_layout), Some(&accumulate_layout)],
             );
             let resolve = fullscreen_pipeline_with(
                 device,
@@ -599,6 +627,10 @@ impl CloudPass {
                 march_pipelines: Default::default(),
                 composite_pipelines: Default::default(),
                 resolve,
+                accumulate: None,
+                accumulate_layout,
+                accumulate_pipeline_layout,
+                super_resolution: None,
                 light_volume_pipeline,
                 grid_pipeline,
                 group_layout,
@@ -1002,19 +1034,26 @@ impl CloudPass {
             }
         }
 
+        let view_proj = params.proj * params.view;
+        let key = (cw, ch, subset, params.debug_view.code());
+        let temporal = self.temporal.advance(key, scene, view_proj, params.cloud_motion, run_volume);
+        // A still view below the output size converges at the output resolution, which the
+        // composite then reads as is.
+        let upsample = (cw, ch) != (self.width, self.height);
+        let accumulate = match temporal.super_resolution.filter(|_| upsample && subset > 1) {
+            Some(_) => Some(self.ensure_super_resolution()?),
+            None => None,
+        };
+
         // The pipelines specialized for this frame's features, compiled on first use.
         let march = PipelineKey::march(&features);
         let composite = PipelineKey::composite(
             &features,
             self.surface_mode == 1,
             matches!(params.debug_view, DebugView::DensitySlice(_)),
-            (cw, ch) != (self.width, self.height),
+            upsample && accumulate.is_none(),
         );
         self.ensure_pipelines(march, composite)?;
-
-        let view_proj = params.proj * params.view;
-        let key = (cw, ch, subset, params.debug_view.code());
-        let temporal = self.temporal.advance(key, scene, view_proj, params.cloud_motion, run_volume);
         let frame = Frame {
             width: self.width,
             height: self.height,
@@ -1037,8 +1076,40 @@ impl CloudPass {
             march_size: (cw.div_ceil(subset), ch.div_ceil(subset)),
             subset,
             history: temporal.history,
+            accumulate,
         };
         Ok(())
+    }
+
+    /// `fs_accumulate`'s pipeline and output-resolution history, made on first use; steps to
+    /// the next output history and returns it.
+    fn ensure_super_resolution(&mut self) -> Result<usize> {
+        if self.accumulate.is_none() {
+            let key = PipelineKey { upsample: true, ..PipelineKey::default() };
+            let pipeline = catch(&self.device, "compiling the super-resolution pipeline", || {
+                fullscreen_pipeline_with(
+                    &self.device,
+                    "cloudscape super-resolution pipeline",
+                    &self.module,
+                    &self.accumulate_pipeline_layout,
+                    "fs_accumulate",
+                    &SuperResolution::FORMATS,
+                    &key.constants(),
+                )
+            })?;
+            self.accumulate = Some(pipeline);
+        }
+        let sr = match &mut self.super_resolution {
+            Some(sr) => sr,
+            slot => slot.insert(SuperResolution::new(
+                &self.device,
+                &self.accumulate_layout,
+                &self.composite_group_layout,
+                &self.targets,
+                (self.width, self.height),
+            )),
+        };
+        Ok(sr.advance())
     }
 
     /// Logs, once each, what this device changes about the parameters without an error: the
@@ -1234,6 +1305,22 @@ impl CloudPass {
             pass.set_bind_group(0, self.resolve_base_group.as_ref().ok_or_else(not_bound)?, &[]);
             pass.set_bind_group(1, &self.resolve_groups[1 - cur], &[]);
             pass.draw(0..3, 0..1);
+            drop(pass);
+            if let (Some(w), Some(sr), Some(pipeline)) = (plan.accumulate, &self.super_resolution, &self.accumulate) {
+                let views = sr.views(w);
+                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("cloudscape super-resolution pass"),
+                    color_attachments: &views.map(attach),
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                });
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, self.resolve_base_group.as_ref().ok_or_else(not_bound)?, &[]);
+                pass.set_bind_group(1, sr.group(cur, w), &[]);
+                pass.draw(0..3, 0..1);
+            }
         }
         if stages.contains(&CloudStage::Composite) {
             let source = if temporal { 1 + plan.history } else { 0 };
@@ -1251,7 +1338,11 @@ impl CloudPass {
             };
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, bind_group, &[]);
-            pass.set_bind_group(1, &self.composite_groups[source], &[]);
+            let group = match (plan.accumulate, &self.super_resolution) {
+                (Some(_), Some(sr)) => &sr.composite_group,
+                _ => &self.composite_groups[source],
+            };
+            pass.set_bind_group(1, group, &[]);
             pass.draw(0..3, 0..1);
         }
         Ok(())

@@ -7,9 +7,14 @@
 //! next multiple, and the resolve averages them into the history (weight 1/k for the k-th
 //! sample, down to 1/[`MAX_SAMPLES`]). A still view thus converges to the integral along
 //! each ray rather than to one placement of its steps (`QualityParams::converged_frames`).
-//! Offsetting the rays inside the cloud pixel as well (the R2 sequence) was measured and
-//! dropped: at half resolution the box filter it adds to the upsampling's blurred thin rims
-//! (the hold-out's backlit tower 18.5% -> 23.5%).
+//!
+//! **Super-resolution.** From that second sample on, the rays also move inside their cloud
+//! pixel (the R2 sequence, Roberts 2018: the best-spread 2D sequence), so each cloud pixel is
+//! sampled all over its area. Averaged in the cloud buffer, that alone adds a box filter to
+//! the upsampling's blur (measured: the hold-out's backlit tower 18.5% -> 23.5% at half
+//! resolution). So below the output size, `fs_accumulate` (`cloud_composite.wgsl`) also
+//! averages each sample into the one output pixel it falls in, and a still view converges to
+//! the output resolution's image rather than to the upsampled cloud buffer.
 
 use super::CloudParams;
 use glam::Mat4;
@@ -42,6 +47,19 @@ pub(super) fn jitter_shift(k: u64) -> f32 {
     (G * k.saturating_sub(1) as f64).fract() as f32
 }
 
+/// The offset of the rays from their cloud pixel's center for accumulation sample `k` (1:
+/// none), in cloud pixels, each coordinate in [-0.5, 0.5): the R2 sequence (Roberts 2018,
+/// "The Unreasonable Effectiveness of Quasirandom Sequences"), whose points spread evenly over
+/// the pixel for any number of them.
+pub(super) fn subpixel_offset(k: u64) -> [f32; 2] {
+    if k <= 1 {
+        return [0.0; 2];
+    }
+    // 1 / phi_2 and 1 / phi_2^2, phi_2 the plastic number (x^3 = x + 1).
+    const A: [f64; 2] = [0.754_877_666_246_692_7, 0.569_840_290_998_053_2];
+    A.map(|a| ((0.5 + a * k as f64).fract() - 0.5) as f32)
+}
+
 /// What the image depends on apart from the camera: the parameters with the view, the
 /// projection and the cloud motion neutralized, and the surface's mode and background depth.
 /// While it stays the same and the camera stands still, the history converges.
@@ -71,8 +89,11 @@ pub(super) struct TemporalFrame {
     /// The history buffer written this frame.
     pub(super) history: usize,
     /// Accumulation (see the module): the weight of this frame's samples in the history (1 =
-    /// replace), and the shift of the step jitter.
+    /// replace), the shift of the step jitter, and the rays' offset inside their cloud pixel.
     pub(super) accumulation: [f32; 4],
+    /// A still view's samples are averaged at the output resolution this frame (below the
+    /// output size): `Some(true)` when that average starts over, `Some(false)` when it goes on.
+    pub(super) super_resolution: Option<bool>,
 }
 
 /// The per-frame state of the temporal reprojection.
@@ -88,6 +109,8 @@ pub(super) struct Temporal {
     pub(super) frames_unchanged: u64,
     /// History buffer written last frame.
     history: usize,
+    /// Last frame averaged a sample at the output resolution (`super_resolution`).
+    accumulating: bool,
 }
 
 impl Temporal {
@@ -124,11 +147,17 @@ impl Temporal {
         let cycle = self.frames_unchanged / (subset * subset) as u64;
         let k = if still && subset > 1 { cycle } else { 1 };
         let weight = 1.0 / k.clamp(1, MAX_SAMPLES) as f32;
+        let accumulating = k >= 2;
+        let reset = accumulating && !self.accumulating;
+        self.accumulating = accumulating;
+        let flags = flags | (reset as u32) << 2;
+        let [ox, oy] = subpixel_offset(k);
         let frame = TemporalFrame {
             uniforms: [subset, offset[0], offset[1], flags],
             prev_view_proj: self.prev_view_proj.unwrap_or(view_proj),
             history,
-            accumulation: [weight, jitter_shift(k), 0.0, 0.0],
+            accumulation: [weight, jitter_shift(k), ox, oy],
+            super_resolution: accumulating.then_some(reset),
         };
         self.history = history;
         self.key = Some(key);
@@ -142,6 +171,22 @@ impl Temporal {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_subpixel_offsets_cover_the_pixel_evenly() {
+        // Any 16 consecutive samples put between 2 and 6 points in each quarter of the pixel
+        // (4 on average), and every offset stays inside it.
+        for start in [2u64, 10, 50] {
+            let mut quarters = [0u32; 4];
+            for k in start..start + 16 {
+                let [x, y] = subpixel_offset(k);
+                assert!((-0.5..0.5).contains(&x) && (-0.5..0.5).contains(&y));
+                quarters[(x >= 0.0) as usize + 2 * (y >= 0.0) as usize] += 1;
+            }
+            assert!(quarters.iter().all(|&q| (2..=6).contains(&q)), "{quarters:?}");
+        }
+        assert_eq!(subpixel_offset(1), [0.0; 2]);
+    }
 
     #[test]
     fn a_still_view_replaces_for_two_cycles_then_averages_with_shifted_jitter() {
@@ -161,11 +206,18 @@ mod tests {
                 assert_eq!(f.accumulation[0], 1.0 / k as f32, "cycle {k}");
                 assert_eq!(f.accumulation[1], jitter_shift(k));
                 assert!(f.accumulation[1] > 0.0 && f.accumulation[1] < 1.0);
+                assert_eq!([f.accumulation[2], f.accumulation[3]], subpixel_offset(k));
+                // The output-resolution average starts over with the first averaged sample.
+                assert_eq!(f.super_resolution, Some(f.uniforms[3] & 4 != 0));
             }
         }
+        assert_eq!(frames[(2 * n * n) as usize].super_resolution, Some(true));
+        assert_eq!(frames[(2 * n * n) as usize + 1].super_resolution, Some(false));
+        assert!(frames[..(2 * n * n) as usize].iter().all(|f| f.super_resolution.is_none()));
         // A change starts over.
         let moved = t.advance((64, 36, n, 0), scene, Mat4::from_translation(glam::Vec3::X), [0.0; 3], false);
-        assert_eq!(moved.accumulation[0], 1.0);
+        assert_eq!(moved.accumulation, [1.0, 0.0, 0.0, 0.0]);
+        assert_eq!(moved.super_resolution, None);
         // Without temporal reuse there is no history to average into.
         let mut single = Temporal::default();
         let scene = Scene::new(&CloudParams::from_preset(&crate::Preset::default(), 16.0 / 9.0), 0, 1.0);

@@ -106,22 +106,37 @@ impl QualityParams {
     /// subset n each frame marches 1/n^2 of the pixels: after n^2 unchanged frames the
     /// history is exact, one more Bayer cycle replaces the pixels clamped before that, and each
     /// further cycle marches every pixel again from another point of it (and another placement
-    /// of its steps) and averages it in. This returns n^2 (1 + [`STILL_SAMPLES`]): the average
-    /// of that many samples per pixel. Rendering on keeps refining it, up to 64 samples.
+    /// of its steps) and averages it in, below the output size into the output pixel it falls
+    /// in. This returns n^2 (1 + [`still_samples`](Self::still_samples)): the average of that
+    /// many samples per cloud pixel. Rendering on keeps refining it.
     pub fn converged_frames(&self) -> u32 {
         let n = self.temporal_subset.max(1);
         if n > 1 {
-            n * n * (1 + STILL_SAMPLES)
+            n * n * (1 + self.still_samples())
         } else {
             1
         }
     }
+
+    /// Samples per cloud pixel that [`converged_frames`](Self::converged_frames) averages:
+    /// [`STILL_SAMPLES`], and below the output size four for each output pixel the cloud
+    /// pixel covers, up to 32 (16 at half resolution, 32 at a quarter). Measured on the
+    /// hold-out scenes at half resolution (lavapipe, single scattering), 8 -> 16 -> 32
+    /// samples: Low's worst scene (the backlit tower's thin rims) 11.8% -> 10.7% -> 9.5%,
+    /// against 9.1% at full resolution with the same 64-texel light volume; Medium's mean
+    /// 5.9% -> 5.2%.
+    pub fn still_samples(&self) -> u32 {
+        let scale = self.resolution_scale.clamp(0.25, 1.0);
+        STILL_SAMPLES.max(((4.0 / (scale * scale)).ceil() as u32).min(32))
+    }
 }
 
-/// Samples per pixel that [`QualityParams::converged_frames`] averages. Measured on the
-/// hold-out scenes (lavapipe, mean single-scattering error), 1 sample -> 8: Low 9.1% -> 8.0%
-/// (the cumulus field under a 10-degree sun 16.4% -> 10.3%), Medium 7.9% -> 7.7%; the worst
-/// scene (the backlit tower's thin rims, 18.6%) is bound by the half resolution.
+/// Samples per pixel that [`QualityParams::converged_frames`] averages at full resolution
+/// (below it, [`QualityParams::still_samples`]). Measured on the hold-out scenes (lavapipe,
+/// mean single-scattering error), 1 sample -> 8: Low 9.1% -> 8.0% (the cumulus field under a
+/// 10-degree sun 16.4% -> 10.3%), Medium 7.9% -> 7.7%, before the samples moved over the
+/// output pixels (super-resolution), which took the worst scene, the backlit tower's thin
+/// rims, from 18.6% (the half resolution's upsampling) to 10.7%.
 pub const STILL_SAMPLES: u32 = 8;
 
 /// Quality levels: complete [`QualityParams`] from cheap to expensive. Every level uses the
