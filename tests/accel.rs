@@ -276,6 +276,33 @@ fn a_still_view_below_the_output_size_converges_to_the_output_resolution() {
     );
 }
 
+#[test]
+fn a_still_view_rebuilds_a_coarse_light_volume_at_full_size() {
+    // Under temporal reuse a 32-texel light volume (quick to rebuild while things change) is
+    // rebuilt at 128 texels once the view stands still, so the converged view matches the one
+    // with 128 texels from the start.
+    let mut base = test_preset();
+    base.quality.light_volume = true;
+    base.quality.temporal_subset = 2;
+    let mut coarse = base.clone();
+    coarse.quality.light_volume_texels = 32;
+    let mut fine = base.clone();
+    fine.quality.light_volume_texels = 128;
+    let frames = coarse.quality.converged_frames() as usize;
+    let truth = render_frames(&fine, frames, |_, _| 0.0);
+    // One Bayer cycle: the coarse volume still in use.
+    let before = render_frames(&coarse, 4, |_, _| 0.0);
+    let after = render_frames(&coarse, frames, |_, _| 0.0);
+    let (db, _) = difference(&before, &truth);
+    let (da, _) = difference(&after, &truth);
+    eprintln!(
+        "still light volume: relative RMSE to 128 texels, 32 texels {:.4}, rebuilt {:.4}",
+        db.rel_rmse, da.rel_rmse
+    );
+    // Measured 0.0191 -> 0.0021; without the rebuild it stays at the first figure.
+    assert!(da.rel_rmse < 0.25 * db.rel_rmse, "the light volume was not rebuilt: {} vs {}", da.rel_rmse, db.rel_rmse);
+}
+
 /// An orbit step of the test camera: `deg` degrees about the domain's center per frame.
 fn orbit(p: &mut Preset, i: usize, deg: f32) {
     let c = glam::Vec3::new(0.0, 650.0, 0.0);

@@ -20,8 +20,8 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// scenes (its worst scene, the octave model's 0.52x inside the albedo-0.99 slab, would hide
 /// any loss elsewhere);
 /// each about 10% above the measured figure (lavapipe, `target/validation/quality_errors.txt`):
-/// - Low: in-sample 3.7% / 18.4%, hold-out worst single 10.7% (tower_backlit), mean multi 25.2%;
-/// - Medium: 3.8% / 18.4%, 10.7% (tower_backlit), 25.2%;
+/// - Low: in-sample 3.5% / 18.4%, hold-out worst single 6.9% (field_low_sun), mean multi 24.4%;
+/// - Medium: 3.6% / 18.4%, 6.5% (tower_backlit), 24.4%;
 /// - High: 3.0% / 18.0%, 4.6% (tower_backlit), 24.0%;
 /// - Ultra: 3.1% / 18.0%, 4.7% (tower_backlit), 24.0%.
 ///
@@ -33,13 +33,14 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// light volume has 128 texels a side and its rays reach the domain's boundary (before: 9.8%
 /// worst, the backlit tower; and the field under a 10-degree sun 8.8%, its light cut at
 /// 800 m). With 64 texels a side High measures 9.1% and fails here. Low and Medium keep a
-/// 64-texel volume (quick to rebuild while the sun moves); their still views below the output
-/// size converge toward the output resolution (`QualityParams::still_samples` samples per
-/// cloud pixel spread over its output pixels: the backlit tower 18.6% -> 10.7%, where the
-/// 64-texel light volume alone costs High 9.1%; with 8 samples, 11.8%, it fails here).
+/// 64-texel volume (quick to rebuild while the sun moves), which a still view rebuilds at 128
+/// (the backlit tower 10.7% -> 6.5%, Low's mean 5.7% -> 4.7%); and their still views below
+/// the output size converge toward the output resolution (`QualityParams::still_samples`
+/// samples per cloud pixel spread over its output pixels: the tower 18.6% -> 10.7% with the
+/// 64-texel volume; with 8 samples, 11.8%).
 const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
-    (QualityLevel::Low, 0.041, 0.203, 0.117, 0.278),
-    (QualityLevel::Medium, 0.042, 0.203, 0.118, 0.277),
+    (QualityLevel::Low, 0.038, 0.203, 0.076, 0.269),
+    (QualityLevel::Medium, 0.039, 0.203, 0.072, 0.268),
     (QualityLevel::High, 0.034, 0.199, 0.051, 0.264),
     (QualityLevel::Ultra, 0.034, 0.199, 0.052, 0.264),
 ];

@@ -359,6 +359,11 @@ pub struct CloudPass {
     /// The light volume and grid need recomputing.
     volume_dirty: bool,
     last_volume: Option<VolumeUniforms>,
+    /// The volume uniforms at `QualityParams::light_volume_texels`, and whether a still view
+    /// has rebuilt the light volume at [`LIGHT_VOLUME_MAX_TEXELS`] since they last changed
+    /// (see `QualityParams::converged_frames`).
+    last_volume_base: Option<VolumeUniforms>,
+    still_light_volume: bool,
     /// The last parameters that passed validation (camera neutralized).
     validated: Option<CloudParams>,
     /// wgpu's GL backend binds one slice of a 3D storage texture: no light volume or grid there.
@@ -675,6 +680,8 @@ impl CloudPass {
                 volumes: None,
                 volume_dirty: true,
                 last_volume: None,
+                last_volume_base: None,
+                still_light_volume: false,
                 validated: None,
                 volumes_supported,
                 llvmpipe: device.adapter_info().name.contains("llvmpipe"),
@@ -918,6 +925,7 @@ impl CloudPass {
     /// history is clamped until it is fresh again.
     pub fn invalidate_volume(&mut self) {
         self.volume_dirty = true;
+        self.still_light_volume = false;
         self.temporal.frames_unchanged = 0;
     }
 
@@ -967,13 +975,33 @@ impl CloudPass {
 
         // The light volume and grid: rebuilt when the density or what they depend on changed.
         // The part of the light volume in use (allocated for LIGHT_VOLUME_MAX_TEXELS).
-        let (light_volume, allocated) = self.volumes.as_ref().map_or(([1; 3], [1; 3]), |v| {
-            let t = &v.light.0;
-            let allocated = [t.width(), t.height(), t.depth_or_array_layers() / LIGHT_SLOTS];
-            let used = light_volume_size(v.density_size, q.light_volume_texels, u32::MAX);
-            ([0, 1, 2].map(|k| used[k].min(allocated[k])), allocated)
-        });
-        let volume = uniforms::pack_volume(params, light_volume, allocated);
+        let pack = |texels: u32| {
+            let (light_volume, allocated) = self.volumes.as_ref().map_or(([1; 3], [1; 3]), |v| {
+                let t = &v.light.0;
+                let allocated = [t.width(), t.height(), t.depth_or_array_layers() / LIGHT_SLOTS];
+                let used = light_volume_size(v.density_size, texels, u32::MAX);
+                ([0, 1, 2].map(|k| used[k].min(allocated[k])), allocated)
+            });
+            (uniforms::pack_volume(params, light_volume, allocated), light_volume)
+        };
+        // A still view under temporal reuse rebuilds a coarser light volume once at full size
+        // (LIGHT_VOLUME_MAX_TEXELS), and keeps it until the density or the lights change.
+        let (base, _) = pack(q.light_volume_texels);
+        if self.last_volume_base != Some(base) {
+            self.last_volume_base = Some(base);
+            self.still_light_volume = false;
+        }
+        let n2 = (subset * subset) as u64;
+        if subset > 1
+            && features.light_volume
+            && !features.layer
+            && q.light_volume_texels < LIGHT_VOLUME_MAX_TEXELS
+            && self.temporal.frames_unchanged >= n2
+        {
+            self.still_light_volume = true;
+        }
+        let texels = if self.still_light_volume { LIGHT_VOLUME_MAX_TEXELS } else { q.light_volume_texels };
+        let (volume, light_volume) = pack(texels);
         if self.last_volume != Some(volume) {
             self.volume_dirty = true;
             self.last_volume = Some(volume);

@@ -40,6 +40,7 @@ crate::params! {
         /// the density's (and at most 4 texels per density voxel). Finer texels follow a
         /// sunlit skin more closely, and cost a longer rebuild after each change of the
         /// density or the lights (about 8x from 64 to 128); the march's lookups cost the same.
+        /// Under temporal reuse a still view rebuilds a coarser volume at 128 once.
         pub light_volume_texels: u32 = 128, range(16.0, 128.0);
         /// Empty-space skipping. The box: a coarse grid of the maximum density (8^3 voxels a cell)
         /// lets view rays jump over empty cells; lossless, the samples taken are the same as
@@ -109,13 +110,24 @@ impl QualityParams {
     /// of its steps) and averages it in, below the output size into the output pixel it falls
     /// in. This returns n^2 (1 + [`still_samples`](Self::still_samples)): the average of that
     /// many samples per cloud pixel. Rendering on keeps refining it.
+    ///
+    /// A light volume coarser than 128 texels a side (`light_volume_texels`, Low and Medium:
+    /// quick to rebuild while the sun or the density changes) is rebuilt at 128 once the view
+    /// has stood still for a Bayer cycle, and kept until the density or the lights change:
+    /// that adds n^2 + 1 frames (the cycle before, and the frame of the rebuild, after which
+    /// the history starts over). (The cloud layers have no light volume; there the estimate
+    /// is that many frames long.)
     pub fn converged_frames(&self) -> u32 {
         let n = self.temporal_subset.max(1);
-        if n > 1 {
-            n * n * (1 + self.still_samples())
-        } else {
-            1
+        if n == 1 {
+            return 1;
         }
+        let upgrade = if self.light_volume && self.light_volume_texels < crate::cloud::LIGHT_VOLUME_MAX_TEXELS {
+            n * n + 1
+        } else {
+            0
+        };
+        n * n * (1 + self.still_samples()) + upgrade
     }
 
     /// Samples per cloud pixel that [`converged_frames`](Self::converged_frames) averages:
