@@ -303,20 +303,27 @@ fn a_still_of_a_preset_with_a_temporal_subset_is_the_whole_image() {
     }
     let mut preset = test_preset();
     preset.quality = cloudscape::QualityLevel::Low.params();
-    // Without jitter the still view's accumulation averages equal samples, so the converged
-    // image is exactly the image with the subset off.
-    preset.quality.jitter = 0.0;
     let out = std::env::temp_dir().join(format!("cloudscape-still-subset-{}.exr", std::process::id()));
     let cli = Cli::parse_from(["still", "--width", "96", "--height", "54", "--out", out.to_str().unwrap()]);
     cli.still.render(&preset, "subset").unwrap();
     let still = LinearImage::read_exr(&out).unwrap();
     std::fs::remove_file(&out).ok();
-    let mut whole = preset.clone();
-    whole.quality.temporal_subset = 1;
-    let expected = cloudscape_suite::render_sized(&whole, DebugView::Final, 96, 54);
+    // The renderer's own still view after `frames` frames (its samples spread over the output
+    // pixels and its light volume rebuilt at 128 texels, so no single frame equals it).
+    let gpu = gpu();
+    let after = |frames: u32| {
+        let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor::new(96, 54)).unwrap();
+        for _ in 0..frames {
+            r.render(&gpu.device, &gpu.queue).unwrap();
+        }
+        r.read_hdr(&gpu.device, &gpu.queue).unwrap()
+    };
     // The suite's metric and the tolerance of tests/accel.rs's converged reprojection.
-    let (d, _) = cloudscape_suite::difference(&still, &expected);
+    let (d, _) = cloudscape_suite::difference(&still, &after(preset.quality.converged_frames()));
     assert!(d.rel_rmse < 1.0e-3 && d.flip_mean < 1.0e-3, "the still is not the converged image: {d:?}");
+    // Nor is one Bayer cycle of it the converged image (a still of one frame would fail both).
+    let (d1, _) = cloudscape_suite::difference(&still, &after(16));
+    assert!(d1.rel_rmse > 1.0e-2, "one cycle is already the converged image: {d1:?}");
 }
 
 #[test]

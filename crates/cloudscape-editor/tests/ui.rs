@@ -292,9 +292,6 @@ fn the_screenshot_is_converged_and_at_the_animation_time() {
     h.run();
     let app = h.state_mut();
     app.preset.quality = cloudscape::QualityLevel::Low.params();
-    // Without jitter the still view's accumulation averages equal samples (its jitter shifts
-    // move nothing), so the converged image is exactly the image without temporal reuse.
-    app.preset.quality.jitter = 0.0;
     app.preset.animation.wind = [60.0, 0.0, 0.0];
     app.time = 30.0;
     app.shot_size = [96, 54];
@@ -302,15 +299,18 @@ fn the_screenshot_is_converged_and_at_the_animation_time() {
     let rs = app.render_state.clone().expect("a wgpu render state");
     app.screenshot(&rs).expect("the screenshot is written");
     let shot = cloudscape::LinearImage::read_exr(format!("{}.exr", app.shot_path)).unwrap();
-    let expected = |time: f64| {
-        let mut preset = app.preset.clone();
-        preset.quality.temporal_subset = 1;
+    // The renderer's own still view after `frames` frames: converged after `converged_frames`
+    // (its samples spread over the output pixels, so no single frame equals it).
+    let expected = |time: f64, frames: u32| {
         let desc = cloudscape::RendererDescriptor::new(96, 54);
-        let mut r = cloudscape::Renderer::new(&rs.device, &rs.queue, &preset, &desc).unwrap();
+        let mut r = cloudscape::Renderer::new(&rs.device, &rs.queue, &app.preset, &desc).unwrap();
         r.set_time(time);
-        r.render(&rs.device, &rs.queue).unwrap();
+        for _ in 0..frames {
+            r.render(&rs.device, &rs.queue).unwrap();
+        }
         r.read_hdr(&rs.device, &rs.queue).unwrap()
     };
+    let frames = app.preset.quality.converged_frames();
     // Relative RMSE, with radiance clamped at 4 so that the sun disk does not hide the clouds
     // (the tolerance of tests/accel.rs's converged temporal reprojection, 0.001).
     let rel_rmse = |a: &cloudscape::LinearImage, b: &cloudscape::LinearImage| {
@@ -324,10 +324,12 @@ fn the_screenshot_is_converged_and_at_the_animation_time() {
         }
         (num / den.max(1e-12)).sqrt()
     };
-    let at_time = expected(30.0);
-    let e = rel_rmse(&shot, &at_time);
+    let e = rel_rmse(&shot, &expected(30.0, frames));
     assert!(e < 1.0e-3, "the screenshot is not the converged image: relative RMSE {e}");
-    let e0 = rel_rmse(&shot, &expected(0.0));
+    // Not one Bayer cycle of it (1/16 of the pixels a frame, the light volume at 64 texels).
+    let e1 = rel_rmse(&shot, &expected(30.0, 16));
+    assert!(e1 > 1.0e-2, "the converged image is one cycle's: relative RMSE {e1}");
+    let e0 = rel_rmse(&shot, &expected(0.0, frames));
     assert!(e0 > 1.0e-2, "the screenshot ignores the animation time: relative RMSE {e0} to t = 0");
     for ext in ["exr", "png"] {
         std::fs::remove_file(format!("{}.{ext}", app.shot_path)).ok();
