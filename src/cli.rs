@@ -424,12 +424,11 @@ impl StillArgs {
                     .into_iter()
                     .find(|l| l.name().eq_ignore_ascii_case(level))
                     .ok_or_else(|| format!("--quality {level}: unknown level"))?;
-                // A still is one frame: no temporal reuse.
-                preset.quality = QualityParams {
-                    shadow_map_resolution: preset.quality.shadow_map_resolution,
-                    temporal_subset: 1,
-                    ..level.params()
-                };
+                // The level as it is, its temporal subset included: Low and Medium converge
+                // over `QualityParams::converged_frames`, as tests/quality_accuracy.rs measures
+                // them (one frame of them would be a sixteenth or a quarter of the image).
+                preset.quality =
+                    QualityParams { shadow_map_resolution: preset.quality.shadow_map_resolution, ..level.params() };
             }
             None => {}
         }
