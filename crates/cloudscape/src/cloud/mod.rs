@@ -992,10 +992,10 @@ impl CloudPass {
             self.still_light_volume = false;
         }
         let n2 = (subset * subset) as u64;
-        if subset > 1
+        if q.rebuilds_light_volume_when_still()
+            && subset > 1
             && features.light_volume
             && !features.layer
-            && q.light_volume_texels < LIGHT_VOLUME_MAX_TEXELS
             && self.temporal.frames_unchanged >= n2
         {
             self.still_light_volume = true;

@@ -25,10 +25,11 @@ pub(super) struct SuperResolution {
     clouds: Target,
     /// `fs_accumulate`'s group 1, by [cloud history read][output history read].
     groups: [[wgpu::BindGroup; 2]; 2],
-    /// The composite's group 1 that reads `clouds`.
+    /// The composite's group 1 that reads `clouds` (its binding 1, `fresh_aux`, is read only
+    /// when upsampling, which this composite does not: any texture of the layout's kind).
     pub(super) composite_group: wgpu::BindGroup,
     /// The output history written last.
-    pub(super) written: usize,
+    written: usize,
 }
 
 impl SuperResolution {

@@ -122,12 +122,17 @@ impl QualityParams {
         if n == 1 {
             return 1;
         }
-        let upgrade = if self.light_volume && self.light_volume_texels < crate::cloud::LIGHT_VOLUME_MAX_TEXELS {
-            n * n + 1
-        } else {
-            0
-        };
+        let upgrade = if self.rebuilds_light_volume_when_still() { n * n + 1 } else { 0 };
         n * n * (1 + self.still_samples()) + upgrade
+    }
+
+    /// A still view under temporal reuse rebuilds this light volume at
+    /// `LIGHT_VOLUME_MAX_TEXELS` (see [`converged_frames`](Self::converged_frames); the pass
+    /// also needs a box domain and a backend with the light volume).
+    pub(crate) fn rebuilds_light_volume_when_still(&self) -> bool {
+        self.temporal_subset > 1
+            && self.light_volume
+            && self.light_volume_texels < crate::cloud::LIGHT_VOLUME_MAX_TEXELS
     }
 
     /// Samples per cloud pixel that [`converged_frames`](Self::converged_frames) averages:
