@@ -10,6 +10,7 @@
 //! cargo run --release --example validate                       # the table, target/validation/
 //! cargo run --release --example validate -- --set holdout --picture docs/validation.png
 //! cargo run --release --example validate -- --set holdout --ms 8,0.5,0.5,0.5
+//! cargo run --release --example validate -- --ms diffusion
 //! cargo run --release --example validate -- --sweep
 //! ```
 
@@ -44,8 +45,9 @@ struct Args {
     #[arg(long, default_value = "both", value_parser = ["validation", "holdout", "both"])]
     set: String,
     /// The multiple-scattering model to measure: `OCTAVES,A,B,C` (octave count, contribution,
-    /// extinction, eccentricity factors); default the fitted `3,0.4,0.4,0.5`.
-    #[arg(long, value_name = "OCTAVES,A,B,C", value_parser = parse_ms)]
+    /// extinction, eccentricity factors; default the fitted `3,0.4,0.4,0.5`), or `diffusion`
+    /// (flux-limited diffusion).
+    #[arg(long, value_name = "OCTAVES,A,B,C|diffusion", value_parser = parse_ms)]
     ms: Option<MultipleScattering>,
     /// Experiment: scale the octaves' extinction factor by (kappa / kappa_fit)^(1/(N-1)), kappa
     /// the diffusion decay sqrt(3 (1 - albedo) (1 - albedo g)) of the scene's medium.
@@ -64,6 +66,9 @@ fn kappa(albedo: f32, g: f32) -> f32 {
 }
 
 fn parse_ms(s: &str) -> Result<MultipleScattering, String> {
+    if s.trim().eq_ignore_ascii_case("diffusion") {
+        return Ok(MultipleScattering::diffusion());
+    }
     let v: Vec<&str> = s.split(',').collect();
     let [o, a, b, c] = v[..] else { return Err("expected OCTAVES,A,B,C".into()) };
     let f = |t: &str| t.trim().parse::<f32>().map_err(|e| format!("{t}: {e}"));
@@ -122,7 +127,14 @@ fn sweep(gpu: &HeadlessGpu, cases: &mut [Case]) -> Result<(), String> {
         for contribution in [0.35f32, 0.4, 0.45] {
             for extinction in [0.35f32, 0.4, 0.45] {
                 for eccentricity in [0.4f32, 0.5, 0.6, 0.7] {
-                    let ms = MultipleScattering { octaves, contribution, extinction, eccentricity, similarity: 0.0 };
+                    let ms = MultipleScattering {
+                        octaves,
+                        contribution,
+                        extinction,
+                        eccentricity,
+                        similarity: 0.0,
+                        ..MultipleScattering::on()
+                    };
                     let mut errors = Vec::new();
                     for case in cases.iter_mut() {
                         let img = render(gpu, case, &ms)?;

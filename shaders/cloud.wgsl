@@ -197,6 +197,8 @@ override SLICE_VIEW: bool = false;
 override UPSAMPLE: bool = false;
 // More than one multiple-scattering octave (else the plain single-scattering march).
 override MULTIPLE_SCATTERING: bool = false;
+// Multiple scattering from the diffusion solve's fluence volume (cloud_diffusion.wgsl).
+override MS_DIFFUSION: bool = false;
 // The sky is the atmosphere's sky-view table, with aerial perspective (else the gradient).
 override ATMOSPHERE: bool = false;
 // The clouds are the sky-wide layers of cloud_layer.wgsl (else the density box).
@@ -249,6 +251,11 @@ const FAR: f32 = 1.0e8;
 // Bindings 12 to 17: the cloud layers (cloud_layer.wgsl). The layers' optical depth toward the
 // sun over a camera-following square (layer_shadow.wgsl).
 @group(0) @binding(18) var layer_shadow: texture_2d<f32>;
+// The diffusion solve's in-scattered radiance of every order above the first per unit
+// scattering coefficient, one directional light (irradiance 1) per channel, over the domain
+// (cloud_diffusion.wgsl; a placeholder unless MS_DIFFUSION). In the march's own group 2: group
+// 0 and the composite's group 1 hold WebGPU's limit of 16 sampled textures per stage.
+@group(2) @binding(0) var ms_fluence: texture_3d<f32>;
 
 
 @vertex

@@ -152,6 +152,12 @@ fn scatter_step(s: ptr<function, MarchState>, at: SamplePoint, rd: vec3<f32>, t:
     var seen: SampleLights;
     seen.count = min(u_cf.light_count, MAX_LIGHTS);
     var source = ambient;
+    // Multiple scattering by diffusion: the fluence of each light in the light volume's
+    // channels, which the same step integral scatters toward the camera.
+    var fluence = vec4<f32>(0.0);
+    if MS_DIFFUSION {
+        fluence = textureSampleLevel(ms_fluence, density_sampler, volume_uvw(at.q), 0.0);
+    }
     for (var k = 0u; k < seen.count; k++) {
         let l = light_at(k, at.q);
         var depth: f32;
@@ -164,6 +170,9 @@ fn scatter_step(s: ptr<function, MarchState>, at: SamplePoint, rd: vec3<f32>, t:
         let lit = l.radiance * solid_visibility(k, at.q + u.volume_offset.xyz, 1);
         let cos_k = dot(rd, l.dir);
         source += lit * light_response(depth, cos_k, 1.0, 1.0);
+        if MS_DIFFUSION {
+            source += lit * select(0.0, fluence[clamp(l.channel, 0, 3)], l.channel >= 0);
+        }
         if MULTIPLE_SCATTERING {
             seen.od[k] = depth;
             seen.radiance[k] = lit;

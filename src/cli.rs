@@ -91,10 +91,11 @@ pub struct StillArgs {
     /// No ground plane.
     #[arg(long)]
     pub no_ground: bool,
-    /// Multiple-scattering approximation: on (the fitted defaults: 3 octaves, a = b = 0.4,
-    /// c = 0.5) or off (single scattering).
-    #[arg(long, value_parser = parse_on_off)]
-    pub multiple_scattering: Option<bool>,
+    /// Multiple-scattering approximation: on (the octaves' fitted defaults: 3 octaves,
+    /// a = b = 0.4, c = 0.5), diffusion (flux-limited diffusion, the box domain) or off
+    /// (single scattering).
+    #[arg(long, value_name = "on|off|diffusion", value_parser = parse_multiple_scattering)]
+    pub multiple_scattering: Option<MultipleScattering>,
     /// Quality: reference (steps fine enough to converge, exact light march), or a level:
     /// low, medium, high, ultra.
     #[arg(long, value_parser = ["reference", "low", "medium", "high", "ultra"])]
@@ -247,6 +248,16 @@ pub fn parse_light(s: &str) -> Result<cloudscape::Light, String> {
     }
 }
 
+/// `on` (the octaves' defaults), `off` or `diffusion`.
+pub fn parse_multiple_scattering(s: &str) -> Result<MultipleScattering, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "diffusion" => Ok(MultipleScattering::diffusion()),
+        _ => parse_on_off(s)
+            .map(|on| if on { MultipleScattering::on() } else { MultipleScattering::off() })
+            .map_err(|_| format!("expected on, off or diffusion, got {s:?}")),
+    }
+}
+
 /// Parses `on` or `off`.
 pub fn parse_on_off(s: &str) -> Result<bool, String> {
     match s.to_ascii_lowercase().as_str() {
@@ -385,8 +396,8 @@ impl StillArgs {
         if self.no_ground {
             preset.scene.ground = false;
         }
-        if let Some(on) = self.multiple_scattering {
-            preset.lighting.multiple_scattering = if on { MultipleScattering::on() } else { MultipleScattering::off() };
+        if let Some(ms) = &self.multiple_scattering {
+            preset.lighting.multiple_scattering = ms.clone();
         }
         if let Some(dir) = self.sun_dir {
             let dir = cloudscape::normalize(dir).ok_or("--sun-dir must not be the zero vector")?;
@@ -673,4 +684,18 @@ pub fn still_preset(flags: &[String]) -> Result<Preset, String> {
             .map_err(|e| e.to_string())?
             .still;
     args.apply(args.base_preset(Preset::default())?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_multiple_scattering_flag_takes_on_off_or_diffusion_and_names_them() {
+        assert_eq!(parse_multiple_scattering("Diffusion").unwrap(), MultipleScattering::diffusion());
+        assert_eq!(parse_multiple_scattering("on").unwrap(), MultipleScattering::on());
+        assert_eq!(parse_multiple_scattering("off").unwrap(), MultipleScattering::off());
+        let e = parse_multiple_scattering("foo").unwrap_err();
+        assert!(e.contains("on, off or diffusion") && e.contains("foo"), "{e}");
+    }
 }

@@ -58,15 +58,72 @@ fn from_below(p: &mut Preset) {
     p.lights = vec![Light::directional([-0.3, 0.8, 0.4], [1.0; 3], 10.0)];
 }
 
-#[test]
-fn multiple_scattering_brightens_the_cloud_bases_seen_from_below() {
+/// Mean luminance of the cloud bases seen from below with single scattering, and with `ms`.
+fn bases_single_and_with(ms: MultipleScattering) -> (f32, f32) {
     let mut p = physical_preset();
     from_below(&mut p);
     p.lighting.multiple_scattering = MultipleScattering::off();
     let single = cloud_luminance(&p, &render(&p, DebugView::Final));
-    p.lighting.multiple_scattering = MultipleScattering::on();
-    let multi = cloud_luminance(&p, &render(&p, DebugView::Final));
+    p.lighting.multiple_scattering = ms;
+    (single, cloud_luminance(&p, &render(&p, DebugView::Final)))
+}
+
+#[test]
+fn multiple_scattering_brightens_the_cloud_bases_seen_from_below() {
+    let (single, multi) = bases_single_and_with(MultipleScattering::on());
     assert!(multi > 1.5 * single, "bases: single scattering {single}, with multiple scattering {multi}");
+}
+
+#[test]
+fn diffusion_brightens_the_cloud_bases_seen_from_below() {
+    let (single, multi) = bases_single_and_with(MultipleScattering::diffusion());
+    assert!(multi > 1.5 * single, "bases: single scattering {single}, with diffusion {multi}");
+}
+
+/// Mean absolute difference over the mean, of two images of one size.
+fn relative_difference(a: &LinearImage, b: &LinearImage) -> f32 {
+    let (mut diff, mut sum) = (0.0f64, 0.0f64);
+    for (x, y) in a.pixels.iter().zip(&b.pixels) {
+        for c in 0..3 {
+            diff += (x[c] - y[c]).abs() as f64;
+            sum += y[c].abs() as f64;
+        }
+    }
+    (diff / sum.max(1e-30)) as f32
+}
+
+/// The diffusion solve runs once per change, and again when what it depends on changes: a
+/// renderer that changes the sun, then the albedo, draws what a new renderer draws (a stale
+/// solve would keep the old fluence).
+#[test]
+fn the_diffusion_solve_follows_the_sun_and_the_albedo() {
+    let gpu = gpu();
+    let mut p = physical_preset();
+    p.lighting.multiple_scattering = MultipleScattering::diffusion();
+    let desc = RendererDescriptor::new(160, 90);
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &desc).unwrap();
+    let frame = |r: &mut Renderer| {
+        r.render(&gpu.device, &gpu.queue).unwrap();
+        r.read_hdr(&gpu.device, &gpu.queue).unwrap()
+    };
+    let first = frame(&mut r);
+    let mut changes = Vec::new();
+    let mut q = p.clone();
+    q.lights = vec![Light::directional([-0.8, 0.4, 0.2], [1.0; 3], 10.0)];
+    changes.push(("the sun", q.clone()));
+    q.lighting.albedo = 0.9;
+    changes.push(("the albedo", q));
+    let mut previous = first;
+    for (what, q) in changes {
+        r.set_preset(&gpu.device, &gpu.queue, &q).unwrap();
+        let changed = frame(&mut r);
+        let fresh = frame(&mut Renderer::new(&gpu.device, &gpu.queue, &q, &desc).unwrap());
+        let d = relative_difference(&changed, &fresh);
+        assert!(d < 0.01, "after changing {what}: {d} from a new renderer's image");
+        let moved = relative_difference(&previous, &fresh);
+        assert!(moved > 0.05, "changing {what} changed the image by only {moved}");
+        previous = changed;
+    }
 }
 
 #[test]

@@ -17,7 +17,7 @@
 //!   approximation; bound: well below the single-scattering-only error, at most 0.35 of it,
 //!   and under a fixed ceiling (25%).
 
-use cloudscape::DebugView;
+use cloudscape::{DebugView, MultipleScattering};
 use cloudscape_suite::validation::{
     downsample, load_holdout, load_scenes, mean, preset, reference, relative_error, Scenes, SUPERSAMPLE,
 };
@@ -36,15 +36,19 @@ struct Errors {
     single_only: f32,
 }
 
-/// Renders every scene of a set at the reference quality, single and multiple scattering,
-/// writes previews and `target/validation/<file>`, and gives each scene's errors.
-fn measure(all: &Scenes, prefix: &str, file: &str) -> Vec<(String, Errors)> {
+/// Renders every scene of a set at the reference quality, single and multiple scattering
+/// (`model`, or the scene's own: the default octaves), writes previews and
+/// `target/validation/<file>`, and gives each scene's errors.
+fn measure(all: &Scenes, prefix: &str, file: &str, model: Option<&MultipleScattering>) -> Vec<(String, Errors)> {
     let out = cloudscape_suite::repo_root().join("target/validation");
     let mut report = String::new();
     let mut rows = Vec::new();
     for scene in &all.scenes {
         let render = |ms: bool| {
-            let p = preset(all, scene, ms).unwrap_or_else(|e| panic!("{}: {e}", scene.name));
+            let mut p = preset(all, scene, ms).unwrap_or_else(|e| panic!("{}: {e}", scene.name));
+            if let (true, Some(m)) = (ms, model) {
+                p.lighting.multiple_scattering = m.clone();
+            }
             let f = SUPERSAMPLE;
             downsample(&render_sized(&p, DebugView::Final, all.width * f, all.height * f), f)
         };
@@ -86,7 +90,7 @@ fn single_and_multiple_scattering_match_the_path_tracer() {
     let all = load_scenes().unwrap_or_else(|e| panic!("{e}"));
     assert!(all.scenes.len() >= 3, "expected at least three validation scenes");
     let mut failures = Vec::new();
-    for (name, e) in measure(&all, "", "errors.txt") {
+    for (name, e) in measure(&all, "", "errors.txt", None) {
         if e.single > SINGLE_TOLERANCE {
             failures.push(format!("{name}: single-scattering error {:.4} > {SINGLE_TOLERANCE}", e.single));
         }
@@ -124,7 +128,7 @@ const HOLDOUT_MULTI_WORST: f32 = 0.523;
 fn holdout_scenes_match_the_path_tracer() {
     let all = load_holdout().unwrap_or_else(|e| panic!("{e}"));
     assert!(all.scenes.len() >= 6, "expected at least six hold-out scenes");
-    let rows = measure(&all, "holdout_", "holdout_errors.txt");
+    let rows = measure(&all, "holdout_", "holdout_errors.txt", None);
     let mut failures = Vec::new();
     for (name, e) in &rows {
         if e.single > HOLDOUT_SINGLE {
@@ -137,6 +141,34 @@ fn holdout_scenes_match_the_path_tracer() {
     let mean_multi = rows.iter().map(|(_, e)| e.multi).sum::<f32>() / rows.len() as f32;
     if mean_multi > HOLDOUT_MULTI_MEAN {
         failures.push(format!("mean multiple-scattering error {mean_multi:.4} > {HOLDOUT_MULTI_MEAN}"));
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Hold-out bounds of the diffusion model (`MultipleScatteringModel::Diffusion`, no fitted
+/// constant): the mean, measured 22.5%, and the worst scene, 33.7% (tower_backlit: 0.68 of the
+/// path tracer's light through a dense g = 0.85 tower), each plus about 10%. Without the first
+/// moment of the once-scattered light (an isotropic source) it measures 27.1% and 44.2% and
+/// fails. The octaves measure 23.8% and 47.5% on the same scenes.
+const DIFFUSION_MULTI_MEAN: f32 = 0.248;
+const DIFFUSION_MULTI_WORST: f32 = 0.371;
+
+/// The diffusion model on the hold-out set: within its bounds, whose worst scene is well
+/// inside the octaves' (what it is for: light deep inside thick clouds).
+#[test]
+fn diffusion_model_matches_the_path_tracer_on_the_holdout() {
+    let all = load_holdout().unwrap_or_else(|e| panic!("{e}"));
+    let rows =
+        measure(&all, "holdout_diffusion_", "holdout_diffusion_errors.txt", Some(&MultipleScattering::diffusion()));
+    let mut failures = Vec::new();
+    for (name, e) in &rows {
+        if e.multi > DIFFUSION_MULTI_WORST {
+            failures.push(format!("{name}: multiple-scattering error {:.4} > {DIFFUSION_MULTI_WORST}", e.multi));
+        }
+    }
+    let mean_multi = rows.iter().map(|(_, e)| e.multi).sum::<f32>() / rows.len() as f32;
+    if mean_multi > DIFFUSION_MULTI_MEAN {
+        failures.push(format!("mean multiple-scattering error {mean_multi:.4} > {DIFFUSION_MULTI_MEAN}"));
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

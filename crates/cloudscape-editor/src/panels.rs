@@ -353,7 +353,10 @@ fn group(ui: &mut Ui, name: &str, open: bool, body: impl FnOnce(&mut Ui) -> bool
 
 /// Every parameter of `preset`; returns true when one changed.
 pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
-    use cloudscape::{DensityParams, LightingMode, LightingParams, QualityParams, SkyModel, SkyParams};
+    use cloudscape::{
+        DensityParams, LightingMode, LightingParams, MultipleScattering, MultipleScatteringModel, QualityParams,
+        SkyModel, SkyParams,
+    };
     let d = Preset::default();
     let mut changed = false;
     ui.ctx().data_mut(|data| data.insert_temp(egui::Id::unique(DRAWN), Vec::<String>::new()));
@@ -438,6 +441,13 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
             param(LightingParams::PARAMS, "mode"),
         );
         drawn(ui, "lighting.mode".into());
+        c |= choice(
+            ui,
+            &mut lighting.multiple_scattering.model,
+            &[(MultipleScatteringModel::Octaves, "Octaves"), (MultipleScatteringModel::Diffusion, "Diffusion")],
+            param(MultipleScattering::PARAMS, "model"),
+        );
+        drawn(ui, "lighting.multiple_scattering.model".into());
         let disabled = lighting.unused_fields();
         c |= widgets(ui, "lighting", &mut lighting, None, disabled, &[]);
         c |= widgets(ui, "output", &mut output, None, &[], &[]);

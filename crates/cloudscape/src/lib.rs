@@ -116,9 +116,9 @@ pub use model::{load_gltf, load_gltf_bytes, Model, ModelPart};
 pub use preset::param;
 pub use preset::{
     normalize, sun, AnimationParams, AtmosphereParams, CameraParams, DensityParams, Domain, Layer, LayerParams, Light,
-    LightKind, LightingMode, LightingParams, ModelParams, MultipleScattering, OctaveScales, OutputParams, Preset,
-    Primitive, QualityLevel, QualityParams, SceneParams, Shape, SkyModel, SkyParams, Sun, TerrainParams, MAX_LAYERS,
-    MAX_LIGHTS, PRESET_VERSION, STILL_SAMPLES,
+    LightKind, LightingMode, LightingParams, ModelParams, MultipleScattering, MultipleScatteringModel, OctaveScales,
+    OutputParams, Preset, Primitive, QualityLevel, QualityParams, SceneParams, Shape, SkyModel, SkyParams, Sun,
+    TerrainParams, MAX_LAYERS, MAX_LIGHTS, PRESET_VERSION, STILL_SAMPLES,
 };
 pub use renderer::{density_at_time, FrameTimings, Renderer, RendererDescriptor, LDR_FORMAT};
 pub use shadow::{ShadowDescriptor, ShadowPass};

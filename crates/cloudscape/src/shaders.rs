@@ -28,6 +28,8 @@ pub const CLOUD_MARCH: &str = include_str!("../shaders/cloud_march.wgsl");
 pub const CLOUD_COMPOSITE: &str = include_str!("../shaders/cloud_composite.wgsl");
 /// The CloudPass light volume and empty-space grid (needs COMMON).
 pub const CLOUD_VOLUME: &str = include_str!("../shaders/cloud_volume.wgsl");
+/// The CloudPass multiple scattering by flux-limited diffusion (needs COMMON).
+pub const CLOUD_DIFFUSION: &str = include_str!("../shaders/cloud_diffusion.wgsl");
 /// The tonemap pass (needs COMMON).
 pub const TONEMAP: &str = include_str!("../shaders/tonemap.wgsl");
 
@@ -49,6 +51,7 @@ pub const FILES: &[(&str, &str)] = &[
     ("cloud_march.wgsl", CLOUD_MARCH),
     ("cloud_composite.wgsl", CLOUD_COMPOSITE),
     ("cloud_volume.wgsl", CLOUD_VOLUME),
+    ("cloud_diffusion.wgsl", CLOUD_DIFFUSION),
     ("tonemap.wgsl", TONEMAP),
     ("terrain.wgsl", TERRAIN),
 ];
@@ -83,6 +86,11 @@ pub fn cloud_volume_module() -> String {
     [COMMON, CLOUD_VOLUME].join("\n")
 }
 
+/// The complete module of the CloudPass diffusion solve.
+pub fn cloud_diffusion_module() -> String {
+    [COMMON, CLOUD_DIFFUSION].join("\n")
+}
+
 /// The complete module of the TonemapPass.
 pub fn tonemap_module() -> String {
     [COMMON, TONEMAP].join("\n")
@@ -101,6 +109,7 @@ pub fn modules() -> Vec<(&'static str, String)> {
         ("gbuffer", gbuffer_module()),
         ("cloud", cloud_module()),
         ("cloud_volume", cloud_volume_module()),
+        ("cloud_diffusion", cloud_diffusion_module()),
         ("layer_shadow", layer_shadow_module()),
         ("layer_noise", layer_noise_module()),
         ("tonemap", tonemap_module()),
@@ -186,7 +195,7 @@ mod tests {
 
     #[test]
     fn uniform_structs_match_their_wgsl_twins() {
-        use crate::cloud::{CloudUniforms, GpuLayer, GpuLight, LayerUniforms, VolumeUniforms};
+        use crate::cloud::{CloudUniforms, DiffusionUniforms, GpuLayer, GpuLight, LayerUniforms, VolumeUniforms};
         use crate::density::DensityUniforms;
         use crate::gbuffer::{CameraUniforms, InstanceUniforms, MaterialUniforms};
         use crate::layer_noise::NoiseUniforms;
@@ -197,6 +206,7 @@ mod tests {
         layout!(validate("layer_shadow", &layer_shadow_module()), GpuLayer, LayerUniforms);
         layout!(validate("layer_noise", &layer_noise_module()), NoiseUniforms);
         layout!(validate("cloud_volume", &cloud_volume_module()), VolumeUniforms);
+        layout!(validate("cloud_diffusion", &cloud_diffusion_module()), DiffusionUniforms);
         layout!(validate("gbuffer", &gbuffer_module()), CameraUniforms, InstanceUniforms, MaterialUniforms);
         layout!(validate("terrain", &terrain_module()), TerrainUniforms);
         layout!(validate("tonemap", &tonemap_module()), TonemapUniforms);

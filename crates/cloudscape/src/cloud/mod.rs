@@ -38,6 +38,7 @@
 //! After the density volume's contents change, call [`CloudPass::invalidate_volume`].
 //! See `shaders/cloud.wgsl` (and `cloud_light.wgsl`, `cloud_march.wgsl`, `cloud_composite.wgsl`).
 
+mod diffusion;
 mod layer;
 mod pipelines;
 mod sky;
@@ -46,6 +47,8 @@ mod temporal;
 mod uniforms;
 mod volumes;
 
+#[cfg(test)]
+pub(crate) use diffusion::DiffusionUniforms;
 pub use layer::weather_map_uv;
 #[cfg(test)]
 pub(crate) use layer::GpuLayer;
@@ -66,8 +69,8 @@ use crate::gpu::{
 };
 use crate::layer_noise::NoiseTextures;
 use crate::preset::{
-    normalize, AnimationParams, Domain, LayerParams, LightKind, LightingParams, Preset, QualityParams, SkyModel,
-    SkyParams, MAX_LIGHTS,
+    normalize, AnimationParams, Domain, LayerParams, LightKind, LightingParams, MultipleScatteringModel, Preset,
+    QualityParams, SkyModel, SkyParams, MAX_LIGHTS,
 };
 use glam::Mat4;
 use layer::{LayerFrame, SHADOW_MAP_SIZE};
@@ -261,6 +264,8 @@ struct Plan {
     march: PipelineKey,
     composite: PipelineKey,
     run_volume: bool,
+    /// The diffusion solve runs this frame.
+    run_diffusion: bool,
     run_layer_shadow: bool,
     cloud_size: (u32, u32),
     march_size: (u32, u32),
@@ -315,6 +320,14 @@ pub struct CloudPass {
     super_resolution: Option<SuperResolution>,
     light_volume_pipeline: wgpu::ComputePipeline,
     grid_pipeline: wgpu::ComputePipeline,
+    /// The diffusion model's solve: its bind group layout, pipelines (compiled on first use)
+    /// and solver for the bound density (see `diffusion.rs`).
+    diffusion_layout: wgpu::BindGroupLayout,
+    diffusion_pipelines: Option<diffusion::Pipelines>,
+    diffusion: Option<diffusion::Solver>,
+    /// The march's group 2 (the fluence, or a placeholder) and its layout.
+    march_extra_layout: wgpu::BindGroupLayout,
+    march_extra_group: Option<wgpu::BindGroup>,
     group_layout: wgpu::BindGroupLayout,
     resolve_group_layout: wgpu::BindGroupLayout,
     resolve_base_layout: wgpu::BindGroupLayout,
@@ -459,6 +472,12 @@ impl CloudPass {
                     bgl_texture(18, filterable, D2),
                 ],
             });
+            // The march's group 2: the diffusion model's fluence (group 0 is at WebGPU's 16
+            // sampled textures per stage with the composite's group 1).
+            let march_extra_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("cloudscape cloud march fluence bind group layout"),
+                entries: &[bgl_texture(0, filterable, D3)],
+            });
             let layer_shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape layer shadow bind group layout"),
                 entries: &[
@@ -527,8 +546,10 @@ impl CloudPass {
                     immediate_size: 0,
                 })
             };
-            let march_pipeline_layout =
-                pipeline_layout("cloudscape cloud march pipeline layout", &[Some(&group_layout)]);
+            let march_pipeline_layout = pipeline_layout(
+                "cloudscape cloud march pipeline layout",
+                &[Some(&group_layout), None, Some(&march_extra_layout)],
+            );
             let resolve_pipeline_layout = pipeline_layout(
                 "cloudscape cloud resolve pipeline layout",
                 &[Some(&resolve_base_layout), Some(&resolve_group_layout)],
@@ -638,6 +659,11 @@ impl CloudPass {
                 super_resolution: None,
                 light_volume_pipeline,
                 grid_pipeline,
+                diffusion_layout: diffusion::bind_group_layout(device),
+                march_extra_layout,
+                march_extra_group: None,
+                diffusion_pipelines: None,
+                diffusion: None,
                 group_layout,
                 resolve_group_layout,
                 resolve_base_layout,
@@ -784,6 +810,10 @@ impl CloudPass {
                     (light, staging, create_3d(device, "cloudscape max density grid", grid_size, GRID_FORMAT))
                 }
             };
+            self.diffusion = self
+                .volumes_supported
+                .then(|| diffusion::Solver::new(device, &self.diffusion_layout, density, &self.sampler, volume_size));
+            let fluence = self.diffusion.as_ref().map_or(&self.placeholder_3d, |s| &s.fluence.1);
             let volume_group = self.volumes_supported.then(|| {
                 device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("cloudscape cloud volume bind group"),
@@ -824,6 +854,11 @@ impl CloudPass {
                     wgpu::BindGroupEntry { binding: 20, resource: self.layer_uniforms.as_entire_binding() },
                     texture_entry(18, &self.layer_shadow.1),
                 ],
+            }));
+            self.march_extra_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("cloudscape cloud march fluence bind group"),
+                layout: &self.march_extra_layout,
+                entries: &[texture_entry(0, fluence)],
             }));
             self.resolve_base_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("cloudscape cloud resolve base bind group"),
@@ -925,6 +960,9 @@ impl CloudPass {
     /// history is clamped until it is fresh again.
     pub fn invalidate_volume(&mut self) {
         self.volume_dirty = true;
+        if let Some(solver) = &mut self.diffusion {
+            solver.invalidate();
+        }
         self.still_light_volume = false;
         self.temporal.frames_unchanged = 0;
     }
@@ -1011,6 +1049,19 @@ impl CloudPass {
             queue.write_buffer(&self.volume_uniforms, 0, bytemuck::bytes_of(&volume));
             self.volume_dirty = false;
         }
+        // The diffusion solve: when the density, the medium or the lights changed.
+        let run_diffusion = match &mut self.diffusion {
+            Some(solver) if features.diffusion => {
+                if self.diffusion_pipelines.is_none() {
+                    let layout = &self.diffusion_layout;
+                    self.diffusion_pipelines = Some(catch(&self.device, "compiling the diffusion solve", || {
+                        diffusion::Pipelines::new(&self.device, layout)
+                    })?);
+                }
+                solver.prepare(queue, &uniforms::diffusion_medium(params))
+            }
+            _ => false,
+        };
 
         // The cloud layers: their uniforms, and the ground-shadow map when they changed.
         let mut run_layer_shadow = false;
@@ -1064,7 +1115,7 @@ impl CloudPass {
 
         let view_proj = params.proj * params.view;
         let key = (cw, ch, subset, params.debug_view.code());
-        let temporal = self.temporal.advance(key, scene, view_proj, params.cloud_motion, run_volume);
+        let temporal = self.temporal.advance(key, scene, view_proj, params.cloud_motion, run_volume || run_diffusion);
         // A still view below the output size converges at the output resolution, which the
         // composite then reads as is.
         let upsample = (cw, ch) != (self.width, self.height);
@@ -1099,6 +1150,7 @@ impl CloudPass {
             march,
             composite,
             run_volume,
+            run_diffusion,
             run_layer_shadow,
             cloud_size: (cw, ch),
             march_size: (cw.div_ceil(subset), ch.div_ceil(subset)),
@@ -1278,6 +1330,15 @@ impl CloudPass {
                 );
             }
         }
+        if stages.contains(&CloudStage::Volume) && plan.run_diffusion {
+            if let (Some(solver), Some(pipelines)) = (&self.diffusion, &self.diffusion_pipelines) {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("cloudscape diffusion pass"),
+                    timestamp_writes: None,
+                });
+                solver.record(&mut pass, pipelines);
+            }
+        }
         let t = &self.targets;
         let ts = |begin: Option<u32>, end: Option<u32>| {
             timestamps.map(|s| wgpu::RenderPassTimestampWrites {
@@ -1313,6 +1374,7 @@ impl CloudPass {
             };
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, bind_group, &[]);
+            pass.set_bind_group(2, self.march_extra_group.as_ref().ok_or_else(not_bound)?, &[]);
             pass.draw(0..3, 0..1);
         }
         let (cw, ch) = plan.cloud_size;

@@ -22,6 +22,8 @@ pub(super) struct Features {
     pub(super) marched_lights: bool,
     /// More than one Wrenninge octave.
     pub(super) multiple_scattering: bool,
+    /// Multiple scattering by flux-limited diffusion (the fluence volume; the box only).
+    pub(super) diffusion: bool,
     /// The physical sky's table is in use.
     pub(super) atmosphere: bool,
     /// The clouds are the sky-wide layers (no light volume, no box grid).
@@ -38,6 +40,8 @@ impl Features {
         let directional = params.lights.iter().filter(|l| matches!(l.kind, LightKind::Directional { .. })).count();
         let points = params.lights.len() - directional;
         let without_channel = points > 0 || directional > LIGHT_VOLUME_CHANNELS;
+        let ms = &params.lighting.multiple_scattering;
+        let diffusion = ms.model == MultipleScatteringModel::Diffusion && volumes_supported && !layer;
         Self {
             light_volume,
             // The box skips over its max grid; the layers step coarse then fine.
@@ -47,7 +51,10 @@ impl Features {
                 .filter(|s| s.light < params.lights.len() && s.view_proj.is_finite())
                 .map(|s| s.light),
             marched_lights: !light_volume || without_channel,
-            multiple_scattering: params.lighting.multiple_scattering.is_on(),
+            // The diffusion solve needs the box and 3D storage; elsewhere (the layers, wgpu's
+            // GL backend) the model falls back to the octave fields.
+            multiple_scattering: ms.octaves > 1 && !diffusion,
+            diffusion,
             atmosphere: params.sky.model == SkyModel::Atmosphere && sky,
             layer,
         }
@@ -65,6 +72,7 @@ pub(super) struct PipelineKey {
     pub(super) slice_view: bool,
     pub(super) upsample: bool,
     pub(super) multiple_scattering: bool,
+    pub(super) diffusion: bool,
     pub(super) atmosphere: bool,
     pub(super) layer: bool,
 }
@@ -78,6 +86,7 @@ impl PipelineKey {
             shadow_map: f.shadow_light.is_some(),
             marched_lights: f.marched_lights,
             multiple_scattering: f.multiple_scattering,
+            diffusion: f.diffusion,
             atmosphere: f.atmosphere,
             layer: f.layer,
             ..Self::default()
@@ -101,7 +110,7 @@ impl PipelineKey {
     }
 
     /// The WGSL override constants.
-    pub(super) fn constants(&self) -> [(&'static str, f64); 10] {
+    pub(super) fn constants(&self) -> [(&'static str, f64); 11] {
         let f = |b: bool| if b { 1.0 } else { 0.0 };
         [
             ("LIGHT_VOLUME", f(self.light_volume)),
@@ -112,6 +121,7 @@ impl PipelineKey {
             ("SLICE_VIEW", f(self.slice_view)),
             ("UPSAMPLE", f(self.upsample)),
             ("MULTIPLE_SCATTERING", f(self.multiple_scattering)),
+            ("MS_DIFFUSION", f(self.diffusion)),
             ("ATMOSPHERE", f(self.atmosphere)),
             ("LAYER", f(self.layer)),
         ]
@@ -138,5 +148,29 @@ pub(super) fn cached_pipeline<'a>(
             })?;
             Ok(e.insert(pipeline))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::preset::MultipleScattering;
+
+    #[test]
+    fn diffusion_runs_in_the_box_and_falls_back_to_the_octaves_elsewhere() {
+        let mut p = Preset::default();
+        p.lighting.multiple_scattering = MultipleScattering::diffusion();
+        p.layer.enabled = true;
+        let layers = Features::new(&CloudParams::from_preset(&p, 1.0), true, false);
+        assert!(layers.multiple_scattering && !layers.diffusion, "layers: {layers:?}");
+        p.layer.enabled = false;
+        let params = CloudParams::from_preset(&p, 1.0);
+        let in_box = Features::new(&params, true, false);
+        assert!(in_box.diffusion && !in_box.multiple_scattering, "box: {in_box:?}");
+        let gl = Features::new(&params, false, false);
+        assert!(gl.multiple_scattering && !gl.diffusion, "GL backend: {gl:?}");
+        p.lighting.multiple_scattering = MultipleScattering::off();
+        let off = Features::new(&CloudParams::from_preset(&p, 1.0), true, false);
+        assert!(!off.multiple_scattering && !off.diffusion);
     }
 }

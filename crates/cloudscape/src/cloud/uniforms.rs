@@ -424,16 +424,7 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
 /// The uniforms of the light volume and max-grid prepass: the domain, the directions of the
 /// first [`LIGHT_VOLUME_CHANNELS`] directional lights (one channel each), the light march.
 pub(super) fn pack_volume(params: &CloudParams, light_volume: [u32; 3], allocated: [u32; 3]) -> VolumeUniforms {
-    let mut light_dirs = [[0.0; 4]; 4];
-    let directional = params.lights.iter().filter_map(|l| match l.kind {
-        LightKind::Directional { direction } => Some(normalize(direction).unwrap_or([0.0, 1.0, 0.0])),
-        LightKind::Point { .. } => None,
-    });
-    let mut light_count = 0;
-    for (slot, d) in light_dirs.iter_mut().zip(directional) {
-        *slot = [d[0], d[1], d[2], 1.0];
-        light_count += 1;
-    }
+    let (light_dirs, light_count) = light_slots(params);
     let v4 = |v: [f32; 3]| [v[0], v[1], v[2], 0.0];
     VolumeUniforms {
         domain_min: v4(params.domain.min),
@@ -450,6 +441,41 @@ pub(super) fn pack_volume(params: &CloudParams, light_volume: [u32; 3], allocate
         light_count,
         slot_depth: allocated[2],
         size: [light_volume[0], light_volume[1], light_volume[2], super::volumes::light_row_bytes(allocated[0]) / 4],
+    }
+}
+
+/// The directions toward the first [`LIGHT_VOLUME_CHANNELS`] directional lights (w = 1), one
+/// slot each as the light volume and the fluence hold them, and how many there are.
+fn light_slots(params: &CloudParams) -> ([[f32; 4]; 4], u32) {
+    let mut light_dirs = [[0.0; 4]; 4];
+    let directional = params.lights.iter().filter_map(|l| match l.kind {
+        LightKind::Directional { direction } => Some(normalize(direction).unwrap_or([0.0, 1.0, 0.0])),
+        LightKind::Point { .. } => None,
+    });
+    let mut light_count = 0;
+    for (slot, d) in light_dirs.iter_mut().zip(directional) {
+        *slot = [d[0], d[1], d[2], 1.0];
+        light_count += 1;
+    }
+    (light_dirs, light_count)
+}
+
+/// What the diffusion solve depends on besides the density: the domain, the first
+/// [`LIGHT_VOLUME_CHANNELS`] directional lights (the fluence volume's channels, as the light
+/// volume's), the light rays' extinction, the albedo and the phase's mean cosine.
+pub(super) fn diffusion_medium(params: &CloudParams) -> super::diffusion::Medium {
+    let (light_dirs, light_count) = light_slots(params);
+    let (_, light_extinction, albedo) = params.lighting.coefficients();
+    let l = &params.lighting;
+    let blend = l.lobe_blend.clamp(0.0, 1.0);
+    super::diffusion::Medium {
+        domain_min: params.domain.min,
+        domain_max: params.domain.max,
+        light_dirs,
+        light_count,
+        extinction: light_extinction,
+        albedo,
+        phase_g: (1.0 - blend) * l.forward_scattering + blend * l.back_scattering,
     }
 }
 

@@ -78,6 +78,11 @@ crate::params! {
     /// against path-traced references (`tools/reference/`, `cargo run --example validate -- --sweep`).
     #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
     pub struct MultipleScattering {
+        /// The model: Wrenninge's `Octaves` (the fields below), or `Diffusion`, flux-limited
+        /// diffusion of the once-scattered light solved on a grid after each change of the
+        /// density or the lights, in the box domain, where it ignores the octave fields. The
+        /// cloud layers and wgpu's GL backend (no 3D storage) use the octave fields instead.
+        pub model: MultipleScatteringModel = MultipleScatteringModel::Octaves, other("`Octaves` or `Diffusion`");
         /// Number of octaves, 1 (single scattering) to 8; the physical presets use 3.
         pub octaves: u32 = 1, range(1.0, 8.0);
         /// Contribution factor `a` per octave (scattering).
@@ -92,6 +97,20 @@ crate::params! {
         pub similarity: f32 = 0.0, range(0.0, 1.0);
     }
 }
+
+/// How light scattered more than once is approximated ([`MultipleScattering::model`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MultipleScatteringModel {
+    /// Wrenninge's octaves of single scattering (the octave fields), along the march.
+    #[default]
+    Octaves,
+    /// Flux-limited diffusion (Koerner et al. 2014): the fluence of the once-scattered light
+    /// solved on a grid of at most 32 cells a side over the box, after each change of the
+    /// density or the lights (`shaders/cloud_diffusion.wgsl`), looked up once per sample. No
+    /// fitted constant. The cloud layers (and wgpu's GL backend) use the octave fields instead.
+    Diffusion,
+}
+other_value!(MultipleScatteringModel);
 
 /// Per-octave scales of the octave factors for one medium ([`MultipleScattering::octave_scales`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -113,9 +132,14 @@ impl MultipleScattering {
         Self { octaves: 3, ..Self::default() }
     }
 
-    /// True when more than one octave is summed.
+    /// Flux-limited diffusion (see [`MultipleScatteringModel::Diffusion`]).
+    pub fn diffusion() -> Self {
+        Self { model: MultipleScatteringModel::Diffusion, ..Self::on() }
+    }
+
+    /// True when light scattered more than once is added: diffusion, or more than one octave.
     pub fn is_on(&self) -> bool {
-        self.octaves > 1
+        self.model == MultipleScatteringModel::Diffusion || self.octaves > 1
     }
 
     /// The albedo the default factors were fitted at (the validation blob, `tools/reference/`).
@@ -203,11 +227,43 @@ impl LightingParams {
 
     /// The fields that do not apply in the current mode (the editor greys them out).
     pub fn unused_fields(&self) -> &'static [&'static str] {
-        match self.mode {
-            LightingMode::Artistic => &["extinction", "albedo"],
-            LightingMode::Physical => &["cloud_absorption", "light_absorption", "powder"],
+        const OCTAVES: [&str; 5] = [
+            "multiple_scattering.octaves",
+            "multiple_scattering.contribution",
+            "multiple_scattering.extinction",
+            "multiple_scattering.eccentricity",
+            "multiple_scattering.similarity",
+        ];
+        const ARTISTIC: [&str; 2] = ["extinction", "albedo"];
+        const PHYSICAL: [&str; 3] = ["cloud_absorption", "light_absorption", "powder"];
+        const ARTISTIC_DIFFUSION: [&str; 7] = concat_names(ARTISTIC, OCTAVES);
+        const PHYSICAL_DIFFUSION: [&str; 8] = concat_names(PHYSICAL, OCTAVES);
+        let diffusion = self.multiple_scattering.model == MultipleScatteringModel::Diffusion;
+        match (self.mode, diffusion) {
+            (LightingMode::Artistic, false) => &ARTISTIC,
+            (LightingMode::Physical, false) => &PHYSICAL,
+            (LightingMode::Artistic, true) => &ARTISTIC_DIFFUSION,
+            (LightingMode::Physical, true) => &PHYSICAL_DIFFUSION,
         }
     }
+}
+
+/// `a` then `b` (N = A + B).
+const fn concat_names<const A: usize, const B: usize, const N: usize>(
+    a: [&'static str; A],
+    b: [&'static str; B],
+) -> [&'static str; N] {
+    let mut out = [""; N];
+    let mut i = 0;
+    while i < A {
+        out[i] = a[i];
+        i += 1;
+    }
+    while i < N {
+        out[i] = b[i - A];
+        i += 1;
+    }
+    out
 }
 
 /// A light source.

@@ -27,8 +27,8 @@ mod view;
 pub use density::{DensityParams, Domain};
 pub use layer::{Layer, LayerParams, MAX_LAYERS};
 pub use lighting::{
-    normalize, sun, validate_lights, Light, LightKind, LightingMode, LightingParams, MultipleScattering, OctaveScales,
-    Sun,
+    normalize, sun, validate_lights, Light, LightKind, LightingMode, LightingParams, MultipleScattering,
+    MultipleScatteringModel, OctaveScales, Sun,
 };
 pub use quality::{QualityLevel, QualityParams, STILL_SAMPLES};
 pub use scene::{ModelParams, Primitive, SceneParams, Shape, TerrainParams};
