@@ -26,10 +26,15 @@
 //! the same camera (FLIP mean on the fixed tonemap). The table is printed as markdown and
 //! written to `target/bench/results.md`, and as JSON to `target/bench/results.json`.
 //! `CLOUDSCAPE_BENCH_QUICK=1` runs only 640x360 with a 128^3 volume (`CLOUDSCAPE_BENCH_QUICK_VOLUME=N`
-//! for another volume); `CLOUDSCAPE_BENCH_ONLY=text` runs only the configurations whose name
+//! for another volume); `CLOUDSCAPE_BENCH_ONLY=text` (or `a|b|...`) runs only the configurations whose name
 //! contains it; `CLOUDSCAPE_BENCH_DOMAIN=box|layer` runs one domain's rows;
 //! `CLOUDSCAPE_BENCH_STILL_CAMERA=1` holds the camera still. The light volume's rebuild (after a
 //! density or light change) is timed per quality level by CPU wall time (`light_volume_rebuild`).
+//!
+//! **Multiple scattering (issue 15).** The rows named `..., 3 octaves` and `..., diffusion` render
+//! the still and interactive rows with that model in place of the default scene's single
+//! scattering (`multiple_scattering` in the JSON): its cost is their ratio to the row without.
+//! `diffusion_solve` is what the solve adds to a frame whose sun moves (High, CPU wall).
 //!
 //! The `flight` rows (`CLOUDSCAPE_BENCH_ONLY=flight` alone) time the flight example's frame
 //! along the autopilot's path (`flight_frames`).
@@ -40,11 +45,13 @@
 //! (Mitsuba 3; issue 15) rendered at 160x90 with the configuration's quality, the camera still
 //! (a temporal subset converged over `converged_frames`, as `still` renders it), by the mean
 //! relative error `sum |ours - ref| / sum ref`, single scattering (`error_vs_reference_ss`)
-//! and multiple scattering (`error_vs_reference_ms`, the octave model's error included). The
-//! layer rows have no references (n/a). `target/bench/accuracy.png` plots the errors against
+//! and multiple scattering (`error_vs_reference_ms`, the octave model's error included; the
+//! diffusion rows' with diffusion). The layer rows have no references (n/a). `target/bench/accuracy.png` plots the errors against
 //! the clouds' milliseconds of the 640x360 box rows. `CLOUDSCAPE_BENCH_NO_ACCURACY=1` skips it.
 
-use cloudscape::{HeadlessGpu, LinearImage, Preset, QualityLevel, QualityParams, Renderer, RendererDescriptor};
+use cloudscape::{
+    HeadlessGpu, LinearImage, MultipleScattering, Preset, QualityLevel, QualityParams, Renderer, RendererDescriptor,
+};
 use std::fmt::Write as _;
 
 fn stats(mut v: Vec<f64>) -> Option<(f64, f64)> {
@@ -67,6 +74,8 @@ struct Config {
     domain: &'static str,
     /// The layers' time advances a frame (1/30 s) per frame: the wind moves them.
     animated: bool,
+    /// The multiple-scattering model in place of the default preset's (single scattering).
+    multiple: Option<MultipleScattering>,
 }
 
 /// The preset a configuration starts from: the default scene in its domain.
@@ -111,6 +120,9 @@ fn run(gpu: &HeadlessGpu, config: &Config, frames: usize) -> (Vec<[Option<f64>; 
         quality: QualityParams { volume_size: [config.volume; 3], ..config.quality.clone() },
         ..base_preset(config.domain)
     };
+    if let Some(ms) = &config.multiple {
+        preset.lighting.multiple_scattering = ms.clone();
+    }
     let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor::new(config.width, config.height))
         .unwrap_or_else(|e| panic!("{e}"));
     let mut gpu_times = Vec::new();
@@ -201,9 +213,17 @@ fn density_wall(gpu: &HeadlessGpu, volume: u32, runs: usize, layer: bool) -> (f6
 /// (box, 640x360, the level's volume size): the median CPU wall time of frames whose sun moves
 /// by 0.1 degree (each one rebuilds them) minus that of frames with the sun still; wall time,
 /// because lavapipe's compute timestamps read near zero. Returns (rebuild ms, frame ms).
-fn light_volume_wall(gpu: &HeadlessGpu, level: QualityLevel, frames: usize) -> (f64, f64) {
+fn light_volume_wall(
+    gpu: &HeadlessGpu,
+    level: QualityLevel,
+    frames: usize,
+    multiple: Option<&MultipleScattering>,
+) -> (f64, f64) {
     let mut preset = base_preset("box");
     preset.quality = level.params();
+    if let Some(ms) = multiple {
+        preset.lighting.multiple_scattering = ms.clone();
+    }
     let sun = preset.sun().map(|s| s.index).expect("the default preset has a sun");
     let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor::new(640, 360))
         .unwrap_or_else(|e| panic!("{e}"));
@@ -234,14 +254,16 @@ fn accuracy(gpu: &HeadlessGpu, records: &mut [Record]) {
     eprintln!("measuring the accuracy against the path-traced hold-out references ...");
     let all = load_holdout().unwrap_or_else(|e| panic!("{e}"));
     let mut yard = Yardstick::new(gpu, &all).unwrap_or_else(|e| panic!("{e}"));
-    let mut measured: Vec<(QualityParams, [f32; 2])> = Vec::new();
+    // The default octaves are the yardstick's model for the rows without one of their own.
+    let mut measured: Vec<(QualityParams, Option<MultipleScattering>, [f32; 2])> = Vec::new();
     for r in records.iter_mut().filter(|r| r.config.domain == "box") {
         let q = &r.config.quality;
-        let e = match measured.iter().find(|(m, _)| m == q) {
-            Some((_, e)) => *e,
+        let ms = r.config.multiple.clone().filter(|m| m.model == cloudscape::MultipleScatteringModel::Diffusion);
+        let e = match measured.iter().find(|(m, model, _)| m == q && model == &ms) {
+            Some((_, _, e)) => *e,
             None => {
-                let e = yard.errors(gpu, q).unwrap_or_else(|e| panic!("{e}"));
-                measured.push((q.clone(), e));
+                let e = yard.errors(gpu, q, ms.as_ref()).unwrap_or_else(|e| panic!("{e}"));
+                measured.push((q.clone(), ms, e));
                 e
             }
         };
@@ -362,6 +384,7 @@ fn main() {
             quality: quality.clone(),
             domain,
             animated: false,
+            multiple: None,
         };
         let mut configs = vec![make("naive", "naive", &naive)];
         if domain == "layer" {
@@ -404,11 +427,24 @@ fn main() {
                 make("interactive, 1/4 res, 1/4 px", "interactive", &quarter2),
             ]);
         }
+        if domain == "box" && (w, h) == (640, 360) {
+            // What multiple scattering costs (issue 15: at most twice single scattering), beside
+            // the single-scattering rows above: the fitted octaves and diffusion (solved once
+            // here, as the density and the lights hold still; its solve is timed below).
+            for (label, ms) in [("3 octaves", MultipleScattering::on()), ("diffusion", MultipleScattering::diffusion())]
+            {
+                for (name, mode, q) in
+                    [("still, full res", "still", &still), ("interactive, 1/2 res, 1/4 px", "interactive", &inter2)]
+                {
+                    configs.push(Config { multiple: Some(ms.clone()), ..make(&format!("{name}, {label}"), mode, q) });
+                }
+            }
+        }
         let mut naive_ms = f64::NAN;
         let mut naive_image = None;
         let only = std::env::var("CLOUDSCAPE_BENCH_ONLY").ok();
         for config in configs {
-            if only.as_ref().is_some_and(|o| !config.name.contains(o.as_str())) {
+            if only.as_ref().is_some_and(|o| !o.split('|').any(|o| config.name.contains(o))) {
                 continue;
             }
             eprintln!("running {} ({domain}) at {w}x{h}, {v}^3 ...", config.name);
@@ -455,9 +491,19 @@ fn main() {
             .iter()
             .map(|&level| {
                 eprintln!("timing the light volume's rebuild at {} ...", level.name());
-                (level, light_volume_wall(&gpu, level, frames.min(10)))
+                (level, light_volume_wall(&gpu, level, frames.min(10), None))
             })
             .collect()
+    };
+    // The diffusion solve: the same rebuild at High with the diffusion model, minus without.
+    let diffusion_solve = if only_domain.as_deref() == Some("layer") {
+        None
+    } else {
+        eprintln!("timing the diffusion solve at High ...");
+        let (with, frame) =
+            light_volume_wall(&gpu, QualityLevel::High, frames.min(10), Some(&MultipleScattering::diffusion()));
+        let without = light_volume.iter().find(|(l, _)| *l == QualityLevel::High).map_or(f64::NAN, |(_, (r, _))| *r);
+        Some((with - without, frame))
     };
     let noise_sizes: Vec<u32> = if quick { vec![64] } else { vec![64, 128] };
     let bakes: Vec<(u32, (f64, f64))> = noise_sizes
@@ -529,6 +575,12 @@ fn main() {
     for (level, (rebuild, frame)) in &light_volume {
         let _ = writeln!(md, "| {} | {rebuild:.1} | {frame:.1} |", level.name());
     }
+    if let Some((solve, frame)) = diffusion_solve {
+        let _ = writeln!(
+            md,
+            "\n| diffusion solve at High, box 640x360 (CPU wall: the rebuild above with `multiple_scattering.model = Diffusion` minus without) | solve ms | frame ms with it |\n|---|---|---|\n| High | {solve:.1} | {frame:.1} |"
+        );
+    }
     let _ = writeln!(md, "\n| layer noise bake (CPU wall) | median ms | p95 ms |\n|---|---|---|");
     for (v, (m, p)) in &bakes {
         let _ = writeln!(md, "| {v}^3 base, {}^3 detail | {m:.1} | {p:.1} |", v / 2);
@@ -544,6 +596,7 @@ fn main() {
                 "domain": c.domain,
                 "animated": c.animated,
                 "mode": c.mode,
+                "multiple_scattering": c.multiple.as_ref().map(|m| format!("{:?}", m.model)),
                 "width": c.width,
                 "height": c.height,
                 "volume": c.volume,
@@ -572,6 +625,9 @@ fn main() {
         "light_volume_rebuild": light_volume.iter().map(|(level, (rebuild, frame))| serde_json::json!({
             "level": level.name(), "rebuild_ms": rebuild, "frame_ms": frame
         })).collect::<Vec<_>>(),
+        "diffusion_solve": diffusion_solve.map(|(solve, frame)| serde_json::json!({
+            "level": "High", "solve_ms": solve, "frame_ms": frame
+        })),
         "layer_noise_bake": bakes.iter().map(|(v, (m, p))| serde_json::json!({
             "noise_size": v, "median_ms": m, "p95_ms": p
         })).collect::<Vec<_>>(),

@@ -2,7 +2,8 @@
 //! set of `tests/references/validation/` (the blob the multiple-scattering constants were
 //! fitted on) and the hold-out set of `tests/references/holdout/` (issue 15: clouds no constant
 //! was fitted to). It prints the mean relative errors as a markdown table, with each set's
-//! mean, and writes a side-by-side picture. `--ms` measures another multiple-scattering model;
+//! mean, and writes a side-by-side picture. By default it measures both multiple-scattering
+//! models (the fitted octaves and flux-limited diffusion); `--ms`, repeated, picks the models;
 //! `--sweep` searches the octave factors that fit the in-sample images best (how the defaults
 //! were chosen).
 //!
@@ -10,12 +11,14 @@
 //! cargo run --release --example validate                       # the table, target/validation/
 //! cargo run --release --example validate -- --set holdout --picture docs/validation.png
 //! cargo run --release --example validate -- --set holdout --ms 8,0.5,0.5,0.5
-//! cargo run --release --example validate -- --ms diffusion
+//! cargo run --release --example validate -- --ms diffusion --ms 3,0.4,0.4,0.5
 //! cargo run --release --example validate -- --sweep
 //! ```
 
 use clap::Parser;
-use cloudscape::{HeadlessGpu, LinearImage, MultipleScattering, Preset, Renderer, RendererDescriptor};
+use cloudscape::{
+    HeadlessGpu, LinearImage, MultipleScattering, MultipleScatteringModel, Preset, Renderer, RendererDescriptor,
+};
 use cloudscape_suite::cli::exit_on_error;
 use cloudscape_suite::validation::{
     downsample, load_holdout, load_scenes, mean, preset, reference, relative_error, Scene, Scenes, SUPERSAMPLE,
@@ -31,7 +34,8 @@ struct Args {
     /// Grid-search the multiple-scattering factors (octaves, contribution, extinction, eccentricity).
     #[arg(long)]
     sweep: bool,
-    /// Write a side-by-side picture (ours / Mitsuba, single / multiple scattering) of every scene.
+    /// Write a side-by-side picture of every scene: ours and Mitsuba's single scattering, ours
+    /// with each multiple-scattering model, Mitsuba's all orders.
     #[arg(long)]
     picture: Option<std::path::PathBuf>,
     /// Exposure of the picture.
@@ -44,25 +48,34 @@ struct Args {
     /// Which references: `validation` (in-sample), `holdout`, or `both`.
     #[arg(long, default_value = "both", value_parser = ["validation", "holdout", "both"])]
     set: String,
-    /// The multiple-scattering model to measure: `OCTAVES,A,B,C` (octave count, contribution,
-    /// extinction, eccentricity factors; default the fitted `3,0.4,0.4,0.5`), or `diffusion`
-    /// (flux-limited diffusion).
+    /// A multiple-scattering model to measure, repeatable: `OCTAVES,A,B,C` (octave count,
+    /// contribution, extinction, eccentricity factors; the fitted default is `3,0.4,0.4,0.5`),
+    /// or `diffusion` (flux-limited diffusion). Without it: the default octaves and diffusion.
     #[arg(long, value_name = "OCTAVES,A,B,C|diffusion", value_parser = parse_ms)]
-    ms: Option<MultipleScattering>,
-    /// Experiment: scale the octaves' extinction factor by (kappa / kappa_fit)^(1/(N-1)), kappa
+    ms: Vec<MultipleScattering>,
+    /// Experiment (octave models): scale the octaves' extinction factor by (kappa / kappa_fit)^(1/(N-1)), kappa
     /// the diffusion decay sqrt(3 (1 - albedo) (1 - albedo g)) of the scene's medium.
     #[arg(long)]
     kappa_scale: Option<f32>,
-    /// Experiment: scale the contribution factor by (albedo / 0.99)^X.
+    /// Experiment (octave models): scale the contribution factor by (albedo / 0.99)^X.
     #[arg(long)]
     albedo_power: Option<f32>,
-    /// The model's `similarity` (0 = Wrenninge's fixed octaves, 1 = carried to each medium).
+    /// The octave models' `similarity` (0 = Wrenninge's fixed octaves, 1 = carried to each medium).
     #[arg(long)]
     similarity: Option<f32>,
 }
 
 fn kappa(albedo: f32, g: f32) -> f32 {
     (3.0 * (1.0 - albedo) * (1.0 - albedo * g)).max(0.0).sqrt()
+}
+
+/// A model's name in the table's header.
+fn label(ms: &MultipleScattering) -> String {
+    if ms.model == MultipleScatteringModel::Diffusion {
+        "diffusion".into()
+    } else {
+        format!("octaves {},{},{},{}", ms.octaves, ms.contribution, ms.extinction, ms.eccentricity)
+    }
 }
 
 fn parse_ms(s: &str) -> Result<MultipleScattering, String> {
@@ -166,11 +179,17 @@ fn main() -> std::process::ExitCode {
             let mut cases = cases(&gpu, &load_scenes()?)?;
             return sweep(&gpu, &mut cases);
         }
-        let mut ms_model = args.ms.clone().unwrap_or_else(MultipleScattering::on);
-        if let Some(w) = args.similarity {
-            ms_model.similarity = w;
+        let mut models = if args.ms.is_empty() {
+            vec![MultipleScattering::on(), MultipleScattering::diffusion()]
+        } else {
+            args.ms.clone()
+        };
+        for m in &mut models {
+            if let (Some(w), MultipleScatteringModel::Octaves) = (args.similarity, m.model) {
+                m.similarity = w;
+            }
+            println!("multiple scattering: {m:?}");
         }
-        println!("multiple scattering: {ms_model:?}");
         let mut sets = Vec::new();
         if let Some(dir) = &args.dir {
             sets.push(("own", cloudscape_suite::validation::load_set(dir)?));
@@ -182,69 +201,88 @@ fn main() -> std::process::ExitCode {
         }
         let out = cloudscape_suite::repo_root().join("target/validation");
         std::fs::create_dir_all(&out).map_err(|e| e.to_string())?;
-        println!("| set | scene | albedo, g | single scattering | multiple scattering | single scattering only vs path-traced | reference noise (single / multi) |");
-        println!("|---|---|---|---|---|---|---|");
+        let model_columns: String = models.iter().map(|m| format!(" multiple: {} |", label(m))).collect();
+        println!(
+            "| set | scene | albedo, g | single scattering |{model_columns} single scattering only vs path-traced | reference noise (single / multi) |"
+        );
+        println!("|---|---|---|---|{}---|---|", "---|".repeat(models.len()));
         let mut rows: Vec<Vec<u8>> = Vec::new();
         let mut width = 0;
         for (set, all) in &sets {
             let (w, h) = (all.width as usize, all.height as usize);
-            width = 4 * all.width;
-            let mut sums = [0.0f32; 3];
-            let mut worst = [0.0f32; 3];
+            width = (3 + models.len() as u32) * all.width;
+            // [single, each model's multiple, single vs all orders]
+            let columns = models.len() + 2;
+            let mut sums = vec![0.0f32; columns];
+            let mut worst = vec![0.0f32; columns];
             let mut cases = cases(&gpu, all)?;
             for case in &mut cases {
                 let single = render(&gpu, case, &MultipleScattering::off())?;
-                let mut model = ms_model.clone();
                 let m = case.scene.medium().clone();
-                if let Some(p) = args.kappa_scale {
-                    let ratio = kappa(m.albedo, m.phase_g) / kappa(0.99, 0.6);
-                    model.extinction =
-                        (model.extinction * ratio.powf(p / (model.octaves.max(2) - 1) as f32)).clamp(0.0, 1.0);
+                let mut multis = Vec::new();
+                for model in &models {
+                    let mut model = model.clone();
+                    if model.model == MultipleScatteringModel::Octaves {
+                        if let Some(p) = args.kappa_scale {
+                            let ratio = kappa(m.albedo, m.phase_g) / kappa(0.99, 0.6);
+                            model.extinction =
+                                (model.extinction * ratio.powf(p / (model.octaves.max(2) - 1) as f32)).clamp(0.0, 1.0);
+                        }
+                        if let Some(p) = args.albedo_power {
+                            model.contribution = (model.contribution * (m.albedo / 0.99).powf(p)).clamp(0.0, 1.0);
+                        }
+                    }
+                    multis.push(render(&gpu, case, &model)?);
                 }
-                if let Some(p) = args.albedo_power {
-                    model.contribution = (model.contribution * (m.albedo / 0.99).powf(p)).clamp(0.0, 1.0);
-                }
-                let multi = render(&gpu, case, &model)?;
-                let e = [
-                    relative_error(&single, &case.ref_single),
-                    relative_error(&multi, &case.ref_multi),
-                    relative_error(&single, &case.ref_multi),
-                ];
-                for k in 0..3 {
+                let mut e = vec![relative_error(&single, &case.ref_single)];
+                e.extend(multis.iter().map(|multi| relative_error(multi, &case.ref_multi)));
+                e.push(relative_error(&single, &case.ref_multi));
+                for k in 0..columns {
                     sums[k] += e[k];
                     worst[k] = worst[k].max(e[k]);
                 }
                 let noise = |n: Option<f32>| n.map_or("?".to_string(), |n| format!("{:.1}%", n * 100.0));
-                let m = case.scene.medium();
+                let cells: String = e.iter().map(|e| format!(" {:.1}% |", e * 100.0)).collect();
                 println!(
-                    "| {set} | {} | {}, {} | {:.1}% | {:.1}% | {:.1}% | {} / {} |",
+                    "| {set} | {} | {}, {} |{cells} {} / {} |",
                     case.scene.name,
                     m.albedo,
                     m.phase_g,
-                    e[0] * 100.0,
-                    e[1] * 100.0,
-                    e[2] * 100.0,
                     noise(case.scene.noise_single),
                     noise(case.scene.noise_multi)
                 );
+                let means: String = models
+                    .iter()
+                    .zip(&multis)
+                    .map(|(model, multi)| format!(", {} {:.5}", label(model), mean(multi)))
+                    .collect();
                 println!(
-                    "<!-- {}: mean radiance ours/ref: single {:.5}/{:.5}, multi {:.5}/{:.5} -->",
+                    "<!-- {}: mean radiance ours/ref: single {:.5}/{:.5}; reference all orders {:.5}{means} -->",
                     case.scene.name,
                     mean(&single),
                     mean(&case.ref_single),
-                    mean(&multi),
                     mean(&case.ref_multi)
                 );
-                for (img, tag) in [(&single, "ours_single"), (&multi, "ours_multi")] {
-                    img.write_exr(out.join(format!("{}_{tag}.exr", case.scene.name))).map_err(|e| e.to_string())?;
+                single
+                    .write_exr(out.join(format!("{}_ours_single.exr", case.scene.name)))
+                    .map_err(|e| e.to_string())?;
+                for (model, multi) in models.iter().zip(&multis) {
+                    let tag = label(model).replace([' ', ','], "_");
+                    multi
+                        .write_exr(out.join(format!("{}_ours_{tag}.exr", case.scene.name)))
+                        .map_err(|e| e.to_string())?;
                 }
-                // One row of the picture: ours single, Mitsuba single, ours multi, Mitsuba multi,
-                // each tile exposed so that the reference's mean is mid-grey-ish.
+                // One row of the picture: ours single, Mitsuba single, ours with each model,
+                // Mitsuba all orders, each tile exposed so that the reference's mean is
+                // mid-grey-ish.
                 let exposure = args.exposure * 0.0149 / mean(&case.ref_multi).max(1.0e-6);
-                let tiles = [&single, &case.ref_single, &multi, &case.ref_multi]
-                    .map(|i| cloudscape::tonemap_image(&i.pixels, exposure));
+                let mut images = vec![&single, &case.ref_single];
+                images.extend(multis.iter());
+                images.push(&case.ref_multi);
+                let tiles: Vec<Vec<u8>> =
+                    images.iter().map(|i| cloudscape::tonemap_image(&i.pixels, exposure)).collect();
                 for y in 0..h {
-                    let mut row = Vec::with_capacity(4 * w * 4);
+                    let mut row = Vec::with_capacity(tiles.len() * w * 4);
                     for t in &tiles {
                         row.extend_from_slice(&t[y * w * 4..(y + 1) * w * 4]);
                     }
@@ -252,15 +290,9 @@ fn main() -> std::process::ExitCode {
                 }
             }
             let n = cases.len().max(1) as f32;
-            println!(
-                "| {set} | **mean** (worst) | | {:.1}% ({:.1}%) | {:.1}% ({:.1}%) | {:.1}% ({:.1}%) | |",
-                sums[0] / n * 100.0,
-                worst[0] * 100.0,
-                sums[1] / n * 100.0,
-                worst[1] * 100.0,
-                sums[2] / n * 100.0,
-                worst[2] * 100.0
-            );
+            let cells: String =
+                sums.iter().zip(&worst).map(|(s, w)| format!(" {:.1}% ({:.1}%) |", s / n * 100.0, w * 100.0)).collect();
+            println!("| {set} | **mean** (worst) | |{cells} |");
         }
         if let Some(path) = &args.picture {
             let rgba: Vec<u8> = rows.concat();

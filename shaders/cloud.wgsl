@@ -256,6 +256,17 @@ const FAR: f32 = 1.0e8;
 // (cloud_diffusion.wgsl; a placeholder unless MS_DIFFUSION). In the march's own group 2: group
 // 0 and the composite's group 1 hold WebGPU's limit of 16 sampled textures per stage.
 @group(2) @binding(0) var ms_fluence: texture_3d<f32>;
+// Its forward lobe's mean cosine per light (the same layout; cloud_diffusion.wgsl).
+@group(2) @binding(1) var ms_lobe: texture_3d<f32>;
+
+// The diffusing light's in-scattering toward a view ray at cosine mu to the light, relative to
+// isotropic: a von Mises-Fisher lobe of mean cosine a, normalized over the sphere
+// (cloud_diffusion.wgsl).
+fn diffusion_lobe(mean_cosine: f32, mu: f32) -> f32 {
+    let a = clamp(mean_cosine, 0.0, 0.95);
+    let kappa = a * (3.0 - a * a) / (1.0 - a * a);
+    return select(2.0 * kappa * exp(kappa * (mu - 1.0)) / (1.0 - exp(-2.0 * kappa)), 1.0, kappa < 1.0e-3);
+}
 
 
 @vertex

@@ -18,8 +18,19 @@
 // a diffuse half-space (Marshak's boundary condition: |F| = phi / 2 where light escapes); with
 // f = 1 (free streaming of a beam) the clouds lose a quarter of their light. The domain's faces
 // have Marshak's condition too: phi = 0 at 2 D beyond them. The march adds
-// sigma_s phi_k / (4 pi) times light k's radiance: the in-scattering of every order above the
-// first, isotropic (the P1 term 3 g F.w of the phase overshoots under a slab lit from above).
+// sigma_s phi_k / (4 pi) times light k's radiance, spread over directions by a forward lobe:
+// the once-scattered light still travels mostly along the light (the forward part of its flux,
+// F_s = 3 D S1), so the radiance of the diffusing light is given the maximum-entropy angular
+// distribution of that flux (Minerbo 1978: a von Mises-Fisher lobe about the light's direction
+// whose mean cosine is r = |F_s| / phi, at most g: light scattered once or more is at most as
+// forward as the phase function makes it), and the phase function's
+// convolution with it a lobe of mean cosine A = r g (the first Legendre moments multiply). The
+// march weighs phi by that lobe, normalized over the sphere (energy is only redistributed):
+//     lobe(mu) = 2 kappa exp(kappa (mu - 1)) / (1 - exp(-2 kappa)),  kappa = A (3 - A^2) / (1 - A^2)
+// (Banerjee et al. 2005's inverse of the mean cosine), mu the cosine between the view ray and
+// the light. cs_store writes A per light. The whole flux F = D (3 S1 - grad phi) as the lobe's
+// axis, or the P1 term 3 g F.w, overshoot at the clouds' edges and under a slab lit from above
+// (tools/reference/diffusion_prototype.py, README "Validation").
 // No constant is fitted: measured against the path tracer in tools/reference/ (README,
 // "Validation").
 //
@@ -38,7 +49,8 @@
 // cs_prolong:     phi on a level, trilinear from the coarser level's phi.
 // cs_coefficient: D from phi (central differences, one-sided at the faces).
 // cs_relax:       one Jacobi sweep of the finite-volume equations (harmonic mean of D at the faces).
-// cs_store:       the finest phi into the rgba16float texture the march samples.
+// cs_store:       the finest phi, and the forward lobe's mean cosine A, into the rgba16float
+//                 textures the march samples.
 // Requires common.wgsl.
 
 // Twin of `DiffusionUniforms` in crates/cloudscape/src/cloud/diffusion.rs.
@@ -81,6 +93,8 @@ struct DiffusionUniforms {
 // The diffusion coefficient per cell and light.
 @group(0) @binding(8) var<storage, read_write> coefficient: array<vec4<f32>>;
 @group(0) @binding(9) var fluence_out: texture_storage_3d<rgba16float, write>;
+// The forward lobe's mean cosine A per light.
+@group(0) @binding(10) var lobe_out: texture_storage_3d<rgba16float, write>;
 
 const PI_4: f32 = 12.566371;
 
@@ -278,5 +292,14 @@ fn cs_store(@builtin(global_invocation_id) id: vec3<u32>) {
     if any(id >= d.dims.xyz) {
         return;
     }
-    textureStore(fluence_out, vec3<i32>(id), phi_in[cell_index(id, d.dims)] / PI_4);
+    let i = cell_index(id, d.dims);
+    let phi = phi_in[i];
+    textureStore(fluence_out, vec3<i32>(id), phi / PI_4);
+    // The forward part of the flux, 3 D g Q, against phi (zero where no light diffuses), at
+    // most g: in a cloud's sunlit skin the diffusion flux outruns phi, while the light there
+    // has scattered once, with the phase function's mean cosine g.
+    let g = max(d.phase_g, 0.0);
+    let forward = 3.0 * coefficient[i] * g * source[i];
+    let ratio = min(forward / max(phi, vec4<f32>(1.0e-30)), vec4<f32>(g));
+    textureStore(lobe_out, vec3<i32>(id), select(vec4<f32>(0.0), ratio * g, phi > vec4<f32>(0.0)));
 }

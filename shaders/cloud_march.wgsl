@@ -155,8 +155,10 @@ fn scatter_step(s: ptr<function, MarchState>, at: SamplePoint, rd: vec3<f32>, t:
     // Multiple scattering by diffusion: the fluence of each light in the light volume's
     // channels, which the same step integral scatters toward the camera.
     var fluence = vec4<f32>(0.0);
+    var lobe = vec4<f32>(0.0);
     if MS_DIFFUSION {
         fluence = textureSampleLevel(ms_fluence, density_sampler, volume_uvw(at.q), 0.0);
+        lobe = textureSampleLevel(ms_lobe, density_sampler, volume_uvw(at.q), 0.0);
     }
     for (var k = 0u; k < seen.count; k++) {
         let l = light_at(k, at.q);
@@ -171,7 +173,8 @@ fn scatter_step(s: ptr<function, MarchState>, at: SamplePoint, rd: vec3<f32>, t:
         let cos_k = dot(rd, l.dir);
         source += lit * light_response(depth, cos_k, 1.0, 1.0);
         if MS_DIFFUSION {
-            source += lit * select(0.0, fluence[clamp(l.channel, 0, 3)], l.channel >= 0);
+            let c = clamp(l.channel, 0, 3);
+            source += lit * select(0.0, fluence[c] * diffusion_lobe(lobe[c], cos_k), l.channel >= 0);
         }
         if MULTIPLE_SCATTERING {
             seen.od[k] = depth;

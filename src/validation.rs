@@ -299,6 +299,17 @@ impl Yardstick {
         gpu: &cloudscape::HeadlessGpu,
         quality: &cloudscape::QualityParams,
     ) -> Result<Vec<[f32; 2]>, String> {
+        self.scene_errors_with(gpu, quality, None)
+    }
+
+    /// [`Yardstick::scene_errors`] with the multiple-scattering images rendered by `multiple`
+    /// (`None`: the fitted octaves of `still --multiple-scattering on`).
+    pub fn scene_errors_with(
+        &mut self,
+        gpu: &cloudscape::HeadlessGpu,
+        quality: &cloudscape::QualityParams,
+        multiple: Option<&cloudscape::MultipleScattering>,
+    ) -> Result<Vec<[f32; 2]>, String> {
         let frames = quality.converged_frames();
         let mut out = Vec::new();
         for case in &mut self.cases {
@@ -306,6 +317,9 @@ impl Yardstick {
             for (k, base) in [&case.single, &case.multi].into_iter().enumerate() {
                 let mut p = base.clone();
                 p.quality = cloudscape::QualityParams { volume_size: p.quality.volume_size, ..quality.clone() };
+                if let (1, Some(ms)) = (k, multiple) {
+                    p.lighting.multiple_scattering = ms.clone();
+                }
                 case.renderer.set_preset(&gpu.device, &gpu.queue, &p).map_err(|e| e.to_string())?;
                 case.renderer.reset_history();
                 for _ in 0..frames {
@@ -322,13 +336,14 @@ impl Yardstick {
         Ok(out)
     }
 
-    /// The mean of [`Yardstick::scene_errors`] over the scenes.
+    /// The mean of [`Yardstick::scene_errors_with`] over the scenes.
     pub fn errors(
         &mut self,
         gpu: &cloudscape::HeadlessGpu,
         quality: &cloudscape::QualityParams,
+        multiple: Option<&cloudscape::MultipleScattering>,
     ) -> Result<[f32; 2], String> {
-        let all = self.scene_errors(gpu, quality)?;
+        let all = self.scene_errors_with(gpu, quality, multiple)?;
         let n = all.len().max(1) as f32;
         Ok([0, 1].map(|k| all.iter().map(|e| e[k]).sum::<f32>() / n))
     }

@@ -146,12 +146,33 @@ fn holdout_scenes_match_the_path_tracer() {
 }
 
 /// Hold-out bounds of the diffusion model (`MultipleScatteringModel::Diffusion`, no fitted
-/// constant): the mean, measured 22.5%, and the worst scene, 33.7% (tower_backlit: 0.68 of the
-/// path tracer's light through a dense g = 0.85 tower), each plus about 10%. Without the first
-/// moment of the once-scattered light (an isotropic source) it measures 27.1% and 44.2% and
-/// fails. The octaves measure 23.8% and 47.5% on the same scenes.
+/// constant): the mean, measured 22.6%, and the worst scene, 27.9% (field_above: 1.2 times the
+/// path tracer's light), each plus about 10%. Without the forward lobe of the diffusing light
+/// (isotropic in-scattering of the fluence) it measured 22.5% and 33.7% (tower_backlit: 0.68 of
+/// the light through a dense g = 0.85 tower toward the sun) and fails the worst bound; without
+/// the first moment of the once-scattered light in the solve (an isotropic source) 27.1% and
+/// 44.2%. The octaves measure 23.8% and 47.5% on the same scenes.
 const DIFFUSION_MULTI_MEAN: f32 = 0.248;
-const DIFFUSION_MULTI_WORST: f32 = 0.371;
+const DIFFUSION_MULTI_WORST: f32 = 0.307;
+
+/// In-sample bound of the diffusion model on its worst scene, measured 17.2% (side-lit; 15.0%
+/// toward the sun, 12.7% from below), plus about 10%. Without the forward lobe: 17.4%, 21.9%
+/// and 23.5%, which fails.
+const DIFFUSION_IN_SAMPLE_WORST: f32 = 0.19;
+
+/// The diffusion model on the in-sample blob (nothing of it is fitted there either): the
+/// forward lobe brings the views toward the sun and from below within the bound.
+#[test]
+fn diffusion_model_matches_the_path_tracer_in_sample() {
+    let all = load_scenes().unwrap_or_else(|e| panic!("{e}"));
+    let rows = measure(&all, "diffusion_", "diffusion_errors.txt", Some(&MultipleScattering::diffusion()));
+    let failures: Vec<String> = rows
+        .iter()
+        .filter(|(_, e)| e.multi > DIFFUSION_IN_SAMPLE_WORST)
+        .map(|(name, e)| format!("{name}: multiple-scattering error {:.4} > {DIFFUSION_IN_SAMPLE_WORST}", e.multi))
+        .collect();
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
 
 /// The diffusion model on the hold-out set: within its bounds, whose worst scene is well
 /// inside the octaves' (what it is for: light deep inside thick clouds).

@@ -104,7 +104,7 @@ def sun_transmittance(g, sigma_t, sun):
     return np.exp(-tau)
 
 
-def solve_fld(g, sigma_t, albedo, phase_g, Tsun, sun, aniso=True, limiter=True, outer=8, transport=True, fmax=1.0):
+def solve_fld(g, sigma_t, albedo, phase_g, Tsun, sun, aniso=True, limiter=True, outer=8, transport=True, fmax=1.0, total=False):
     """-div(D grad phi) + sigma_a phi = Q - div(3 D S1), Larsen's n=2 limiter, Marshak boundary."""
     nz, ny, nx = sigma_t.shape
     N = nx * ny * nz
@@ -122,7 +122,12 @@ def solve_fld(g, sigma_t, albedo, phase_g, Tsun, sun, aniso=True, limiter=True, 
         # diffusion coefficient, FLD (Larsen n = 2)
         if limiter and it > 0:
             gz, gy, gx = np.gradient(phi, hz, hy, hx)
-            R = np.sqrt(gx**2 + gy**2 + gz**2) / np.maximum(phi, 1e-30)
+            if total:
+                # the limiter bounds the whole flux D (3 S1 - grad phi), not only its diffusive part
+                G = 3 * S1 - np.stack([gx, gy, gz], -1)
+                R = np.sqrt((G * G).sum(-1)) / np.maximum(phi, 1e-30)
+            else:
+                R = np.sqrt(gx**2 + gy**2 + gz**2) / np.maximum(phi, 1e-30)
             D = 1.0 / np.sqrt((3 * sig_tr) ** 2 + (R / fmax)**2 + 1e-30)
         else:
             D = 1.0 / np.maximum(3 * sig_tr, 3.0 / (10 * np.max(g.hi - g.lo)))
@@ -258,7 +263,7 @@ def hg(cos, g):
     return (1 - g * g) / (4 * np.pi * (1 + g * g - 2 * g * cos) ** 1.5)
 
 
-def render(sc, g, sigma_t, Tsun, phi, W=160, H=90, ss=2, steps=384, F=None, fscale=1.0):
+def render(sc, g, sigma_t, Tsun, phi, W=160, H=90, ss=2, steps=384, F=None, fscale=1.0, vmf=False, vmf_cap=0.99):
     cam = np.array(sc["camera_pos"], float)
     tgt = np.array(sc["camera_target"], float)
     fwd = tgt - cam
@@ -294,7 +299,17 @@ def render(sc, g, sigma_t, Tsun, phi, W=160, H=90, ss=2, steps=384, F=None, fsca
         a = np.exp(-st * dt)
         w = T * (1 - a) * albedo  # integral of T sigma_s over the step / sigma_t * sigma_s
         Lss += w * ts * ph
-        if F is not None:
+        if F is not None and vmf:
+            # The fluence's angular spread: von Mises-Fisher with the flux's mean cosine
+            # (Minerbo's maximum-entropy closure), convolved with HG(g): mean cosine r g.
+            Fc = [g.sample(F[..., c], p) for c in range(3)]
+            Fn = np.sqrt(sum(x * x for x in Fc))
+            mu = sum(Fc[c] * (-d[..., c]) for c in range(3)) / np.maximum(Fn, 1e-30)
+            A = np.clip(Fn / np.maximum(f, 1e-30), 0, vmf_cap) * pg * fscale
+            kap = A * (3 - A * A) / (1 - A * A)
+            lobe = np.where(kap > 1e-4, kap / (2 * np.pi * (1 - np.exp(-2 * kap) + 1e-30)) * np.exp(kap * (mu - 1)), 1 / (4 * np.pi))
+            f = f * lobe * 4 * np.pi
+        elif F is not None:
             fw = sum(g.sample(F[..., c], p) * (-d[..., c]) for c in range(3))
             f = np.maximum(f + 3 * pg * fscale * fw, 0)
         Lms += w * f / (4 * np.pi)
@@ -320,7 +335,12 @@ def main():
         ref_m = read_exr(ROOT + sc["set"] + "/" + sc["name"] + "_multi.exr")
         out = {"name": sc["name"]}
         import os
-        variants = {"fld": dict(), "fld_iso": dict(aniso=False), "diff": dict(limiter=False), "half": dict(fmax=0.5), "quarter": dict(fmax=0.25), "casc": dict(), "casc_half": dict(base=1), "casc_long": dict(iters=200), "casc_p1": dict(), "casc_nc1": dict(levels=1, iters=100, cap=True, classical=True, clip=False), "casc_om1": dict(levels=1, iters=100, cap=True, classical=True, omega=0.67, every=5), "casc_c2": dict(levels=2, iters=100, cap=True, classical=True), "casc_c4": dict(levels=4, iters=100, cap=True, classical=True), "casc_c1": dict(levels=1, iters=100, cap=True, classical=True), "casc_e10": dict(levels=2, iters=150, cap=True, every=10), "casc_e10l3": dict(levels=3, iters=100, cap=True, every=10), "casc_e10l4": dict(levels=4, iters=100, cap=True, every=10), "casc_l2cap": dict(levels=2, iters=150, cap=True), "casc_l2om": dict(levels=2, iters=150, omega=0.8), "casc_l3cap": dict(levels=3, iters=100, cap=True, omega=0.8), "casc_hl": dict(base=1, iters=150), "casc_l2": dict(levels=2, iters=150), "casc_p1h": dict()}
+        variants = {"fld": dict(), "fld_iso": dict(aniso=False), "diff": dict(limiter=False), "half": dict(fmax=0.5), "quarter": dict(fmax=0.25), "casc": dict(), "casc_half": dict(base=1), "casc_long": dict(iters=200), "casc_p1": dict(), "casc_nc1": dict(levels=1, iters=100, cap=True, classical=True, clip=False), "casc_om1": dict(levels=1, iters=100, cap=True, classical=True, omega=0.67, every=5), "casc_c2": dict(levels=2, iters=100, cap=True, classical=True), "casc_c4": dict(levels=4, iters=100, cap=True, classical=True), "casc_c1": dict(levels=1, iters=100, cap=True, classical=True), "casc_e10": dict(levels=2, iters=150, cap=True, every=10), "casc_e10l3": dict(levels=3, iters=100, cap=True, every=10), "casc_e10l4": dict(levels=4, iters=100, cap=True, every=10), "casc_l2cap": dict(levels=2, iters=150, cap=True), "casc_l2om": dict(levels=2, iters=150, omega=0.8), "casc_l3cap": dict(levels=3, iters=100, cap=True, omega=0.8), "casc_hl": dict(base=1, iters=150), "casc_l2": dict(levels=2, iters=150), "casc_p1h": dict(), "half_vmf": dict(fmax=0.5), "half_vmf0.5": dict(fmax=0.5), "half_vmf0.7": dict(fmax=0.5)}
+        for label in os.environ.get("VARIANTS", "fld").split(","):
+            if label not in variants and "_vmf" in label:
+                variants[label] = dict(fmax=0.5)
+            if label.startswith("tl"):
+                variants[label] = dict(fmax=0.5, total=True)
         for label in os.environ.get("VARIANTS", "fld").split(","):
             kw = variants[label]
             if label.startswith("casc"):
@@ -328,16 +348,26 @@ def main():
             else:
                 phi = solve_fld(g, sigma_t, sc["albedo"], sc["phase_g"], Tsun, sun, **kw)
             F = None
-            if label.endswith("_p1") or label.endswith("_p1h"):
+            if label.endswith("_p1") or label.endswith("_p1h") or "_vmf" in label:
                 h = g.h
                 gz, gy, gx = np.gradient(phi, h[2], h[1], h[0])
                 R = np.sqrt(gx**2 + gy**2 + gz**2) / np.maximum(phi, 1e-30)
                 sig_tr = sigma_t * (1 - sc["phase_g"] * sc["albedo"])
-                D = 1.0 / np.sqrt((3 * sig_tr) ** 2 + (R / 0.5) ** 2 + 1e-30)
                 Q = sc["albedo"] * sigma_t * Tsun
                 S1 = sc["phase_g"] * Q[..., None] * (-sun)
-                F = D[..., None] * (3 * S1 - np.stack([gx, gy, gz], -1))
-            Ls, Lm = render(sc, g, sigma_t, Tsun, phi, F=F, fscale=0.5 if label.endswith("_p1h") else 1.0)
+                if label.startswith("tl"):
+                    G = 3 * S1 - np.stack([gx, gy, gz], -1)
+                    R = np.sqrt((G * G).sum(-1)) / np.maximum(phi, 1e-30)
+                D = 1.0 / np.sqrt((3 * sig_tr) ** 2 + (R / 0.5) ** 2 + 1e-30)
+                if "_vmfs" in label:
+                    # only the forward-scattering drive of the flux (3 D S1), not diffusion's -D grad phi
+                    F = D[..., None] * 3 * S1
+                else:
+                    F = D[..., None] * (3 * S1 - np.stack([gx, gy, gz], -1))
+            vm = "_vmf" in label
+            tail = label.split("_vmf")[1].lstrip("s") if vm else ""
+            cap = sc["phase_g"] if tail == "g" else (float(tail) if tail else 0.99)
+            Ls, Lm = render(sc, g, sigma_t, Tsun, phi, F=F, fscale=0.5 if label.endswith("_p1h") else 1.0, vmf=vm, vmf_cap=cap)
             if "ss" not in out:
                 out["ss"] = np.abs(Ls - ref_s).sum() / ref_s.sum()
                 out["ss_only"] = np.abs(Ls - ref_m).sum() / ref_m.sum()

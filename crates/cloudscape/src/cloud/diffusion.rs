@@ -1,14 +1,16 @@
 //! Multiple scattering by flux-limited diffusion (the [`MultipleScatteringModel::Diffusion`]
 //! model): the fluence of the light that has scattered at least once, solved on a grid over
 //! the domain after each change of the density or the lights, which the march looks up as the
-//! in-scattering of every order above the first.
+//! in-scattering of every order above the first, spread over directions by a forward lobe
+//! (the once-scattered light's flux along the light, Minerbo's maximum-entropy closure).
 //!
 //! The equations, their sources and the solver are described at the top of
 //! `shaders/cloud_diffusion.wgsl`. In short: P1 diffusion with the once-scattered light as its
 //! source (and its first moment, so forward scattering carries light on into the cloud),
 //! Larsen's flux limiter at the flux of a diffuse half-space (Koerner et al. 2014), Marshak's
 //! condition at the domain's faces, relaxed coarse to fine (a cascade of Jacobi sweeps) on a
-//! grid of at most [`MAX_CELLS`] cells a side.
+//! grid of at most [`MAX_CELLS`] cells a side. Two textures come out: the fluence and the
+//! forward lobe's mean cosine, per light.
 //!
 //! [`MultipleScatteringModel::Diffusion`]: crate::preset::MultipleScatteringModel::Diffusion
 
@@ -120,6 +122,7 @@ pub(super) fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout 
             bgl_storage_buffer(7),
             bgl_storage_buffer(8),
             storage_3d(9, FLUENCE_FORMAT),
+            storage_3d(10, FLUENCE_FORMAT),
         ],
     })
 }
@@ -187,6 +190,8 @@ pub(super) struct Solver {
     /// Bind groups per level: [down, up] x [phi in buffer 0, phi in buffer 1].
     groups: Vec<[[wgpu::BindGroup; 2]; 2]>,
     pub(super) fluence: (wgpu::Texture, wgpu::TextureView),
+    /// The forward lobe's mean cosine per light (same layout as `fluence`).
+    pub(super) lobe: (wgpu::Texture, wgpu::TextureView),
     last: Option<Medium>,
 }
 
@@ -223,14 +228,18 @@ impl Solver {
         let phi = [buffer("cloudscape diffusion phi 0", 16), buffer("cloudscape diffusion phi 1", 16)];
         let coefficient = buffer("cloudscape diffusion coefficient", 16);
         let fine = dims[0];
-        let fluence = crate::gpu::texture_with_view(
-            device,
-            "cloudscape diffusion fluence",
-            wgpu::Extent3d { width: fine[0], height: fine[1], depth_or_array_layers: fine[2] },
-            wgpu::TextureDimension::D3,
-            FLUENCE_FORMAT,
-            wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::STORAGE_BINDING,
-        );
+        let texture = |label: &str| {
+            crate::gpu::texture_with_view(
+                device,
+                label,
+                wgpu::Extent3d { width: fine[0], height: fine[1], depth_or_array_layers: fine[2] },
+                wgpu::TextureDimension::D3,
+                FLUENCE_FORMAT,
+                wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::STORAGE_BINDING,
+            )
+        };
+        let fluence = texture("cloudscape diffusion fluence");
+        let lobe = texture("cloudscape diffusion lobe");
         let size = std::mem::size_of::<DiffusionUniforms>();
         let uniform = |label: &str| crate::gpu::uniform_buffer(device, label, size);
         let down: Vec<_> = levels.iter().map(|_| uniform("cloudscape diffusion uniforms (finer)")).collect();
@@ -250,13 +259,14 @@ impl Solver {
                     wgpu::BindGroupEntry { binding: 7, resource: phi[1 - input].as_entire_binding() },
                     wgpu::BindGroupEntry { binding: 8, resource: coefficient.as_entire_binding() },
                     wgpu::BindGroupEntry { binding: 9, resource: wgpu::BindingResource::TextureView(&fluence.1) },
+                    wgpu::BindGroupEntry { binding: 10, resource: wgpu::BindingResource::TextureView(&lobe.1) },
                 ],
             })
         };
         let groups = (0..levels.len())
             .map(|l| [[group(&down[l], 0), group(&down[l], 1)], [group(&up[l], 0), group(&up[l], 1)]])
             .collect();
-        Self { levels, down, up, groups, fluence, last: None }
+        Self { levels, down, up, groups, fluence, lobe, last: None }
     }
 
     /// Uploads the uniforms for `medium`; returns whether they changed (the solve must run).

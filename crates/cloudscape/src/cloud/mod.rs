@@ -476,7 +476,7 @@ impl CloudPass {
             // sampled textures per stage with the composite's group 1).
             let march_extra_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape cloud march fluence bind group layout"),
-                entries: &[bgl_texture(0, filterable, D3)],
+                entries: &[bgl_texture(0, filterable, D3), bgl_texture(1, filterable, D3)],
             });
             let layer_shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("cloudscape layer shadow bind group layout"),
@@ -814,6 +814,7 @@ impl CloudPass {
                 .volumes_supported
                 .then(|| diffusion::Solver::new(device, &self.diffusion_layout, density, &self.sampler, volume_size));
             let fluence = self.diffusion.as_ref().map_or(&self.placeholder_3d, |s| &s.fluence.1);
+            let lobe = self.diffusion.as_ref().map_or(&self.placeholder_3d, |s| &s.lobe.1);
             let volume_group = self.volumes_supported.then(|| {
                 device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("cloudscape cloud volume bind group"),
@@ -858,7 +859,7 @@ impl CloudPass {
             self.march_extra_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("cloudscape cloud march fluence bind group"),
                 layout: &self.march_extra_layout,
-                entries: &[texture_entry(0, fluence)],
+                entries: &[texture_entry(0, fluence), texture_entry(1, lobe)],
             }));
             self.resolve_base_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("cloudscape cloud resolve base bind group"),

@@ -106,8 +106,9 @@ pub enum MultipleScatteringModel {
     Octaves,
     /// Flux-limited diffusion (Koerner et al. 2014): the fluence of the once-scattered light
     /// solved on a grid of at most 32 cells a side over the box, after each change of the
-    /// density or the lights (`shaders/cloud_diffusion.wgsl`), looked up once per sample. No
-    /// fitted constant. The cloud layers (and wgpu's GL backend) use the octave fields instead.
+    /// density or the lights (`shaders/cloud_diffusion.wgsl`), looked up once per sample with
+    /// its forward lobe (the diffusing light still travels mostly along the light). No fitted
+    /// constant. The cloud layers (and wgpu's GL backend) use the octave fields instead.
     Diffusion,
 }
 other_value!(MultipleScatteringModel);
