@@ -34,7 +34,8 @@
 //! **Multiple scattering (issue 15).** The rows named `..., 3 octaves` and `..., diffusion` render
 //! the still and interactive rows with that model in place of the default scene's single
 //! scattering (`multiple_scattering` in the JSON): its cost is their ratio to the row without.
-//! `diffusion_solve` is what the solve adds to a frame whose sun moves (High, CPU wall).
+//! `diffusion_solve` is what the solve adds to a frame whose sun moves (High, CPU wall): a
+//! warm-started solve (the sun turning 0.1 degree a frame) and the full cascade (20 degrees).
 //!
 //! The `flight` rows (`CLOUDSCAPE_BENCH_ONLY=flight` alone) time the flight example's frame
 //! along the autopilot's path (`flight_frames`).
@@ -211,13 +212,14 @@ fn density_wall(gpu: &HeadlessGpu, volume: u32, runs: usize, layer: bool) -> (f6
 
 /// What a rebuild of the light volume and the empty-space grid adds to a frame at `level`
 /// (box, 640x360, the level's volume size): the median CPU wall time of frames whose sun moves
-/// by 0.1 degree (each one rebuilds them) minus that of frames with the sun still; wall time,
-/// because lavapipe's compute timestamps read near zero. Returns (rebuild ms, frame ms).
+/// by `step` degrees (each one rebuilds them) minus that of frames with the sun still; wall
+/// time, because lavapipe's compute timestamps read near zero. Returns (rebuild ms, frame ms).
 fn light_volume_wall(
     gpu: &HeadlessGpu,
     level: QualityLevel,
     frames: usize,
     multiple: Option<&MultipleScattering>,
+    step: f32,
 ) -> (f64, f64) {
     let mut preset = base_preset("box");
     preset.quality = level.params();
@@ -232,7 +234,7 @@ fn light_volume_wall(
     for i in 0..2 * (frames + 3) {
         let phase = i / (frames + 3);
         if phase == 1 {
-            let a = (i as f32 * 0.1).to_radians();
+            let a = (i as f32 * step).to_radians();
             preset.lights[sun].kind =
                 cloudscape::LightKind::Directional { direction: [a.cos() * 0.6, 0.8, a.sin() * 0.6] };
             r.set_preset(&gpu.device, &gpu.queue, &preset).unwrap_or_else(|e| panic!("{e}"));
@@ -491,19 +493,25 @@ fn main() {
             .iter()
             .map(|&level| {
                 eprintln!("timing the light volume's rebuild at {} ...", level.name());
-                (level, light_volume_wall(&gpu, level, frames.min(10), None))
+                (level, light_volume_wall(&gpu, level, frames.min(10), None, 0.1))
             })
             .collect()
     };
-    // The diffusion solve: the same rebuild at High with the diffusion model, minus without.
-    let diffusion_solve = if only_domain.as_deref() == Some("layer") {
-        None
+    // The diffusion solve: the same rebuild at High with the diffusion model, minus without;
+    // warm-started (the sun turning 0.1 degree a frame) and full (jumping 20 degrees a frame).
+    let diffusion_solve: Vec<(&str, (f64, f64))> = if only_domain.as_deref() == Some("layer") {
+        Vec::new()
     } else {
-        eprintln!("timing the diffusion solve at High ...");
-        let (with, frame) =
-            light_volume_wall(&gpu, QualityLevel::High, frames.min(10), Some(&MultipleScattering::diffusion()));
         let without = light_volume.iter().find(|(l, _)| *l == QualityLevel::High).map_or(f64::NAN, |(_, (r, _))| *r);
-        Some((with - without, frame))
+        [("warm-started", 0.1), ("full", 20.0)]
+            .into_iter()
+            .map(|(kind, step)| {
+                eprintln!("timing the diffusion solve at High, {kind} ...");
+                let ms = MultipleScattering::diffusion();
+                let (with, frame) = light_volume_wall(&gpu, QualityLevel::High, frames.min(10), Some(&ms), step);
+                (kind, (with - without, frame))
+            })
+            .collect()
     };
     let noise_sizes: Vec<u32> = if quick { vec![64] } else { vec![64, 128] };
     let bakes: Vec<(u32, (f64, f64))> = noise_sizes
@@ -575,11 +583,16 @@ fn main() {
     for (level, (rebuild, frame)) in &light_volume {
         let _ = writeln!(md, "| {} | {rebuild:.1} | {frame:.1} |", level.name());
     }
-    if let Some((solve, frame)) = diffusion_solve {
+    if !diffusion_solve.is_empty() {
         let _ = writeln!(
             md,
-            "\n| diffusion solve at High, box 640x360 (CPU wall: the rebuild above with `multiple_scattering.model = Diffusion` minus without) | solve ms | frame ms with it |\n|---|---|---|\n| High | {solve:.1} | {frame:.1} |"
+            "\n| diffusion solve at High, box 640x360 (CPU wall: the rebuild above with `multiple_scattering.model = Diffusion` minus without) | solve ms | frame ms with it |\n|---|---|---|"
         );
+        for (kind, (solve, frame)) in &diffusion_solve {
+            let step =
+                if *kind == "full" { "sun jumping 20 degrees a frame" } else { "sun turning 0.1 degree a frame" };
+            let _ = writeln!(md, "| {kind} ({step}) | {solve:.1} | {frame:.1} |");
+        }
     }
     let _ = writeln!(md, "\n| layer noise bake (CPU wall) | median ms | p95 ms |\n|---|---|---|");
     for (v, (m, p)) in &bakes {
@@ -625,9 +638,9 @@ fn main() {
         "light_volume_rebuild": light_volume.iter().map(|(level, (rebuild, frame))| serde_json::json!({
             "level": level.name(), "rebuild_ms": rebuild, "frame_ms": frame
         })).collect::<Vec<_>>(),
-        "diffusion_solve": diffusion_solve.map(|(solve, frame)| serde_json::json!({
-            "level": "High", "solve_ms": solve, "frame_ms": frame
-        })),
+        "diffusion_solve": diffusion_solve.iter().map(|(kind, (solve, frame))| serde_json::json!({
+            "level": "High", "kind": kind, "solve_ms": solve, "frame_ms": frame
+        })).collect::<Vec<_>>(),
         "layer_noise_bake": bakes.iter().map(|(v, (m, p))| serde_json::json!({
             "noise_size": v, "median_ms": m, "p95_ms": p
         })).collect::<Vec<_>>(),

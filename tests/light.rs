@@ -92,20 +92,28 @@ fn relative_difference(a: &LinearImage, b: &LinearImage) -> f32 {
     (diff / sum.max(1e-30)) as f32
 }
 
+/// The physical test scene with the diffusion model, and its size (160x90).
+fn diffusion_preset() -> (Preset, RendererDescriptor) {
+    let mut p = physical_preset();
+    p.lighting.multiple_scattering = MultipleScattering::diffusion();
+    (p, RendererDescriptor::new(160, 90))
+}
+
+/// One frame of `r`, read back.
+fn frame(gpu: &cloudscape::HeadlessGpu, r: &mut Renderer) -> LinearImage {
+    r.render(&gpu.device, &gpu.queue).unwrap();
+    r.read_hdr(&gpu.device, &gpu.queue).unwrap()
+}
+
 /// The diffusion solve runs once per change, and again when what it depends on changes: a
 /// renderer that changes the sun, then the albedo, draws what a new renderer draws (a stale
 /// solve would keep the old fluence).
 #[test]
 fn the_diffusion_solve_follows_the_sun_and_the_albedo() {
     let gpu = gpu();
-    let mut p = physical_preset();
-    p.lighting.multiple_scattering = MultipleScattering::diffusion();
-    let desc = RendererDescriptor::new(160, 90);
+    let (p, desc) = diffusion_preset();
     let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &desc).unwrap();
-    let frame = |r: &mut Renderer| {
-        r.render(&gpu.device, &gpu.queue).unwrap();
-        r.read_hdr(&gpu.device, &gpu.queue).unwrap()
-    };
+    let frame = |r: &mut Renderer| frame(&gpu, r);
     let first = frame(&mut r);
     let mut changes = Vec::new();
     let mut q = p.clone();
@@ -124,6 +132,37 @@ fn the_diffusion_solve_follows_the_sun_and_the_albedo() {
         assert!(moved > 0.05, "changing {what} changed the image by only {moved}");
         previous = changed;
     }
+}
+
+/// While the sun turns a few degrees a frame, the solve starts from the last one (a fifth of
+/// the cascade's cost, `diffusion::WARM_SWEEPS`) and stays near a full solve; the frame after
+/// it stops, the full solve runs again and the image is a new renderer's (a solve that never
+/// settled stays about 10% off and fails).
+#[test]
+fn a_turning_sun_warm_starts_the_diffusion_solve_and_settles() {
+    let gpu = gpu();
+    let (p, desc) = diffusion_preset();
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &desc).unwrap();
+    let frame = |r: &mut Renderer| frame(&gpu, r);
+    frame(&mut r);
+    let start = frame(&mut r);
+    let mut q = p.clone();
+    for step in 1..=5 {
+        let a = (40.0f32 + 3.0 * step as f32).to_radians();
+        q.lights = vec![Light::directional([a.cos(), 0.6, a.sin()], [1.0; 3], 10.0)];
+        r.set_preset(&gpu.device, &gpu.queue, &q).unwrap();
+        frame(&mut r);
+    }
+    let turned = r.read_hdr(&gpu.device, &gpu.queue).unwrap();
+    let fresh = frame(&mut Renderer::new(&gpu.device, &gpu.queue, &q, &desc).unwrap());
+    let warm = relative_difference(&turned, &fresh);
+    // Measured 0.106 (the warm sweeps do not end where the cascade does; diffusion.rs).
+    assert!(warm < 0.15, "the warm-started solve is {warm} from a full one");
+    let moved = relative_difference(&start, &fresh);
+    assert!(moved > 3.0 * warm, "turning the sun 15 degrees moved the image by only {moved}");
+    let settled = frame(&mut r);
+    let d = relative_difference(&settled, &fresh);
+    assert!(d < 0.01, "the frame after the sun stopped is {d} from a new renderer's image");
 }
 
 #[test]

@@ -433,6 +433,7 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
 
     let mut lighting = preset.lighting.clone();
     let mut output = preset.output.clone();
+    let layer = preset.layer.enabled;
     let c = group(ui, "Lighting", true, |ui| {
         let mut c = choice(
             ui,
@@ -448,7 +449,10 @@ pub fn parameter_panels(ui: &mut Ui, preset: &mut Preset) -> bool {
             param(MultipleScattering::PARAMS, "model"),
         );
         drawn(ui, "lighting.multiple_scattering.model".into());
-        let disabled = lighting.unused_fields();
+        if lighting.multiple_scattering.model == MultipleScatteringModel::Diffusion && layer {
+            ui.label("Diffusion runs in the box domain; the cloud layers use the octaves below.");
+        }
+        let disabled = lighting.unused_fields(layer);
         c |= widgets(ui, "lighting", &mut lighting, None, disabled, &[]);
         c |= widgets(ui, "output", &mut output, None, &[], &[]);
         c

@@ -261,6 +261,26 @@ fn the_multiple_scattering_factors_stay_editable_in_the_artistic_mode() {
 }
 
 #[test]
+fn diffusion_greys_out_the_octaves_in_the_box_only() {
+    // Over the cloud layers the diffusion model falls back to the octaves: they stay editable,
+    // and a note says so; in the box they do not apply.
+    use egui_kittest::kittest::NodeT;
+    let mut h = harness_sized(700.0, 6000.0);
+    h.state_mut().render_scale = 0.25;
+    h.state_mut().preset.lighting.multiple_scattering.model = cloudscape::MultipleScatteringModel::Diffusion;
+    h.state_mut().preset.layer.enabled = true;
+    h.run();
+    let octaves = h.get_by_role_and_label(egui::accesskit::Role::Slider, "multiple_scattering.octaves");
+    assert!(!octaves.accesskit_node().is_disabled(), "the layers use the octaves, which are greyed out");
+    h.get_by_label("Diffusion runs in the box domain; the cloud layers use the octaves below.");
+    h.state_mut().preset.layer.enabled = false;
+    h.run();
+    let octaves = h.get_by_role_and_label(egui::accesskit::Role::Slider, "multiple_scattering.octaves");
+    assert!(octaves.accesskit_node().is_disabled(), "diffusion in the box ignores the octaves, which stay editable");
+    assert!(h.query_by_label("Diffusion runs in the box domain; the cloud layers use the octaves below.").is_none());
+}
+
+#[test]
 fn save_writes_the_current_file_and_save_as_the_field() {
     let mut h = harness();
     h.run();

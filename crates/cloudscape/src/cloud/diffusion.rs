@@ -29,6 +29,17 @@ const MIN_COARSE_CELLS: u32 = 4;
 /// levels' error: at 30 the slab under an overhead sun came out at 4-6x the path tracer's
 /// light; at 100 and 300 every reference scene is within 2 points of each other.
 pub(crate) const SWEEPS: u32 = 100;
+/// Sweeps of a warm-started solve: while the lights turn by at most [`WARM_MAX_DEGREES`] a
+/// frame (a sun dragged in the editor, a time of day advancing), the finest level relaxes from
+/// the last solution with the new source (its coefficient from that solution) instead of
+/// running the cascade: about a fifth of its cost. It is an approximation: the cascade's finest
+/// level is not converged either (100 sweeps from the coarser solution, its coefficient from
+/// that start), and the warm sweeps head elsewhere: after five turns of 3 degrees the image is
+/// 11% from the cascade's (8% after 200 sweeps a turn). So the frame after the lights stop,
+/// the cascade runs once more, and a still view ends on the validated solve.
+pub(crate) const WARM_SWEEPS: u32 = 20;
+/// The largest turn of a light between two solves for which a solve is warm-started.
+pub(crate) const WARM_MAX_DEGREES: f32 = 10.0;
 /// The flux limit: |F| <= FLUX_LIMIT phi, the flux of a diffuse half-space (see the shader).
 const FLUX_LIMIT: f32 = 0.5;
 /// Light-march samples from each cell octant to the domain's boundary (the source).
@@ -83,6 +94,33 @@ pub(crate) struct Medium {
     pub(crate) extinction: f32,
     pub(crate) albedo: f32,
     pub(crate) phase_g: f32,
+}
+
+impl Medium {
+    /// Whether a solve for `self` may start from a converged solve for `last`: the same medium,
+    /// its lights each turned by at most [`WARM_MAX_DEGREES`].
+    fn warm_from(&self, last: &Medium) -> bool {
+        let cos_max = WARM_MAX_DEGREES.to_radians().cos();
+        let same = Medium { light_dirs: last.light_dirs, ..*self } == *last;
+        let near = (0..self.light_count as usize).all(|k| {
+            let (a, b) = (self.light_dirs[k], last.light_dirs[k]);
+            let dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+            let norms = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]) * (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+            dot >= cos_max * norms.sqrt()
+        });
+        same && near
+    }
+}
+
+/// The work of one frame's solve ([`Solver::prepare`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Solve {
+    /// Nothing changed.
+    None,
+    /// The cascade, coarse to fine, from zero.
+    Full,
+    /// [`WARM_SWEEPS`] sweeps of the finest level from the last solution.
+    Warm,
 }
 
 /// The levels of the cascade for a density of `density` voxels: cells per axis, finest first.
@@ -193,6 +231,11 @@ pub(super) struct Solver {
     /// The forward lobe's mean cosine per light (same layout as `fluence`).
     pub(super) lobe: (wgpu::Texture, wgpu::TextureView),
     last: Option<Medium>,
+    /// The last solve was warm-started: a full one follows when the medium holds still.
+    unsettled: bool,
+    /// This frame's solve, and the phi buffer that holds the finest level's latest solution.
+    plan: Solve,
+    current: usize,
 }
 
 impl Solver {
@@ -266,13 +309,26 @@ impl Solver {
         let groups = (0..levels.len())
             .map(|l| [[group(&down[l], 0), group(&down[l], 1)], [group(&up[l], 0), group(&up[l], 1)]])
             .collect();
-        Self { levels, down, up, groups, fluence, lobe, last: None }
+        Self { levels, down, up, groups, fluence, lobe, last: None, unsettled: false, plan: Solve::None, current: 0 }
     }
 
-    /// Uploads the uniforms for `medium`; returns whether they changed (the solve must run).
+    /// Uploads the uniforms for `medium` and plans this frame's solve (see [`Solve`]); returns
+    /// whether one runs.
     pub(super) fn prepare(&mut self, queue: &wgpu::Queue, medium: &Medium) -> bool {
-        if self.last == Some(*medium) {
-            return false;
+        self.plan = match &self.last {
+            Some(last) if last == medium && !self.unsettled => Solve::None,
+            Some(last) if last == medium => Solve::Full,
+            Some(last) if medium.warm_from(last) => Solve::Warm,
+            _ => Solve::Full,
+        };
+        self.unsettled = self.plan == Solve::Warm;
+        self.current = match self.plan {
+            Solve::None => self.current,
+            Solve::Full => self.full_solve_buffer(),
+            Solve::Warm => (self.current + WARM_SWEEPS as usize) % 2,
+        };
+        if self.plan == Solve::None || self.last == Some(*medium) {
+            return self.plan != Solve::None;
         }
         self.last = Some(*medium);
         let extent = [0, 1, 2].map(|k| medium.domain_max[k] - medium.domain_min[k]);
@@ -305,14 +361,33 @@ impl Solver {
         true
     }
 
-    /// Forgets the uploaded medium: the next [`prepare`](Self::prepare) runs the solve again
-    /// (the density changed).
+    /// Forgets the uploaded medium: the next [`prepare`](Self::prepare) runs the full solve
+    /// again (the density changed).
     pub(super) fn invalidate(&mut self) {
         self.last = None;
     }
 
-    /// Records the whole solve into `pass`: the source, its restriction to every level, the
-    /// cascade, and the fluence texture.
+    /// (sweeps, of them without the limiter) on level `l` of the cascade: the coarsest starts
+    /// from zero without the limiter; the coefficient is computed once per level (and once more
+    /// on the coarsest when the limiter comes in).
+    fn sweeps(&self, l: usize) -> (u32, u32) {
+        if l == self.levels.len() - 1 {
+            (4 * SWEEPS, 2 * SWEEPS)
+        } else {
+            (SWEEPS, 0)
+        }
+    }
+
+    /// The phi buffer that holds the finest solution after the cascade (each level's start
+    /// and each sweep write the other buffer).
+    fn full_solve_buffer(&self) -> usize {
+        let writes: u32 = (0..self.levels.len()).map(|l| 1 + self.sweeps(l).0).sum();
+        (writes % 2) as usize
+    }
+
+    /// Records this frame's solve into `pass`: the source, its restriction to every level, the
+    /// cascade (or the warm-started sweeps of the finest level), and the fluence and lobe
+    /// textures.
     pub(super) fn record(&self, pass: &mut wgpu::ComputePass<'_>, p: &Pipelines) {
         let groups = |l: usize| {
             let d = self.levels[l];
@@ -327,6 +402,21 @@ impl Solver {
         const UP: usize = 1;
         pass.set_bind_group(0, &self.groups[0][DOWN][0], &[]);
         dispatch(pass, &p.source, 0);
+        if self.plan == Solve::Warm {
+            // From the last solution, which `prepare` moved `current` past.
+            let mut phi = (self.current + WARM_SWEEPS as usize) % 2;
+            for sweep in 0..WARM_SWEEPS {
+                pass.set_bind_group(0, &self.groups[0][UP][phi], &[]);
+                if sweep == 0 {
+                    dispatch(pass, &p.coefficient, 0);
+                }
+                dispatch(pass, &p.relax, 0);
+                phi = 1 - phi;
+            }
+            pass.set_bind_group(0, &self.groups[0][UP][phi], &[]);
+            dispatch(pass, &p.store, 0);
+            return;
+        }
         for l in 1..self.levels.len() {
             pass.set_bind_group(0, &self.groups[l][DOWN][0], &[]);
             dispatch(pass, &p.restrict, l);
@@ -338,9 +428,7 @@ impl Solver {
             pass.set_bind_group(0, &self.groups[l][UP][phi], &[]);
             dispatch(pass, if l == coarsest { &p.clear } else { &p.prolong }, l);
             phi = 1 - phi;
-            // The coarsest level starts from zero without the limiter; the coefficient is then
-            // computed once per level (and once more on the coarsest when the limiter comes in).
-            let (classical, sweeps) = if l == coarsest { (2 * SWEEPS, 4 * SWEEPS) } else { (0, SWEEPS) };
+            let (sweeps, classical) = self.sweeps(l);
             for sweep in 0..sweeps {
                 pass.set_bind_group(0, &self.groups[l][UP][phi], &[]);
                 if sweep == 0 || sweep == classical {
@@ -350,6 +438,7 @@ impl Solver {
                 phi = 1 - phi;
             }
         }
+        debug_assert_eq!(phi, self.current);
         pass.set_bind_group(0, &self.groups[0][UP][phi], &[]);
         dispatch(pass, &p.store, 0);
     }
@@ -358,6 +447,29 @@ impl Solver {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_solve_is_warm_started_only_after_a_small_turn_of_the_lights() {
+        let dir = |deg: f32| {
+            let a = deg.to_radians();
+            // Not unit length: the lights' directions are compared as directions.
+            [2.0 * a.cos(), 1.0, 2.0 * a.sin(), 0.0]
+        };
+        let last = Medium {
+            domain_min: [0.0; 3],
+            domain_max: [1.0; 3],
+            light_dirs: [dir(0.0), [0.0; 4], [0.0; 4], [0.0; 4]],
+            light_count: 1,
+            extinction: 0.04,
+            albedo: 0.99,
+            phase_g: 0.6,
+        };
+        let turned = |deg: f32| Medium { light_dirs: [dir(deg), [0.0; 4], [0.0; 4], [0.0; 4]], ..last };
+        assert!(turned(3.0).warm_from(&last));
+        assert!(!turned(30.0).warm_from(&last));
+        assert!(!Medium { albedo: 0.9, ..turned(3.0) }.warm_from(&last), "a new medium solves from zero");
+        assert!(!Medium { light_count: 2, ..turned(3.0) }.warm_from(&last), "a new light solves from zero");
+    }
 
     #[test]
     fn the_cascade_halves_down_to_a_few_cells() {

@@ -226,8 +226,9 @@ impl LightingParams {
         Self { mode: LightingMode::Physical, multiple_scattering: MultipleScattering::on(), ..Self::default() }
     }
 
-    /// The fields that do not apply in the current mode (the editor greys them out).
-    pub fn unused_fields(&self) -> &'static [&'static str] {
+    /// The fields that do not apply in the current mode (the editor greys them out); `layer`:
+    /// the cloud layers are on, where the `Diffusion` model falls back to the octave fields.
+    pub fn unused_fields(&self, layer: bool) -> &'static [&'static str] {
         const OCTAVES: [&str; 5] = [
             "multiple_scattering.octaves",
             "multiple_scattering.contribution",
@@ -239,7 +240,7 @@ impl LightingParams {
         const PHYSICAL: [&str; 3] = ["cloud_absorption", "light_absorption", "powder"];
         const ARTISTIC_DIFFUSION: [&str; 7] = concat_names(ARTISTIC, OCTAVES);
         const PHYSICAL_DIFFUSION: [&str; 8] = concat_names(PHYSICAL, OCTAVES);
-        let diffusion = self.multiple_scattering.model == MultipleScatteringModel::Diffusion;
+        let diffusion = self.multiple_scattering.model == MultipleScatteringModel::Diffusion && !layer;
         match (self.mode, diffusion) {
             (LightingMode::Artistic, false) => &ARTISTIC,
             (LightingMode::Physical, false) => &PHYSICAL,
