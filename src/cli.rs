@@ -248,6 +248,15 @@ pub fn parse_light(s: &str) -> Result<cloudscape::Light, String> {
     }
 }
 
+/// Why the multiple-scattering model asked for does not run, if so: diffusion is solved in the
+/// box domain, and the cloud layers use the octave fields instead.
+pub fn multiple_scattering_note(preset: &Preset) -> Option<&'static str> {
+    let diffusion = preset.lighting.multiple_scattering.model == cloudscape::MultipleScatteringModel::Diffusion;
+    (diffusion && preset.layer.enabled).then_some(
+        "--multiple-scattering diffusion runs in the box domain (--box); the cloud layers use the octaves instead",
+    )
+}
+
 /// `on` (the octaves' defaults), `off` or `diffusion`.
 pub fn parse_multiple_scattering(s: &str) -> Result<MultipleScattering, String> {
     match s.to_ascii_lowercase().as_str() {
@@ -444,6 +453,9 @@ impl StillArgs {
             None => {}
         }
         preset.validate().map_err(|e| e.to_string())?;
+        if let Some(note) = self.multiple_scattering.as_ref().and_then(|_| multiple_scattering_note(&preset)) {
+            eprintln!("warning: {note}");
+        }
         Ok(preset)
     }
 
@@ -689,6 +701,19 @@ pub fn still_preset(flags: &[String]) -> Result<Preset, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn diffusion_over_the_layers_is_noted_and_in_the_box_not() {
+        let mut p = Preset::default();
+        p.lighting.multiple_scattering = MultipleScattering::diffusion();
+        p.layer.enabled = true;
+        assert!(multiple_scattering_note(&p).is_some_and(|n| n.contains("--box")));
+        p.layer.enabled = false;
+        assert_eq!(multiple_scattering_note(&p), None);
+        p.layer.enabled = true;
+        p.lighting.multiple_scattering = MultipleScattering::on();
+        assert_eq!(multiple_scattering_note(&p), None);
+    }
 
     #[test]
     fn the_multiple_scattering_flag_takes_on_off_or_diffusion_and_names_them() {
