@@ -36,7 +36,7 @@
 //
 // The solve is cascadic (coarse to fine): the levels halve the grid down to a few cells; the
 // coarsest is relaxed from zero, and each finer level starts from the coarser solution
-// interpolated and is relaxed by Jacobi sweeps (cs_relax), with the diffusion coefficient
+// interpolated and is relaxed by red-black Gauss-Seidel sweeps (cs_relax), with the diffusion coefficient
 // computed from that starting phi (cs_coefficient, once per level: a coefficient updated
 // every sweep from an unconverged phi made the sweeps overshoot); the coarsest level's first
 // half of sweeps without the limiter (see CLASSICAL). Sweeps per level: diffusion.rs. Every array holds all levels, each level at its `dims.w`.
@@ -48,7 +48,8 @@
 // cs_clear:       phi = 0 on the coarsest level.
 // cs_prolong:     phi on a level, trilinear from the coarser level's phi.
 // cs_coefficient: D from phi (central differences, one-sided at the faces).
-// cs_relax:       one Jacobi sweep of the finite-volume equations (harmonic mean of D at the faces).
+// cs_relax:       one colour of a red-black Gauss-Seidel sweep of the finite-volume equations
+//                 (harmonic mean of D at the faces), in place in phi_out.
 // cs_store:       the finest phi, and the forward lobe's mean cosine A, into the rgba16float
 //                 textures the march samples.
 // Requires common.wgsl.
@@ -239,8 +240,16 @@ fn light_axis(a: u32) -> vec4<f32> {
     return vec4<f32>(d.light_dirs[0][a], d.light_dirs[1][a], d.light_dirs[2][a], d.light_dirs[3][a]);
 }
 
+// The colour cs_relax updates: the cells with (x + y + z) % 2 == PARITY (red-black
+// Gauss-Seidel: a cell's six neighbours have the other colour, so each colour relaxes in place
+// from the other's latest values; a sweep is both colours, and converges about twice as fast as
+// a Jacobi sweep for the same work).
+override PARITY: u32 = 0u;
+
 @compute @workgroup_size(4, 4, 4)
-fn cs_relax(@builtin(global_invocation_id) id: vec3<u32>) {
+fn cs_relax(@builtin(global_invocation_id) gid: vec3<u32>) {
+    // The dispatch covers half of x: this colour's cells only.
+    let id = vec3<u32>(2u * gid.x + ((gid.y + gid.z + PARITY) & 1u), gid.y, gid.z);
     if any(id >= d.dims.xyz) {
         return;
     }
@@ -276,12 +285,12 @@ fn cs_relax(@builtin(global_invocation_id) id: vec3<u32>) {
             // Boundary face (Marshak): phi falls to 0 at 2 D beyond it.
             let cb = di / (h * (0.5 * h + 2.0 * di));
             let flux_b = 3.0 * di * s1 * qi * f32(s) / h * (0.5 * h) / (0.5 * h + 2.0 * di);
-            num += select(vec4<f32>(0.0), c * phi_in[j], inside);
+            num += select(vec4<f32>(0.0), c * phi_out[j], inside);
             src -= select(flux_b, flux_out, inside);
             den += select(cb, c, inside);
         }
     }
-    let p = phi_in[i];
+    let p = phi_out[i];
     num += max(src, vec4<f32>(0.0));
     den += max(-src, vec4<f32>(0.0)) / max(p, vec4<f32>(1.0e-30));
     phi_out[i] = num / max(den, vec4<f32>(1.0e-30));

@@ -137,7 +137,7 @@ fn the_diffusion_solve_follows_the_sun_and_the_albedo() {
 /// While the sun turns a few degrees a frame, the solve starts from the last one (a fifth of
 /// the cascade's cost, `diffusion::WARM_SWEEPS`) and stays near a full solve; the frame after
 /// it stops, the full solve runs again and the image is a new renderer's (a solve that never
-/// settled stays about 10% off and fails).
+/// settled stays about 4% off and fails).
 #[test]
 fn a_turning_sun_warm_starts_the_diffusion_solve_and_settles() {
     let gpu = gpu();
@@ -156,8 +156,8 @@ fn a_turning_sun_warm_starts_the_diffusion_solve_and_settles() {
     let turned = r.read_hdr(&gpu.device, &gpu.queue).unwrap();
     let fresh = frame(&mut Renderer::new(&gpu.device, &gpu.queue, &q, &desc).unwrap());
     let warm = relative_difference(&turned, &fresh);
-    // Measured 0.106 (the warm sweeps do not end where the cascade does; diffusion.rs).
-    assert!(warm < 0.15, "the warm-started solve is {warm} from a full one");
+    // Measured 0.045 (the warm sweeps do not end where the cascade does; diffusion.rs).
+    assert!(warm < 0.08, "the warm-started solve is {warm} from a full one");
     let moved = relative_difference(&start, &fresh);
     assert!(moved > 3.0 * warm, "turning the sun 15 degrees moved the image by only {moved}");
     let settled = frame(&mut r);

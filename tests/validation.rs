@@ -146,19 +146,19 @@ fn holdout_scenes_match_the_path_tracer() {
 }
 
 /// Hold-out bounds of the diffusion model (`MultipleScatteringModel::Diffusion`, no fitted
-/// constant): the mean, measured 22.6%, and the worst scene, 27.9% (field_above: 1.2 times the
-/// path tracer's light), each plus about 10%. Without the forward lobe of the diffusing light
-/// (isotropic in-scattering of the fluence) it measured 22.5% and 33.7% (tower_backlit: 0.68 of
-/// the light through a dense g = 0.85 tower toward the sun) and fails the worst bound; without
-/// the first moment of the once-scattered light in the solve (an isotropic source) 27.1% and
-/// 44.2%. The octaves measure 23.8% and 47.5% on the same scenes.
-const DIFFUSION_MULTI_MEAN: f32 = 0.248;
-const DIFFUSION_MULTI_WORST: f32 = 0.307;
+/// constant): the mean, measured 19.8%, and the worst scene, 27.6% (tower_backlit: 0.8 of the
+/// path tracer's light through a dense g = 0.85 tower toward the sun), each plus about 10%.
+/// Without the forward lobe of the diffusing light (isotropic in-scattering of the fluence) it
+/// measures 22.1% and 33.6% and fails both; without the first moment of the once-scattered
+/// light in the solve (an isotropic source, with the Jacobi solver before) 27.1% and 44.2%.
+/// The octaves measure 23.8% and 47.5% on the same scenes.
+const DIFFUSION_MULTI_MEAN: f32 = 0.218;
+const DIFFUSION_MULTI_WORST: f32 = 0.304;
 
-/// In-sample bound of the diffusion model on its worst scene, measured 17.2% (side-lit; 15.0%
-/// toward the sun, 12.7% from below), plus about 10%. Without the forward lobe: 17.4%, 21.9%
-/// and 23.5%, which fails.
-const DIFFUSION_IN_SAMPLE_WORST: f32 = 0.19;
+/// In-sample bound of the diffusion model on its worst scene, measured 17.7% (side-lit; 15.3%
+/// toward the sun, 12.4% from below), plus about 10%. Without the forward lobe: 17.8%, 22.2%
+/// and 22.9%, which fails.
+const DIFFUSION_IN_SAMPLE_WORST: f32 = 0.195;
 
 /// The diffusion model on the in-sample blob (nothing of it is fitted there either): the
 /// forward lobe brings the views toward the sun and from below within the bound.

@@ -8,7 +8,8 @@
 //! `shaders/cloud_diffusion.wgsl`. In short: P1 diffusion with the once-scattered light as its
 //! source (and its first moment, so forward scattering carries light on into the cloud),
 //! Larsen's flux limiter at the flux of a diffuse half-space (Koerner et al. 2014), Marshak's
-//! condition at the domain's faces, relaxed coarse to fine (a cascade of Jacobi sweeps) on a
+//! condition at the domain's faces, relaxed coarse to fine (a cascade of red-black
+//! Gauss-Seidel sweeps) on a
 //! grid of at most [`MAX_CELLS`] cells a side. Two textures come out: the fluence and the
 //! forward lobe's mean cosine, per light.
 //!
@@ -24,20 +25,25 @@ pub(crate) const MAX_CELLS: u32 = 32;
 /// [`MIN_COARSE_CELLS`] cells on its shortest axis).
 const MAX_LEVELS: usize = 5;
 const MIN_COARSE_CELLS: u32 = 4;
-/// Jacobi sweeps on each level; the coarsest, started from zero, takes four times as many,
-/// half of them without the limiter. Too few and the cascade does not wash out the coarse
-/// levels' error: at 30 the slab under an overhead sun came out at 4-6x the path tracer's
-/// light; at 100 and 300 every reference scene is within 2 points of each other.
+/// Red-black Gauss-Seidel sweeps on each level; the coarsest, started from zero, takes twice
+/// as many, half of them without the limiter. Too few and the cascade does not wash out the
+/// coarse levels' error: at 50 the hold-out's cumulus field from above came out at 2.4 times the
+/// path tracer's light (141% error). At 100 the hold-out measures 19.8% mean and 27.6% worst, at
+/// 150 20.8% and 27.7% (the field from above 16.5% and 21.6%, the others within 2 points). The
+/// Jacobi sweeps before (the same work per sweep) measured 22.6% and 27.9% at 100: they had not
+/// converged as far. The finest level's sweeps are most of the solve's time.
 pub(crate) const SWEEPS: u32 = 100;
 /// Sweeps of a warm-started solve: while the lights turn by at most [`WARM_MAX_DEGREES`] a
 /// frame (a sun dragged in the editor, a time of day advancing), the finest level relaxes from
 /// the last solution with the new source (its coefficient from that solution) instead of
-/// running the cascade: about a fifth of its cost. It is an approximation: the cascade's finest
-/// level is not converged either (100 sweeps from the coarser solution, its coefficient from
-/// that start), and the warm sweeps head elsewhere: after five turns of 3 degrees the image is
-/// 11% from the cascade's (8% after 200 sweeps a turn). So the frame after the lights stop,
-/// the cascade runs once more, and a still view ends on the validated solve.
-pub(crate) const WARM_SWEEPS: u32 = 20;
+/// running the cascade: about a sixth of its cost (0.23 s against 1.4 s for a 128^3 density on
+/// the EPYC VM's lavapipe, the source's light march included). It is an approximation: the
+/// cascade's finest level is not converged either (its coefficient comes from the coarser
+/// solution), and the warm sweeps head elsewhere: after five turns of 3 degrees the image is
+/// 4.5% from the cascade's (`tests/light.rs`; 11% with the Jacobi sweeps before). So the
+/// frame after the lights stop, the cascade runs once more, and a still view ends on the
+/// validated solve.
+pub(crate) const WARM_SWEEPS: u32 = 10;
 /// The largest turn of a light between two solves for which a solve is warm-started.
 pub(crate) const WARM_MAX_DEGREES: f32 = 10.0;
 /// The flux limit: |F| <= FLUX_LIMIT phi, the flux of a diffuse half-space (see the shader).
@@ -174,7 +180,8 @@ pub(super) struct Pipelines {
     coefficient: wgpu::ComputePipeline,
     /// `cs_coefficient` without the flux limiter (the coarsest level's first sweeps).
     classical: wgpu::ComputePipeline,
-    relax: wgpu::ComputePipeline,
+    /// `cs_relax` on the red cells, then the black ones (red-black Gauss-Seidel).
+    relax: [wgpu::ComputePipeline; 2],
     store: wgpu::ComputePipeline,
 }
 
@@ -191,28 +198,28 @@ impl Pipelines {
             bind_group_layouts: &[Some(layout)],
             immediate_size: 0,
         });
-        let with = |entry: &str, classical: f64| {
+        let with = |entry: &str, classical: f64, parity: f64| {
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(&format!("cloudscape diffusion {entry}")),
                 layout: Some(&pipeline_layout),
                 module: &module,
                 entry_point: Some(entry),
                 compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &[("CLASSICAL", classical)],
+                    constants: &[("CLASSICAL", classical), ("PARITY", parity)],
                     ..Default::default()
                 },
                 cache: None,
             })
         };
-        let compute = |entry: &str| with(entry, 0.0);
+        let compute = |entry: &str| with(entry, 0.0, 0.0);
         Self {
             source: compute("cs_source"),
             restrict: compute("cs_restrict"),
             clear: compute("cs_clear"),
             prolong: compute("cs_prolong"),
             coefficient: compute("cs_coefficient"),
-            classical: with("cs_coefficient", 1.0),
-            relax: compute("cs_relax"),
+            classical: with("cs_coefficient", 1.0, 0.0),
+            relax: [with("cs_relax", 0.0, 0.0), with("cs_relax", 0.0, 1.0)],
             store: compute("cs_store"),
         }
     }
@@ -325,7 +332,7 @@ impl Solver {
         self.current = match self.plan {
             Solve::None => self.current,
             Solve::Full => self.full_solve_buffer(),
-            Solve::Warm => (self.current + WARM_SWEEPS as usize) % 2,
+            Solve::Warm => self.current,
         };
         if self.plan == Solve::None || self.last == Some(*medium) {
             return self.plan != Solve::None;
@@ -369,20 +376,20 @@ impl Solver {
 
     /// (sweeps, of them without the limiter) on level `l` of the cascade: the coarsest starts
     /// from zero without the limiter; the coefficient is computed once per level (and once more
-    /// on the coarsest when the limiter comes in).
+    /// on the coarsest when the limiter comes in). (With four times as many on the coarsest,
+    /// the hold-out measured 20.6% and 27.7%.)
     fn sweeps(&self, l: usize) -> (u32, u32) {
         if l == self.levels.len() - 1 {
-            (4 * SWEEPS, 2 * SWEEPS)
+            (2 * SWEEPS, SWEEPS)
         } else {
             (SWEEPS, 0)
         }
     }
 
     /// The phi buffer that holds the finest solution after the cascade (each level's start
-    /// and each sweep write the other buffer).
+    /// writes the other buffer; the sweeps relax in place).
     fn full_solve_buffer(&self) -> usize {
-        let writes: u32 = (0..self.levels.len()).map(|l| 1 + self.sweeps(l).0).sum();
-        (writes % 2) as usize
+        self.levels.len() % 2
     }
 
     /// Records this frame's solve into `pass`: the source, its restriction to every level, the
@@ -402,16 +409,24 @@ impl Solver {
         const UP: usize = 1;
         pass.set_bind_group(0, &self.groups[0][DOWN][0], &[]);
         dispatch(pass, &p.source, 0);
+        // One red-black sweep of level l in place in buffer `phi` (bound as phi_out; each
+        // colour's dispatch covers its half of the cells).
+        let sweep = |pass: &mut wgpu::ComputePass<'_>, l: usize, phi: usize| {
+            let (x, y, z) = groups(l);
+            let half = self.levels[l][0].div_ceil(2).div_ceil(4).max(1);
+            pass.set_bind_group(0, &self.groups[l][UP][1 - phi], &[]);
+            for colour in &p.relax {
+                pass.set_pipeline(colour);
+                pass.dispatch_workgroups(half.min(x), y, z);
+            }
+        };
         if self.plan == Solve::Warm {
-            // From the last solution, which `prepare` moved `current` past.
-            let mut phi = (self.current + WARM_SWEEPS as usize) % 2;
-            for sweep in 0..WARM_SWEEPS {
-                pass.set_bind_group(0, &self.groups[0][UP][phi], &[]);
-                if sweep == 0 {
-                    dispatch(pass, &p.coefficient, 0);
-                }
-                dispatch(pass, &p.relax, 0);
-                phi = 1 - phi;
+            // From the last solution, in place.
+            let phi = self.current;
+            pass.set_bind_group(0, &self.groups[0][UP][phi], &[]);
+            dispatch(pass, &p.coefficient, 0);
+            for _ in 0..WARM_SWEEPS {
+                sweep(pass, 0, phi);
             }
             pass.set_bind_group(0, &self.groups[0][UP][phi], &[]);
             dispatch(pass, &p.store, 0);
@@ -429,13 +444,12 @@ impl Solver {
             dispatch(pass, if l == coarsest { &p.clear } else { &p.prolong }, l);
             phi = 1 - phi;
             let (sweeps, classical) = self.sweeps(l);
-            for sweep in 0..sweeps {
-                pass.set_bind_group(0, &self.groups[l][UP][phi], &[]);
-                if sweep == 0 || sweep == classical {
-                    dispatch(pass, if sweep < classical { &p.classical } else { &p.coefficient }, l);
+            for k in 0..sweeps {
+                if k == 0 || k == classical {
+                    pass.set_bind_group(0, &self.groups[l][UP][phi], &[]);
+                    dispatch(pass, if k < classical { &p.classical } else { &p.coefficient }, l);
                 }
-                dispatch(pass, &p.relax, l);
-                phi = 1 - phi;
+                sweep(pass, l, phi);
             }
         }
         debug_assert_eq!(phi, self.current);
