@@ -52,7 +52,7 @@
 //                 (harmonic mean of D at the faces), in place in phi_out.
 // cs_store:       the finest phi, and the forward lobe's mean cosine A, into the rgba16float
 //                 textures the march samples.
-// Requires common.wgsl.
+// Requires common.wgsl and box_light.wgsl.
 
 // Twin of `DiffusionUniforms` in crates/cloudscape/src/cloud/diffusion.rs.
 struct DiffusionUniforms {
@@ -117,18 +117,7 @@ fn density_at(p: vec3<f32>) -> f32 {
 
 // Transmittance of the light rays from p toward direction `dir` to the domain's boundary.
 fn light_transmittance(p: vec3<f32>, dir: vec3<f32>) -> f32 {
-    let r = ray_box(p, dir, d.domain_min.xyz, d.domain_max.xyz);
-    let t0 = max(r.x, 0.0);
-    let len = max(r.y - t0, 0.0);
-    let steps = d_cf.light_steps;
-    var sum = 0.0;
-    var prev = 0.0;
-    for (var j = 0u; j < steps; j++) {
-        let end = light_step_end(j, steps);
-        sum += density_at(p + dir * (t0 + 0.5 * (prev + end) * len)) * (end - prev);
-        prev = end;
-    }
-    return exp(-sum * len * d.extinction);
+    return exp(-d.extinction * box_optical_depth(p, dir, d.domain_min.xyz, d.domain_max.xyz, d_cf.light_steps));
 }
 
 @compute @workgroup_size(4, 4, 4)

@@ -14,7 +14,7 @@
 // cs_max_grid: the empty-space grid. For each cell of `grid_cell`^3 voxels, the maximum
 //   density over the voxels a trilinear lookup inside the cell can touch (the cell and a
 //   one-voxel margin), so a zero cell is exactly empty (the report's idea 4.2).
-// Requires common.wgsl.
+// Requires common.wgsl and box_light.wgsl.
 
 // Twin of `VolumeUniforms` in crates/cloudscape/src/cloud.rs.
 struct VolumeUniforms {
@@ -78,22 +78,10 @@ fn cs_light_volume(@builtin(global_invocation_id) gid: vec3<u32>) {
 // The optical depth from the centre of texel `id` toward directional light k.
 fn texel_optical_depth(id: vec3<u32>, k: u32, size: vec3<f32>) -> f32 {
     let p = v.domain_min.xyz + (vec3<f32>(id) + 0.5) / vec3<f32>(v.size.xyz) * size;
-    let dir = v.light_dirs[k].xyz;
-    let r = ray_box(p, dir, v.domain_min.xyz, v.domain_max.xyz);
-    let t0 = max(r.x, 0.0);
     // The view march marches the first LIGHT_NEAR_TEXELS texels toward the light itself and
     // looks this volume up there (`optical_depth` in cloud_light.wgsl), so the volume holds the
     // optical depth from the texel to the domain's boundary.
-    let len = max(r.y - t0, 0.0);
-    let steps = v_cf.light_steps;
-    var sum = 0.0;
-    var prev = 0.0;
-    for (var j = 0u; j < steps; j++) {
-        let end = light_step_end(j, steps);
-        sum += density_at(p + dir * (t0 + 0.5 * (prev + end) * len)) * (end - prev);
-        prev = end;
-    }
-    return sum * len;
+    return box_optical_depth(p, v.light_dirs[k].xyz, v.domain_min.xyz, v.domain_max.xyz, v_cf.light_steps);
 }
 
 @compute @workgroup_size(4, 4, 4)

@@ -26,9 +26,12 @@ pub const CLOUD_LIGHT: &str = include_str!("../shaders/cloud_light.wgsl");
 pub const CLOUD_MARCH: &str = include_str!("../shaders/cloud_march.wgsl");
 /// The CloudPass's `fs_resolve` and `fs_composite` (needs COMMON, CLOUD, CLOUD_LIGHT).
 pub const CLOUD_COMPOSITE: &str = include_str!("../shaders/cloud_composite.wgsl");
-/// The CloudPass light volume and empty-space grid (needs COMMON).
+/// The box domain's light march to the domain's boundary (needs COMMON and the includer's
+/// `density_at`).
+pub const BOX_LIGHT: &str = include_str!("../shaders/box_light.wgsl");
+/// The CloudPass light volume and empty-space grid (needs COMMON, BOX_LIGHT).
 pub const CLOUD_VOLUME: &str = include_str!("../shaders/cloud_volume.wgsl");
-/// The CloudPass multiple scattering by flux-limited diffusion (needs COMMON).
+/// The CloudPass multiple scattering by flux-limited diffusion (needs COMMON, BOX_LIGHT).
 pub const CLOUD_DIFFUSION: &str = include_str!("../shaders/cloud_diffusion.wgsl");
 /// The tonemap pass (needs COMMON).
 pub const TONEMAP: &str = include_str!("../shaders/tonemap.wgsl");
@@ -50,6 +53,7 @@ pub const FILES: &[(&str, &str)] = &[
     ("cloud_light.wgsl", CLOUD_LIGHT),
     ("cloud_march.wgsl", CLOUD_MARCH),
     ("cloud_composite.wgsl", CLOUD_COMPOSITE),
+    ("box_light.wgsl", BOX_LIGHT),
     ("cloud_volume.wgsl", CLOUD_VOLUME),
     ("cloud_diffusion.wgsl", CLOUD_DIFFUSION),
     ("tonemap.wgsl", TONEMAP),
@@ -83,12 +87,12 @@ pub fn layer_noise_module() -> String {
 
 /// The complete module of the CloudPass volume preprocessing.
 pub fn cloud_volume_module() -> String {
-    [COMMON, CLOUD_VOLUME].join("\n")
+    [COMMON, BOX_LIGHT, CLOUD_VOLUME].join("\n")
 }
 
 /// The complete module of the CloudPass diffusion solve.
 pub fn cloud_diffusion_module() -> String {
-    [COMMON, CLOUD_DIFFUSION].join("\n")
+    [COMMON, BOX_LIGHT, CLOUD_DIFFUSION].join("\n")
 }
 
 /// The complete module of the TonemapPass.

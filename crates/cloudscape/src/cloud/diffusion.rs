@@ -240,9 +240,8 @@ pub(super) struct Solver {
     last: Option<Medium>,
     /// The last solve was warm-started: a full one follows when the medium holds still.
     unsettled: bool,
-    /// This frame's solve, and the phi buffer that holds the finest level's latest solution.
+    /// This frame's solve.
     plan: Solve,
-    current: usize,
 }
 
 impl Solver {
@@ -316,7 +315,7 @@ impl Solver {
         let groups = (0..levels.len())
             .map(|l| [[group(&down[l], 0), group(&down[l], 1)], [group(&up[l], 0), group(&up[l], 1)]])
             .collect();
-        Self { levels, down, up, groups, fluence, lobe, last: None, unsettled: false, plan: Solve::None, current: 0 }
+        Self { levels, down, up, groups, fluence, lobe, last: None, unsettled: false, plan: Solve::None }
     }
 
     /// Uploads the uniforms for `medium` and plans this frame's solve (see [`Solve`]); returns
@@ -329,11 +328,6 @@ impl Solver {
             _ => Solve::Full,
         };
         self.unsettled = self.plan == Solve::Warm;
-        self.current = match self.plan {
-            Solve::None => self.current,
-            Solve::Full => self.full_solve_buffer(),
-            Solve::Warm => self.current,
-        };
         if self.plan == Solve::None || self.last == Some(*medium) {
             return self.plan != Solve::None;
         }
@@ -386,9 +380,10 @@ impl Solver {
         }
     }
 
-    /// The phi buffer that holds the finest solution after the cascade (each level's start
-    /// writes the other buffer; the sweeps relax in place).
-    fn full_solve_buffer(&self) -> usize {
+    /// The phi buffer that holds the finest level's solution: the cascade's first solve starts
+    /// every solve after an invalidation, each level's start writes the other buffer, and the
+    /// sweeps (the warm-started ones too) relax in place.
+    fn solution_buffer(&self) -> usize {
         self.levels.len() % 2
     }
 
@@ -422,7 +417,7 @@ impl Solver {
         };
         if self.plan == Solve::Warm {
             // From the last solution, in place.
-            let phi = self.current;
+            let phi = self.solution_buffer();
             pass.set_bind_group(0, &self.groups[0][UP][phi], &[]);
             dispatch(pass, &p.coefficient, 0);
             for _ in 0..WARM_SWEEPS {
@@ -452,7 +447,7 @@ impl Solver {
                 sweep(pass, l, phi);
             }
         }
-        debug_assert_eq!(phi, self.current);
+        debug_assert_eq!(phi, self.solution_buffer());
         pass.set_bind_group(0, &self.groups[0][UP][phi], &[]);
         dispatch(pass, &p.store, 0);
     }

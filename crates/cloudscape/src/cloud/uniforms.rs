@@ -334,9 +334,7 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
     let (ground_ambient, ground_sun) = ground_radiance(params, &lights, ambient, sky.filter(|_| atmosphere));
     let (view_extinction, light_extinction, albedo) = params.lighting.coefficients();
     let ms = &params.lighting.multiple_scattering;
-    let g = params.lighting.forward_scattering * (1.0 - params.lighting.lobe_blend)
-        + params.lighting.back_scattering * params.lighting.lobe_blend;
-    let scales = ms.octave_scales(albedo, g);
+    let scales = ms.octave_scales(albedo, params.lighting.phase_mean_cosine());
     let ap = if atmosphere { air.aerial_perspective } else { 0.0 };
     let rayleigh = crate::atmosphere::RAYLEIGH_SCATTERING.map(|b| b * air.rayleigh * ap);
     let mie = (crate::atmosphere::MIE_SCATTERING + crate::atmosphere::MIE_ABSORPTION) * air.mie * ap;
@@ -466,8 +464,6 @@ fn light_slots(params: &CloudParams) -> ([[f32; 4]; 4], u32) {
 pub(super) fn diffusion_medium(params: &CloudParams) -> super::diffusion::Medium {
     let (light_dirs, light_count) = light_slots(params);
     let (_, light_extinction, albedo) = params.lighting.coefficients();
-    let l = &params.lighting;
-    let blend = l.lobe_blend.clamp(0.0, 1.0);
     super::diffusion::Medium {
         domain_min: params.domain.min,
         domain_max: params.domain.max,
@@ -475,7 +471,7 @@ pub(super) fn diffusion_medium(params: &CloudParams) -> super::diffusion::Medium
         light_count,
         extinction: light_extinction,
         albedo,
-        phase_g: (1.0 - blend) * l.forward_scattering + blend * l.back_scattering,
+        phase_g: params.lighting.phase_mean_cosine(),
     }
 }
 

@@ -204,6 +204,12 @@ impl LightingParams {
         super::param::check(self, "lighting")
     }
 
+    /// The phase function's mean cosine: `mix(forward_scattering, back_scattering, lobe_blend)`.
+    pub fn phase_mean_cosine(&self) -> f32 {
+        let blend = self.lobe_blend.clamp(0.0, 1.0);
+        (1.0 - blend) * self.forward_scattering + blend * self.back_scattering
+    }
+
     /// Extinction per meter at density 1 of the view rays, of the light rays, and the
     /// single-scattering albedo, in the current mode.
     pub fn coefficients(&self) -> (f32, f32, f32) {
