@@ -44,7 +44,7 @@
 //! off the truth, so each box configuration (and each `QualityLevel`, the `level` rows) is also
 //! measured against the path tracer: the hold-out scenes of `tests/references/holdout/`
 //! (Mitsuba 3; issue 15) rendered at 160x90 with the configuration's quality, the camera still
-//! (a temporal subset converged over `converged_frames`, as `still` renders it), by the mean
+//! (a temporal subset converged by `Renderer::render_converged`, as `still` renders it), by the mean
 //! relative error `sum |ours - ref| / sum ref`, single scattering (`error_vs_reference_ss`)
 //! and multiple scattering (`error_vs_reference_ms`, the octave model's error included; the
 //! diffusion rows' with diffusion). The layer rows have no references (n/a). `target/bench/accuracy.png` plots the errors against

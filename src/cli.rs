@@ -445,7 +445,7 @@ impl StillArgs {
                     .find(|l| l.name().eq_ignore_ascii_case(level))
                     .ok_or_else(|| format!("--quality {level}: unknown level"))?;
                 // The level as it is, its temporal subset included: Low and Medium converge
-                // over `QualityParams::converged_frames`, as tests/quality_accuracy.rs measures
+                // over several frames (`Renderer::render_converged`), as tests/quality_accuracy.rs measures
                 // them (one frame of them would be a sixteenth or a quarter of the image).
                 preset.quality =
                     QualityParams { shadow_map_resolution: preset.quality.shadow_map_resolution, ..level.params() };
@@ -501,17 +501,16 @@ impl StillArgs {
         } else {
             renderer.regenerate_density(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?
         };
-        // With a temporal subset each frame marches part of the pixels: the view converges
-        // over `converged_frames` (the timings are the last frame's).
-        let frames = preset.quality.converged_frames();
+        // With a temporal subset the view converges over several frames (`render_converged`;
+        // the timings are the last frame's).
+        let frames = preset.quality.converged_frames_every_pixel();
         let bar =
             (frames > 1 || self.quality.as_deref() == Some("reference")).then(|| progress_bar(frames as u64, "frames"));
-        let mut t = renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
-        bar.iter().for_each(|b| b.inc(1));
-        for _ in 1..frames {
-            t = renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
-            bar.iter().for_each(|b| b.inc(1));
-        }
+        let t = renderer
+            .render_converged(&gpu.device, &gpu.queue, &mut |done, _| {
+                bar.iter().for_each(|b| b.set_position(done as u64))
+            })
+            .map_err(|e| e.to_string())?;
         if let Some(b) = bar {
             b.finish_and_clear();
         }
@@ -585,7 +584,6 @@ impl StillArgs {
         }
         let bar = progress_bar((frames - self.first_frame) as u64, "frames");
         let start = self.time.unwrap_or(0.0);
-        let converge = preset.quality.converged_frames();
         let mut written = 0;
         for k in self.first_frame..frames {
             if stop.load(std::sync::atomic::Ordering::SeqCst) {
@@ -611,9 +609,7 @@ impl StillArgs {
             if !p.layer.enabled && p.animation.is_animated() {
                 renderer.regenerate_density(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
             }
-            for _ in 0..converge {
-                renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
-            }
+            renderer.render_converged(&gpu.device, &gpu.queue, &mut |_, _| ()).map_err(|e| e.to_string())?;
             if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
             }

@@ -292,8 +292,8 @@ impl Yardstick {
 
     /// The relative errors `[single, multiple scattering]` of each scene at `quality` (the
     /// volume size stays the density file's), each rendered at [`SUPERSAMPLE`] times the
-    /// references' size with the camera still, as `still` renders it: converged over
-    /// `QualityParams::converged_frames`.
+    /// references' size with the camera still, as `still` renders it: converged
+    /// (`Renderer::render_converged`).
     pub fn scene_errors(
         &mut self,
         gpu: &cloudscape::HeadlessGpu,
@@ -310,7 +310,6 @@ impl Yardstick {
         quality: &cloudscape::QualityParams,
         multiple: Option<&cloudscape::MultipleScattering>,
     ) -> Result<Vec<[f32; 2]>, String> {
-        let frames = quality.converged_frames();
         let mut out = Vec::new();
         for case in &mut self.cases {
             let mut e = [0.0f32; 2];
@@ -322,9 +321,7 @@ impl Yardstick {
                 }
                 case.renderer.set_preset(&gpu.device, &gpu.queue, &p).map_err(|e| e.to_string())?;
                 case.renderer.reset_history();
-                for _ in 0..frames {
-                    case.renderer.render(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?;
-                }
+                case.renderer.render_converged(&gpu.device, &gpu.queue, &mut |_, _| ()).map_err(|e| e.to_string())?;
                 let img = downsample(
                     &case.renderer.read_hdr(&gpu.device, &gpu.queue).map_err(|e| e.to_string())?,
                     SUPERSAMPLE,

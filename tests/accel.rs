@@ -377,6 +377,31 @@ fn wind_moves_the_clouds_and_slab_regeneration_keeps_up() {
 }
 
 #[test]
+fn a_paused_animation_generates_its_volume_once() {
+    // Wind, with the time standing still: the volume shown is that time's, so streaming it
+    // again over `regeneration_frames` would only restart a still view's accumulation at every
+    // swap (the editor's screenshot of a paused animation never converged).
+    let mut p = test_preset();
+    p.animation.wind = [40.0, 0.0, 0.0];
+    p.animation.regeneration_frames = 4;
+    let gpu = gpu();
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor::new(TEST_WIDTH, TEST_HEIGHT)).unwrap();
+    let frame = |r: &mut Renderer, t: f64| {
+        r.set_time(t);
+        r.render(&gpu.device, &gpu.queue).unwrap()
+    };
+    if frame(&mut r, 5.0).gbuffer_ms.is_none() {
+        eprintln!("skipped: the adapter has no timestamps to tell density work by");
+        return;
+    }
+    let paused: Vec<bool> = (0..10).map(|_| frame(&mut r, 5.0).density_ms.is_some()).collect();
+    assert!(paused.iter().all(|d| !d), "density work while paused: {paused:?}");
+    // Once the time moves on, the volume streams again, a slab a frame.
+    let playing: Vec<bool> = (1..=8).map(|k| frame(&mut r, 5.0 + 0.1 * k as f64).density_ms.is_some()).collect();
+    assert!(playing.iter().all(|d| *d), "no density work while playing: {playing:?}");
+}
+
+#[test]
 fn temporal_reuse_survives_moving_clouds_without_smearing() {
     let mut base = test_preset();
     base.animation.wind = [60.0, 0.0, 20.0];

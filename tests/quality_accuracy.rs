@@ -1,6 +1,6 @@
 //! The accuracy users get at each quality level (issue 18): the path-traced scenes rendered at
 //! `QualityLevel::Low`, `Medium`, `High` (the default still quality) and `Ultra` as `still`
-//! renders them (the camera still; a temporal subset converged: `converged_frames`), at
+//! renders them (the camera still; a temporal subset converged: `render_converged`), at
 //! `validation::SUPERSAMPLE` times the references' size and box-filtered to it, against the
 //! Mitsuba 3 references, by the mean relative error `sum |ours - ref| / sum ref`
 //! (`cloudscape_suite::validation::Yardstick`).

@@ -719,12 +719,9 @@ impl EditorApp {
         let desc = cloudscape::RendererDescriptor::new(w, h);
         let mut r = cloudscape::Renderer::new(device, queue, &self.preset, &desc).map_err(|e| e.to_string())?;
         r.set_debug_view(self.debug_view());
-        // At the animation's time, and converged (`QualityParams::converged_frames`).
+        // At the animation's time, and converged (`Renderer::render_converged`).
         r.set_time(self.time);
-        let frames = self.preset.quality.converged_frames();
-        for _ in 0..frames {
-            r.render(device, queue).map_err(|e| e.to_string())?;
-        }
+        r.render_converged(device, queue, &mut |_, _| ()).map_err(|e| e.to_string())?;
         let (w, h) = write(&r)?;
         Ok(format!("wrote {exr} and {png} ({w}x{h})"))
     }

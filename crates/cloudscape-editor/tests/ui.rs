@@ -319,18 +319,25 @@ fn the_screenshot_is_converged_and_at_the_animation_time() {
     let rs = app.render_state.clone().expect("a wgpu render state");
     app.screenshot(&rs).expect("the screenshot is written");
     let shot = cloudscape::LinearImage::read_exr(format!("{}.exr", app.shot_path)).unwrap();
-    // The renderer's own still view after `frames` frames: converged after `converged_frames`
-    // (its samples spread over the output pixels, so no single frame equals it).
-    let expected = |time: f64, frames: u32| {
+    // The renderer's own still view: converged (`render_converged`, which tests/render.rs
+    // holds to the image of `converged_frames` frames), or after `frames` frames (its samples
+    // spread over the output pixels, so no single frame equals it).
+    let expected = |time: f64, frames: Option<u32>| {
         let desc = cloudscape::RendererDescriptor::new(96, 54);
         let mut r = cloudscape::Renderer::new(&rs.device, &rs.queue, &app.preset, &desc).unwrap();
         r.set_time(time);
-        for _ in 0..frames {
-            r.render(&rs.device, &rs.queue).unwrap();
+        match frames {
+            Some(frames) => {
+                for _ in 0..frames {
+                    r.render(&rs.device, &rs.queue).unwrap();
+                }
+            }
+            None => {
+                r.render_converged(&rs.device, &rs.queue, &mut |_, _| ()).unwrap();
+            }
         }
         r.read_hdr(&rs.device, &rs.queue).unwrap()
     };
-    let frames = app.preset.quality.converged_frames();
     // Relative RMSE, with radiance clamped at 4 so that the sun disk does not hide the clouds
     // (the tolerance of tests/accel.rs's converged temporal reprojection, 0.001).
     let rel_rmse = |a: &cloudscape::LinearImage, b: &cloudscape::LinearImage| {
@@ -344,12 +351,12 @@ fn the_screenshot_is_converged_and_at_the_animation_time() {
         }
         (num / den.max(1e-12)).sqrt()
     };
-    let e = rel_rmse(&shot, &expected(30.0, frames));
+    let e = rel_rmse(&shot, &expected(30.0, None));
     assert!(e < 1.0e-3, "the screenshot is not the converged image: relative RMSE {e}");
     // Not one Bayer cycle of it (1/16 of the pixels a frame, the light volume at 64 texels).
-    let e1 = rel_rmse(&shot, &expected(30.0, 16));
+    let e1 = rel_rmse(&shot, &expected(30.0, Some(16)));
     assert!(e1 > 1.0e-2, "the converged image is one cycle's: relative RMSE {e1}");
-    let e0 = rel_rmse(&shot, &expected(0.0, frames));
+    let e0 = rel_rmse(&shot, &expected(0.0, None));
     assert!(e0 > 1.0e-2, "the screenshot ignores the animation time: relative RMSE {e0} to t = 0");
     for ext in ["exr", "png"] {
         std::fs::remove_file(format!("{}.{ext}", app.shot_path)).ok();

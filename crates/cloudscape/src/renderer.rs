@@ -19,6 +19,9 @@ use glam::{Mat4, Vec3};
 /// Default format of the renderer's display output.
 pub const LDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 
+/// Frames [`Renderer::render_converged`] submits between waits for the GPU.
+const HISTORY_FRAMES_IN_FLIGHT: u32 = 8;
+
 /// Creation options of a [`Renderer`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RendererDescriptor {
@@ -146,6 +149,8 @@ pub struct Renderer {
     preset: Preset,
     density_dirty: bool,
     debug_view: DebugView,
+    /// Inside [`render_converged`](Self::render_converged): every frame marches every pixel.
+    march_every_pixel: bool,
     timer: Option<Timer>,
     _weather: Option<wgpu::Texture>,
     /// glTF files already read, by path: scene edits (a ground color, a model's transform)
@@ -224,6 +229,7 @@ impl Renderer {
             preset: preset.clone(),
             density_dirty: true,
             debug_view: DebugView::Final,
+            march_every_pixel: false,
             timer,
             _weather: None,
             models: Default::default(),
@@ -728,6 +734,11 @@ impl Renderer {
             self.animation.next_slab = 0;
         }
         if self.animation.next_slab == 0 {
+            if self.animation.front_time == now {
+                // The volume shown is this time's (the animation is paused): streaming the
+                // same volume again would only restart a still view's history at each swap.
+                return Ok(None);
+            }
             self.animation.back_time = now;
         }
         let slab = self.animation.next_slab;
@@ -760,6 +771,7 @@ impl Renderer {
         let (width, height) = self.clouds.size();
         let mut params = CloudParams::from_preset(&self.preset, width as f32 / height as f32);
         params.debug_view = self.debug_view;
+        params.march_every_pixel = self.march_every_pixel;
         let density_work = self.plan_density(device)?;
         let mut swap = false;
         if let Some((density, slab, count, back)) = &density_work {
@@ -834,13 +846,77 @@ impl Renderer {
     /// shadow map, clouds, tonemap, and the copy of the GPU timestamps (when the device has
     /// them). The host submits the encoder, then may call [`read_timings`](Self::read_timings).
     pub fn record(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder) -> Result<()> {
+        self.record_frame(device, encoder, true)
+    }
+
+    /// Renders the view converged, as a still: the image that a still camera's temporal
+    /// subset reaches after [`QualityParams::converged_frames`](crate::QualityParams::converged_frames)
+    /// frames of [`render`](Self::render) (one frame without a subset), with the same samples
+    /// per pixel, in fewer and cheaper frames; returns the last frame's timings.
+    /// `progress(done, total)` is called as the frames finish.
+    ///
+    /// - Each frame marches every pixel (`CloudParams::march_every_pixel`), so the samples
+    ///   take [`converged_frames_every_pixel`](crate::QualityParams::converged_frames_every_pixel)
+    ///   frames: 19 instead of 289 at Low.
+    /// - Only the first and the last frame are whole. Those between record what the clouds'
+    ///   history needs (the density work, the light volume, the march, the resolve) and are
+    ///   submitted without a wait for each: the G-buffer, the shadow map, the composite and
+    ///   the tonemap would draw the same image again.
+    ///
+    /// The history starts over at the first frame, and again at the next `render`.
+    pub fn render_converged(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        progress: &mut dyn FnMut(u32, u32),
+    ) -> Result<FrameTimings> {
+        self.march_every_pixel = true;
+        let result = self.render_converged_frames(device, queue, progress);
+        self.march_every_pixel = false;
+        result
+    }
+
+    fn render_converged_frames(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        progress: &mut dyn FnMut(u32, u32),
+    ) -> Result<FrameTimings> {
+        let frames = self.preset.quality.converged_frames_every_pixel().max(1);
+        if frames > 1 {
+            self.render(device, queue)?;
+            progress(1, frames);
+            for k in 2..frames {
+                self.prepare(device, queue)?;
+                let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("cloudscape history frame"),
+                });
+                self.record_frame(device, &mut encoder, false)?;
+                catch(device, "submitting a frame", || queue.submit([encoder.finish()]))?;
+                // Wait now and then, so that the queue holds a bounded number of frames.
+                if k % HISTORY_FRAMES_IN_FLIGHT == 0 {
+                    device
+                        .poll(wgpu::PollType::wait_indefinitely())
+                        .map_err(|e| crate::Error::Readback(e.to_string()))?;
+                    progress(k, frames);
+                }
+            }
+        }
+        let timings = self.render(device, queue)?;
+        progress(frames, frames);
+        Ok(timings)
+    }
+
+    /// `record`, or with `full == false` only what the clouds' history needs (see
+    /// [`render_converged`](Self::render_converged)).
+    fn record_frame(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder, full: bool) -> Result<()> {
         if !self.plan.prepared {
             return Err(crate::Error::CallOrder { call: "Renderer::record", needs: "Renderer::prepare" });
         }
         let plan = self.plan;
         self.plan.prepared = false;
         let slot = self.timer.as_ref().and_then(|t| t.ring.iter().position(|r| r.state == ReadState::Idle));
-        let timer = self.timer.as_ref().filter(|_| slot.is_some());
+        let timer = self.timer.as_ref().filter(|_| slot.is_some() && full);
         let ts = |s: Slot| {
             timer.map(|t| wgpu::RenderPassTimestampWrites {
                 query_set: &t.queries,
@@ -860,6 +936,10 @@ impl Renderer {
         if self.preset.layer.enabled {
             let density = &mut self.density;
             catch(device, "baking the layer noise", || density.record_noise(encoder))?;
+        }
+        if !full {
+            catch(device, "recording a frame", || -> Result<()> { self.clouds.record_history(encoder) })??;
+            return Ok(());
         }
         let drawn = self.shadow.as_ref().and_then(|s| s.light_view_proj());
         let draw_shadow = drawn.is_some() && self.shadow_drawn != drawn;

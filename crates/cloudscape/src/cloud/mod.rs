@@ -189,6 +189,15 @@ pub struct CloudParams {
     /// below the horizon show it beyond the solids, lit and shadowed by the clouds. `None`:
     /// the sky below the horizon shows there and lights the bases.
     pub planet_ground: Option<([f32; 3], f32)>,
+    /// Under a temporal subset, march every pixel each frame and keep the history and the
+    /// still view's accumulation as the subset would: a still converges in n^2 times fewer
+    /// frames, each marching n^2 times the pixels, so the frames' fixed work (the resolve, the
+    /// super-resolution) runs n^2 times less (see
+    /// [`QualityParams::converged_frames_every_pixel`](crate::QualityParams::converged_frames_every_pixel)).
+    /// For renders that look only at the converged image, such as
+    /// [`Renderer::render_converged`](crate::Renderer::render_converged); a moving view would
+    /// pay the whole march each frame.
+    pub march_every_pixel: bool,
 }
 
 /// Which light the bound shadow map belongs to, and its projection.
@@ -223,6 +232,7 @@ impl CloudParams {
             animation: preset.animation.clone(),
             time: 0.0,
             planet_ground: preset.scene.ground.then_some((preset.scene.ground_albedo, preset.scene.ground_height)),
+            march_every_pixel: false,
         }
     }
 }
@@ -269,8 +279,9 @@ struct Plan {
     run_layer_shadow: bool,
     cloud_size: (u32, u32),
     march_size: (u32, u32),
-    subset: u32,
-    /// History written this frame (when subset > 1).
+    /// The temporal history runs (a temporal subset).
+    temporal: bool,
+    /// History written this frame (with `temporal`).
     history: usize,
     /// The output history `fs_accumulate` writes this frame (a still view below the output
     /// size), if it runs.
@@ -314,7 +325,7 @@ pub struct CloudPass {
     resolve: wgpu::RenderPipeline,
     /// `fs_accumulate` (compiled on first use), its group-1 layout, and its output-resolution
     /// history (made on first use, dropped on resize).
-    accumulate: Option<wgpu::RenderPipeline>,
+    accumulate: Option<[wgpu::RenderPipeline; 2]>,
     accumulate_layout: wgpu::BindGroupLayout,
     accumulate_pipeline_layout: wgpu::PipelineLayout,
     super_resolution: Option<SuperResolution>,
@@ -1011,6 +1022,11 @@ impl CloudPass {
         while subset > 1 && (subset > cw || subset > ch) {
             subset /= 2;
         }
+        // The history runs under a subset; the march takes 1/subset^2 of the pixels, or all.
+        let temporal_on = subset > 1;
+        if params.march_every_pixel {
+            subset = 1;
+        }
 
         // The light volume and grid: rebuilt when the density or what they depend on changed.
         // The part of the light volume in use (allocated for LIGHT_VOLUME_MAX_TEXELS).
@@ -1032,7 +1048,7 @@ impl CloudPass {
         }
         let n2 = (subset * subset) as u64;
         if q.rebuilds_light_volume_when_still()
-            && subset > 1
+            && temporal_on
             && features.light_volume
             && !features.layer
             && self.temporal.frames_unchanged >= n2
@@ -1116,11 +1132,12 @@ impl CloudPass {
 
         let view_proj = params.proj * params.view;
         let key = (cw, ch, subset, params.debug_view.code());
-        let temporal = self.temporal.advance(key, scene, view_proj, params.cloud_motion, run_volume || run_diffusion);
+        let temporal =
+            self.temporal.advance(key, temporal_on, scene, view_proj, params.cloud_motion, run_volume || run_diffusion);
         // A still view below the output size converges at the output resolution, which the
         // composite then reads as is.
         let upsample = (cw, ch) != (self.width, self.height);
-        let accumulate = match temporal.super_resolution.filter(|_| upsample && subset > 1) {
+        let accumulate = match temporal.super_resolution.filter(|_| upsample && temporal_on) {
             Some(_) => Some(self.ensure_super_resolution()?),
             None => None,
         };
@@ -1155,7 +1172,7 @@ impl CloudPass {
             run_layer_shadow,
             cloud_size: (cw, ch),
             march_size: (cw.div_ceil(subset), ch.div_ceil(subset)),
-            subset,
+            temporal: temporal_on,
             history: temporal.history,
             accumulate,
         };
@@ -1166,19 +1183,24 @@ impl CloudPass {
     /// the next output history and returns it.
     fn ensure_super_resolution(&mut self) -> Result<usize> {
         if self.accumulate.is_none() {
-            let key = PipelineKey { upsample: true, ..PipelineKey::default() };
-            let pipeline = catch(&self.device, "compiling the super-resolution pipeline", || {
-                fullscreen_pipeline_with(
-                    &self.device,
-                    "cloudscape super-resolution pipeline",
-                    &self.module,
-                    &self.accumulate_pipeline_layout,
-                    "fs_accumulate",
-                    &SuperResolution::FORMATS,
-                    &key.constants(),
-                )
-            })?;
-            self.accumulate = Some(pipeline);
+            // With the upsampled prior for the composite, and without it for the frames that
+            // only build the history (`record_history`; UPSAMPLE off makes the prior one load).
+            let pipelines = [true, false].map(|upsample| {
+                let key = PipelineKey { upsample, ..PipelineKey::default() };
+                catch(&self.device, "compiling the super-resolution pipeline", || {
+                    fullscreen_pipeline_with(
+                        &self.device,
+                        "cloudscape super-resolution pipeline",
+                        &self.module,
+                        &self.accumulate_pipeline_layout,
+                        "fs_accumulate",
+                        &SuperResolution::FORMATS,
+                        &key.constants(),
+                    )
+                })
+            });
+            let [full, history] = pipelines;
+            self.accumulate = Some([full?, history?]);
         }
         let sr = match &mut self.super_resolution {
             Some(sr) => sr,
@@ -1267,11 +1289,30 @@ impl CloudPass {
         self.record_stages(encoder, None, &[stage])
     }
 
+    /// Records what a frame adds to the clouds' history, the volume, march and resolve
+    /// stages, for a frame whose image is not looked at: a still view's accumulation before
+    /// its last frame (`Renderer::render_converged`). The super-resolution's clouds, which
+    /// only the composite reads, are left for the next whole frame's [`record`](Self::record)
+    /// to write.
+    pub fn record_history(&self, encoder: &mut wgpu::CommandEncoder) -> Result<()> {
+        self.record_stages_with(encoder, None, &[CloudStage::Volume, CloudStage::March, CloudStage::Resolve], true)
+    }
+
     fn record_stages(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         timestamps: Option<CloudTimestamps<'_>>,
         stages: &[CloudStage],
+    ) -> Result<()> {
+        self.record_stages_with(encoder, timestamps, stages, false)
+    }
+
+    fn record_stages_with(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timestamps: Option<CloudTimestamps<'_>>,
+        stages: &[CloudStage],
+        history_only: bool,
     ) -> Result<()> {
         let not_bound =
             || Error::CallOrder { call: "CloudPass::record", needs: "CloudPass::bind (after new and resize)" };
@@ -1379,7 +1420,7 @@ impl CloudPass {
             pass.draw(0..3, 0..1);
         }
         let (cw, ch) = plan.cloud_size;
-        let temporal = plan.subset > 1;
+        let temporal = plan.temporal;
         if temporal && stages.contains(&CloudStage::Resolve) {
             let cur = plan.history;
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -1397,7 +1438,8 @@ impl CloudPass {
             pass.set_bind_group(1, &self.resolve_groups[1 - cur], &[]);
             pass.draw(0..3, 0..1);
             drop(pass);
-            if let (Some(w), Some(sr), Some(pipeline)) = (plan.accumulate, &self.super_resolution, &self.accumulate) {
+            if let (Some(w), Some(sr), Some(pipelines)) = (plan.accumulate, &self.super_resolution, &self.accumulate) {
+                let pipeline = &pipelines[history_only as usize];
                 let views = sr.views(w);
                 let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                     label: Some("cloudscape super-resolution pass"),

@@ -114,11 +114,14 @@ pub(super) struct Temporal {
 }
 
 impl Temporal {
-    /// Steps to the next frame: `key` is (cloud width, height, subset, debug view code);
+    /// Steps to the next frame: `key` is (cloud width, height, subset, debug view code), the
+    /// subset the march takes (1 under `CloudParams::march_every_pixel`); `temporal` is true
+    /// when the history runs (a temporal subset, whether or not the march takes all pixels);
     /// `changed_volume` is true when the density's light volume or grid is rebuilt this frame.
     pub(super) fn advance(
         &mut self,
         key: (u32, u32, u32, u32),
+        temporal: bool,
         scene: Scene,
         view_proj: Mat4,
         cloud_motion: [f32; 3],
@@ -141,11 +144,11 @@ impl Temporal {
         let still = history_valid && self.frames_unchanged >= (subset * subset) as u64;
         let offset = bayer_offset(subset, self.frame);
         let flags = history_valid as u32 | (still as u32) << 1;
-        let history = if subset > 1 { 1 - self.history } else { self.history };
+        let history = if temporal { 1 - self.history } else { self.history };
         // Sample k of each pixel: the second cycle replaces the first (exact from then on),
         // each later one is averaged in.
         let cycle = self.frames_unchanged / (subset * subset) as u64;
-        let k = if still && subset > 1 { cycle } else { 1 };
+        let k = if still && temporal { cycle } else { 1 };
         let weight = 1.0 / k.clamp(1, MAX_SAMPLES) as f32;
         let accumulating = k >= 2;
         let reset = accumulating && !self.accumulating;
@@ -193,8 +196,9 @@ mod tests {
         let mut t = Temporal::default();
         let scene = Scene::new(&CloudParams::from_preset(&crate::Preset::default(), 16.0 / 9.0), 0, 1.0);
         let n = 2u32;
-        let frames: Vec<TemporalFrame> =
-            (0..5 * n * n).map(|_| t.advance((64, 36, n, 0), scene.clone(), Mat4::IDENTITY, [0.0; 3], false)).collect();
+        let frames: Vec<TemporalFrame> = (0..5 * n * n)
+            .map(|_| t.advance((64, 36, n, 0), true, scene.clone(), Mat4::IDENTITY, [0.0; 3], false))
+            .collect();
         // The first two Bayer cycles replace the history with one sample at the step jitter.
         for f in &frames[..(2 * n * n) as usize] {
             assert_eq!(f.accumulation, [1.0, 0.0, 0.0, 0.0]);
@@ -215,14 +219,26 @@ mod tests {
         assert_eq!(frames[(2 * n * n) as usize + 1].super_resolution, Some(false));
         assert!(frames[..(2 * n * n) as usize].iter().all(|f| f.super_resolution.is_none()));
         // A change starts over.
-        let moved = t.advance((64, 36, n, 0), scene, Mat4::from_translation(glam::Vec3::X), [0.0; 3], false);
+        let moved = t.advance((64, 36, n, 0), true, scene, Mat4::from_translation(glam::Vec3::X), [0.0; 3], false);
         assert_eq!(moved.accumulation, [1.0, 0.0, 0.0, 0.0]);
         assert_eq!(moved.super_resolution, None);
+        // Marching every pixel under a subset (`march_every_pixel`): a Bayer cycle of one
+        // frame, the history written alternately, the k-th frame's sample averaged in.
+        let mut every = Temporal::default();
+        let scene_every = Scene::new(&CloudParams::from_preset(&crate::Preset::default(), 16.0 / 9.0), 0, 1.0);
+        let frames: Vec<TemporalFrame> = (0..6)
+            .map(|_| every.advance((64, 36, 1, 0), true, scene_every.clone(), Mat4::IDENTITY, [0.0; 3], false))
+            .collect();
+        let weights: Vec<f32> = frames.iter().map(|f| f.accumulation[0]).collect();
+        assert_eq!(weights, [1.0, 1.0, 1.0 / 2.0, 1.0 / 3.0, 1.0 / 4.0, 1.0 / 5.0]);
+        assert!(frames.windows(2).all(|w| w[0].history != w[1].history));
+        assert_eq!(frames[2].accumulation[1], jitter_shift(2));
+        assert_eq!(frames[2].super_resolution, Some(true));
         // Without temporal reuse there is no history to average into.
         let mut single = Temporal::default();
         let scene = Scene::new(&CloudParams::from_preset(&crate::Preset::default(), 16.0 / 9.0), 0, 1.0);
         for _ in 0..10 {
-            let f = single.advance((64, 36, 1, 0), scene.clone(), Mat4::IDENTITY, [0.0; 3], false);
+            let f = single.advance((64, 36, 1, 0), false, scene.clone(), Mat4::IDENTITY, [0.0; 3], false);
             assert_eq!(f.accumulation[0], 1.0);
         }
     }

@@ -118,10 +118,25 @@ impl QualityParams {
     /// the history starts over). (The cloud layers have no light volume; there the estimate
     /// is that many frames long.)
     pub fn converged_frames(&self) -> u32 {
-        let n = self.temporal_subset.max(1);
-        if n == 1 {
+        self.frames_to_converge(self.temporal_subset.max(1))
+    }
+
+    /// [`converged_frames`](Self::converged_frames) when each frame marches every pixel
+    /// (`CloudParams::march_every_pixel`, as [`Renderer::render_converged`](crate::Renderer::render_converged)
+    /// does): the same samples per pixel, with a Bayer cycle of one frame, so
+    /// 1 + [`still_samples`](Self::still_samples) frames, and 2 more for the light volume's
+    /// rebuild (1 without temporal reuse).
+    pub fn converged_frames_every_pixel(&self) -> u32 {
+        self.frames_to_converge(1)
+    }
+
+    /// The frames a still view converges in when each frame marches `1 / march_subset^2` of
+    /// the pixels (see [`converged_frames`](Self::converged_frames)).
+    fn frames_to_converge(&self, march_subset: u32) -> u32 {
+        if self.temporal_subset.max(1) == 1 {
             return 1;
         }
+        let n = march_subset;
         let upgrade = if self.rebuilds_light_volume_when_still() { n * n + 1 } else { 0 };
         n * n * (1 + self.still_samples()) + upgrade
     }
