@@ -80,7 +80,9 @@ fn hour(s: &str) -> Result<f64, String> {
 
 struct Flight {
     world: World,
-    texture: Option<egui::TextureId>,
+    /// The view's image as the editor's blit draws it (an egui image costs lavapipe about
+    /// 30 ns a pixel: 28 ms a frame at 1280x720).
+    texture: Option<cloudscape_editor::blit::BlitImage>,
 }
 
 struct FlightApp {
@@ -290,11 +292,8 @@ impl FlightApp {
                 self.governor.update(t.clouds_ms.map_or(t.cpu_ms, |c| c + t.upscale_ms.unwrap_or(0.0)));
             }
         }
-        let mut egui_renderer = rs.renderer.write();
-        let view = f.world.renderer.ldr_view();
-        match f.texture {
-            Some(id) => egui_renderer.update_egui_texture_from_wgpu_texture(device, view, wgpu::FilterMode::Linear, id),
-            None => f.texture = Some(egui_renderer.register_native_texture(device, view, wgpu::FilterMode::Linear)),
+        if f.texture.is_none() {
+            f.texture = Some(cloudscape_editor::blit::BlitImage::new(rs, f.world.renderer.ldr_view()));
         }
         self.frames += 1;
         Ok(())
@@ -414,9 +413,8 @@ impl eframe::App for FlightApp {
                     self.error = Some(e.to_string());
                 }
             }
-            if let Some(id) = self.flight.as_ref().and_then(|f| f.texture) {
-                let uv = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
-                ui.painter().image(id, rect, uv, egui::Color32::WHITE);
+            if let Some(image) = self.flight.as_ref().and_then(|f| f.texture.as_ref()) {
+                image.paint(ui.painter(), rect);
             }
             self.hud(ui);
         });

@@ -21,6 +21,7 @@
 //! quality settings as the still renderer does. Animated presets (wind, evolution) play with
 //! the Play button.
 
+pub mod blit;
 pub mod camera;
 pub mod panels;
 pub mod viewport;
@@ -165,6 +166,8 @@ pub struct EditorApp {
     /// Frames per second of the UI, smoothed.
     pub fps: f32,
     viewport_pixels: (u32, u32),
+    /// Where the viewport's image was drawn last frame, in points.
+    pub viewport_rect: egui::Rect,
     /// Screenshot size (0 = the viewport's size) and base path.
     pub shot_size: [u32; 2],
     /// Screenshot base path (without extension).
@@ -243,6 +246,7 @@ impl EditorApp {
             time: 0.0,
             fps: 0.0,
             viewport_pixels: (1, 1),
+            viewport_rect: egui::Rect::NOTHING,
             shot_size: [0, 0],
             shot_path: "cloudscape-shot".into(),
             model_path: String::new(),
@@ -519,7 +523,7 @@ impl EditorApp {
         });
     }
 
-    fn compare_panel(&mut self, ui: &mut egui::Ui, rs: Option<&egui_wgpu::RenderState>) {
+    fn compare_panel(&mut self, ui: &mut egui::Ui) {
         egui::CollapsingHeader::new("A/B compare").default_open(false).show(ui, |ui| {
             ui.horizontal(|ui| {
                 if ui.button("Snapshot A").on_hover_text("Hold the current look (all but the camera) as A").clicked() {
@@ -529,7 +533,7 @@ impl EditorApp {
                     self.snapshot = None;
                     self.compare = Compare::Off;
                     // Its renderer and GPU resources go with it.
-                    self.snapshot_viewport.reset(rs);
+                    self.snapshot_viewport.reset();
                 }
             });
             ui.add_enabled_ui(self.snapshot.is_some(), |ui| {
@@ -839,8 +843,11 @@ impl EditorApp {
             format!("the GPU device was lost ({message}); the renderer is rebuilt from the current preset"),
             true,
         ));
-        self.viewport.reset(rs);
-        self.snapshot_viewport.reset(rs);
+        self.viewport.reset();
+        self.snapshot_viewport.reset();
+        if let Some(rs) = rs {
+            blit::forget(rs);
+        }
         self.recoveries += 1;
     }
 
@@ -863,7 +870,13 @@ impl EditorApp {
             let state = self.edit_state();
             (self.undoer.has_undo(&state), self.undoer.has_redo(&state))
         };
-        egui::Panel::left("parameters").resizable(true).default_size(380.0).show(ui, |ui| {
+        // The panels draw no background: the frame is cleared to their colour (`clear_color`),
+        // as an egui fill costs lavapipe about 30 ns a pixel (see `blit`): 30 ms a frame at the
+        // default window for the two panels.
+        let unfilled = |frame: egui::Frame| frame.fill(egui::Color32::TRANSPARENT);
+        let side = unfilled(egui::Frame::side_top_panel(ui.style()));
+        let central = unfilled(egui::Frame::central_panel(ui.style()));
+        egui::Panel::left("parameters").resizable(true).default_size(380.0).frame(side).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 ui.heading("Cloudscape");
                 if let Some((msg, is_error)) = &self.status {
@@ -884,14 +897,14 @@ impl EditorApp {
                 });
                 self.presets_panel(ui);
                 self.view_panel(ui, rs);
-                self.compare_panel(ui, rs);
+                self.compare_panel(ui);
                 self.weather_panel(ui, rs);
                 self.stats_panel(ui);
                 ui.separator();
                 panels::parameter_panels(ui, &mut self.preset);
             });
         });
-        egui::CentralPanel::default().show(ui, |ui| {
+        egui::CentralPanel::default().frame(central).show(ui, |ui| {
             let size = ui.available_size();
             let px = (size * ui.ctx().pixels_per_point()).round();
             self.viewport_pixels = ((px.x as u32).max(1), (px.y as u32).max(1));
@@ -900,6 +913,7 @@ impl EditorApp {
             let px = if compare == Compare::SideBySide { egui::vec2((px.x * 0.5).floor().max(1.0), px.y) } else { px };
             let scaled = (px * self.render_scale).round();
             let (rect, response) = ui.allocate_exact_size(size, egui::Sense::click_and_drag());
+            self.viewport_rect = rect;
             if let Some(rs) = rs {
                 let debug = self.debug_view();
                 let mut shown = self.preset.clone();
@@ -935,7 +949,6 @@ impl EditorApp {
                 {
                     ui.ctx().request_repaint();
                 }
-                let full = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
                 let painter = ui.painter();
                 let label = |at: egui::Pos2, text: &str| {
                     painter.text(
@@ -949,8 +962,8 @@ impl EditorApp {
                 match (compare, snapshot_texture, texture) {
                     (Compare::SideBySide, Some(a), Some(b)) => {
                         let (left, right) = rect.split_left_right_at_fraction(0.5);
-                        painter.image(a, left, full, egui::Color32::WHITE);
-                        painter.image(b, right, full, egui::Color32::WHITE);
+                        a.paint(painter, left);
+                        b.paint(painter, right);
                         label(left.min + egui::vec2(6.0, 4.0), "A (snapshot)");
                         label(right.min + egui::vec2(6.0, 4.0), "B (live)");
                     }
@@ -959,25 +972,14 @@ impl EditorApp {
                         let x = rect.min.x + rect.width() * s;
                         let left = egui::Rect::from_min_max(rect.min, egui::pos2(x, rect.max.y));
                         let right = egui::Rect::from_min_max(egui::pos2(x, rect.min.y), rect.max);
-                        painter.image(
-                            a,
-                            left,
-                            egui::Rect::from_min_max(full.min, egui::pos2(s, 1.0)),
-                            egui::Color32::WHITE,
-                        );
-                        painter.image(
-                            b,
-                            right,
-                            egui::Rect::from_min_max(egui::pos2(s, 0.0), full.max),
-                            egui::Color32::WHITE,
-                        );
+                        // Each look over the whole rectangle, clipped to its side of the split.
+                        a.paint(&painter.with_clip_rect(left.intersect(painter.clip_rect())), rect);
+                        b.paint(&painter.with_clip_rect(right.intersect(painter.clip_rect())), rect);
                         painter.vline(x, rect.y_range(), egui::Stroke::new(2.0, egui::Color32::WHITE));
                         label(rect.min + egui::vec2(6.0, 4.0), "A (snapshot)");
                         label(egui::pos2(x + 6.0, rect.min.y + 4.0), "B (live)");
                     }
-                    (_, _, Some(b)) => {
-                        painter.image(b, rect, full, egui::Color32::WHITE);
-                    }
+                    (_, _, Some(b)) => b.paint(painter, rect),
                     _ => {}
                 }
             } else {
@@ -1061,6 +1063,11 @@ impl eframe::App for EditorApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let rs = frame.wgpu_render_state().cloned().or_else(|| self.render_state.clone());
         self.frame(ui, rs.as_ref());
+    }
+
+    /// The panels' colour: they draw no background of their own (see `frame`).
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
     }
 }
 

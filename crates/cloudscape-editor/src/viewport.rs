@@ -1,21 +1,24 @@
 //! The viewport: Cloudscape's [`Renderer`] on eframe's own wgpu device, rendering into an
-//! `rgba8unorm` texture that egui shows through `register_native_texture`. It re-renders when
+//! `rgba8unorm` texture that the editor draws into egui's frame with its own pipeline
+//! ([`BlitImage`]: an egui image costs lavapipe about 30 ns a pixel). It re-renders when
 //! the preset, the debug view, the size or the time changes, and for a few more frames after
 //! that while temporal reprojection converges; the renderer regenerates the density volume
 //! only when density parameters change.
 
+use crate::blit::BlitImage;
 use crate::weather::WeatherCanvas;
 use cloudscape::{DebugView, FrameTimings, Preset, Renderer, RendererDescriptor};
 use std::sync::Arc;
 
-/// Display format egui's native textures expect (sRGB-encoded bytes in a unorm texture).
+/// Display format of the viewport's image (sRGB-encoded bytes in a unorm texture, as egui's
+/// native textures hold them).
 pub const VIEWPORT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
 /// What the viewport shows and how it is doing.
 #[derive(Default)]
 pub struct Viewport {
     renderer: Option<Renderer>,
-    texture: Option<egui::TextureId>,
+    texture: Option<BlitImage>,
     shown: Option<(Preset, DebugView, (u32, u32), u64)>,
     /// Frames still to render after a change, for temporal reprojection to converge.
     converging: u32,
@@ -49,7 +52,7 @@ impl Viewport {
         debug: DebugView,
         size: (u32, u32),
         time: f64,
-    ) -> Option<egui::TextureId> {
+    ) -> Option<BlitImage> {
         self.rendered = false;
         self.fresh_timings = false;
         if let Some(r) = &mut self.renderer {
@@ -63,7 +66,7 @@ impl Viewport {
         let wanted = (preset.clone(), debug, size, time.to_bits());
         let changed = self.shown.as_ref() != Some(&wanted) || (self.weather_pending() && self.renderer.is_some());
         if !changed && self.converging == 0 {
-            return self.texture;
+            return self.texture.clone();
         }
         if changed {
             // One Bayer cycle of the temporal subset, plus one frame.
@@ -85,7 +88,7 @@ impl Viewport {
                 self.shown = Some(wanted);
             }
         }
-        self.texture
+        self.texture.clone()
     }
 
     fn render(
@@ -148,29 +151,14 @@ impl Viewport {
         }
         self.frames += 1;
         if rebind || self.texture.is_none() {
-            let mut egui_renderer = rs.renderer.write();
-            match self.texture {
-                Some(id) => egui_renderer.update_egui_texture_from_wgpu_texture(
-                    device,
-                    r.ldr_view(),
-                    wgpu::FilterMode::Linear,
-                    id,
-                ),
-                None => {
-                    self.texture =
-                        Some(egui_renderer.register_native_texture(device, r.ldr_view(), wgpu::FilterMode::Linear))
-                }
-            }
+            self.texture = Some(BlitImage::new(rs, r.ldr_view()));
         }
         Ok(())
     }
 
-    /// Drops the renderer (its passes and GPU resources) and the egui texture; the next
+    /// Drops the renderer (its passes and GPU resources) and the image's bind group; the next
     /// `update` builds them again (after a lost device).
-    pub fn reset(&mut self, rs: Option<&egui_wgpu::RenderState>) {
-        if let (Some(id), Some(rs)) = (self.texture.take(), rs) {
-            rs.renderer.write().free_texture(&id);
-        }
+    pub fn reset(&mut self) {
         self.renderer = None;
         self.texture = None;
         self.shown = None;

@@ -542,3 +542,41 @@ fn a_b_compare_shows_the_snapshot_beside_the_live_look() {
     assert_eq!(wa, wb);
     assert!(wa.abs_diff(split_a / 2) <= 1, "side by side {wa} px, split {split_a} px");
 }
+
+#[test]
+fn the_window_shows_the_viewport_image_and_the_panels_colour() {
+    // The editor draws the viewport's image with its own pipeline (blit.rs) and the panels
+    // without a background, over a frame cleared to their colour: the window must show both.
+    let mut h = harness();
+    h.state_mut().render_scale = 1.0;
+    h.state_mut().mode = cloudscape_editor::RenderMode::Still;
+    h.run();
+    let shot = h.render().expect("the harness renders the window");
+    let app = h.state();
+    let (w, ht, image) = app.viewport.read_image(app.render_state.as_ref().unwrap()).expect("the viewport rendered");
+    let rect = app.viewport_rect;
+    let ppp = h.ctx.pixels_per_point();
+    assert_eq!((w, ht), ((rect.width() * ppp).round() as u32, (rect.height() * ppp).round() as u32));
+    // At 1:1 each window pixel inside the rectangle is its image pixel (bilinear at texel
+    // centres), within the 8-bit rounding of an sRGB frame.
+    let mut worst = 0u8;
+    for j in 1..20 {
+        for i in 1..20 {
+            let (x, y) = (i * w / 20, j * ht / 20);
+            let (sx, sy) = ((rect.min.x * ppp).round() as u32 + x, (rect.min.y * ppp).round() as u32 + y);
+            let window = shot.get_pixel(sx, sy).0;
+            let k = 4 * (y * w + x) as usize;
+            for c in 0..3 {
+                worst = worst.max(window[c].abs_diff(image[k + c]));
+            }
+        }
+    }
+    assert!(worst <= 2, "the window's viewport differs from its image by {worst}/255");
+    // Beside it, the frame as cleared (the harness clears to transparent black; eframe to the
+    // panels' colour, `clear_color`): the margin left of the viewport, the panel's bottom corner.
+    for (x, y) in [((rect.min.x * ppp) as u32 - 3, (rect.center().y * ppp) as u32), (2, shot.height() - 3)] {
+        assert_eq!(shot.get_pixel(x, y).0, [0; 4], "pixel ({x}, {y}) is painted over");
+    }
+    let visuals = h.ctx.global_style().visuals.clone();
+    assert_eq!(eframe::App::clear_color(h.state(), &visuals), visuals.panel_fill.to_normalized_gamma_f32());
+}
