@@ -203,6 +203,11 @@ override MS_DIFFUSION: bool = false;
 override ATMOSPHERE: bool = false;
 // The clouds are the sky-wide layers of cloud_layer.wgsl (else the density box).
 override LAYER: bool = false;
+// The G-buffer composite in two draws, each shading only its pixels (the early depth test
+// against the G-buffer's depth skips the others; `if` would not): the background's (the sky,
+// and with the layers the planet's ground beyond the solids), or the solids'.
+override BACKGROUND_ONLY: bool = false;
+override SOLIDS_ONLY: bool = false;
 
 const NO_SHADOW: u32 = 0xffffffffu;
 
@@ -272,6 +277,14 @@ fn diffusion_lobe(mean_cosine: f32, mu: f32) -> f32 {
 @vertex
 fn vs_main(@builtin(vertex_index) vi: u32) -> @builtin(position) vec4<f32> {
     return fullscreen_position(vi);
+}
+
+// The fullscreen triangle on the far plane (depth 1, the G-buffer's background), for the
+// composite's depth-tested draws (BACKGROUND_ONLY: LessEqual, SOLIDS_ONLY: Greater).
+@vertex
+fn vs_far(@builtin(vertex_index) vi: u32) -> @builtin(position) vec4<f32> {
+    let p = fullscreen_position(vi);
+    return vec4<f32>(p.xy, 1.0, 1.0);
 }
 
 fn unproject(ndc: vec2<f32>, depth: f32) -> vec3<f32> {

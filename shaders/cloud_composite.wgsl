@@ -207,12 +207,19 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
         // of a branch).
         var pos = s.pos;
         var t = s.t;
+        // (The split draws fix `lit` at compile time where they can, so the other path is
+        // not issued.)
         var lit = !s.background;
+        if SOLIDS_ONLY {
+            lit = true;
+        } else if BACKGROUND_ONLY {
+            lit = false;
+        }
         var albedo = textureLoad(color_tex, pix, 0).rgb;
         var n = textureLoad(normal_tex, pix, 0, 0).xyz;
         // What the solid emits (glTF emissive), added to what it reflects.
         var glow = textureLoad(normal_tex, pix, 1, 0).rgb;
-        if LAYER && s.background && lu_cf.ground_on != 0u {
+        if LAYER && !SOLIDS_ONLY && s.background && lu_cf.ground_on != 0u {
             let hit = sphere_hits(rd, lu.ground.w);
             if lu_cf.planet.y > lu_cf.ground.w && hit.x > 0.0 {
                 let x = rd * hit.x;

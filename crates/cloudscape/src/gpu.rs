@@ -389,18 +389,42 @@ pub(crate) fn fullscreen_pipeline_with(
     formats: &[wgpu::TextureFormat],
     constants: &[(&str, f64)],
 ) -> wgpu::RenderPipeline {
+    fullscreen_pipeline_depth_tested(device, label, module, layout, entry, formats, constants, None)
+}
+
+/// [`fullscreen_pipeline_with`], and with `compare` its triangle lies on the far plane (the
+/// module's `vs_far`) and is depth-tested by `compare` against a read-only
+/// [`DEPTH_FORMAT`](crate::gbuffer::DEPTH_FORMAT) attachment: only the pixels that pass are
+/// shaded.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn fullscreen_pipeline_depth_tested(
+    device: &wgpu::Device,
+    label: &str,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::PipelineLayout,
+    entry: &str,
+    formats: &[wgpu::TextureFormat],
+    constants: &[(&str, f64)],
+    compare: Option<wgpu::CompareFunction>,
+) -> wgpu::RenderPipeline {
     let targets: Vec<Option<wgpu::ColorTargetState>> = formats.iter().map(|f| Some((*f).into())).collect();
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(label),
         layout: Some(layout),
         vertex: wgpu::VertexState {
             module,
-            entry_point: Some("vs_main"),
+            entry_point: Some(if compare.is_some() { "vs_far" } else { "vs_main" }),
             compilation_options: Default::default(),
             buffers: &[],
         },
         primitive: Default::default(),
-        depth_stencil: None,
+        depth_stencil: compare.map(|compare| wgpu::DepthStencilState {
+            format: crate::gbuffer::DEPTH_FORMAT,
+            depth_write_enabled: Some(false),
+            depth_compare: Some(compare),
+            stencil: Default::default(),
+            bias: Default::default(),
+        }),
         multisample: Default::default(),
         fragment: Some(wgpu::FragmentState {
             module,

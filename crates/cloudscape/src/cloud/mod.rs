@@ -64,8 +64,8 @@ use crate::error::{Error, Result};
 use crate::gbuffer::GBufferPass;
 use crate::gpu::{
     bgl_sampler, bgl_storage_buffer, bgl_texture, bgl_uniform_cf, bgl_uniform_values, catch, check_target_size,
-    create_sampled_2d, fullscreen_pipeline_with, linear_sampler, placeholder_view, render_target, storage_2d,
-    storage_3d, texture_entry, uniform_buffer, TwoStepResize,
+    create_sampled_2d, fullscreen_pipeline_depth_tested, fullscreen_pipeline_with, linear_sampler, placeholder_view,
+    render_target, storage_2d, storage_3d, texture_entry, uniform_buffer, TwoStepResize,
 };
 use crate::layer_noise::NoiseTextures;
 use crate::preset::{
@@ -74,7 +74,7 @@ use crate::preset::{
 };
 use glam::Mat4;
 use layer::{LayerFrame, SHADOW_MAP_SIZE};
-use pipelines::{cached_pipeline, Features, PipelineKey};
+use pipelines::{cached_pipeline, CompositePart, Features, PipelineKey};
 use sky::{create_sky_table, SkyCache};
 use super_resolution::SuperResolution;
 use temporal::{Scene, Temporal};
@@ -272,7 +272,8 @@ pub struct CloudTimestamps<'a> {
 #[derive(Clone, Copy, Default)]
 struct Plan {
     march: PipelineKey,
-    composite: PipelineKey,
+    /// The composite's pipelines: one for every pixel, or the background's and the solids'.
+    composite: [Option<PipelineKey>; 2],
     run_volume: bool,
     /// The diffusion solve runs this frame.
     run_diffusion: bool,
@@ -369,6 +370,9 @@ pub struct CloudPass {
     dummy_normal: wgpu::TextureView,
     /// The normal and emission layers of host mode (unread: zero).
     dummy_surface: wgpu::TextureView,
+    /// The G-buffer's depth (bound in its mode): the read-only depth attachment of the split
+    /// composite (`CompositePart`).
+    surface_depth: Option<wgpu::TextureView>,
     no_shadow: wgpu::TextureView,
     shadow_sampler: wgpu::Sampler,
     blue_noise: (wgpu::Texture, wgpu::TextureView),
@@ -705,6 +709,7 @@ impl CloudPass {
                 sampler,
                 dummy_normal,
                 dummy_surface,
+                surface_depth: None,
                 no_shadow,
                 shadow_sampler,
                 blue_noise: create_blue_noise(device),
@@ -935,6 +940,7 @@ impl CloudPass {
                 .collect();
         })?;
         self.surface_mode = mode;
+        self.surface_depth = (mode == 0).then(|| depth.clone());
         self.background_depth = background;
         // New inputs (e.g. the animation swapping in its next volume): rebuild the light volume
         // and clamp the history until it is fresh, but keep it (a size change resets it).
@@ -1150,7 +1156,13 @@ impl CloudPass {
             matches!(params.debug_view, DebugView::DensitySlice(_)),
             upsample && accumulate.is_none(),
         );
-        self.ensure_pipelines(march, composite)?;
+        // Over the G-buffer, the final image's composite in two depth-tested draws.
+        let composite = if self.surface_depth.is_some() && params.debug_view == DebugView::Final {
+            [CompositePart::Background, CompositePart::Solids].map(|part| Some(PipelineKey { part, ..composite }))
+        } else {
+            [Some(composite), None]
+        };
+        self.ensure_pipelines(march, &composite)?;
         let frame = Frame {
             width: self.width,
             height: self.height,
@@ -1249,22 +1261,16 @@ impl CloudPass {
         }
     }
 
-    fn ensure_pipelines(&mut self, march: PipelineKey, composite: PipelineKey) -> Result<()> {
+    fn ensure_pipelines(&mut self, march: PipelineKey, composite: &[Option<PipelineKey>]) -> Result<()> {
         let (device, module) = (&self.device, &self.module);
         let march_targets = [HDR_FORMAT, AUX_FORMAT];
         let (label, layout) = ("cloudscape cloud march pipeline", &self.march_pipeline_layout);
         cached_pipeline(&mut self.march_pipelines, device, module, layout, label, "fs_march", &march_targets, march)?;
         let (label, layout) = ("cloudscape cloud composite pipeline", &self.composite_pipeline_layout);
-        cached_pipeline(
-            &mut self.composite_pipelines,
-            device,
-            module,
-            layout,
-            label,
-            "fs_composite",
-            &[HDR_FORMAT],
-            composite,
-        )?;
+        for &key in composite.iter().flatten() {
+            let pipelines = &mut self.composite_pipelines;
+            cached_pipeline(pipelines, device, module, layout, label, "fs_composite", &[HDR_FORMAT], key)?;
+        }
         Ok(())
     }
 
@@ -1458,25 +1464,34 @@ impl CloudPass {
         if stages.contains(&CloudStage::Composite) {
             let source = if temporal { 1 + plan.history } else { 0 };
             let begin = if temporal { None } else { timestamps.map(|s| s.upscale.0) };
+            // The split draws test against the G-buffer's depth, read-only (it is also bound).
+            let split = plan.composite[1].is_some();
+            let depth = self
+                .surface_depth
+                .as_ref()
+                .filter(|_| split)
+                .map(|view| wgpu::RenderPassDepthStencilAttachment { view, depth_ops: None, stencil_ops: None });
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("cloudscape cloud composite pass"),
                 color_attachments: &[attach(&t.output.view)],
-                depth_stencil_attachment: None,
+                depth_stencil_attachment: depth,
                 timestamp_writes: ts(begin, timestamps.map(|s| s.upscale.1)),
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            let Some(pipeline) = self.composite_pipelines.get(&plan.composite) else {
-                return Err(not_prepared());
-            };
-            pass.set_pipeline(pipeline);
             pass.set_bind_group(0, bind_group, &[]);
             let group = match (plan.accumulate, &self.super_resolution) {
                 (Some(_), Some(sr)) => &sr.composite_group,
                 _ => &self.composite_groups[source],
             };
             pass.set_bind_group(1, group, &[]);
-            pass.draw(0..3, 0..1);
+            for key in plan.composite.iter().flatten() {
+                let Some(pipeline) = self.composite_pipelines.get(key) else {
+                    return Err(not_prepared());
+                };
+                pass.set_pipeline(pipeline);
+                pass.draw(0..3, 0..1);
+            }
         }
         Ok(())
     }

@@ -75,6 +75,36 @@ pub(super) struct PipelineKey {
     pub(super) diffusion: bool,
     pub(super) atmosphere: bool,
     pub(super) layer: bool,
+    /// Which pixels a composite pipeline shades (see [`CompositePart`]).
+    pub(super) part: CompositePart,
+}
+
+/// The pixels of the G-buffer composite one draw shades. This Mesa runs both sides of every
+/// branch, so the composite paid the solids' shading and the sky on each pixel; split in two
+/// draws with an early depth test against the G-buffer's depth (which it does skip: measured
+/// on a 300-`sin` shader, 92 ms with every pixel passing, 47.6 with half, 0.5 with none),
+/// each pixel runs its own path only.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub(super) enum CompositePart {
+    /// Every pixel, no depth test (the host's surface, the debug views).
+    #[default]
+    All,
+    /// The background (depth 1): the sky, and with the layers the planet's ground.
+    Background,
+    /// The solids (depth below 1).
+    Solids,
+}
+
+impl CompositePart {
+    /// The depth test that selects the part's pixels, against a fullscreen triangle on the far
+    /// plane (`vs_far`); `None` for [`All`](Self::All).
+    pub(super) fn depth_compare(self) -> Option<wgpu::CompareFunction> {
+        match self {
+            CompositePart::All => None,
+            CompositePart::Background => Some(wgpu::CompareFunction::LessEqual),
+            CompositePart::Solids => Some(wgpu::CompareFunction::Greater),
+        }
+    }
 }
 
 impl PipelineKey {
@@ -110,7 +140,7 @@ impl PipelineKey {
     }
 
     /// The WGSL override constants.
-    pub(super) fn constants(&self) -> [(&'static str, f64); 11] {
+    pub(super) fn constants(&self) -> [(&'static str, f64); 13] {
         let f = |b: bool| if b { 1.0 } else { 0.0 };
         [
             ("LIGHT_VOLUME", f(self.light_volume)),
@@ -124,6 +154,8 @@ impl PipelineKey {
             ("MS_DIFFUSION", f(self.diffusion)),
             ("ATMOSPHERE", f(self.atmosphere)),
             ("LAYER", f(self.layer)),
+            ("BACKGROUND_ONLY", f(self.part == CompositePart::Background)),
+            ("SOLIDS_ONLY", f(self.part == CompositePart::Solids)),
         ]
     }
 }
@@ -143,8 +175,18 @@ pub(super) fn cached_pipeline<'a>(
     match cache.entry(key) {
         std::collections::hash_map::Entry::Occupied(e) => Ok(e.into_mut()),
         std::collections::hash_map::Entry::Vacant(e) => {
+            let compare = key.part.depth_compare();
             let pipeline = catch(device, &format!("compiling {label}"), || {
-                fullscreen_pipeline_with(device, label, module, layout, entry, formats, &key.constants())
+                fullscreen_pipeline_depth_tested(
+                    device,
+                    label,
+                    module,
+                    layout,
+                    entry,
+                    formats,
+                    &key.constants(),
+                    compare,
+                )
             })?;
             Ok(e.insert(pipeline))
         }
