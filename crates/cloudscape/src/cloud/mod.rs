@@ -337,6 +337,10 @@ pub struct CloudPass {
     diffusion_layout: wgpu::BindGroupLayout,
     diffusion_pipelines: Option<diffusion::Pipelines>,
     diffusion: Option<diffusion::Solver>,
+    /// The bound density and its size, for making the solver on the first frame that uses
+    /// the diffusion model (about 3 MB for a 128^3 density: no pass that keeps the octaves
+    /// holds it).
+    diffusion_source: Option<(wgpu::TextureView, [u32; 3])>,
     /// The march's group 2 (the fluence, or a placeholder) and its layout.
     march_extra_layout: wgpu::BindGroupLayout,
     march_extra_group: Option<wgpu::BindGroup>,
@@ -679,6 +683,7 @@ impl CloudPass {
                 march_extra_group: None,
                 diffusion_pipelines: None,
                 diffusion: None,
+                diffusion_source: None,
                 group_layout,
                 resolve_group_layout,
                 resolve_base_layout,
@@ -826,11 +831,10 @@ impl CloudPass {
                     (light, staging, create_3d(device, "cloudscape max density grid", grid_size, GRID_FORMAT))
                 }
             };
-            self.diffusion = self
-                .volumes_supported
-                .then(|| diffusion::Solver::new(device, &self.diffusion_layout, density, &self.sampler, volume_size));
-            let fluence = self.diffusion.as_ref().map_or(&self.placeholder_3d, |s| &s.fluence.1);
-            let lobe = self.diffusion.as_ref().map_or(&self.placeholder_3d, |s| &s.lobe.1);
+            // The solver is made on first use (`prepare`); until then the march's fluence
+            // bindings hold placeholders.
+            self.diffusion = None;
+            self.diffusion_source = self.volumes_supported.then(|| (density.clone(), volume_size));
             let volume_group = self.volumes_supported.then(|| {
                 device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("cloudscape cloud volume bind group"),
@@ -875,7 +879,7 @@ impl CloudPass {
             self.march_extra_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("cloudscape cloud march fluence bind group"),
                 layout: &self.march_extra_layout,
-                entries: &[texture_entry(0, fluence), texture_entry(1, lobe)],
+                entries: &[texture_entry(0, &self.placeholder_3d), texture_entry(1, &self.placeholder_3d)],
             }));
             self.resolve_base_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("cloudscape cloud resolve base bind group"),
@@ -1072,7 +1076,17 @@ impl CloudPass {
             queue.write_buffer(&self.volume_uniforms, 0, bytemuck::bytes_of(&volume));
             self.volume_dirty = false;
         }
-        // The diffusion solve: when the density, the medium or the lights changed.
+        // The diffusion solve: its solver made on first use, then run when the density, the
+        // medium or the lights changed.
+        if features.diffusion && self.diffusion.is_none() {
+            if let Some((density, size)) = &self.diffusion_source {
+                let device = &self.device;
+                self.diffusion = Some(catch(device, "allocating the diffusion solve", || {
+                    diffusion::Solver::new(device, &self.diffusion_layout, density, &self.sampler, *size)
+                })?);
+                self.march_extra_group = Some(self.march_extra_group(device));
+            }
+        }
         let run_diffusion = match &mut self.diffusion {
             Some(solver) if features.diffusion => {
                 if self.diffusion_pipelines.is_none() {
@@ -1189,6 +1203,17 @@ impl CloudPass {
             accumulate,
         };
         Ok(())
+    }
+
+    /// The march's group 2: the diffusion solve's fluence and lobe, or placeholders.
+    fn march_extra_group(&self, device: &wgpu::Device) -> wgpu::BindGroup {
+        let fluence = self.diffusion.as_ref().map_or(&self.placeholder_3d, |s| &s.fluence.1);
+        let lobe = self.diffusion.as_ref().map_or(&self.placeholder_3d, |s| &s.lobe.1);
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("cloudscape cloud march fluence bind group"),
+            layout: &self.march_extra_layout,
+            entries: &[texture_entry(0, fluence), texture_entry(1, lobe)],
+        })
     }
 
     /// `fs_accumulate`'s pipeline and output-resolution history, made on first use; steps to
