@@ -20,8 +20,8 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// scenes (its worst scene, the octave model's 0.52x inside the albedo-0.99 slab, would hide
 /// any loss elsewhere);
 /// each about 10% above the measured figure (lavapipe, `target/validation/quality_errors.txt`):
-/// - Low: in-sample 3.5% / 18.4%, hold-out worst single 6.9% (field_low_sun), mean multi 24.4%;
-/// - Medium: 3.6% / 18.4%, 6.5% (tower_backlit), 24.4%;
+/// - Low: in-sample 3.1% / 18.3%, hold-out worst single 5.6% (tower_side), mean multi 24.2%;
+/// - Medium: 3.2% / 18.3%, 5.3% (tower_backlit), 24.2%;
 /// - High: 3.0% / 18.0%, 4.6% (tower_backlit), 24.0%;
 /// - Ultra: 3.1% / 18.0%, 4.7% (tower_backlit), 24.0%.
 ///
@@ -37,10 +37,12 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// (the backlit tower 10.7% -> 6.5%, Low's mean 5.7% -> 4.7%); and their still views below
 /// the output size converge toward the output resolution (`QualityParams::still_samples`
 /// samples per cloud pixel spread over its output pixels: the tower 18.6% -> 10.7% with the
-/// 64-texel volume; with 8 samples, 11.8%).
+/// 64-texel volume; with 8 samples, 11.8%). 32 samples at half resolution instead of 16 (eight
+/// for each output pixel, as a full-resolution still averages): Low's hold-out worst 6.9% ->
+/// 5.6%, mean 4.7% -> 3.9%; Medium's 6.5% -> 5.3%, 4.2% -> 3.4%.
 const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
-    (QualityLevel::Low, 0.038, 0.203, 0.076, 0.269),
-    (QualityLevel::Medium, 0.039, 0.203, 0.072, 0.268),
+    (QualityLevel::Low, 0.034, 0.201, 0.061, 0.266),
+    (QualityLevel::Medium, 0.035, 0.201, 0.058, 0.266),
     (QualityLevel::High, 0.034, 0.199, 0.051, 0.264),
     (QualityLevel::Ultra, 0.034, 0.199, 0.052, 0.264),
 ];

@@ -857,7 +857,7 @@ impl Renderer {
     ///
     /// - Each frame marches every pixel (`CloudParams::march_every_pixel`), so the samples
     ///   take [`converged_frames_every_pixel`](crate::QualityParams::converged_frames_every_pixel)
-    ///   frames: 19 instead of 289 at Low.
+    ///   frames: 35 instead of 545 at Low.
     /// - Only the first and the last frame are whole. Those between record what the clouds'
     ///   history needs (the density work, the light volume, the march, the resolve) and are
     ///   submitted without a wait for each: the G-buffer, the shadow map, the composite and

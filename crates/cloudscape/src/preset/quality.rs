@@ -151,15 +151,20 @@ impl QualityParams {
     }
 
     /// Samples per cloud pixel that [`converged_frames`](Self::converged_frames) averages:
-    /// [`STILL_SAMPLES`], and below the output size four for each output pixel the cloud
-    /// pixel covers, up to 32 (16 at half resolution, 32 at a quarter). Measured on the
-    /// hold-out scenes at half resolution (lavapipe, single scattering), 8 -> 16 -> 32
-    /// samples: Low's worst scene (the backlit tower's thin rims) 11.8% -> 10.7% -> 9.5%,
-    /// against 9.1% at full resolution with the same 64-texel light volume; Medium's mean
-    /// 5.9% -> 5.2%.
+    /// [`STILL_SAMPLES`], and below the output size eight for each output pixel the cloud
+    /// pixel covers, up to 32 (32 at half resolution and at a quarter). Each output pixel then
+    /// averages about as many of its own points as a full-resolution still's 8: what is left of
+    /// the error beside the references' is mostly that noise. Measured on the hold-out scenes
+    /// at half resolution (lavapipe, single scattering, with the 128-texel light volume of a
+    /// still view), mean / worst, 16 -> 32 -> 64 samples: Medium 4.2% / 6.5% (the backlit
+    /// tower) -> 3.4% / 5.3% -> 3.1% / 4.3%, Low 4.7% / 6.9% (the field under a low sun) ->
+    /// 3.9% / 5.6% -> 3.5% / 5.5%, against Medium at full resolution 3.2% / 5.0% (8 samples).
+    /// 32 keeps a Low still at 35 frames (1.4 s -> 2.2 s for the box at 640x360); before
+    /// that, 8 -> 16 -> 32 had taken Low's backlit tower from 11.8% to 10.7% and 9.5% with
+    /// the 64-texel volume.
     pub fn still_samples(&self) -> u32 {
         let scale = self.resolution_scale.clamp(0.25, 1.0);
-        STILL_SAMPLES.max(((4.0 / (scale * scale)).ceil() as u32).min(32))
+        STILL_SAMPLES.max(((8.0 / (scale * scale)).ceil() as u32).min(32))
     }
 }
 
