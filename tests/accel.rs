@@ -243,7 +243,9 @@ fn a_still_view_below_the_output_size_converges_to_the_output_resolution() {
     let base = scene_with_wall();
     let mut full = base.clone();
     full.quality.temporal_subset = 2;
-    let truth = render_frames(&full, full.quality.converged_frames() as usize, |_, _| 0.0);
+    // (Four times its converged frames: 32 samples a pixel, so that the truth's own noise
+    // stays below what the half-resolution view converges to.)
+    let truth = render_frames(&full, 4 * full.quality.converged_frames() as usize, |_, _| 0.0);
     let mut p = base.clone();
     p.quality.resolution_scale = 0.5;
     p.quality.temporal_subset = 2;
@@ -262,8 +264,9 @@ fn a_still_view_below_the_output_size_converges_to_the_output_resolution() {
         4 * frames,
         dl.rel_rmse
     );
-    // It acts, and toward the full-resolution image: measured 0.0311 upsampled, 0.0106 after
-    // the converged frames, 0.0041 after four times as many (the upsampling alone would not
+    // It acts, and toward the full-resolution image: measured 0.0298 upsampled, 0.0048 after
+    // the converged frames (32 samples a cloud pixel), 0.0019 after four times as many (with
+    // 16 samples and a truth of 8: 0.0311, 0.0106, 0.0041; the upsampling alone would not
     // move once the history is exact; with the rays kept at the cloud pixels' centers it
     // ends worse than the upsampling, 0.046).
     assert!(dc.rel_rmse < 0.6 * du.rel_rmse, "super-resolution: {} vs upsampled {}", dc.rel_rmse, du.rel_rmse);
