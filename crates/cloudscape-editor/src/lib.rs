@@ -922,6 +922,9 @@ impl EditorApp {
                 }
                 let size = (scaled.x as u32, scaled.y as u32);
                 self.viewport.set_weather(self.weather.clone());
+                let still = self.mode == RenderMode::Still;
+                self.viewport.still = still;
+                self.snapshot_viewport.still = still;
                 let texture = self.viewport.update(rs, &shown, debug, size, self.time);
                 // A: the snapshot's look from the live camera, at the same quality.
                 let snapshot_texture = match (&self.snapshot, compare) {

@@ -14,12 +14,16 @@ use std::sync::Arc;
 /// native textures hold them).
 pub const VIEWPORT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
+/// What a rendered frame showed: the preset, the debug view, the size, the time's bits, and
+/// whether it converged as a still.
+type Shown = (Preset, DebugView, (u32, u32), u64, bool);
+
 /// What the viewport shows and how it is doing.
 #[derive(Default)]
 pub struct Viewport {
     renderer: Option<Renderer>,
     texture: Option<BlitImage>,
-    shown: Option<(Preset, DebugView, (u32, u32), u64)>,
+    shown: Option<Shown>,
     /// Frames still to render after a change, for temporal reprojection to converge.
     converging: u32,
     /// True when the last `update` rendered a frame.
@@ -36,6 +40,10 @@ pub struct Viewport {
     pub error: Option<String>,
     /// Frames rendered so far.
     pub frames: u64,
+    /// The view converges as a still (the editor's Still mode): every pixel marched each frame
+    /// under a temporal subset, until the accumulation has the still's samples (the image
+    /// `still` and the screenshot write), instead of one Bayer cycle.
+    pub still: bool,
     /// The painted weather map to show (see [`set_weather`](Self::set_weather)).
     weather: Option<Arc<WeatherCanvas>>,
     /// The map the renderer holds.
@@ -63,15 +71,16 @@ impl Viewport {
             }
         }
         let size = (size.0.max(1), size.1.max(1));
-        let wanted = (preset.clone(), debug, size, time.to_bits());
+        let wanted = (preset.clone(), debug, size, time.to_bits(), self.still);
         let changed = self.shown.as_ref() != Some(&wanted) || (self.weather_pending() && self.renderer.is_some());
         if !changed && self.converging == 0 {
             return self.texture.clone();
         }
         if changed {
-            // One Bayer cycle of the temporal subset, plus one frame.
+            // One Bayer cycle of the temporal subset, plus one frame; or, as a still, the
+            // frames of its accumulation.
             let n = preset.quality.temporal_subset.max(1);
-            self.converging = n * n;
+            self.converging = if self.still { preset.quality.converged_frames_every_pixel() } else { n * n };
         } else {
             self.converging -= 1;
         }
@@ -138,6 +147,7 @@ impl Viewport {
             self.density_ms = Some(r.regenerate_density(device, queue)?);
         }
         r.set_debug_view(debug);
+        r.set_march_every_pixel(self.still);
         // Recorded into our own encoder and submitted without waiting for the GPU: egui draws
         // the texture after it on the same queue.
         r.prepare(device, queue)?;

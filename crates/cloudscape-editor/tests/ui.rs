@@ -580,3 +580,45 @@ fn the_window_shows_the_viewport_image_and_the_panels_colour() {
     let visuals = h.ctx.global_style().visuals.clone();
     assert_eq!(eframe::App::clear_color(h.state(), &visuals), visuals.panel_fill.to_normalized_gamma_f32());
 }
+
+#[test]
+fn still_mode_converges_to_the_still_render() {
+    // Low marches 1/16 of the pixels a frame. In Still mode the viewport marches them all each
+    // frame until it holds a still's samples, so it ends on the image `still` and the
+    // screenshot write (`Renderer::render_converged`), not on one Bayer cycle of it.
+    let mut h = harness();
+    h.state_mut().render_scale = 0.25;
+    h.state_mut().mode = cloudscape_editor::RenderMode::Still;
+    h.state_mut().preset.quality = cloudscape::QualityLevel::Low.params();
+    h.run();
+    let app = h.state();
+    assert!(!app.viewport.is_converging(), "the viewport is still converging");
+    let rs = app.render_state.clone().expect("a wgpu render state");
+    let (w, ht, shown) = app.viewport.read_image(&rs).expect("the viewport rendered");
+    let desc = cloudscape::RendererDescriptor {
+        width: w,
+        height: ht,
+        display_format: cloudscape_editor::viewport::VIEWPORT_FORMAT,
+    };
+    let still = |converged: bool| {
+        let mut r = cloudscape::Renderer::new(&rs.device, &rs.queue, &app.preset, &desc).unwrap();
+        r.set_time(app.time);
+        if converged {
+            r.render_converged(&rs.device, &rs.queue, &mut |_, _| ()).unwrap();
+        } else {
+            for _ in 0..16 {
+                r.render(&rs.device, &rs.queue).unwrap();
+            }
+        }
+        r.read_ldr(&rs.device, &rs.queue).unwrap()
+    };
+    let mean_diff =
+        |a: &[u8], b: &[u8]| a.iter().zip(b).map(|(x, y)| x.abs_diff(*y) as f64).sum::<f64>() / a.len() as f64;
+    let d = mean_diff(&shown, &still(true));
+    // Measured 0.044/255 (a few pixels off by one); with the viewport's subset marching 1/16
+    // of the pixels a frame, 1.44.
+    assert!(d < 0.15, "the Still viewport is not the still render: mean difference {d}/255");
+    // One Bayer cycle (what the viewport showed before) is measurably another image (1.78).
+    let d1 = mean_diff(&shown, &still(false));
+    assert!(d1 > 0.5, "one cycle is already the still render: mean difference {d1}/255");
+}

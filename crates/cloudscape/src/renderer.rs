@@ -149,7 +149,8 @@ pub struct Renderer {
     preset: Preset,
     density_dirty: bool,
     debug_view: DebugView,
-    /// Inside [`render_converged`](Self::render_converged): every frame marches every pixel.
+    /// Every frame marches every pixel ([`set_march_every_pixel`](Self::set_march_every_pixel),
+    /// and inside [`render_converged`](Self::render_converged)).
     march_every_pixel: bool,
     timer: Option<Timer>,
     _weather: Option<wgpu::Texture>,
@@ -870,10 +871,19 @@ impl Renderer {
         queue: &wgpu::Queue,
         progress: &mut dyn FnMut(u32, u32),
     ) -> Result<FrameTimings> {
-        self.march_every_pixel = true;
+        let previous = std::mem::replace(&mut self.march_every_pixel, true);
         let result = self.render_converged_frames(device, queue, progress);
-        self.march_every_pixel = false;
+        self.march_every_pixel = previous;
         result
+    }
+
+    /// Marches every pixel each frame under the preset's temporal subset, keeping its history
+    /// and a still view's accumulation (`CloudParams::march_every_pixel`): a view that will
+    /// stand still (an editor's still mode) converges in
+    /// [`converged_frames_every_pixel`](crate::QualityParams::converged_frames_every_pixel)
+    /// frames, each costing the whole march. Off by default; a change restarts the history.
+    pub fn set_march_every_pixel(&mut self, on: bool) {
+        self.march_every_pixel = on;
     }
 
     fn render_converged_frames(
