@@ -1170,8 +1170,11 @@ impl CloudPass {
             matches!(params.debug_view, DebugView::DensitySlice(_)),
             upsample && accumulate.is_none(),
         );
-        // Over the G-buffer, the final image's composite in two depth-tested draws.
-        let composite = if self.surface_depth.is_some() && params.debug_view == DebugView::Final {
+        // Over the G-buffer, the final image's composite in two depth-tested draws (not on
+        // wgpu's GL backend, where a depth texture attached and sampled at once is a feedback
+        // loop to the driver).
+        let split = self.surface_depth.is_some() && params.debug_view == DebugView::Final && volumes_supported;
+        let composite = if split {
             [CompositePart::Background, CompositePart::Solids].map(|part| Some(PipelineKey { part, ..composite }))
         } else {
             [Some(composite), None]
