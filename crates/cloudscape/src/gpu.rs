@@ -224,7 +224,7 @@ pub fn map_read(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u8>>
     buffer.map_async(wgpu::MapMode::Read, .., move |r| {
         let _ = tx.send(r);
     });
-    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::Readback(e.to_string()))?;
+    wait_for_gpu(device)?;
     rx.recv().map_err(|e| Error::Readback(e.to_string()))?.map_err(|e| Error::Readback(e.to_string()))?;
     let data = buffer.get_mapped_range(..).map_err(|e| Error::Readback(format!("{e:?}")))?.to_vec();
     buffer.unmap();
@@ -668,4 +668,10 @@ pub mod fault {
             None => false,
         }
     }
+}
+
+/// Blocks until the device has finished the work submitted so far.
+pub(crate) fn wait_for_gpu(device: &wgpu::Device) -> Result<()> {
+    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::Readback(e.to_string()))?;
+    Ok(())
 }

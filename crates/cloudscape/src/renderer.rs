@@ -8,7 +8,7 @@ use crate::cloud::{CloudDescriptor, CloudParams, CloudPass, CloudSurface, CloudT
 use crate::density::{load_weather_map, DensityDescriptor, DensityPass};
 use crate::error::{Error, Result};
 use crate::gbuffer::{GBufferDescriptor, GBufferPass, Material, Mesh, MeshId, MeshInstance};
-use crate::gpu::{catch, read_rgba16f, read_texture, render_target, TwoStepResize};
+use crate::gpu::{catch, read_rgba16f, read_texture, render_target, wait_for_gpu, TwoStepResize};
 use crate::image_io::LinearImage;
 use crate::preset::{Preset, SceneParams, Shape};
 use crate::shadow::{ShadowDescriptor, ShadowPass};
@@ -758,7 +758,7 @@ impl Renderer {
         catch(device, "submitting a frame", || queue.submit([encoder.finish()]))?;
         // Ask for this frame's timestamps, wait for the GPU, and take them.
         self.request_timings()?;
-        device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
+        wait_for_gpu(device)?;
         let mut timings = self.read_timings(device)?.unwrap_or_default();
         timings.cpu_ms = start.elapsed().as_secs_f64() * 1.0e3;
         Ok(timings)
@@ -905,9 +905,7 @@ impl Renderer {
                 catch(device, "submitting a frame", || queue.submit([encoder.finish()]))?;
                 // Wait now and then, so that the queue holds a bounded number of frames.
                 if k % HISTORY_FRAMES_IN_FLIGHT == 0 {
-                    device
-                        .poll(wgpu::PollType::wait_indefinitely())
-                        .map_err(|e| crate::Error::Readback(e.to_string()))?;
+                    wait_for_gpu(device)?;
                     progress(k, frames);
                 }
             }
@@ -1124,7 +1122,7 @@ fn submit_timed(
         work(&mut encoder);
         queue.submit([encoder.finish()]);
     })?;
-    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| crate::Error::Readback(e.to_string()))?;
+    wait_for_gpu(device)?;
     Ok(start.elapsed().as_secs_f64() * 1.0e3)
 }
 

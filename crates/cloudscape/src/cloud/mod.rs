@@ -876,11 +876,8 @@ impl CloudPass {
                     texture_entry(18, &self.layer_shadow.1),
                 ],
             }));
-            self.march_extra_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("cloudscape cloud march fluence bind group"),
-                layout: &self.march_extra_layout,
-                entries: &[texture_entry(0, &self.placeholder_3d), texture_entry(1, &self.placeholder_3d)],
-            }));
+            self.march_extra_group =
+                Some(march_extra_group(device, &self.march_extra_layout, None, &self.placeholder_3d));
             self.resolve_base_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("cloudscape cloud resolve base bind group"),
                 layout: &self.resolve_base_layout,
@@ -1084,7 +1081,9 @@ impl CloudPass {
                 self.diffusion = Some(catch(device, "allocating the diffusion solve", || {
                     diffusion::Solver::new(device, &self.diffusion_layout, density, &self.sampler, *size)
                 })?);
-                self.march_extra_group = Some(self.march_extra_group(device));
+                let group =
+                    march_extra_group(device, &self.march_extra_layout, self.diffusion.as_ref(), &self.placeholder_3d);
+                self.march_extra_group = Some(group);
             }
         }
         let run_diffusion = match &mut self.diffusion {
@@ -1206,17 +1205,6 @@ impl CloudPass {
             accumulate,
         };
         Ok(())
-    }
-
-    /// The march's group 2: the diffusion solve's fluence and lobe, or placeholders.
-    fn march_extra_group(&self, device: &wgpu::Device) -> wgpu::BindGroup {
-        let fluence = self.diffusion.as_ref().map_or(&self.placeholder_3d, |s| &s.fluence.1);
-        let lobe = self.diffusion.as_ref().map_or(&self.placeholder_3d, |s| &s.lobe.1);
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("cloudscape cloud march fluence bind group"),
-            layout: &self.march_extra_layout,
-            entries: &[texture_entry(0, fluence), texture_entry(1, lobe)],
-        })
     }
 
     /// `fs_accumulate`'s pipeline and output-resolution history, made on first use; steps to
@@ -1569,3 +1557,20 @@ pub(crate) const LIGHT_VOLUME_MAX_TEXELS: u32 = 128;
 
 /// The light volume's least number of samples per ray (see `pack_volume`).
 pub(crate) const LIGHT_VOLUME_MIN_STEPS: u32 = 16;
+
+/// The march's group 2: the diffusion solve's fluence and lobe, or `placeholder` without a
+/// solver.
+fn march_extra_group(
+    device: &wgpu::Device,
+    layout: &wgpu::BindGroupLayout,
+    solver: Option<&diffusion::Solver>,
+    placeholder: &wgpu::TextureView,
+) -> wgpu::BindGroup {
+    let fluence = solver.map_or(placeholder, |s| &s.fluence.1);
+    let lobe = solver.map_or(placeholder, |s| &s.lobe.1);
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("cloudscape cloud march fluence bind group"),
+        layout,
+        entries: &[texture_entry(0, fluence), texture_entry(1, lobe)],
+    })
+}
