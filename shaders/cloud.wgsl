@@ -81,6 +81,8 @@ struct GpuLight {
 // Twin of `CloudUniforms` in crates/cloudscape/src/cloud/uniforms.rs.
 struct CloudUniforms {
     inv_view_proj: mat4x4<f32>,
+    // Clip space to camera-relative points (the view rays; uniforms.rs).
+    inv_view_proj_camera: mat4x4<f32>,
     // World to the sun's shadow-map clip space (see ShadowPass).
     shadow_view_proj: mat4x4<f32>,
     // The previous frame's world to clip (temporal reprojection).
@@ -285,6 +287,13 @@ fn vs_main(@builtin(vertex_index) vi: u32) -> @builtin(position) vec4<f32> {
 fn vs_far(@builtin(vertex_index) vi: u32) -> @builtin(position) vec4<f32> {
     let p = fullscreen_position(vi);
     return vec4<f32>(p.xy, 1.0, 1.0);
+}
+
+// The unit view ray through NDC point ndc, from camera-relative points (no cancellation
+// against the camera's position).
+fn view_ray(ndc: vec2<f32>) -> vec3<f32> {
+    let h = u.inv_view_proj_camera * vec4<f32>(ndc, 0.5, 1.0);
+    return normalize(h.xyz / h.w);
 }
 
 fn unproject(ndc: vec2<f32>, depth: f32) -> vec3<f32> {

@@ -75,7 +75,7 @@ fn fs_resolve(@builtin(position) frag: vec4<f32>) -> CloudOut {
         return out;
     }
     let ro = u.camera_pos.xyz;
-    let rd = normalize(unproject(ndc, 0.5) - ro);
+    let rd = view_ray(ndc);
     // Reproject the clouds' point, or the surface where the ray sees no cloud.
     let t = min(min(cloud_t, s.t), FAR * 0.5);
     let world = ro + rd * t - u.cloud_motion.xyz;
@@ -158,7 +158,7 @@ fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
     let pix = vec2<i32>(frag.xy);
     let ndc = ndc_of(frag.xy, u.viewport.zw);
     let ro = u.camera_pos.xyz;
-    let rd = normalize(unproject(ndc, 0.5) - ro);
+    let rd = view_ray(ndc);
 
     if SLICE_VIEW {
         let uvw = vec3<f32>(frag.x * u.viewport.z, u.slice_height, frag.y * u.viewport.w);

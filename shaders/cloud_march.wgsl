@@ -380,7 +380,7 @@ fn march_pixel(cp: vec2<u32>) -> CloudOut {
     let xy = vec2<f32>(cp) + 0.5 + u.accumulation.zw;
     let ndc = ndc_of(xy, u.cloud_viewport.zw);
     let ro = u.camera_pos.xyz;
-    let rd = normalize(unproject(ndc, 0.5) - ro);
+    let rd = view_ray(ndc);
     let s = surface_at(output_pixel_at(xy), ndc);
     var t_max = INF;
     if !s.background {

@@ -25,6 +25,9 @@ crate::gpu::uniforms! {
     pub(crate) struct CloudUniforms {
         /// Inverse of projection times view.
         pub inv_view_proj: [[f32; 4]; 4],
+        /// Inverse of projection times the view's rotation: clip space to points relative to
+        /// the camera, from which the view rays are taken (see `view_ray` in the shader).
+        pub inv_view_proj_camera: [[f32; 4]; 4],
         /// World to shadow-map clip space.
         pub shadow_view_proj: [[f32; 4]; 4],
         /// The previous frame's projection times view.
@@ -278,6 +281,19 @@ pub(super) fn ground_radiance(
     ([0, 1, 2].map(|c| albedo[c] * ambient[c]), [0, 1, 2].map(|c| albedo[c] * e[c] / std::f32::consts::PI))
 }
 
+/// The inverse of `proj` times `view`'s rotation, in double precision: it maps clip space to
+/// points relative to the camera. The view rays were `unproject(ndc, 0.5) - camera` with the
+/// whole inverse view-projection in f32, a point two near-plane distances from a camera some
+/// kilometres from the origin: the subtraction cancelled most of its digits and the rounding
+/// of the inverse's translation bent every ray the same way, a shift and a scale of the
+/// image of 0.1-0.2% at 9.5 km (0.1 pixel at the hold-out towers' silhouettes, 1 point of
+/// their error against the path tracer).
+pub(super) fn camera_relative_unprojection(proj: Mat4, view: Mat4) -> Mat4 {
+    let mut rotation = view.as_dmat4();
+    rotation.w_axis = glam::DVec4::W;
+    (proj.as_dmat4() * rotation).inverse().as_mat4()
+}
+
 /// Packs a frame's parameters (already [`validate`]d, and [`check_per_frame`]) for the
 /// shader.
 pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
@@ -286,6 +302,7 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
     let view_proj = params.proj * params.view;
     let inv_view_proj = view_proj.inverse();
     let camera = params.view.inverse().w_axis;
+    let inv_view_proj_camera = camera_relative_unprojection(params.proj, params.view);
     let atmosphere = f.atmosphere;
     let air = &params.sky.atmosphere;
     let cloud_altitude = sky::cloud_altitude(params);
@@ -340,6 +357,7 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
     let mie = (crate::atmosphere::MIE_SCATTERING + crate::atmosphere::MIE_ABSORPTION) * air.mie * ap;
     CloudUniforms {
         inv_view_proj: inv_view_proj.to_cols_array_2d(),
+        inv_view_proj_camera: inv_view_proj_camera.to_cols_array_2d(),
         shadow_view_proj: params.shadow.map_or(Mat4::IDENTITY, |s| s.view_proj).to_cols_array_2d(),
         prev_view_proj: frame.temporal.prev_view_proj.to_cols_array_2d(),
         camera_pos: [camera.x, camera.y, camera.z, 1.0],
