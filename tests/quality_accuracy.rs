@@ -20,10 +20,15 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// scenes (its worst scene, the octave model's 0.52x inside the albedo-0.99 slab, would hide
 /// any loss elsewhere);
 /// each about 10% above the measured figure (lavapipe, `target/validation/quality_errors.txt`):
-/// - Low: in-sample 3.1% / 18.3%, hold-out worst single 5.6% (tower_side), mean multi 24.2%;
-/// - Medium: 3.2% / 18.3%, 5.3% (tower_backlit), 24.2%;
-/// - High: 3.0% / 18.0%, 4.6% (tower_backlit), 24.0%;
-/// - Ultra: 3.1% / 18.0%, 4.7% (tower_backlit), 24.0%.
+/// - Low: in-sample 3.1% / 18.3%, hold-out worst single 5.7% (tower_side), mean multi 24.3%;
+/// - Medium: 3.2% / 18.3%, 4.8% (tower_backlit), 24.3%;
+/// - High: 3.0% / 18.1%, 4.2% (tower_backlit), 24.0%;
+/// - Ultra: 3.1% / 18.1%, 4.3% (tower_backlit), 24.1%.
+///
+/// (Before the view rays came from a camera-relative unprojection and a full-size light
+/// volume took 32 samples a ray, the hold-out's worst single scattering measured 5.6%, 5.3%,
+/// 4.6% and 4.7%; the means went 3.9 -> 3.7% (Low), 3.4 -> 3.2% (Medium), 3.2 -> 2.9%
+/// (High).)
 ///
 /// (The hold-out's mean multiple scattering was 38.6-40.4% before the octaves carried the
 /// albedo of their scattering orders, `MultipleScattering::octave_scales`.)
@@ -41,10 +46,10 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// for each output pixel, as a full-resolution still averages): Low's hold-out worst 6.9% ->
 /// 5.6%, mean 4.7% -> 3.9%; Medium's 6.5% -> 5.3%, 4.2% -> 3.4%.
 const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
-    (QualityLevel::Low, 0.034, 0.201, 0.061, 0.266),
-    (QualityLevel::Medium, 0.035, 0.201, 0.058, 0.266),
-    (QualityLevel::High, 0.034, 0.199, 0.051, 0.264),
-    (QualityLevel::Ultra, 0.034, 0.199, 0.052, 0.264),
+    (QualityLevel::Low, 0.034, 0.201, 0.063, 0.267),
+    (QualityLevel::Medium, 0.035, 0.201, 0.053, 0.267),
+    (QualityLevel::High, 0.034, 0.199, 0.046, 0.264),
+    (QualityLevel::Ultra, 0.034, 0.199, 0.047, 0.265),
 ];
 
 /// [worst single, worst multiple, mean multiple] over a set's scenes at a level.

@@ -1555,8 +1555,18 @@ pub(crate) fn light_volume_size(volume_size: [u32; 3], least: u32, max_dimension
 /// marched at every sample; the march costs 0-3% more at 128 than at 64 (the bench's High row).
 pub(crate) const LIGHT_VOLUME_MAX_TEXELS: u32 = 128;
 
-/// The light volume's least number of samples per ray (see `pack_volume`).
+/// The light volume's least number of samples per ray (see `pack_volume`): 16 for the
+/// coarser volumes that Low and Medium rebuild while the sun moves, and
+/// [`LIGHT_VOLUME_FULL_STEPS`] for a volume of [`LIGHT_VOLUME_MAX_TEXELS`] (High, Ultra, and
+/// the volume a still view rebuilds).
 pub(crate) const LIGHT_VOLUME_MIN_STEPS: u32 = 16;
+
+/// The least samples per ray of a light volume at full size. A low sun's rays cross
+/// kilometres of cloud, and 16 samples spaced by `light_step_end` left steps of several
+/// hundred metres there: the hold-out's field under a 10-degree sun measured 4.1% at High
+/// (2x2 rays per reference pixel, lavapipe), 3.3% with 32 samples, 3.3% with 64; the towers
+/// did not change (4.2% and 2.5%).
+pub(crate) const LIGHT_VOLUME_FULL_STEPS: u32 = 32;
 
 /// The march's group 2: the diffusion solve's fluence and lobe, or `placeholder` without a
 /// solver.

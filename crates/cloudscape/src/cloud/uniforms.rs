@@ -447,10 +447,13 @@ pub(super) fn pack_volume(params: &CloudParams, light_volume: [u32; 3], allocate
         domain_max: v4(params.domain.max),
         light_dirs,
         // Precomputed once per change, the volume's rays reach the domain's boundary and take
-        // at least LIGHT_VOLUME_MIN_STEPS samples: their length costs no frame time. 0 stays 0
-        // (no light march: fully lit).
+        // at least LIGHT_VOLUME_MIN_STEPS samples (LIGHT_VOLUME_FULL_STEPS at full size): their
+        // length costs no frame time. 0 stays 0 (no light march: fully lit).
         light_steps: match params.quality.light_steps {
             0 => 0,
+            n if light_volume.into_iter().max() >= Some(super::LIGHT_VOLUME_MAX_TEXELS) => {
+                n.max(super::LIGHT_VOLUME_FULL_STEPS)
+            }
             n => n.max(super::LIGHT_VOLUME_MIN_STEPS),
         },
         grid_cell: GRID_CELL,
@@ -496,4 +499,55 @@ pub(super) fn diffusion_medium(params: &CloudParams) -> super::diffusion::Medium
 /// Eight per-octave values as two vec4.
 fn pack8(v: [f32; 8]) -> [[f32; 4]; 2] {
     [[v[0], v[1], v[2], v[3]], [v[4], v[5], v[6], v[7]]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The angle between the shader's view ray (`view_ray`: the camera-relative unprojection
+    /// in f32 arithmetic) and the exact ray, for a camera 9.5 km out as in the hold-out's
+    /// tower scenes. The rays from the whole f32 inverse view-projection minus the camera's
+    /// position were off by about 1e-3 radians there (this test asserts that too, so that it
+    /// fails if the shader goes back to them).
+    #[test]
+    fn view_rays_stay_exact_far_from_the_origin() {
+        let (eye, target) = (glam::Vec3::new(1500.0, 1500.0, 9500.0), glam::Vec3::new(0.0, 2300.0, 0.0));
+        let view = glam::camera::rh::view::look_at_mat4(eye, target, glam::Vec3::Y);
+        let proj = glam::camera::rh::proj::directx::perspective(30f32.to_radians(), 16.0 / 9.0, 1.0, 1.0e6);
+        let relative = camera_relative_unprojection(proj, view);
+        let whole = (proj * view).inverse();
+        // In f64, relative to the camera of the view matrix itself (its f32 translation is
+        // `eye` rounded).
+        let exact_inverse = (proj.as_dmat4() * view.as_dmat4()).inverse();
+        let camera = view.as_dmat4().inverse().w_axis.truncate();
+        let (mut worst_relative, mut worst_whole) = (0.0f64, 0.0f64);
+        for ndc in [[0.0, 0.0], [0.9, 0.9], [-0.9, 0.3], [0.5, -0.8]] {
+            let exact = {
+                let h = exact_inverse * glam::DVec4::new(ndc[0], ndc[1], 0.5, 1.0);
+                (h.truncate() / h.w - camera).normalize()
+            };
+            let h = relative * glam::Vec4::new(ndc[0] as f32, ndc[1] as f32, 0.5, 1.0);
+            let ray = (h.truncate() / h.w).normalize().as_dvec3();
+            let h = whole * glam::Vec4::new(ndc[0] as f32, ndc[1] as f32, 0.5, 1.0);
+            let old = (h.truncate() / h.w - eye).normalize().as_dvec3();
+            worst_relative = worst_relative.max(ray.angle_between(exact));
+            worst_whole = worst_whole.max(old.angle_between(exact));
+        }
+        assert!(worst_relative < 1.0e-6, "view ray off by {worst_relative} rad");
+        assert!(worst_whole > 1.0e-5, "the whole-matrix ray is off by only {worst_whole} rad");
+    }
+
+    /// A full-size light volume's rays take LIGHT_VOLUME_FULL_STEPS samples, a coarser one's
+    /// LIGHT_VOLUME_MIN_STEPS (at High's 6 light steps), and 0 light steps stay 0.
+    #[test]
+    fn a_full_size_light_volume_takes_more_samples_a_ray() {
+        let mut params = CloudParams::from_preset(&crate::Preset::default(), 16.0 / 9.0);
+        let full = super::super::LIGHT_VOLUME_MAX_TEXELS;
+        let steps = |p: &CloudParams, side: u32| pack_volume(p, [side, side / 2, side], [full; 3]).light_steps;
+        assert_eq!(steps(&params, full), super::super::LIGHT_VOLUME_FULL_STEPS);
+        assert_eq!(steps(&params, 64), super::super::LIGHT_VOLUME_MIN_STEPS);
+        params.quality.light_steps = 0;
+        assert_eq!(steps(&params, full), 0);
+    }
 }
