@@ -52,14 +52,37 @@ const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
     (QualityLevel::Ultra, 0.034, 0.199, 0.047, 0.265),
 ];
 
-/// [worst single, worst multiple, mean multiple] over a set's scenes at a level.
-fn measure(gpu: &cloudscape::HeadlessGpu, all: &Scenes, level: QualityLevel, report: &mut String) -> [f32; 3] {
+/// Single-scattering bounds of one scene at one level, where a defect would hide under the
+/// level's worst scene: High's field under a 10-degree sun measures 3.3% with a full-size
+/// light volume's 32 samples a ray (`LIGHT_VOLUME_FULL_STEPS`), 4.1% with 16, under High's
+/// worst scene (4.2%, the backlit tower).
+const SCENE_BOUNDS: [(QualityLevel, &str, f32); 1] = [(QualityLevel::High, "field_low_sun", 0.037)];
+
+/// [worst single, worst multiple, mean multiple] over a set's scenes at a level; a scene over
+/// its `SCENE_BOUNDS` bound adds a failure.
+fn measure(
+    gpu: &cloudscape::HeadlessGpu,
+    all: &Scenes,
+    level: QualityLevel,
+    report: &mut String,
+    failures: &mut Vec<String>,
+) -> [f32; 3] {
     let mut yard = Yardstick::new(gpu, all).unwrap_or_else(|e| panic!("{e}"));
     let errors = yard.scene_errors(gpu, &level.params()).unwrap_or_else(|e| panic!("{e}"));
     let mut w = [0.0f32; 3];
     for (scene, e) in all.scenes.iter().zip(&errors) {
         report.push_str(&format!("{} {}: single {:.4} multi {:.4}\n", level.name(), scene.name, e[0], e[1]));
         w = [w[0].max(e[0]), w[1].max(e[1]), w[2] + e[1] / errors.len() as f32];
+        for (_, _, bound) in SCENE_BOUNDS.iter().filter(|(l, name, _)| *l == level && *name == scene.name) {
+            if e[0] > *bound {
+                failures.push(format!(
+                    "{} {}: single-scattering error {:.4} > {bound}",
+                    level.name(),
+                    scene.name,
+                    e[0]
+                ));
+            }
+        }
     }
     w
 }
@@ -78,7 +101,7 @@ fn every_quality_level_stays_within_its_error_bound() {
         for ((set, all), (single_bound, multi_bound)) in
             sets.iter().zip([(in_single, in_multi), (out_single, out_multi)])
         {
-            let [single, worst_multi, mean_multi] = measure(gpu, all, level, &mut report);
+            let [single, worst_multi, mean_multi] = measure(gpu, all, level, &mut report, &mut failures);
             report.push_str(&format!(
                 "measured {} {set}: worst single {single:.4}, worst multi {worst_multi:.4}, mean multi {mean_multi:.4}\n",
                 level.name()
