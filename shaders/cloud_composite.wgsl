@@ -134,10 +134,10 @@ fn upsample_clouds(pix: vec2<i32>, t: f32) -> vec4<f32> {
     // Texel centres: lo (the (-,-) texel) and hi = lo + 1, clamped to the cloud viewport.
     let lo = floor(pc - 0.5) + 0.5;
     let hi = min(lo + 1.0, u.cloud_viewport.xy - 0.5);
-    // The closest-depth texel's centre.
-    var best = vec2<f32>(lo.x, hi.y);
+    // The closest-depth texel's centre (the centres in gather order).
+    let centres = array<vec2<f32>, 4>(vec2<f32>(lo.x, hi.y), hi, vec2<f32>(hi.x, lo.y), lo);
+    var best = centres[0];
     var best_diff = diff.x;
-    let centres = array<vec2<f32>, 4>(vec2<f32>(lo.x, hi.y), vec2<f32>(hi.x, hi.y), vec2<f32>(hi.x, lo.y), lo);
     for (var k = 1; k < 4; k++) {
         let closer = diff[k] < best_diff;
         best = select(best, centres[k], closer);

@@ -451,7 +451,7 @@ pub(super) fn pack_volume(params: &CloudParams, light_volume: [u32; 3], allocate
         // length costs no frame time. 0 stays 0 (no light march: fully lit).
         light_steps: match params.quality.light_steps {
             0 => 0,
-            n if light_volume.into_iter().max() >= Some(super::LIGHT_VOLUME_MAX_TEXELS) => {
+            n if light_volume.iter().any(|&side| side >= super::LIGHT_VOLUME_MAX_TEXELS) => {
                 n.max(super::LIGHT_VOLUME_FULL_STEPS)
             }
             n => n.max(super::LIGHT_VOLUME_MIN_STEPS),
