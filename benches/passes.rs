@@ -6,8 +6,9 @@
 //! `cargo bench --bench passes` renders the default preset (jitter on) along a slow orbit of
 //! the camera (0.25 degrees a frame), for each configuration: 3 warm-up frames, then
 //! `CLOUDSCAPE_BENCH_FRAMES` (default 30) measured frames. It reports the median and p95 of
-//! the GPU time of each pass from timestamp queries (G-buffer, cloud march, resolve, upscale
-//! and composite, tonemap) and of the CPU wall time of the frame; `median_ms` / `p95_ms` are
+//! the GPU time of each pass from timestamp queries (G-buffer, cloud march, and the resolve,
+//! upscale and composite, which also writes the display image: the renderer has no tonemap
+//! pass of its own) and of the CPU wall time of the frame; `median_ms` / `p95_ms` are
 //! the cloud work (march + upscale), the figure the interactive target is about. Density
 //! regeneration is timed separately by CPU wall time (submit to completion), because lavapipe
 //! writes a compute pass's end timestamp before its dispatch finishes.
@@ -92,7 +93,6 @@ struct Record {
     march: Option<(f64, f64)>,
     upscale: Option<(f64, f64)>,
     gbuffer: Option<(f64, f64)>,
-    tonemap: Option<(f64, f64)>,
     cpu: (f64, f64),
     speedup: f64,
     flip: f32,
@@ -116,7 +116,7 @@ fn orbit(preset: &mut Preset, frame: usize) {
     preset.camera.position = (c + rot * start).into();
 }
 
-fn run(gpu: &HeadlessGpu, config: &Config, frames: usize) -> (Vec<[Option<f64>; 4]>, Vec<f64>, LinearImage) {
+fn run(gpu: &HeadlessGpu, config: &Config, frames: usize) -> (Vec<[Option<f64>; 3]>, Vec<f64>, LinearImage) {
     let mut preset = Preset {
         quality: QualityParams { volume_size: [config.volume; 3], ..config.quality.clone() },
         ..base_preset(config.domain)
@@ -139,7 +139,7 @@ fn run(gpu: &HeadlessGpu, config: &Config, frames: usize) -> (Vec<[Option<f64>; 
         }
         let t = r.render(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("{e}"));
         if i >= 3 {
-            gpu_times.push([t.gbuffer_ms, t.clouds_ms, t.upscale_ms, t.tonemap_ms]);
+            gpu_times.push([t.gbuffer_ms, t.clouds_ms, t.upscale_ms]);
             cpu.push(t.cpu_ms);
         }
     }
@@ -148,7 +148,7 @@ fn run(gpu: &HeadlessGpu, config: &Config, frames: usize) -> (Vec<[Option<f64>; 
 }
 
 /// The flight example's frame along the autopilot's path at 640x360 under the governor (33 ms
-/// budget): CPU wall time of a whole frame (tile generation, G-buffer, clouds, tonemap; submit
+/// budget): CPU wall time of a whole frame (tile generation, G-buffer, clouds and their display output; submit
 /// to completion), after 30 frames of warm-up. `streaming`: the tiles stream and the layer is
 /// animated; otherwise the tiles are generated once and the time holds still.
 fn flight_frames(gpu: &HeadlessGpu, frames: usize, streaming: bool) -> (f64, f64, usize) {
@@ -469,7 +469,6 @@ fn main() {
                 march: col(1),
                 upscale: col(2),
                 gbuffer: col(0),
-                tonemap: col(3),
                 cpu: stats(cpu).unwrap_or((f64::NAN, f64::NAN)),
                 speedup: naive_ms / cloud.0,
                 flip,
@@ -528,13 +527,13 @@ fn main() {
 
     let mut md = String::new();
     let _ = writeln!(md, "Adapter: {adapter}. Default scene, 64 view steps, 6 light steps; box: camera orbiting 0.25 degrees a frame; layer: camera flying 10 m a frame (animated: the time advancing 1/30 s a frame); {frames} frames after 3 of warm-up; times in ms, median / p95.\n");
-    let _ = writeln!(md, "| configuration | domain | mode | size | volume / noise | clouds (march + upscale) | march | upscale | G-buffer | tonemap | frame (CPU) | speed-up vs naive | FLIP vs naive | error vs path tracer, single / multiple |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| configuration | domain | mode | size | volume / noise | clouds (march + upscale) | march | upscale (+ tonemap) | G-buffer | frame (CPU) | speed-up vs naive | FLIP vs naive | error vs path tracer, single / multiple |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in &records {
         let c = &r.config;
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {}x{} | {}^3 | {} | {} | {} | {} | {} | {} | {:.1}x | {:.4} | {} |",
+            "| {} | {} | {} | {}x{} | {}^3 | {} | {} | {} | {} | {} | {:.1}x | {:.4} | {} |",
             c.name,
             c.domain,
             c.mode,
@@ -545,7 +544,6 @@ fn main() {
             fmt(r.march),
             fmt(r.upscale),
             fmt(r.gbuffer),
-            fmt(r.tonemap),
             fmt(Some(r.cpu)),
             r.speedup,
             r.flip,

@@ -124,7 +124,7 @@ pub fn render_embedded(
     preset.layer.enabled = false;
     let density = DensityPass::new(device, &DensityDescriptor { size: [96, 64, 96] })?;
     density.prepare(queue, &preset.density, &preset.domain)?;
-    let mut clouds = CloudPass::new(device, &CloudDescriptor { width, height })?;
+    let mut clouds = CloudPass::new(device, &CloudDescriptor::new(width, height))?;
     clouds.bind(
         device,
         density.view(),

@@ -165,8 +165,10 @@ struct CloudUniforms {
     light_volume_x: f32,
     light_volume_y: f32,
     light_volume_z: f32,
-    _pad4: u32,
-    _pad5: u32,
+    // The composite's display output (fs_composite_display): the exposure, and 1 when the
+    // shader applies the sRGB curve (a target that is not *-srgb).
+    exposure: f32,
+    encode_srgb: u32,
     // Octave o's extinction is ms_extinction^o times ms_extinction_scale[o / 4][o % 4], its
     // scattering ms_contribution^o times ms_contribution_scale (the medium's similarity
     // scaling, `MultipleScattering::octave_scales`).

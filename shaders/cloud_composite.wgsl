@@ -157,8 +157,30 @@ fn upsample_clouds(pix: vec2<i32>, t: f32) -> vec4<f32> {
     return textureSampleLevel(fresh_color, density_sampler, at / full, 0.0);
 }
 
+// The composite into the HDR output alone.
 @fragment
 fn fs_composite(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
+    return composite(frag);
+}
+
+// The composite's two outputs: the HDR radiance and its display color.
+struct DisplayOut {
+    @location(0) hdr: vec4<f32>,
+    @location(1) display: vec4<f32>,
+}
+
+// The composite into the HDR output and the display target (`CloudDescriptor::display_format`):
+// the TonemapPass's mapping (common.wgsl's display_color) applied here saves the frame a
+// full-resolution pass.
+@fragment
+fn fs_composite_display(@builtin(position) frag: vec4<f32>) -> DisplayOut {
+    var out: DisplayOut;
+    out.hdr = composite(frag);
+    out.display = display_color(out.hdr.rgb, u.exposure, u.encode_srgb != 0u);
+    return out;
+}
+
+fn composite(frag: vec4<f32>) -> vec4<f32> {
     let pix = vec2<i32>(frag.xy);
     let ndc = ndc_of(frag.xy, u.viewport.zw);
     let ro = u.camera_pos.xyz;

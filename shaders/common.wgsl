@@ -65,6 +65,30 @@ fn fullscreen_position(vertex_index: u32) -> vec4<f32> {
     return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
 }
 
+// The display mapping (tonemap.wgsl, and the cloud composite's display output): Narkowicz's
+// fit of the ACES filmic curve ("ACES Filmic Tone Mapping Curve", 2015), clamped to [0, 1],
+// then the sRGB transfer function (IEC 61966-2-1). `cloudscape::tonemap::tonemap_pixel` is
+// the same on the CPU.
+fn aces_narkowicz(x: vec3<f32>) -> vec3<f32> {
+    return clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), vec3<f32>(0.0), vec3<f32>(1.0));
+}
+
+fn srgb_encode(c: vec3<f32>) -> vec3<f32> {
+    let lo = c * 12.92;
+    let hi = 1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - 0.055;
+    return select(hi, lo, c <= vec3<f32>(0.0031308));
+}
+
+// The display color of linear radiance `hdr`: ACES(exposure * hdr), sRGB-encoded here when
+// the target does not encode it itself (`encode_srgb`).
+fn display_color(hdr: vec3<f32>, exposure: f32, encode_srgb: bool) -> vec4<f32> {
+    var c = aces_narkowicz(max(hdr, vec3<f32>(0.0)) * exposure);
+    if encode_srgb {
+        c = srgb_encode(c);
+    }
+    return vec4<f32>(c, 1.0);
+}
+
 // Light-march sample spacing (the box's per-sample light march and its light volume): the end
 // of interval j of n along a light ray, as a fraction of the ray's length. The intervals grow
 // linearly, x (1 + LIGHT_SPACING_GROWTH x) / (1 + LIGHT_SPACING_GROWTH): the first is about

@@ -536,8 +536,8 @@ impl StillArgs {
         println!("gbuffer  : {}", fmt(t.gbuffer_ms));
         println!("shadow   : {}", fmt(t.shadow_ms));
         println!("clouds   : {}", fmt(t.clouds_ms));
-        println!("tonemap  : {}", fmt(t.tonemap_ms));
-        println!("frame cpu: {:.2} ms (G-buffer, shadow, clouds and tonemap, submit to finish)", t.cpu_ms);
+        println!("composite: {} (resolve, upscale, composite and tonemap)", fmt(t.upscale_ms));
+        println!("frame cpu: {:.2} ms (G-buffer, shadow, clouds and composite, submit to finish)", t.cpu_ms);
         for out in outputs {
             let is_exr = out.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("exr"));
             if is_exr {

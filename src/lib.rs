@@ -50,6 +50,23 @@ pub fn gpu() -> std::sync::MutexGuard<'static, HeadlessGpu> {
     .unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
+/// An `rgba8unorm` render target of `width` x `height` (a display target for the tests'
+/// tonemaps), and its view.
+pub fn display_target(device: &wgpu::Device, width: u32, height: u32) -> (wgpu::Texture, wgpu::TextureView) {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("test display target"),
+        size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&Default::default());
+    (texture, view)
+}
+
 /// Width of the test renders.
 pub const TEST_WIDTH: u32 = 160;
 /// Height of the test renders.

@@ -210,8 +210,7 @@ fn bad_input_gives_clear_errors_not_panics() {
     assert!(err.to_string().contains("/nonexistent/weather.png"), "{err}");
 
     // Host textures of the wrong size or kind.
-    let mut clouds =
-        cloudscape::CloudPass::new(device, &cloudscape::CloudDescriptor { width: 32, height: 16 }).unwrap();
+    let mut clouds = cloudscape::CloudPass::new(device, &cloudscape::CloudDescriptor::new(32, 16)).unwrap();
     let tex = |w, h, format| {
         device.create_texture(&wgpu::TextureDescriptor {
             label: Some("test host texture"),
@@ -251,6 +250,46 @@ fn the_reference_tolerance_catches_a_small_change_of_the_look() {
     let (diff, _) = cloudscape_suite::reference_difference(&changed, &base, &opacity);
     eprintln!("light_absorption x1.2: {diff:?}");
     assert!(diff.exceeds(&TOL), "{diff:?} is within {TOL:?}");
+}
+
+#[test]
+fn the_display_output_is_the_tonemap_of_the_hdr_output() {
+    // The renderer's display image comes from the composite (CloudDescriptor::display_format),
+    // not from a TonemapPass: it must be the CPU tonemap of the HDR output (exposure, ACES,
+    // sRGB) in both display formats, the one whose sRGB curve the hardware applies and the one
+    // whose curve the shader applies. Tolerance: one 8-bit step (rounding of the store); a
+    // missing or doubled sRGB curve, or the exposure left out, moves the mid-tones by tens.
+    let gpu = gpu();
+    let (device, queue) = (&gpu.device, &gpu.queue);
+    let mut preset = test_preset();
+    preset.output.exposure = 1.7;
+    for format in [wgpu::TextureFormat::Rgba8UnormSrgb, wgpu::TextureFormat::Rgba8Unorm] {
+        let desc = RendererDescriptor { display_format: format, ..RendererDescriptor::new(64, 36) };
+        let mut r = Renderer::new(device, queue, &preset, &desc).unwrap();
+        r.render(device, queue).unwrap();
+        let hdr = r.read_hdr(device, queue).unwrap();
+        let expected = cloudscape::tonemap_image(&hdr.pixels, preset.output.exposure);
+        let ldr = r.read_ldr(device, queue).unwrap();
+        assert_eq!(ldr.len(), expected.len());
+        let worst = ldr.iter().zip(&expected).map(|(a, b)| a.abs_diff(*b)).max().unwrap();
+        assert!(worst <= 1, "{format:?}: the display output is up to {worst} steps off the tonemap of the HDR output");
+    }
+
+    // A pass with a display output records through record_display, one without it cannot.
+    let display = Some(wgpu::TextureFormat::Rgba8Unorm);
+    let clouds = cloudscape::CloudPass::new(
+        device,
+        &cloudscape::CloudDescriptor { display_format: display, ..cloudscape::CloudDescriptor::new(32, 16) },
+    )
+    .unwrap();
+    let mut encoder = device.create_command_encoder(&Default::default());
+    let err = clouds.record(&mut encoder).unwrap_err();
+    assert!(err.to_string().contains("record_display"), "{err}");
+    let plain = cloudscape::CloudPass::new(device, &cloudscape::CloudDescriptor::new(32, 16)).unwrap();
+    let (_target, view) = cloudscape_suite::display_target(device, 32, 16);
+    let err = plain.record_display(&mut encoder, &view, None).unwrap_err();
+    assert!(matches!(err, Error::CallOrder { call: "CloudPass::record_display", .. }), "{err}");
+    assert!(gpu.uncaptured.lock().unwrap().is_empty(), "uncaptured wgpu errors: {:?}", gpu.uncaptured.lock().unwrap());
 }
 
 #[test]

@@ -148,17 +148,7 @@ fn soak(frames: usize, warmup: usize, every: usize) {
     )
     .unwrap();
     tonemap.bind(&gpu.device, r.cloud_pass().output_view()).unwrap();
-    let ldr = gpu.device.create_texture(&wgpu::TextureDescriptor {
-        label: None,
-        size: wgpu::Extent3d { width: 64, height: 36, depth_or_array_layers: 1 },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba8Unorm,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-        view_formats: &[],
-    });
-    let ldr_view = ldr.create_view(&Default::default());
+    let (_ldr, ldr_view) = cloudscape_suite::display_target(&gpu.device, 64, 36);
     let mut samples = Vec::new();
     let start = std::time::Instant::now();
     for i in 0..frames {

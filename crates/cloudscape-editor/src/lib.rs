@@ -747,8 +747,7 @@ impl EditorApp {
                     ("gbuffer", t.gbuffer_ms),
                     ("shadow", t.shadow_ms),
                     ("cloud march", t.clouds_ms),
-                    ("resolve + upscale", t.upscale_ms),
-                    ("tonemap", t.tonemap_ms),
+                    ("resolve + upscale + composite", t.upscale_ms),
                 ] {
                     ui.label(name);
                     ui.label(f(v));

@@ -9,7 +9,8 @@
 //! - [`CloudPass`] — ray-marches the volume from the camera, marches toward each light,
 //!   applies Beer's law and a Henyey-Greenstein phase, and composites over the G-buffer (or
 //!   the host's own color and depth) and the sky, into a linear HDR target.
-//! - [`TonemapPass`] — maps the HDR output to an sRGB display target.
+//! - [`TonemapPass`] — maps the HDR output to an sRGB display target (or let the
+//!   [`CloudPass`] write the display image in its composite: [`CloudDescriptor::display_format`]).
 //! - [`ShadowPass`] — the sun's shadow map of the solids (shadows on solids, cut light shafts).
 //! - [`TerrainPass`] — a compute shader that generates a heightfield terrain mesh.
 //!

@@ -1,5 +1,5 @@
-//! `Renderer`: every pass (density, terrain, G-buffer, shadow map, clouds, tonemap) wired
-//! together for a [`Preset`], with GPU timings, in the passes' own shape: `prepare(queue)`,
+//! `Renderer`: every pass (density, terrain, G-buffer, shadow map, clouds with the tonemap
+//! fused into their composite) wired together for a [`Preset`], with GPU timings, in the passes' own shape: `prepare(queue)`,
 //! `record(encoder)` into the host's encoder, and `read_timings()` after the host's submit,
 //! which never waits; `render()` does all three and waits. The still renderer, the tests and the editor use it; an embedding app can use it
 //! too, or drive the passes one by one (see `examples/embed.rs`).
@@ -13,7 +13,6 @@ use crate::image_io::LinearImage;
 use crate::preset::{Preset, SceneParams, Shape};
 use crate::shadow::{ShadowDescriptor, ShadowPass};
 use crate::terrain::{TerrainDescriptor, TerrainPass};
-use crate::tonemap::{TonemapDescriptor, TonemapPass};
 use glam::{Mat4, Vec3};
 
 /// Default format of the renderer's display output.
@@ -53,10 +52,10 @@ pub struct FrameTimings {
     pub shadow_ms: Option<f64>,
     /// Cloud ray march (at the cloud-buffer resolution).
     pub clouds_ms: Option<f64>,
-    /// Temporal resolve, depth-aware upscale and composition over the surfaces.
+    /// Temporal resolve, depth-aware upscale, composition over the surfaces and the display
+    /// mapping (the tonemap, which the composite applies as it writes the display output:
+    /// [`CloudDescriptor::display_format`](crate::CloudDescriptor::display_format)).
     pub upscale_ms: Option<f64>,
-    /// Tonemap.
-    pub tonemap_ms: Option<f64>,
     /// Wall time of `render`, from recording to the GPU finishing.
     pub cpu_ms: f64,
 }
@@ -68,13 +67,12 @@ enum Slot {
     Density = 0,
     GBuffer = 1,
     March = 2,
-    Tonemap = 3,
-    Shadow = 4,
-    Upscale = 5,
+    Shadow = 3,
+    Upscale = 4,
 }
 
 impl Slot {
-    const COUNT: u32 = 6;
+    const COUNT: u32 = 5;
 
     fn begin(self) -> u32 {
         2 * self as u32
@@ -136,14 +134,14 @@ struct FramePlan {
     start: Option<std::time::Instant>,
 }
 
-/// The full frame: DensityPass -> GBufferPass -> CloudPass -> TonemapPass.
+/// The full frame: DensityPass -> GBufferPass -> CloudPass (its composite also writes the
+/// display output, with the TonemapPass's mapping).
 pub struct Renderer {
     density: DensityPass,
     gbuffer: GBufferPass,
     shadow: Option<ShadowPass>,
     terrain: Option<TerrainPass>,
     clouds: CloudPass,
-    tonemap: TonemapPass,
     ldr: wgpu::Texture,
     ldr_view: wgpu::TextureView,
     preset: Preset,
@@ -214,8 +212,14 @@ impl Renderer {
             0 => None,
             resolution => Some(ShadowPass::new(device, &gbuffer, &ShadowDescriptor { resolution })?),
         };
-        let clouds = CloudPass::new(device, &CloudDescriptor { width: desc.width, height: desc.height })?;
-        let tonemap = TonemapPass::new(device, &TonemapDescriptor { target_format: desc.display_format })?;
+        // The composite writes the display output as well (the tonemap in the same pass).
+        let clouds = CloudPass::new(
+            device,
+            &CloudDescriptor {
+                display_format: Some(desc.display_format),
+                ..CloudDescriptor::new(desc.width, desc.height)
+            },
+        )?;
         let (ldr, ldr_view) = create_ldr(device, desc.width, desc.height, desc.display_format)?;
         let timer = device.features().contains(wgpu::Features::TIMESTAMP_QUERY).then(|| create_timer(device, queue));
         let mut renderer = Self {
@@ -224,7 +228,6 @@ impl Renderer {
             shadow,
             terrain: None,
             clouds,
-            tonemap,
             ldr,
             ldr_view,
             preset: preset.clone(),
@@ -453,14 +456,7 @@ impl Renderer {
 
     fn rebind(&mut self, device: &wgpu::Device) -> Result<()> {
         let noise = self.density.noise().filter(|_| self.preset.layer.enabled);
-        self.clouds.bind(
-            device,
-            self.density.view(),
-            CloudSurface::GBuffer(&self.gbuffer),
-            self.shadow.as_ref(),
-            noise,
-        )?;
-        self.tonemap.bind(device, self.clouds.output_view())
+        self.clouds.bind(device, self.density.view(), CloudSurface::GBuffer(&self.gbuffer), self.shadow.as_ref(), noise)
     }
 
     /// Switches to a new preset (validated first). The volume is regenerated on the next
@@ -766,7 +762,7 @@ impl Renderer {
 
     /// Validates and uploads everything the next [`record`](Self::record) draws: the density
     /// work of this frame (a regeneration, or a slab of an animated one), the camera, the
-    /// shadow map's light, the clouds and the tonemap. Writes only through `queue`.
+    /// shadow map's light, the clouds and the exposure. Writes only through `queue`.
     pub fn prepare(&mut self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<()> {
         let start = std::time::Instant::now();
         let (width, height) = self.clouds.size();
@@ -836,7 +832,6 @@ impl Renderer {
         params.cloud_motion = wind.map(|w| w * dt);
         self.animation.last_frame = Some(now);
         self.clouds.prepare(queue, &params)?;
-        self.tonemap.prepare(queue, self.preset.output.exposure)?;
         // The density work is in the plan now (a later `set_preset` marks it dirty again).
         self.density_dirty = false;
         self.plan = FramePlan { density, prepared: true, start: Some(start) };
@@ -844,7 +839,7 @@ impl Renderer {
     }
 
     /// Records the frame [`prepare`](Self::prepare)d into the host's encoder: density, G-buffer,
-    /// shadow map, clouds, tonemap, and the copy of the GPU timestamps (when the device has
+    /// shadow map, clouds (their composite writes the display output), and the copy of the GPU timestamps (when the device has
     /// them). The host submits the encoder, then may call [`read_timings`](Self::read_timings).
     pub fn record(&mut self, device: &wgpu::Device, encoder: &mut wgpu::CommandEncoder) -> Result<()> {
         self.record_frame(device, encoder, true)
@@ -861,8 +856,8 @@ impl Renderer {
     ///   frames: 35 instead of 545 at Low.
     /// - Only the first and the last frame are whole. Those between record what the clouds'
     ///   history needs (the density work, the light volume, the march, the resolve) and are
-    ///   submitted without a wait for each: the G-buffer, the shadow map, the composite and
-    ///   the tonemap would draw the same image again.
+    ///   submitted without a wait for each: the G-buffer, the shadow map and the composite
+    ///   would draw the same image again.
     ///
     /// The history starts over at the first frame, and again at the next `render`.
     pub fn render_converged(
@@ -964,8 +959,7 @@ impl Renderer {
                 march: (Slot::March.begin(), Slot::March.end()),
                 upscale: (Slot::Upscale.begin(), Slot::Upscale.end()),
             });
-            self.clouds.record_timed(encoder, cloud_ts)?;
-            self.tonemap.record_timed(encoder, &self.ldr_view, ts(Slot::Tonemap));
+            self.clouds.record_display(encoder, &self.ldr_view, cloud_ts)?;
             if let (Some(t), Some(i)) = (timer, slot) {
                 encoder.resolve_query_set(&t.queries, 0..QUERY_COUNT, &t.resolve, 0);
                 encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.ring[i].buffer, 0, QUERY_COUNT as u64 * 8);
@@ -1043,7 +1037,6 @@ impl Renderer {
                 shadow_ms: if r.shadow { ms(Slot::Shadow) } else { None },
                 clouds_ms: ms(Slot::March),
                 upscale_ms: ms(Slot::Upscale),
-                tonemap_ms: ms(Slot::Tonemap),
                 cpu_ms: r.cpu_ms,
             });
         }

@@ -91,6 +91,20 @@ pub struct CloudDescriptor {
     pub width: u32,
     /// Output height in pixels.
     pub height: u32,
+    /// When set, the composite also writes the display image into a target of this format,
+    /// given to [`CloudPass::record_display`]: the [`TonemapPass`](crate::TonemapPass)'s
+    /// mapping (ACES of [`CloudParams::exposure`] times the radiance, then sRGB: by the
+    /// hardware for `*-srgb` formats, in the shader otherwise), without the tonemap's own
+    /// full-resolution pass. The HDR output is written as before. `None`: HDR only (then
+    /// tonemap it with a `TonemapPass`, or use it as is).
+    pub display_format: Option<wgpu::TextureFormat>,
+}
+
+impl CloudDescriptor {
+    /// A pass of the given output size that writes the HDR output alone.
+    pub fn new(width: u32, height: u32) -> Self {
+        Self { width, height, display_format: None }
+    }
 }
 
 /// What the clouds are composited over.
@@ -198,6 +212,11 @@ pub struct CloudParams {
     /// [`Renderer::render_converged`](crate::Renderer::render_converged); a moving view would
     /// pay the whole march each frame.
     pub march_every_pixel: bool,
+    /// Exposure of the display output, when the pass has one
+    /// ([`CloudDescriptor::display_format`]): the same mapping as
+    /// [`TonemapPass`](crate::TonemapPass)'s (`output.exposure` of a preset). The HDR output
+    /// is not scaled.
+    pub exposure: f32,
 }
 
 /// Which light the bound shadow map belongs to, and its projection.
@@ -233,6 +252,7 @@ impl CloudParams {
             time: 0.0,
             planet_ground: preset.scene.ground.then_some((preset.scene.ground_albedo, preset.scene.ground_height)),
             march_every_pixel: false,
+            exposure: preset.output.exposure,
         }
     }
 }
@@ -323,6 +343,8 @@ pub struct CloudPass {
     /// March and composite pipelines by the switches they are compiled for.
     march_pipelines: std::collections::HashMap<PipelineKey, wgpu::RenderPipeline>,
     composite_pipelines: std::collections::HashMap<PipelineKey, wgpu::RenderPipeline>,
+    /// [`CloudDescriptor::display_format`]: the composite pipelines also write it.
+    display_format: Option<wgpu::TextureFormat>,
     resolve: wgpu::RenderPipeline,
     /// `fs_accumulate` (compiled on first use), its group-1 layout, and its output-resolution
     /// history (made on first use, dropped on resize).
@@ -740,6 +762,7 @@ impl CloudPass {
                 plan: Plan::default(),
                 width: desc.width,
                 height: desc.height,
+                display_format: desc.display_format,
             }
         })
     }
@@ -1189,6 +1212,7 @@ impl CloudPass {
             features,
             temporal,
             light_volume,
+            encode_srgb: self.display_format.is_some_and(|f| !f.is_srgb()),
         };
         let u = uniforms::pack(params, &frame);
         queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
@@ -1285,12 +1309,20 @@ impl CloudPass {
         let (label, layout) = ("cloudscape cloud composite pipeline", &self.composite_pipeline_layout);
         for &key in composite.iter().flatten() {
             let pipelines = &mut self.composite_pipelines;
-            cached_pipeline(pipelines, device, module, layout, label, "fs_composite", &[HDR_FORMAT], key)?;
+            match self.display_format {
+                Some(display) => {
+                    let targets = [HDR_FORMAT, display];
+                    cached_pipeline(pipelines, device, module, layout, label, "fs_composite_display", &targets, key)?
+                }
+                None => cached_pipeline(pipelines, device, module, layout, label, "fs_composite", &[HDR_FORMAT], key)?,
+            };
         }
         Ok(())
     }
 
-    /// Records the clouds into the HDR output. Fails when nothing is bound.
+    /// Records the clouds into the HDR output. Fails when nothing is bound, and for a pass
+    /// with a [`display_format`](CloudDescriptor::display_format) (use
+    /// [`record_display`](Self::record_display)).
     pub fn record(&self, encoder: &mut wgpu::CommandEncoder) -> Result<()> {
         self.record_timed(encoder, None)
     }
@@ -1302,13 +1334,33 @@ impl CloudPass {
         encoder: &mut wgpu::CommandEncoder,
         timestamps: Option<CloudTimestamps<'_>>,
     ) -> Result<()> {
-        self.record_stages(encoder, timestamps, &CloudStage::ALL)
+        self.record_stages_with(encoder, timestamps, &CloudStage::ALL, false, None)
+    }
+
+    /// Like [`record_timed`](Self::record_timed), for a pass created with a
+    /// [`display_format`](CloudDescriptor::display_format): the composite also writes the
+    /// display image into `display` (a view of that format, of the output's size).
+    pub fn record_display(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        display: &wgpu::TextureView,
+        timestamps: Option<CloudTimestamps<'_>>,
+    ) -> Result<()> {
+        if self.display_format.is_none() {
+            return Err(Error::CallOrder {
+                call: "CloudPass::record_display",
+                needs: "a CloudPass created with CloudDescriptor::display_format",
+            });
+        }
+        self.record_stages_with(encoder, timestamps, &CloudStage::ALL, false, Some(display))
     }
 
     /// Records one stage of the frame; call them in [`CloudStage::ALL`] order (e.g. to
-    /// interleave the host's own work between the march and the composite).
+    /// interleave the host's own work between the march and the composite). The composite
+    /// stage of a pass with a [`display_format`](CloudDescriptor::display_format) goes
+    /// through [`record_display`](Self::record_display) instead.
     pub fn record_stage(&self, encoder: &mut wgpu::CommandEncoder, stage: CloudStage) -> Result<()> {
-        self.record_stages(encoder, None, &[stage])
+        self.record_stages_with(encoder, None, &[stage], false, None)
     }
 
     /// Records what a frame adds to the clouds' history, the volume, march and resolve
@@ -1317,16 +1369,8 @@ impl CloudPass {
     /// only the composite reads, are left for the next whole frame's [`record`](Self::record)
     /// to write.
     pub fn record_history(&self, encoder: &mut wgpu::CommandEncoder) -> Result<()> {
-        self.record_stages_with(encoder, None, &[CloudStage::Volume, CloudStage::March, CloudStage::Resolve], true)
-    }
-
-    fn record_stages(
-        &self,
-        encoder: &mut wgpu::CommandEncoder,
-        timestamps: Option<CloudTimestamps<'_>>,
-        stages: &[CloudStage],
-    ) -> Result<()> {
-        self.record_stages_with(encoder, timestamps, stages, false)
+        let stages = [CloudStage::Volume, CloudStage::March, CloudStage::Resolve];
+        self.record_stages_with(encoder, None, &stages, true, None)
     }
 
     fn record_stages_with(
@@ -1335,7 +1379,14 @@ impl CloudPass {
         timestamps: Option<CloudTimestamps<'_>>,
         stages: &[CloudStage],
         history_only: bool,
+        display: Option<&wgpu::TextureView>,
     ) -> Result<()> {
+        if stages.contains(&CloudStage::Composite) && self.display_format.is_some() && display.is_none() {
+            return Err(Error::CallOrder {
+                call: "CloudPass::record",
+                needs: "CloudPass::record_display for a pass created with CloudDescriptor::display_format",
+            });
+        }
         let not_bound =
             || Error::CallOrder { call: "CloudPass::record", needs: "CloudPass::bind (after new and resize)" };
         let not_prepared = || Error::CallOrder { call: "CloudPass::record", needs: "CloudPass::prepare" };
@@ -1487,9 +1538,11 @@ impl CloudPass {
                 .as_ref()
                 .filter(|_| split)
                 .map(|view| wgpu::RenderPassDepthStencilAttachment { view, depth_ops: None, stencil_ops: None });
+            // The HDR output, and the display output of a pass that has one.
+            let targets = [attach(&t.output.view), display.and_then(attach)];
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("cloudscape cloud composite pass"),
-                color_attachments: &[attach(&t.output.view)],
+                color_attachments: &targets[..1 + display.is_some() as usize],
                 depth_stencil_attachment: depth,
                 timestamp_writes: ts(begin, timestamps.map(|s| s.upscale.1)),
                 occlusion_query_set: None,

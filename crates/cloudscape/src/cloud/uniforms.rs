@@ -149,10 +149,11 @@ crate::gpu::uniforms! {
         pub light_volume_y: f32,
         /// See `light_volume_x`.
         pub light_volume_z: f32,
-        /// Padding (the arrays below start on 16 bytes).
-        pub _pad4: u32,
-        /// Padding.
-        pub _pad5: u32,
+        /// Exposure of the composite's display output ([`CloudParams::exposure`]).
+        pub exposure: f32,
+        /// 1 when the display output's shader applies the sRGB curve (a target format that
+        /// is not `*-srgb`).
+        pub encode_srgb: u32,
         /// Octave o's extinction is `ms_extinction^o` times `ms_extinction_scale[o / 4][o % 4]`
         /// (the medium's similarity scaling, `MultipleScattering::octave_scales`).
         pub ms_extinction_scale: [[f32; 4]; 2],
@@ -211,6 +212,8 @@ pub(super) struct Frame<'a> {
     pub(super) temporal: TemporalFrame,
     /// Texels of the light volume in use per side (the texture is allocated larger).
     pub(super) light_volume: [u32; 3],
+    /// The display output's format is not `*-srgb` (the shader encodes).
+    pub(super) encode_srgb: bool,
 }
 
 /// Checks the per-frame parameters that a [`Preset`] does not hold (the groups it does hold are
@@ -228,8 +231,9 @@ pub(super) fn validate(params: &CloudParams) -> Result<()> {
     Ok(())
 }
 
-/// Checks what changes every frame: the camera matrices and the cloud motion.
+/// Checks what changes every frame: the camera matrices, the cloud motion and the exposure.
 pub(super) fn check_per_frame(params: &CloudParams) -> Result<()> {
+    crate::error::check_f32("output.exposure", params.exposure, 0.0, 1.0e4)?;
     if !params.time.is_finite() {
         return Err(Error::InvalidParameter {
             field: "time".into(),
@@ -429,8 +433,8 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
         light_volume_x: frame.light_volume[0] as f32,
         light_volume_y: frame.light_volume[1] as f32,
         light_volume_z: frame.light_volume[2] as f32,
-        _pad4: 0,
-        _pad5: 0,
+        exposure: params.exposure,
+        encode_srgb: frame.encode_srgb as u32,
         ms_extinction_scale: pack8(scales.extinction),
         ms_contribution_scale: pack8(scales.contribution),
         accumulation: frame.temporal.accumulation,
