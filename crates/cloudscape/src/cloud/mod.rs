@@ -1307,15 +1307,14 @@ impl CloudPass {
         let (label, layout) = ("cloudscape cloud march pipeline", &self.march_pipeline_layout);
         cached_pipeline(&mut self.march_pipelines, device, module, layout, label, "fs_march", &march_targets, march)?;
         let (label, layout) = ("cloudscape cloud composite pipeline", &self.composite_pipeline_layout);
+        // The HDR output, and the display output of a pass that has one.
+        let (entry, targets, target_count) = match self.display_format {
+            Some(display) => ("fs_composite_display", [HDR_FORMAT, display], 2),
+            None => ("fs_composite", [HDR_FORMAT; 2], 1),
+        };
         for &key in composite.iter().flatten() {
             let pipelines = &mut self.composite_pipelines;
-            match self.display_format {
-                Some(display) => {
-                    let targets = [HDR_FORMAT, display];
-                    cached_pipeline(pipelines, device, module, layout, label, "fs_composite_display", &targets, key)?
-                }
-                None => cached_pipeline(pipelines, device, module, layout, label, "fs_composite", &[HDR_FORMAT], key)?,
-            };
+            cached_pipeline(pipelines, device, module, layout, label, entry, &targets[..target_count], key)?;
         }
         Ok(())
     }
