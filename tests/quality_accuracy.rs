@@ -20,10 +20,15 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// scenes (its worst scene, the octave model's 0.52x inside the albedo-0.99 slab, would hide
 /// any loss elsewhere);
 /// each about 10% above the measured figure (lavapipe, `target/validation/quality_errors.txt`):
-/// - Low: in-sample 3.1% / 18.3%, hold-out worst single 5.7% (tower_side), mean multi 24.3%;
-/// - Medium: 3.2% / 18.3%, 4.8% (tower_backlit), 24.3%;
-/// - High: 3.0% / 18.1%, 4.2% (tower_backlit), 24.0%;
-/// - Ultra: 3.1% / 18.1%, 4.3% (tower_backlit), 24.1%.
+/// - Low: in-sample 3.1% / 18.3%, hold-out worst single 5.6% (tower_side), mean multi 24.3%;
+/// - Medium: 3.1% / 18.3%, 4.7% (tower_backlit), 24.3%;
+/// - High: 2.9% / 18.1%, 4.0% (tower_backlit), 24.0%;
+/// - Ultra: 2.9% / 18.1%, 4.0% (tower_backlit), 24.1%.
+///
+/// (Before the march's end added its tail (`scatter_step` in `cloud_march.wgsl`: the light
+/// beyond the transmittance cutoff), the worst single scattering measured 5.7%, 4.8%, 4.2%
+/// and 4.3%, the hold-out means 3.7%, 3.2%, 2.9% and 2.8% (now 3.6%, 3.0%, 2.7%, 2.6%); the
+/// stratus seen from below under an overhead sun at High 3.2% -> 2.5%.)
 ///
 /// (Before the view rays came from a camera-relative unprojection and a full-size light
 /// volume took 32 samples a ray, the hold-out's worst single scattering measured 5.6%, 5.3%,
@@ -46,10 +51,10 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// for each output pixel, as a full-resolution still averages): Low's hold-out worst 6.9% ->
 /// 5.6%, mean 4.7% -> 3.9%; Medium's 6.5% -> 5.3%, 4.2% -> 3.4%.
 const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
-    (QualityLevel::Low, 0.034, 0.201, 0.063, 0.267),
-    (QualityLevel::Medium, 0.035, 0.201, 0.053, 0.267),
-    (QualityLevel::High, 0.034, 0.199, 0.046, 0.264),
-    (QualityLevel::Ultra, 0.034, 0.199, 0.047, 0.265),
+    (QualityLevel::Low, 0.034, 0.201, 0.062, 0.267),
+    (QualityLevel::Medium, 0.034, 0.201, 0.052, 0.267),
+    (QualityLevel::High, 0.032, 0.199, 0.044, 0.264),
+    (QualityLevel::Ultra, 0.032, 0.199, 0.044, 0.265),
 ];
 
 /// Single-scattering bounds of one scene at one level, where a defect would hide under the

@@ -25,7 +25,9 @@ crate::params! {
         pub light_march_distance: f32 = 800.0, range(1.0, 1.0e6).unit("m");
         /// Per-pixel jitter of the sample positions (0 = none, 1 = a full step); hides banding.
         pub jitter: f32 = 1.0, range(0.0, 1.0);
-        /// The view march stops once the transmittance falls below this.
+        /// The view march stops once the transmittance falls below this, and adds the light
+        /// that the medium beyond would still scatter toward the camera, taken as the last
+        /// sample's and infinitely deep (its tail).
         pub transmittance_cutoff: f32 = 0.01, range(0.0, 1.0);
         /// Side of the sun's shadow map of the solids in texels (0 turns solid shadows off).
         pub shadow_map_resolution: u32 = 2048, range(0.0, 8192.0);
