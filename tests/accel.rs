@@ -502,3 +502,37 @@ fn early_termination_keeps_the_light_beyond_the_cutoff() {
     eprintln!("cutoff 0.05 against none: relative L1 {e:.4}");
     assert!(e < 0.06, "the march loses the light beyond its cutoff: {e:.4}");
 }
+
+#[test]
+fn a_still_view_without_a_subset_averages_its_pixels_area() {
+    // Without a temporal subset (High, Ultra), a converged still (`render_converged`) marches
+    // each pixel `samples_per_pixel` more times from antithetic pairs of points of it, so it
+    // tends to each pixel's average over its area (Mitsuba's box filter). The truth: 4 x 4
+    // rays through fixed points of each pixel, one frame at 4 times the size.
+    let gpu = gpu();
+    // No jitter: the samples differ only in where they cross the pixel. No ground and no sun
+    // disk: the composite shades surfaces and the sky at the output pixels' centres (their
+    // edges alias alike in both, and the disk's pixel outweighs the clouds).
+    let mut p = test_preset();
+    p.scene.ground = false;
+    p.sky.sun_disk_intensity = 0.0;
+    let converged = |p: &Preset, scale: u32| {
+        let desc = RendererDescriptor::new(TEST_WIDTH * scale, TEST_HEIGHT * scale);
+        let mut r = Renderer::new(&gpu.device, &gpu.queue, p, &desc).unwrap_or_else(|e| panic!("renderer: {e}"));
+        r.render_converged(&gpu.device, &gpu.queue, &mut |_, _| ()).unwrap_or_else(|e| panic!("render: {e}"));
+        let img = r.read_hdr(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("readback: {e}"));
+        cloudscape_suite::validation::downsample(&img, scale)
+    };
+    let mut one = p.clone();
+    one.quality.samples_per_pixel = 1;
+    let truth = converged(&one, 4);
+    let centres = converged(&one, 1);
+    let averaged = converged(&p, 1);
+    let e = |img: &LinearImage| cloudscape_suite::validation::relative_error(img, &truth);
+    let (e1, e8) = (e(&centres), e(&averaged));
+    eprintln!("pixel average: relative L1 to 4 x 4 rays, 1 sample {e1:.4}, 1 + 8 samples {e8:.4}");
+    // Tolerance: measured 0.0118 -> 0.0017. The plain R2 sequence's first points (averaging
+    // 0.07 pixels off the centre: a shifted image) measured 0.0092 and fail (checked), as
+    // does a still of one sample.
+    assert!(e8 < 0.3 * e1, "the still's samples do not average the pixels: {e1:.4} -> {e8:.4}");
+}

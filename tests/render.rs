@@ -363,12 +363,12 @@ fn a_still_of_a_preset_with_a_temporal_subset_is_the_whole_image() {
     // Nor is one Bayer cycle of it the converged image (a still of one frame would fail both).
     let (d1, _) = cloudscape_suite::difference(&still, &after(16));
     assert!(d1.rel_rmse > 1.0e-2, "one cycle is already the converged image: {d1:?}");
-    // `render_converged` gets there marching every pixel a frame: 35 frames instead of 545.
+    // `render_converged` gets there marching every pixel a frame: 36 frames instead of 561.
     let mut r = Renderer::new(&gpu.device, &gpu.queue, &preset, &RendererDescriptor::new(96, 54)).unwrap();
     let mut reported = Vec::new();
     r.render_converged(&gpu.device, &gpu.queue, &mut |done, total| reported.push((done, total))).unwrap();
     let frames = preset.quality.converged_frames_every_pixel();
-    assert_eq!(frames, 35);
+    assert_eq!(frames, 36);
     assert_eq!(reported.last(), Some(&(frames, frames)));
     assert!(reported.windows(2).all(|w| w[0].0 < w[1].0), "{reported:?}");
     let (d2, _) = cloudscape_suite::difference(&still, &r.read_hdr(&gpu.device, &gpu.queue).unwrap());

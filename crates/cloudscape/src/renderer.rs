@@ -847,8 +847,10 @@ impl Renderer {
 
     /// Renders the view converged, as a still: the image that a still camera's temporal
     /// subset reaches after [`QualityParams::converged_frames`](crate::QualityParams::converged_frames)
-    /// frames of [`render`](Self::render) (one frame without a subset), with the same samples
-    /// per pixel, in fewer and cheaper frames; returns the last frame's timings.
+    /// frames of [`render`](Self::render), with the same samples per pixel, in fewer and
+    /// cheaper frames; without a subset, the average of 1 + `samples_per_pixel` samples of
+    /// each pixel's area (one frame through the pixels' centres when it is 1). Returns the
+    /// last frame's timings.
     /// `progress(done, total)` is called as the frames finish.
     ///
     /// - Each frame marches every pixel (`CloudParams::march_every_pixel`), so the samples

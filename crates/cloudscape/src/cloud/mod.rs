@@ -1052,8 +1052,9 @@ impl CloudPass {
         while subset > 1 && (subset > cw || subset > ch) {
             subset /= 2;
         }
-        // The history runs under a subset; the march takes 1/subset^2 of the pixels, or all.
-        let temporal_on = subset > 1;
+        // The history runs under a subset, and for a still view marched every pixel that
+        // averages several samples; the march takes 1/subset^2 of the pixels, or all.
+        let temporal_on = subset > 1 || (params.march_every_pixel && q.accumulates_when_still());
         if params.march_every_pixel {
             subset = 1;
         }

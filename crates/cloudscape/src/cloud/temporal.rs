@@ -48,16 +48,23 @@ pub(super) fn jitter_shift(k: u64) -> f32 {
 }
 
 /// The offset of the rays from their cloud pixel's center for accumulation sample `k` (1:
-/// none), in cloud pixels, each coordinate in [-0.5, 0.5): the R2 sequence (Roberts 2018,
-/// "The Unreasonable Effectiveness of Quasirandom Sequences"), whose points spread evenly over
-/// the pixel for any number of them.
+/// none), in cloud pixels, each coordinate in [-0.5, 0.5]: antithetic pairs of the R2
+/// sequence (Roberts 2018, "The Unreasonable Effectiveness of Quasirandom Sequences"), whose
+/// points spread evenly over the pixel for any number of them: samples 2 and 3 take its
+/// first point p and -p, 4 and 5 the second, and so on. So after every odd k the offsets
+/// average exactly the pixel's center, and a still of 1 + 2m samples is not shifted. (The
+/// plain sequence's first points average (-0.07, -0.01) pixels: a still of its first 8
+/// samples came out shifted by that much, 1.0% off a 64-ray box filter of each pixel on the
+/// hold-out scenes against 0.3% for 16 rays through fixed points, lavapipe.)
 pub(super) fn subpixel_offset(k: u64) -> [f32; 2] {
     if k <= 1 {
         return [0.0; 2];
     }
     // 1 / phi_2 and 1 / phi_2^2, phi_2 the plastic number (x^3 = x + 1).
     const A: [f64; 2] = [0.754_877_666_246_692_7, 0.569_840_290_998_053_2];
-    A.map(|a| ((0.5 + a * k as f64).fract() - 0.5) as f32)
+    let j = k / 2;
+    let sign = if k.is_multiple_of(2) { 1.0 } else { -1.0 };
+    A.map(|a| (sign * ((0.5 + a * j as f64).fract() - 0.5)) as f32)
 }
 
 /// What the image depends on apart from the camera: the parameters with the view, the
@@ -183,12 +190,21 @@ mod tests {
             let mut quarters = [0u32; 4];
             for k in start..start + 16 {
                 let [x, y] = subpixel_offset(k);
-                assert!((-0.5..0.5).contains(&x) && (-0.5..0.5).contains(&y));
+                assert!((-0.5..=0.5).contains(&x) && (-0.5..=0.5).contains(&y));
                 quarters[(x >= 0.0) as usize + 2 * (y >= 0.0) as usize] += 1;
             }
             assert!(quarters.iter().all(|&q| (2..=6).contains(&q)), "{quarters:?}");
         }
         assert_eq!(subpixel_offset(1), [0.0; 2]);
+        // Samples 1..=k for every odd k average the pixel's center (a still is not shifted).
+        let mut sum = [0.0f64; 2];
+        for k in 1..=65u64 {
+            let [x, y] = subpixel_offset(k);
+            sum = [sum[0] + x as f64, sum[1] + y as f64];
+            if k % 2 == 1 {
+                assert!(sum[0].abs() < 1.0e-6 && sum[1].abs() < 1.0e-6, "samples 1..={k} average {sum:?} / {k}");
+            }
+        }
     }
 
     #[test]

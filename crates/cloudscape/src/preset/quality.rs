@@ -57,6 +57,17 @@ crate::params! {
         /// neighbours. With a still camera and static clouds the image converges to the image
         /// without it after `n * n` frames. 1, 2 or 4.
         pub temporal_subset: u32 = 1, range(1.0, 4.0);
+        /// Samples per output pixel that a still view averages
+        /// ([`Renderer::render_converged`](crate::Renderer::render_converged), `still`, the
+        /// editor's still mode): each marches the pixel again from another point of it (the
+        /// R2 sequence) with another placement of its steps, so the image converges to the
+        /// pixels' averages, antialiased, rather than to one ray through each centre. Below
+        /// the output size each cloud pixel takes this many for every output pixel it covers,
+        /// up to four times it (see [`still_samples`](Self::still_samples)). 1: one frame,
+        /// each pixel marched once through its centre (without a temporal subset). A frame's
+        /// cost does not change; a still takes `2 + samples` frames (n^2 times that under a
+        /// subset `n` when the view is not marched every pixel).
+        pub samples_per_pixel: u32 = STILL_SAMPLES, range(1.0, 64.0);
     }
 }
 
@@ -105,13 +116,17 @@ impl QualityParams {
         self.temporal_subset > 1
     }
 
-    /// Frames a still view takes to converge (1 without temporal reuse). With a temporal
-    /// subset n each frame marches 1/n^2 of the pixels: after n^2 unchanged frames the
-    /// history is exact, one more Bayer cycle replaces the pixels clamped before that, and each
-    /// further cycle marches every pixel again from another point of it (and another placement
-    /// of its steps) and averages it in, below the output size into the output pixel it falls
-    /// in. This returns n^2 (1 + [`still_samples`](Self::still_samples)): the average of that
-    /// many samples per cloud pixel. Rendering on keeps refining it.
+    /// Frames a still view takes to converge under [`Renderer::render`](crate::Renderer::render)
+    /// (1 without temporal reuse: `render` marches each pixel once a frame through its centre,
+    /// and only [`converged_frames_every_pixel`](Self::converged_frames_every_pixel) averages
+    /// more samples). With a temporal subset n each frame marches 1/n^2 of the pixels: after
+    /// n^2 unchanged frames the history is exact, one more Bayer cycle replaces the pixels
+    /// clamped before that (each through its centre), and each further cycle marches every
+    /// pixel again from another point of it (antithetic pairs, so that the points average the
+    /// centre) with another placement of its steps, and averages it in, below the output size
+    /// into the output pixel it falls in. This returns n^2 (2 + [`still_samples`](Self::still_samples)):
+    /// the average of the centre's sample and `still_samples` more per cloud pixel. Rendering
+    /// on keeps refining it.
     ///
     /// A light volume coarser than 128 texels a side (`light_volume_texels`, Low and Medium:
     /// quick to rebuild while the sun or the density changes) is rebuilt at 128 once the view
@@ -120,27 +135,37 @@ impl QualityParams {
     /// the history starts over). (The cloud layers have no light volume; there the estimate
     /// is that many frames long.)
     pub fn converged_frames(&self) -> u32 {
-        self.frames_to_converge(self.temporal_subset.max(1))
+        if self.temporal_subset.max(1) == 1 {
+            return 1;
+        }
+        self.frames_to_converge(self.temporal_subset)
     }
 
     /// [`converged_frames`](Self::converged_frames) when each frame marches every pixel
     /// (`CloudParams::march_every_pixel`, as [`Renderer::render_converged`](crate::Renderer::render_converged)
     /// does): the same samples per pixel, with a Bayer cycle of one frame, so
-    /// 1 + [`still_samples`](Self::still_samples) frames, and 2 more for the light volume's
-    /// rebuild (1 without temporal reuse).
+    /// 2 + [`still_samples`](Self::still_samples) frames, and 2 more for the light volume's
+    /// rebuild. Without a temporal subset too: the history then runs for the still alone (1
+    /// frame when `samples_per_pixel` is 1; High, 8 samples: 10 frames).
     pub fn converged_frames_every_pixel(&self) -> u32 {
         self.frames_to_converge(1)
+    }
+
+    /// True when a still view marched every pixel keeps a history to average its samples in
+    /// (a temporal subset, or more than one sample per pixel).
+    pub(crate) fn accumulates_when_still(&self) -> bool {
+        self.temporal_subset > 1 || self.samples_per_pixel > 1
     }
 
     /// The frames a still view converges in when each frame marches `1 / march_subset^2` of
     /// the pixels (see [`converged_frames`](Self::converged_frames)).
     fn frames_to_converge(&self, march_subset: u32) -> u32 {
-        if self.temporal_subset.max(1) == 1 {
+        if !self.accumulates_when_still() {
             return 1;
         }
         let n = march_subset;
         let upgrade = if self.rebuilds_light_volume_when_still() { n * n + 1 } else { 0 };
-        n * n * (1 + self.still_samples()) + upgrade
+        n * n * (2 + self.still_samples()) + upgrade
     }
 
     /// A still view under temporal reuse rebuilds this light volume at
@@ -152,30 +177,33 @@ impl QualityParams {
             && self.light_volume_texels < crate::cloud::LIGHT_VOLUME_MAX_TEXELS
     }
 
-    /// Samples per cloud pixel that [`converged_frames`](Self::converged_frames) averages:
-    /// [`STILL_SAMPLES`], and below the output size eight for each output pixel the cloud
-    /// pixel covers, up to 32 (32 at half resolution and at a quarter). Each output pixel then
-    /// averages about as many of its own points as a full-resolution still's 8: what is left of
-    /// the error beside the references' is mostly that noise. Measured on the hold-out scenes
-    /// at half resolution (lavapipe, single scattering, with the 128-texel light volume of a
-    /// still view), mean / worst, 16 -> 32 -> 64 samples: Medium 4.2% / 6.5% (the backlit
-    /// tower) -> 3.4% / 5.3% -> 3.1% / 4.3%, Low 4.7% / 6.9% (the field under a low sun) ->
-    /// 3.9% / 5.6% -> 3.5% / 5.5%, against Medium at full resolution 3.2% / 5.0% (8 samples).
-    /// 32 keeps a Low still at 35 frames (1.4 s -> 2.2 s for the box at 640x360); before
-    /// that, 8 -> 16 -> 32 had taken Low's backlit tower from 11.8% to 10.7% and 9.5% with
-    /// the 64-texel volume.
+    /// Samples per cloud pixel that a converged still view averages: `samples_per_pixel`,
+    /// and below the output size that many for each output pixel the cloud pixel covers, up
+    /// to four times it (32 at half resolution and at a quarter with the default 8). Each
+    /// output pixel then averages about as many of its own points as a full-resolution
+    /// still's: what is left of the error beside the references' is mostly that noise.
+    /// Measured on the hold-out scenes at half resolution (lavapipe, single scattering, with
+    /// the 128-texel light volume of a still view), mean / worst, 16 -> 32 -> 64 samples:
+    /// Medium 4.2% / 6.5% (the backlit tower) -> 3.4% / 5.3% -> 3.1% / 4.3%, Low 4.7% / 6.9%
+    /// (the field under a low sun) -> 3.9% / 5.6% -> 3.5% / 5.5%, against Medium at full
+    /// resolution 3.2% / 5.0% (8 samples). 32 keeps a Low still at 35 frames (1.4 s -> 2.2 s
+    /// for the box at 640x360); before that, 8 -> 16 -> 32 had taken Low's backlit tower from
+    /// 11.8% to 10.7% and 9.5% with the 64-texel volume.
     pub fn still_samples(&self) -> u32 {
+        let spp = self.samples_per_pixel.max(1);
         let scale = self.resolution_scale.clamp(0.25, 1.0);
-        STILL_SAMPLES.max(((8.0 / (scale * scale)).ceil() as u32).min(32))
+        spp.max(((spp as f32 / (scale * scale)).ceil() as u32).min(4 * spp))
     }
 }
 
-/// Samples per pixel that [`QualityParams::converged_frames`] averages at full resolution
-/// (below it, [`QualityParams::still_samples`]). Measured on the hold-out scenes (lavapipe,
-/// mean single-scattering error), 1 sample -> 8: Low 9.1% -> 8.0% (the cumulus field under a
-/// 10-degree sun 16.4% -> 10.3%), Medium 7.9% -> 7.7%, before the samples moved over the
-/// output pixels (super-resolution), which took the worst scene, the backlit tower's thin
-/// rims, from 18.6% (the half resolution's upsampling) to 10.7%.
+/// The default of [`QualityParams::samples_per_pixel`]: the samples a still view averages per
+/// output pixel. Measured on the hold-out scenes (lavapipe, mean single-scattering error),
+/// 1 sample -> 8: Low 9.1% -> 8.0% (the cumulus field under a 10-degree sun 16.4% -> 10.3%),
+/// Medium 7.9% -> 7.7%, before the samples moved over the output pixels (super-resolution),
+/// which took the worst scene, the backlit tower's thin rims, from 18.6% (the half
+/// resolution's upsampling) to 10.7%. Without a temporal subset (High, Ultra), 1 sample (one
+/// ray through each pixel's centre) -> 1 + 8 (2x2 rays per reference pixel): High's mean
+/// 2.7% -> 2.3%, worst 4.0% -> 3.6% (the backlit tower).
 pub const STILL_SAMPLES: u32 = 8;
 
 /// Quality levels: complete [`QualityParams`] from cheap to expensive. Every level uses the
