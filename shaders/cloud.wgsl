@@ -31,10 +31,7 @@
 // - Empty-space skipping (the report's idea 4.2): a coarse grid of the maximum density lets
 //   the march jump over empty cells to the next sample of its own fixed lattice, so the
 //   samples it does take are exactly those of the plain march. Early termination once the
-//   transmittance falls below `transmittance_cutoff`, with the tail: the medium beyond taken
-//   as the last sample's, infinitely deep, which adds T * albedo * source and lets nothing
-//   through (the light a deep cloud scatters grows toward a sun behind it: the hold-out's
-//   stratus seen from below 3.2% -> 2.5% single-scattering error at High).
+//   transmittance falls below `transmittance_cutoff`.
 // - Three fragment passes:
 //   fs_march     marches at the cloud-buffer resolution (a fraction of the output), or, with
 //                temporal reprojection, one pixel of every n x n block in Bayer order

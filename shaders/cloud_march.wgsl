@@ -197,16 +197,10 @@ fn scatter_step(s: ptr<function, MarchState>, at: SamplePoint, rd: vec3<f32>, t:
     (*s).depth_sum += w * t;
     (*s).weight_sum += w;
     (*s).transmittance = transmittance * step_t;
-    var done = (*s).transmittance < u.transmittance_cutoff;
     if MULTIPLE_SCATTERING {
-        done = (*s).octave_t[(*s).octaves - 1u] < u.transmittance_cutoff;
+        return (*s).octave_t[(*s).octaves - 1u] < u.transmittance_cutoff;
     }
-    // The tail: where the march stops, the medium beyond is taken as this sample's, infinitely
-    // deep, which scatters T * albedo * source toward the camera and lets nothing through.
-    let tail = select(0.0, (*s).transmittance, done);
-    (*s).scattered += tail * source * u.albedo;
-    (*s).transmittance -= tail;
-    return done;
+    return (*s).transmittance < u.transmittance_cutoff;
 }
 
 fn march_result(s: MarchState) -> MarchResult {

@@ -473,37 +473,6 @@ fn temporal_reuse_keeps_a_still_view_when_only_the_time_advances() {
 }
 
 #[test]
-fn early_termination_keeps_the_light_beyond_the_cutoff() {
-    // The hold-out's thick stratus seen from below with the sun overhead (albedo 0.999): the
-    // light scattered toward the camera grows with depth toward the sun, so what the march
-    // would still have gathered below T = 5% is many times 5% of the light before it. The
-    // march ends with the tail (the medium beyond taken as the last sample's, infinitely
-    // deep: T * albedo * source, nothing let through).
-    let gpu = gpu();
-    let all = cloudscape_suite::validation::load_holdout().unwrap_or_else(|e| panic!("{e}"));
-    let scene =
-        all.scenes.iter().find(|s| s.name == "stratus_overhead_below").expect("the hold-out's stratus from below");
-    let mut p = cloudscape_suite::validation::preset(&all, scene, false).unwrap_or_else(|e| panic!("{e}"));
-    p.quality =
-        cloudscape::QualityParams { volume_size: p.quality.volume_size, ..cloudscape::QualityParams::default() };
-    let mut render = |cutoff: f32| {
-        p.quality.transmittance_cutoff = cutoff;
-        let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor::new(all.width, all.height))
-            .unwrap_or_else(|e| panic!("renderer: {e}"));
-        r.render(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("render: {e}"));
-        r.read_hdr(&gpu.device, &gpu.queue).unwrap_or_else(|e| panic!("readback: {e}"))
-    };
-    let full = render(0.0);
-    let cut = render(0.05);
-    let e = cloudscape_suite::validation::relative_error(&cut, &full);
-    // Tolerance: measured 0.046 with the tail (the light deeper in grows toward the sun,
-    // which the last sample's continuation undercounts); without it, the march just
-    // stopping, 0.094 (checked).
-    eprintln!("cutoff 0.05 against none: relative L1 {e:.4}");
-    assert!(e < 0.06, "the march loses the light beyond its cutoff: {e:.4}");
-}
-
-#[test]
 fn a_still_view_without_a_subset_averages_its_pixels_area() {
     // Without a temporal subset (High, Ultra), a converged still (`render_converged`) marches
     // each pixel `samples_per_pixel` more times from antithetic pairs of points of it, so it

@@ -20,24 +20,19 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// scenes (its worst scene, the octave model's 0.52x inside the albedo-0.99 slab, would hide
 /// any loss elsewhere);
 /// each about 10% above the measured figure (lavapipe, `target/validation/quality_errors.txt`):
-/// - Low: in-sample 2.9% / 18.1%, hold-out worst single 5.1% (field_low_sun), mean multi 24.2%;
-/// - Medium: 2.9% / 18.1%, 3.9% (tower_backlit), 24.1%;
-/// - High: 2.9% / 18.1%, 3.6% (tower_backlit), 24.1%;
-/// - Ultra: 2.9% / 18.1%, 3.7% (tower_backlit), 24.1%.
+/// - Low: in-sample 2.9% / 18.1%, hold-out worst single 5.0% (tower_side), mean multi 24.2%;
+/// - Medium: 3.0% / 18.1%, 4.0% (tower_backlit), 24.1%;
+/// - High: 3.1% / 18.1%, 3.8% (tower_backlit), 24.1%;
+/// - Ultra: 3.1% / 18.1%, 3.9% (tower_backlit), 24.1%.
 ///
-/// Hold-out means, single scattering: Low 3.3%, Medium 2.6%, High 2.3%, Ultra 2.3%, against
+/// Hold-out means, single scattering: Low 3.5%, Medium 2.8%, High 2.6%, Ultra 2.5%, against
 /// the references' own noise of 1.4-2.1% (1.8% mean).
 ///
 /// (Before a still view without a temporal subset averaged `samples_per_pixel` samples of
 /// each pixel's area, and before the samples' offsets came in antithetic pairs (the plain R2
 /// sequence's first points had shifted every accumulated still by 0.07 pixels), the
-/// hold-out's worst single scattering measured 5.6%, 4.7%, 4.0% and 4.0%, the means 3.6%,
-/// 3.0%, 2.7% and 2.6%.)
-///
-/// (Before the march's end added its tail (`scatter_step` in `cloud_march.wgsl`: the light
-/// beyond the transmittance cutoff), the worst single scattering measured 5.7%, 4.8%, 4.2%
-/// and 4.3%, the hold-out means 3.7%, 3.2%, 2.9% and 2.8% (now 3.6%, 3.0%, 2.7%, 2.6%); the
-/// stratus seen from below under an overhead sun at High 3.2% -> 2.5%.)
+/// hold-out's worst single scattering measured 5.7%, 4.8%, 4.2% and 4.3%, the means 3.7%,
+/// 3.2%, 2.9% and 2.8%.)
 ///
 /// (Before the view rays came from a camera-relative unprojection and a full-size light
 /// volume took 32 samples a ray, the hold-out's worst single scattering measured 5.6%, 5.3%,
@@ -61,15 +56,15 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// 5.6%, mean 4.7% -> 3.9%; Medium's 6.5% -> 5.3%, 4.2% -> 3.4%.
 const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
     (QualityLevel::Low, 0.033, 0.2, 0.056, 0.266),
-    (QualityLevel::Medium, 0.032, 0.2, 0.043, 0.266),
-    (QualityLevel::High, 0.032, 0.2, 0.04, 0.265),
-    (QualityLevel::Ultra, 0.032, 0.2, 0.041, 0.265),
+    (QualityLevel::Medium, 0.034, 0.2, 0.044, 0.266),
+    (QualityLevel::High, 0.034, 0.2, 0.043, 0.265),
+    (QualityLevel::Ultra, 0.035, 0.2, 0.043, 0.265),
 ];
 
 /// Single-scattering bounds of one scene at one level, where a defect would hide under the
 /// level's worst scene: High's field under a 10-degree sun measures 2.2% with a full-size
 /// light volume's 32 samples a ray (`LIGHT_VOLUME_FULL_STEPS`), 2.9% with 16 (checked), under
-/// High's worst scene (3.6%, the backlit tower). (Before the still's samples averaged each
+/// High's worst scene (3.8%, the backlit tower). (Before the still's samples averaged each
 /// pixel: 3.3% and 4.1%.)
 const SCENE_BOUNDS: [(QualityLevel, &str, f32); 1] = [(QualityLevel::High, "field_low_sun", 0.025)];
 

@@ -25,9 +25,7 @@ crate::params! {
         pub light_march_distance: f32 = 800.0, range(1.0, 1.0e6).unit("m");
         /// Per-pixel jitter of the sample positions (0 = none, 1 = a full step); hides banding.
         pub jitter: f32 = 1.0, range(0.0, 1.0);
-        /// The view march stops once the transmittance falls below this, and adds the light
-        /// that the medium beyond would still scatter toward the camera, taken as the last
-        /// sample's and infinitely deep (its tail).
+        /// The view march stops once the transmittance falls below this.
         pub transmittance_cutoff: f32 = 0.01, range(0.0, 1.0);
         /// Side of the sun's shadow map of the solids in texels (0 turns solid shadows off).
         pub shadow_map_resolution: u32 = 2048, range(0.0, 8192.0);
@@ -203,7 +201,7 @@ impl QualityParams {
 /// which took the worst scene, the backlit tower's thin rims, from 18.6% (the half
 /// resolution's upsampling) to 10.7%. Without a temporal subset (High, Ultra), 1 sample (one
 /// ray through each pixel's centre) -> 1 + 8 (2x2 rays per reference pixel): High's mean
-/// 2.7% -> 2.3%, worst 4.0% -> 3.6% (the backlit tower).
+/// 2.9% -> 2.6%, worst 4.2% -> 3.8% (the backlit tower).
 pub const STILL_SAMPLES: u32 = 8;
 
 /// Quality levels: complete [`QualityParams`] from cheap to expensive. Every level uses the
