@@ -15,7 +15,8 @@
 //!
 //! Configurations (see `QualityParams`):
 //! - `naive`: full resolution, fixed steps, a light march at every sample, no skipping, no
-//!   early termination, no temporal reuse ([`QualityParams::naive`]);
+//!   early termination, no temporal reuse, one ray through each pixel's centre
+//!   ([`QualityParams::naive`]);
 //! - `naive + X`: one acceleration alone (at 640x360, 128^3), to measure each;
 //! - `still`: light volume + empty-space skipping + early termination, full or half
 //!   resolution, no temporal reuse;

@@ -91,13 +91,16 @@ fn optical_depth(l: LightSample, q: vec3<f32>) -> f32 {
 
 // The light volume's optical depth at volume-space point q toward the light of `channel`: its
 // slot of the texture (the lights are stacked along z, cloud/volumes.rs), the part in use,
-// clamped to its outer texels' centres (clamp to edge, and no filtering across slots).
+// clamped to its outer texels' centres (clamp to edge, and no filtering across slots). The
+// texels hold the square root of the optical depth (cs_light_volume), squared after the
+// trilinear lookup.
 fn light_volume_at(q: vec3<f32>, channel: i32) -> f32 {
     let used = vec3<f32>(u.light_volume_x, u.light_volume_y, u.light_volume_z);
     let dims = vec3<f32>(textureDimensions(light_volume));
     var at = clamp(volume_uvw(q) * used, vec3<f32>(0.5), used - 0.5);
     at.z += f32(max(channel, 0)) * (dims.z / f32(LIGHT_SLOTS));
-    return textureSampleLevel(light_volume, density_sampler, at / dims, 0.0).r;
+    let e = textureSampleLevel(light_volume, density_sampler, at / dims, 0.0).r;
+    return e * e;
 }
 
 // Lights the light volume holds (cloud/volumes.rs).

@@ -11,6 +11,13 @@
 //   shadows"). Being computed once per change, its rays are not cut at
 //   `light_march_distance`: a low sun's light crosses kilometres of a cloud field (cut at
 //   800 m, the hold-out's field under a 10-degree sun came out 9% too bright at High).
+//   Each texel holds the square root of its optical depth, squared after the lookup
+//   (light_volume_at): across a sunlit rim the trilinear weights mix texels whose rays miss
+//   the cloud with texels whose rays cross its core, and the plain optical depths' average
+//   darkened the rim (the hold-out's backlit tower 3.0% too dark, 3.8% error at High; 1.0%
+//   and 2.9% with the root, 0.4% and 2.4% with the light marched at every sample; High's
+//   mean 2.6% -> 2.3%, Medium's 2.8% -> 2.5%, Low's 3.5% -> 3.2%). The cube root measured
+//   the same (2.25% at High) and made Low's field under a low sun brighter still.
 // cs_max_grid: the empty-space grid. For each cell of `grid_cell`^3 voxels, the maximum
 //   density over the voxels a trilinear lookup inside the cell can touch (the cell and a
 //   one-voxel margin), so a zero cell is exactly empty (the report's idea 4.2).
@@ -70,7 +77,7 @@ fn cs_light_volume(@builtin(global_invocation_id) gid: vec3<u32>) {
             let od0 = texel_optical_depth(vec3<u32>(x0, y, gid.y), k, size);
             let od1 = texel_optical_depth(vec3<u32>(x1, y, gid.y), k, size);
             let z = k * v.slot_depth + gid.y;
-            light_out[(z * rows + y) * v.size.w + gid.x] = f16_bits(od0) | (f16_bits(od1) << 16u);
+            light_out[(z * rows + y) * v.size.w + gid.x] = f16_bits(sqrt(od0)) | (f16_bits(sqrt(od1)) << 16u);
         }
     }
 }

@@ -20,13 +20,18 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// scenes (its worst scene, the octave model's 0.52x inside the albedo-0.99 slab, would hide
 /// any loss elsewhere);
 /// each about 10% above the measured figure (lavapipe, `target/validation/quality_errors.txt`):
-/// - Low: in-sample 2.9% / 18.1%, hold-out worst single 5.0% (tower_side), mean multi 24.2%;
-/// - Medium: 3.0% / 18.1%, 4.0% (tower_backlit), 24.1%;
-/// - High: 3.1% / 18.1%, 3.8% (tower_backlit), 24.1%;
-/// - Ultra: 3.1% / 18.1%, 3.9% (tower_backlit), 24.1%.
+/// - Low: in-sample 2.9% / 18.1%, hold-out worst single 5.2% (field_low_sun), mean multi 23.9%;
+/// - Medium: 3.0% / 18.1%, 3.1% (stratus_overhead_below), 23.8%;
+/// - High: 3.0% / 18.1%, 3.2% (stratus_overhead_below), 23.8%;
+/// - Ultra: 3.1% / 18.1%, 3.3% (stratus_overhead_below), 23.8%.
 ///
-/// Hold-out means, single scattering: Low 3.5%, Medium 2.8%, High 2.6%, Ultra 2.5%, against
+/// Hold-out means, single scattering: Low 3.2%, Medium 2.5%, High 2.3%, Ultra 2.2%, against
 /// the references' own noise of 1.4-2.1% (1.8% mean).
+///
+/// (Before the light volume held the square root of the optical depth (its trilinear lookup
+/// across a sunlit rim had averaged the optical depths, too dark: the backlit tower 3.8% at
+/// High, 2.9% now), the hold-out's worst single scattering measured 5.0%, 4.0%, 3.8% and
+/// 3.9%, the means 3.5%, 2.8%, 2.6% and 2.5%.)
 ///
 /// (Before a still view without a temporal subset averaged `samples_per_pixel` samples of
 /// each pixel's area, and before the samples' offsets came in antithetic pairs (the plain R2
@@ -55,17 +60,17 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// for each output pixel, as a full-resolution still averages): Low's hold-out worst 6.9% ->
 /// 5.6%, mean 4.7% -> 3.9%; Medium's 6.5% -> 5.3%, 4.2% -> 3.4%.
 const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
-    (QualityLevel::Low, 0.033, 0.2, 0.056, 0.266),
-    (QualityLevel::Medium, 0.034, 0.2, 0.044, 0.266),
-    (QualityLevel::High, 0.034, 0.2, 0.043, 0.265),
-    (QualityLevel::Ultra, 0.035, 0.2, 0.043, 0.265),
+    (QualityLevel::Low, 0.033, 0.2, 0.057, 0.263),
+    (QualityLevel::Medium, 0.033, 0.2, 0.034, 0.263),
+    (QualityLevel::High, 0.034, 0.2, 0.035, 0.263),
+    (QualityLevel::Ultra, 0.034, 0.2, 0.036, 0.263),
 ];
 
 /// Single-scattering bounds of one scene at one level, where a defect would hide under the
-/// level's worst scene: High's field under a 10-degree sun measures 2.2% with a full-size
-/// light volume's 32 samples a ray (`LIGHT_VOLUME_FULL_STEPS`), 2.9% with 16 (checked), under
-/// High's worst scene (3.8%, the backlit tower). (Before the still's samples averaged each
-/// pixel: 3.3% and 4.1%.)
+/// level's worst scene: High's field under a 10-degree sun measures 2.3% with a full-size
+/// light volume's 32 samples a ray (`LIGHT_VOLUME_FULL_STEPS`), 3.2% with 16 (checked), under
+/// High's worst scene (3.2%, the stratus from below). (Before the still's samples averaged
+/// each pixel: 3.3% and 4.1%.)
 const SCENE_BOUNDS: [(QualityLevel, &str, f32); 1] = [(QualityLevel::High, "field_low_sun", 0.025)];
 
 /// [worst single, worst multiple, mean multiple] over a set's scenes at a level; a scene over

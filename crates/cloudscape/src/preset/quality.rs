@@ -95,9 +95,10 @@ impl QualityParams {
     }
 
     /// The naive configuration the benchmark compares against: [`reference`](Self::reference)
-    /// and no early termination either (every ray takes all its steps).
+    /// and no early termination either (every ray takes all its steps), one ray through each
+    /// pixel's centre (a still of it is one frame, `samples_per_pixel = 1`).
     pub fn naive(self) -> Self {
-        Self { transmittance_cutoff: 0.0, ..self.reference() }
+        Self { transmittance_cutoff: 0.0, samples_per_pixel: 1, ..self.reference() }
     }
 
     /// The fields that do not apply to the domain in use (the editor greys them out).
