@@ -57,10 +57,11 @@ crate::params! {
         pub temporal_subset: u32 = 1, range(1.0, 4.0);
         /// Samples per output pixel that a still view averages
         /// ([`Renderer::render_converged`](crate::Renderer::render_converged), `still`, the
-        /// editor's still mode): each marches the pixel again from another point of it (the
-        /// R2 sequence) with another placement of its steps, so the image converges to the
-        /// pixels' averages, antialiased, rather than to one ray through each centre. Below
-        /// the output size each cloud pixel takes this many for every output pixel it covers,
+        /// editor's still mode): each marches the pixel again from another point of it
+        /// (antithetic pairs of the R2 sequence) with another placement of its steps, so the
+        /// image converges to the pixels' averages, antialiased, rather than to one ray
+        /// through each centre. Below the output size each cloud pixel takes this many for
+        /// every output pixel it covers,
         /// up to four times it (see [`still_samples`](Self::still_samples)). 1: one frame,
         /// each pixel marched once through its centre (without a temporal subset). A frame's
         /// cost does not change; a still takes `2 + samples` frames (n^2 times that under a
@@ -191,7 +192,7 @@ impl QualityParams {
     pub fn still_samples(&self) -> u32 {
         let spp = self.samples_per_pixel.max(1);
         let scale = self.resolution_scale.clamp(0.25, 1.0);
-        spp.max(((spp as f32 / (scale * scale)).ceil() as u32).min(4 * spp))
+        ((spp as f32 / (scale * scale)).ceil() as u32).min(4 * spp)
     }
 }
 
