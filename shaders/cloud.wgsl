@@ -209,9 +209,14 @@ override ATMOSPHERE: bool = false;
 override LAYER: bool = false;
 // The G-buffer composite in two draws, each shading only its pixels (the early depth test
 // against the G-buffer's depth skips the others; `if` would not): the background's (the sky,
-// and with the layers the planet's ground beyond the solids), or the solids'.
+// and with the layers the planet's ground beyond the solids), or the solids'. Over the layers
+// the background's draw is split again by the planet's horizon (cloud/horizon.rs): rows that
+// see only the sky (SKY_ONLY) or only the ground (GROUND_ONLY, which the host guarantees), each
+// drawn under a scissor, and the full background shader for the rows the horizon crosses.
 override BACKGROUND_ONLY: bool = false;
 override SOLIDS_ONLY: bool = false;
+override SKY_ONLY: bool = false;
+override GROUND_ONLY: bool = false;
 
 const NO_SHADOW: u32 = 0xffffffffu;
 

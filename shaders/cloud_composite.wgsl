@@ -245,9 +245,11 @@ fn composite(frag: vec4<f32>) -> vec4<f32> {
         var n = textureLoad(normal_tex, pix, 0, 0).xyz;
         // What the solid emits (glTF emissive), added to what it reflects.
         var glow = textureLoad(normal_tex, pix, 1, 0).rgb;
-        if LAYER && !SOLIDS_ONLY && s.background && lu_cf.ground_on != 0u {
+        // (A ground-only draw's pixels all see the ground, which the host checked: no sky
+        // path is compiled into it.)
+        if LAYER && !SOLIDS_ONLY && !SKY_ONLY && (GROUND_ONLY || (s.background && lu_cf.ground_on != 0u)) {
             let hit = sphere_hits(rd, lu.ground.w);
-            if lu_cf.planet.y > lu_cf.ground.w && hit.x > 0.0 {
+            if GROUND_ONLY || (lu_cf.planet.y > lu_cf.ground.w && hit.x > 0.0) {
                 let x = rd * hit.x;
                 pos = ro + x;
                 t = hit.x;

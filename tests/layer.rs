@@ -380,3 +380,32 @@ fn the_slice_view_shows_the_layer() {
     let max = values.iter().cloned().fold(0.0f32, f32::max);
     assert!(empty > 0.1 && empty < 0.95 && max > 0.1, "slice: {empty} of it empty, max {max}");
 }
+
+#[test]
+fn the_background_split_by_the_horizon_is_the_one_draw_image() {
+    // Over the layers the composite draws the background in bands of rows: the sky's, the
+    // ground's (each compiled without the other's path) and the full shader where the horizon
+    // crosses a band. The image must be the one background draw's: for the default camera and
+    // one on the ground (sky bands above the scene's ground plane; a sky 1% off in its bands
+    // fails by 0.011), and one 6 km up and pitched down, whose lower rows see the planet's
+    // ground beyond the plane (the ground's haze left out of its bands fails by 0.9).
+    let cameras = [
+        layer_preset(),
+        looking(layer_preset(), [0.0, 2.0, 0.0], 300.0),
+        looking(layer_preset(), [0.0, 6000.0, 0.0], -6000.0),
+    ];
+    for (i, preset) in cameras.iter().enumerate() {
+        let split = render_at(preset, DebugView::Final, 0.0, 1).0;
+        cloudscape::fault::whole_background(true);
+        let whole = render_at(preset, DebugView::Final, 0.0, 1).0;
+        cloudscape::fault::whole_background(false);
+        // (Equal to the bit today; the bound leaves the f16 output's rounding.)
+        let mut worst = 0.0f32;
+        for (a, b) in split.pixels.iter().zip(&whole.pixels) {
+            for c in 0..3 {
+                worst = worst.max((a[c] - b[c]).abs() / b[c].abs().max(1.0e-3));
+            }
+        }
+        assert!(worst <= 2.0e-3, "camera {i}: the split background differs from the one draw by {worst}");
+    }
+}

@@ -658,6 +658,18 @@ pub mod fault {
         NEXT.lock().unwrap_or_else(|p| p.into_inner()).push(context.to_string());
     }
 
+    static WHOLE_BACKGROUND: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+    /// Makes the composite over the cloud layers draw its background in one draw, not in bands
+    /// of rows split by the planet's horizon (the tests compare the two: the same image).
+    pub fn whole_background(on: bool) {
+        WHOLE_BACKGROUND.store(on, std::sync::atomic::Ordering::SeqCst);
+    }
+
+    pub(crate) fn whole_background_on() -> bool {
+        WHOLE_BACKGROUND.load(std::sync::atomic::Ordering::SeqCst)
+    }
+
     pub(crate) fn take(context: &str) -> bool {
         let mut next = NEXT.lock().unwrap_or_else(|p| p.into_inner());
         match next.iter().position(|c| context.contains(c.as_str())) {

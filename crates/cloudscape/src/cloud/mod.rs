@@ -39,6 +39,7 @@
 //! See `shaders/cloud.wgsl` (and `cloud_light.wgsl`, `cloud_march.wgsl`, `cloud_composite.wgsl`).
 
 mod diffusion;
+mod horizon;
 mod layer;
 mod pipelines;
 mod sky;
@@ -288,12 +289,24 @@ pub struct CloudTimestamps<'a> {
     pub upscale: (u32, u32),
 }
 
+/// The most draws of one composite: the solids' and up to seven bands of the background.
+const MAX_COMPOSITE_DRAWS: usize = 8;
+
+/// One draw of the composite: its pipeline, and the output rows `[y0, y1)` it covers (a
+/// scissor; `None`: every row).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct CompositeDraw {
+    key: PipelineKey,
+    rows: Option<(u32, u32)>,
+}
+
 /// What `record` does this frame (decided by `prepare`).
 #[derive(Clone, Copy, Default)]
 struct Plan {
     march: PipelineKey,
-    /// The composite's pipelines: one for every pixel, or the background's and the solids'.
-    composite: [Option<PipelineKey>; 2],
+    /// The composite's draws: one for every pixel, or the background's (over the layers, in
+    /// bands of rows split by the planet's horizon) and the solids'.
+    composite: [Option<CompositeDraw>; MAX_COMPOSITE_DRAWS],
     run_volume: bool,
     /// The diffusion solve runs this frame.
     run_diffusion: bool,
@@ -1197,11 +1210,34 @@ impl CloudPass {
         // wgpu's GL backend, where a depth texture attached and sampled at once is a feedback
         // loop to the driver).
         let split = self.surface_depth.is_some() && params.debug_view == DebugView::Final && volumes_supported;
-        let composite = if split {
-            [CompositePart::Background, CompositePart::Solids].map(|part| Some(PipelineKey { part, ..composite }))
+        let mut draws = [None; MAX_COMPOSITE_DRAWS];
+        let whole = |part| Some(CompositeDraw { key: PipelineKey { part, ..composite }, rows: None });
+        if split {
+            draws[0] = whole(CompositePart::Solids);
+            // Over the layers, the background in bands by the planet's horizon (horizon.rs).
+            let bands = match self.last_layer.filter(|_| features.layer && !horizon::split_disabled()) {
+                Some(lu) => horizon::background_bands(
+                    uniforms::camera_relative_unprojection(params.proj, params.view),
+                    (self.width, self.height),
+                    (lu.ground_on != 0).then_some(horizon::Planet {
+                        radius: lu.planet[0] as f64,
+                        camera_altitude: lu.planet[1] as f64,
+                        ground_altitude: lu.ground[3] as f64,
+                    }),
+                ),
+                None => Vec::new(),
+            };
+            if bands.is_empty() || bands.len() >= MAX_COMPOSITE_DRAWS {
+                draws[1] = whole(CompositePart::Background);
+            } else {
+                for (slot, (part, y0, y1)) in draws[1..].iter_mut().zip(bands) {
+                    *slot = Some(CompositeDraw { key: PipelineKey { part, ..composite }, rows: Some((y0, y1)) });
+                }
+            }
         } else {
-            [Some(composite), None]
-        };
+            draws[0] = whole(CompositePart::All);
+        }
+        let composite = draws;
         self.ensure_pipelines(march, &composite)?;
         let frame = Frame {
             width: self.width,
@@ -1302,7 +1338,7 @@ impl CloudPass {
         }
     }
 
-    fn ensure_pipelines(&mut self, march: PipelineKey, composite: &[Option<PipelineKey>]) -> Result<()> {
+    fn ensure_pipelines(&mut self, march: PipelineKey, composite: &[Option<CompositeDraw>]) -> Result<()> {
         let (device, module) = (&self.device, &self.module);
         let march_targets = [HDR_FORMAT, AUX_FORMAT];
         let (label, layout) = ("cloudscape cloud march pipeline", &self.march_pipeline_layout);
@@ -1313,9 +1349,9 @@ impl CloudPass {
             Some(display) => ("fs_composite_display", [HDR_FORMAT, display], 2),
             None => ("fs_composite", [HDR_FORMAT; 2], 1),
         };
-        for &key in composite.iter().flatten() {
+        for draw in composite.iter().flatten() {
             let pipelines = &mut self.composite_pipelines;
-            cached_pipeline(pipelines, device, module, layout, label, entry, &targets[..target_count], key)?;
+            cached_pipeline(pipelines, device, module, layout, label, entry, &targets[..target_count], draw.key)?;
         }
         Ok(())
     }
@@ -1532,7 +1568,7 @@ impl CloudPass {
             let source = if temporal { 1 + plan.history } else { 0 };
             let begin = if temporal { None } else { timestamps.map(|s| s.upscale.0) };
             // The split draws test against the G-buffer's depth, read-only (it is also bound).
-            let split = plan.composite[1].is_some();
+            let split = plan.composite.iter().flatten().any(|d| d.key.part != CompositePart::All);
             let depth = self
                 .surface_depth
                 .as_ref()
@@ -1554,10 +1590,12 @@ impl CloudPass {
                 _ => &self.composite_groups[source],
             };
             pass.set_bind_group(1, group, &[]);
-            for key in plan.composite.iter().flatten() {
-                let Some(pipeline) = self.composite_pipelines.get(key) else {
+            for draw in plan.composite.iter().flatten() {
+                let Some(pipeline) = self.composite_pipelines.get(&draw.key) else {
                     return Err(not_prepared());
                 };
+                let (y0, y1) = draw.rows.unwrap_or((0, self.height));
+                pass.set_scissor_rect(0, y0, self.width, y1 - y0);
                 pass.set_pipeline(pipeline);
                 pass.draw(0..3, 0..1);
             }

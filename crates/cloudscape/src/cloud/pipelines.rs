@@ -93,6 +93,11 @@ pub(super) enum CompositePart {
     Background,
     /// The solids (depth below 1).
     Solids,
+    /// Background pixels that see the sky alone (over the layers: rows above the planet's
+    /// horizon, `horizon::background_bands`).
+    Sky,
+    /// Background pixels that see the planet's ground alone (rows below its horizon).
+    Ground,
 }
 
 impl CompositePart {
@@ -101,7 +106,9 @@ impl CompositePart {
     pub(super) fn depth_compare(self) -> Option<wgpu::CompareFunction> {
         match self {
             CompositePart::All => None,
-            CompositePart::Background => Some(wgpu::CompareFunction::LessEqual),
+            CompositePart::Background | CompositePart::Sky | CompositePart::Ground => {
+                Some(wgpu::CompareFunction::LessEqual)
+            }
             CompositePart::Solids => Some(wgpu::CompareFunction::Greater),
         }
     }
@@ -140,7 +147,7 @@ impl PipelineKey {
     }
 
     /// The WGSL override constants.
-    pub(super) fn constants(&self) -> [(&'static str, f64); 13] {
+    pub(super) fn constants(&self) -> [(&'static str, f64); 15] {
         let f = |b: bool| if b { 1.0 } else { 0.0 };
         [
             ("LIGHT_VOLUME", f(self.light_volume)),
@@ -154,8 +161,13 @@ impl PipelineKey {
             ("MS_DIFFUSION", f(self.diffusion)),
             ("ATMOSPHERE", f(self.atmosphere)),
             ("LAYER", f(self.layer)),
-            ("BACKGROUND_ONLY", f(self.part == CompositePart::Background)),
+            (
+                "BACKGROUND_ONLY",
+                f(matches!(self.part, CompositePart::Background | CompositePart::Sky | CompositePart::Ground)),
+            ),
             ("SOLIDS_ONLY", f(self.part == CompositePart::Solids)),
+            ("SKY_ONLY", f(self.part == CompositePart::Sky)),
+            ("GROUND_ONLY", f(self.part == CompositePart::Ground)),
         ]
     }
 }
