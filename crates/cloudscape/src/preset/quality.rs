@@ -61,8 +61,7 @@ crate::params! {
         /// (antithetic pairs of the R2 sequence) with another placement of its steps, so the
         /// image converges to the pixels' averages, antialiased, rather than to one ray
         /// through each centre. Below the output size each cloud pixel takes this many for
-        /// every output pixel it covers,
-        /// up to four times it (see [`still_samples`](Self::still_samples)). 1: one frame,
+        /// every output pixel it covers (see [`still_samples`](Self::still_samples)). 1: one frame,
         /// each pixel marched once through its centre (without a temporal subset). A frame's
         /// cost does not change; a still takes `2 + samples` frames (n^2 times that under a
         /// subset `n` when the view is not marched every pixel).
@@ -178,10 +177,15 @@ impl QualityParams {
     }
 
     /// Samples per cloud pixel that a converged still view averages: `samples_per_pixel`,
-    /// and below the output size that many for each output pixel the cloud pixel covers, up
-    /// to four times it (32 at half resolution and at a quarter with the default 8). Each
-    /// output pixel then averages about as many of its own points as a full-resolution
-    /// still's: what is left of the error beside the references' is mostly that noise.
+    /// and below the output size that many for each output pixel the cloud pixel covers (32
+    /// at half resolution, 128 at a quarter with the default 8). Each output pixel then
+    /// averages about as many of its own points as a full-resolution still's: what is left of
+    /// the error beside the references' is mostly that noise. Capped at four times
+    /// `samples_per_pixel` as this was, a quarter resolution's output pixels got 2 samples
+    /// each: the interactive rung at 1/4 resolution, 1/4 of the pixels, converged after the
+    /// camera stopped, was 5.1% off the hold-out references (single scattering, mean), and
+    /// 2.6% with 128 (half resolution's: 2.3%); a quarter-resolution frame marches a quarter
+    /// of the rays, so its still costs about what half resolution's does.
     /// Measured on the hold-out scenes at half resolution (lavapipe, single scattering, with
     /// the 128-texel light volume of a still view), mean / worst, 16 -> 32 -> 64 samples:
     /// Medium 4.2% / 6.5% (the backlit tower) -> 3.4% / 5.3% -> 3.1% / 4.3%, Low 4.7% / 6.9%
@@ -192,7 +196,7 @@ impl QualityParams {
     pub fn still_samples(&self) -> u32 {
         let spp = self.samples_per_pixel.max(1);
         let scale = self.resolution_scale.clamp(0.25, 1.0);
-        ((spp as f32 / (scale * scale)).ceil() as u32).min(4 * spp)
+        (spp as f32 / (scale * scale)).ceil() as u32
     }
 }
 
