@@ -178,6 +178,10 @@ struct CloudUniforms {
     // this frame's samples in the history (1 = replace), y the shift of the step jitter, zw
     // the rays' offset from their cloud pixel's center (cloud pixels, in [-0.5, 0.5)).
     accumulation: vec4<f32>,
+    // The march target's layout (`MarchStrips` in crates/cloudscape/src/cloud/mod.rs): the
+    // march grid's columns in strips of x columns, strip s at target column s * y (x = y: the
+    // grid as it is).
+    march_strips: vec4<u32>,
 }
 
 // Pipeline-overridable switches: each CloudPass pipeline is compiled for one combination, so
@@ -347,6 +351,19 @@ fn surface_at(pix: vec2<i32>, ndc: vec2<f32>) -> Surface {
         s.t = length(s.pos - u.camera_pos.xyz);
     }
     return s;
+}
+
+// The march target's texel that holds march-grid cell `block` (see `march_strips`).
+fn march_texel(block: vec2<i32>) -> vec2<i32> {
+    let w = i32(u.march_strips.x);
+    let s = block.x / w;
+    return vec2<i32>(s * i32(u.march_strips.y) + block.x - s * w, block.y);
+}
+
+// The march-grid cell that the march target's texel `texel` holds.
+fn march_block(texel: vec2<u32>) -> vec2<u32> {
+    let s = texel.x / u.march_strips.y;
+    return vec2<u32>(s * u.march_strips.x + texel.x - s * u.march_strips.y, texel.y);
 }
 
 // NDC of a point given in pixels of a target of size `size` (pixel centers at +0.5).

@@ -41,8 +41,8 @@ fn fs_resolve(@builtin(position) frag: vec4<f32>) -> CloudOut {
     if all(cp % n == u.temporal.yz) {
         // Marched this frame: replaces the history, or is averaged into it (a still view's
         // accumulation: weight 1/k for its k-th sample, temporal.rs).
-        out.color = textureLoad(fresh_color, vec2<i32>(block), 0);
-        out.aux = textureLoad(fresh_aux, vec2<i32>(block), 0);
+        out.color = textureLoad(fresh_color, march_texel(vec2<i32>(block)), 0);
+        out.aux = textureLoad(fresh_aux, march_texel(vec2<i32>(block)), 0);
         if (flags & HISTORY_STILL) != 0u {
             out.color = mix(textureLoad(history_color, vec2<i32>(cp), 0), out.color, u.accumulation.x);
         }
@@ -63,12 +63,12 @@ fn fs_resolve(@builtin(position) frag: vec4<f32>) -> CloudOut {
     var hi = vec4<f32>(-1.0e30);
     for (var k = 0; k < 4; k++) {
         let o = vec2<i32>(k & 1, k >> 1u) * side;
-        let c = textureLoad(fresh_color, clamp(center + o, vec2<i32>(0), fresh_hi), 0);
+        let c = textureLoad(fresh_color, march_texel(clamp(center + o, vec2<i32>(0), fresh_hi)), 0);
         lo = min(lo, c);
         hi = max(hi, c);
     }
-    let nearest = textureLoad(fresh_color, center, 0);
-    let cloud_t = decode_distance(textureLoad(fresh_aux, center, 0).y);
+    let nearest = textureLoad(fresh_color, march_texel(center), 0);
+    let cloud_t = decode_distance(textureLoad(fresh_aux, march_texel(center), 0).y);
     if (flags & HISTORY_VALID) == 0u {
         out.color = nearest;
         out.aux = aux_of(s.t, cloud_t);
@@ -314,7 +314,7 @@ fn fs_accumulate(@builtin(position) frag: vec4<f32>) -> AccumulateOut {
     let b = clamp(vec2<i32>(round((pc - first) / n)), vec2<i32>(0), fresh_max());
     let d = (vec2<f32>(b) * n + first - pc) / scale;
     let w = select(0.0, 1.0, all(abs(d) <= vec2<f32>(0.5)));
-    let sample = textureLoad(march_color, b, 0);
+    let sample = textureLoad(march_color, march_texel(b), 0);
     var mean = vec4<f32>(0.0);
     var weight = 0.0;
     if (u_cf.temporal.w & ACCUMULATION_RESET) == 0u {

@@ -429,7 +429,7 @@ fn march_pixel(cp: vec2<u32>) -> CloudOut {
 @fragment
 fn fs_march(@builtin(position) frag: vec4<f32>) -> CloudOut {
     let n = u.temporal.x;
-    let cp = vec2<u32>(frag.xy) * n + u.temporal.yz;
+    let cp = march_block(vec2<u32>(frag.xy)) * n + u.temporal.yz;
     if any(vec2<f32>(cp) >= u.cloud_viewport.xy) {
         var out: CloudOut;
         out.color = vec4<f32>(0.0, 0.0, 0.0, 1.0);

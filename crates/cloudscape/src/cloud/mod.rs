@@ -43,6 +43,7 @@ mod horizon;
 mod layer;
 mod pipelines;
 mod sky;
+mod strips;
 mod super_resolution;
 mod temporal;
 mod uniforms;
@@ -77,6 +78,7 @@ use glam::Mat4;
 use layer::{LayerFrame, SHADOW_MAP_SIZE};
 use pipelines::{cached_pipeline, CompositePart, Features, PipelineKey};
 use sky::{create_sky_table, SkyCache};
+use strips::MarchStrips;
 use super_resolution::SuperResolution;
 use temporal::{Scene, Temporal};
 use uniforms::GRID_CELL;
@@ -313,6 +315,8 @@ struct Plan {
     run_layer_shadow: bool,
     cloud_size: (u32, u32),
     march_size: (u32, u32),
+    /// The march target's layout.
+    march_strips: MarchStrips,
     /// The temporal history runs (a temporal subset).
     temporal: bool,
     /// History written this frame (with `temporal`).
@@ -1239,6 +1243,9 @@ impl CloudPass {
         }
         let composite = draws;
         self.ensure_pipelines(march, &composite)?;
+        // The march target (allocated at the output size) in strips under temporal reuse.
+        let march_size = (cw.div_ceil(subset), ch.div_ceil(subset));
+        let march_strips = MarchStrips::new(march_size.0, self.width, temporal_on);
         let frame = Frame {
             width: self.width,
             height: self.height,
@@ -1250,6 +1257,7 @@ impl CloudPass {
             temporal,
             light_volume,
             encode_srgb: self.display_format.is_some_and(|f| !f.is_srgb()),
+            march_strips,
         };
         let u = uniforms::pack(params, &frame);
         queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
@@ -1260,7 +1268,8 @@ impl CloudPass {
             run_diffusion,
             run_layer_shadow,
             cloud_size: (cw, ch),
-            march_size: (cw.div_ceil(subset), ch.div_ceil(subset)),
+            march_size,
+            march_strips,
             temporal: temporal_on,
             history: temporal.history,
             accumulate,
@@ -1518,15 +1527,27 @@ impl CloudPass {
                 multiview_mask: None,
             });
             let (w, h) = plan.march_size;
-            pass.set_viewport(0.0, 0.0, w as f32, h as f32, 0.0, 1.0);
-            pass.set_scissor_rect(0, 0, w, h);
+            let strips = plan.march_strips;
             let Some(pipeline) = self.march_pipelines.get(&plan.march) else {
                 return Err(not_prepared());
             };
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, bind_group, &[]);
             pass.set_bind_group(2, self.march_extra_group.as_ref().ok_or_else(not_bound)?, &[]);
-            pass.draw(0..3, 0..1);
+            if strips.width == strips.pitch {
+                pass.set_viewport(0.0, 0.0, w as f32, h as f32, 0.0, 1.0);
+                pass.set_scissor_rect(0, 0, w, h);
+                pass.draw(0..3, 0..1);
+            } else {
+                // One draw per strip, each under its scissor (the gaps between are not shaded).
+                let (_, extent) = strips.columns(strips.count - 1, w);
+                pass.set_viewport(0.0, 0.0, extent as f32, h as f32, 0.0, 1.0);
+                for s in 0..strips.count {
+                    let (x0, x1) = strips.columns(s, w);
+                    pass.set_scissor_rect(x0, 0, x1 - x0, h);
+                    pass.draw(0..3, 0..1);
+                }
+            }
         }
         let (cw, ch) = plan.cloud_size;
         let temporal = plan.temporal;

@@ -162,6 +162,9 @@ crate::gpu::uniforms! {
         /// A still view's accumulation (`temporal.rs`): x the weight of this frame's samples in
         /// the history (1 = replace), y the shift of the step jitter, zw 0.
         pub accumulation: [f32; 4],
+        /// The march target's layout ([`MarchStrips`]): x columns of the march grid per strip,
+        /// y target columns from one strip to the next, zw 0.
+        pub march_strips: [u32; 4],
     }
 }
 
@@ -214,6 +217,8 @@ pub(super) struct Frame<'a> {
     pub(super) light_volume: [u32; 3],
     /// The display output's format is not `*-srgb` (the shader encodes).
     pub(super) encode_srgb: bool,
+    /// The march target's layout.
+    pub(super) march_strips: MarchStrips,
 }
 
 /// Checks the per-frame parameters that a [`Preset`] does not hold (the groups it does hold are
@@ -438,6 +443,7 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
         ms_extinction_scale: pack8(scales.extinction),
         ms_contribution_scale: pack8(scales.contribution),
         accumulation: frame.temporal.accumulation,
+        march_strips: [frame.march_strips.width, frame.march_strips.pitch, 0, 0],
     }
 }
 
