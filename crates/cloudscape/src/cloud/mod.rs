@@ -1214,35 +1214,6 @@ impl CloudPass {
         // wgpu's GL backend, where a depth texture attached and sampled at once is a feedback
         // loop to the driver).
         let split = self.surface_depth.is_some() && params.debug_view == DebugView::Final && volumes_supported;
-        let mut draws = [None; MAX_COMPOSITE_DRAWS];
-        let whole = |part| Some(CompositeDraw { key: PipelineKey { part, ..composite }, rows: None });
-        if split {
-            draws[0] = whole(CompositePart::Solids);
-            // Over the layers, the background in bands by the planet's horizon (horizon.rs).
-            let bands = match self.last_layer.filter(|_| features.layer && !horizon::split_disabled()) {
-                Some(lu) => horizon::background_bands(
-                    uniforms::camera_relative_unprojection(params.proj, params.view),
-                    (self.width, self.height),
-                    (lu.ground_on != 0).then_some(horizon::Planet {
-                        radius: lu.planet[0] as f64,
-                        camera_altitude: lu.planet[1] as f64,
-                        ground_altitude: lu.ground[3] as f64,
-                    }),
-                ),
-                None => Vec::new(),
-            };
-            if bands.is_empty() || bands.len() >= MAX_COMPOSITE_DRAWS {
-                draws[1] = whole(CompositePart::Background);
-            } else {
-                for (slot, (part, y0, y1)) in draws[1..].iter_mut().zip(bands) {
-                    *slot = Some(CompositeDraw { key: PipelineKey { part, ..composite }, rows: Some((y0, y1)) });
-                }
-            }
-        } else {
-            draws[0] = whole(CompositePart::All);
-        }
-        let composite = draws;
-        self.ensure_pipelines(march, &composite)?;
         // The march target (allocated at the output size) in strips under temporal reuse.
         let march_size = (cw.div_ceil(subset), ch.div_ceil(subset));
         let march_strips = MarchStrips::new(march_size.0, self.width, temporal_on);
@@ -1260,6 +1231,11 @@ impl CloudPass {
             march_strips,
         };
         let u = uniforms::pack(params, &frame);
+        // The bands are found with the unprojection the shader gets.
+        let layer = features.layer.then_some(self.last_layer).flatten();
+        let composite =
+            self.composite_draws(composite, split, layer, Mat4::from_cols_array_2d(&u.inv_view_proj_camera));
+        self.ensure_pipelines(march, &composite)?;
         queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
         self.plan = Plan {
             march,
@@ -1345,6 +1321,45 @@ impl CloudPass {
                 ),
             );
         }
+    }
+
+    /// The composite's draws: `composite` for every pixel, or split (over the G-buffer) into
+    /// the solids' draw and the background's, which over the layers (their uniforms `layer`)
+    /// is cut into bands of rows by the planet's horizon (horizon.rs).
+    fn composite_draws(
+        &self,
+        composite: PipelineKey,
+        split: bool,
+        layer: Option<LayerUniforms>,
+        inv_view_proj_camera: Mat4,
+    ) -> [Option<CompositeDraw>; MAX_COMPOSITE_DRAWS] {
+        let mut draws = [None; MAX_COMPOSITE_DRAWS];
+        let draw = |part, rows| Some(CompositeDraw { key: PipelineKey { part, ..composite }, rows });
+        if !split {
+            draws[0] = draw(CompositePart::All, None);
+            return draws;
+        }
+        draws[0] = draw(CompositePart::Solids, None);
+        let bands = match layer.filter(|_| !horizon::split_disabled()) {
+            Some(lu) => horizon::background_bands(
+                inv_view_proj_camera,
+                (self.width, self.height),
+                (lu.ground_on != 0).then_some(horizon::Planet {
+                    radius: lu.planet[0] as f64,
+                    camera_altitude: lu.planet[1] as f64,
+                    ground_altitude: lu.ground[3] as f64,
+                }),
+            ),
+            None => Vec::new(),
+        };
+        if bands.is_empty() || bands.len() >= MAX_COMPOSITE_DRAWS {
+            draws[1] = draw(CompositePart::Background, None);
+        } else {
+            for (slot, (part, y0, y1)) in draws[1..].iter_mut().zip(bands) {
+                *slot = draw(part, Some((y0, y1)));
+            }
+        }
+        draws
     }
 
     fn ensure_pipelines(&mut self, march: PipelineKey, composite: &[Option<CompositeDraw>]) -> Result<()> {

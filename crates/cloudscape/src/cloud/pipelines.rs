@@ -112,6 +112,11 @@ impl CompositePart {
             CompositePart::Solids => Some(wgpu::CompareFunction::Greater),
         }
     }
+
+    /// A draw of background pixels (the whole background, or its sky's or ground's rows).
+    pub(super) fn is_background(self) -> bool {
+        matches!(self, CompositePart::Background | CompositePart::Sky | CompositePart::Ground)
+    }
 }
 
 impl PipelineKey {
@@ -161,10 +166,7 @@ impl PipelineKey {
             ("MS_DIFFUSION", f(self.diffusion)),
             ("ATMOSPHERE", f(self.atmosphere)),
             ("LAYER", f(self.layer)),
-            (
-                "BACKGROUND_ONLY",
-                f(matches!(self.part, CompositePart::Background | CompositePart::Sky | CompositePart::Ground)),
-            ),
+            ("BACKGROUND_ONLY", f(self.part.is_background())),
             ("SOLIDS_ONLY", f(self.part == CompositePart::Solids)),
             ("SKY_ONLY", f(self.part == CompositePart::Sky)),
             ("GROUND_ONLY", f(self.part == CompositePart::Ground)),
