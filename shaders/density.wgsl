@@ -1,6 +1,5 @@
 // Cloudscape DensityPass: writes cloud density into a W x H x D 3D texture, each voxel computed
-// independently (the report's section 2.1); one invocation walks a column (x, z) so that the 2D
-// coverage is computed once per column.
+// independently (the report's section 2.1).
 //
 // density = density_max * max(remap(base, 1 - s, 1, 0, 1) - detail_strength * detail, 0)
 //   s      = coverage(x, z) * profile(h)^alpha
@@ -12,6 +11,24 @@
 // "The Real-time Volumetric Cloudscapes of Horizon Zero Dawn" (SIGGRAPH 2015).
 // Noise coordinates: the domain's larger horizontal side spans 1 unit, so frequencies count
 // features across the domain whatever its size in meters.
+//
+// Work that is never issued: a rasterizer like lavapipe runs both sides of every branch, so a
+// voxel that an early test leaves empty would still pay for all of its noise. The volume is
+// made in stages instead, each dispatched (indirectly) over a list of the voxels that need it,
+// which the stage before appended (stream compaction):
+//   cs_select  one invocation per (x, z) column of the chunk: s from the coverage and the
+//              height profile; voxels with s > 1e-4 go to list A (of a 128^3 default volume:
+//              53%)
+//   cs_base    over A: the simplex fBm base; voxels whose Worley blend could still pass the
+//              coverage threshold go to list B (14%), the others are finished or empty
+//   cs_worley  over B: the inverted Worley fBm blend and the threshold
+//   cs_detail  over C, the voxels with density left after the threshold (6%), appended by
+//              cs_base or cs_worley: curl-displaced detail fBm, subtracted
+//   cs_args    after each appending stage, one invocation turns the lists' counts into the
+//              next stage's indirect dispatch sizes.
+// Every voxel gets the same arithmetic as a single pass evaluating everything would give it.
+// The stages run per chunk of z slices (`chunk`, at most `capacity` voxels), so that the lists
+// stay small whatever the volume's size.
 // Requires common.wgsl and noise.wgsl.
 
 // Twin of `DensityUniforms` in crates/cloudscape/src/density.rs.
@@ -40,9 +57,28 @@ struct DensityUniforms {
     curl_strength: f32,
     curl_frequency: f32,
     cloud_type: f32,
-    // The slab of z slices this dispatch writes: [z_begin, z_end).
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// Twin of `ChunkUniforms` in crates/cloudscape/src/density.rs: the z slices [z_begin, z_end)
+// this chunk's stages write (bound at a dynamic offset, one block per chunk).
+struct ChunkUniforms {
     z_begin: u32,
     z_end: u32,
+    // Entries each list holds (the chunk's voxel count at most).
+    capacity: u32,
+    _pad: u32,
+}
+
+// One list entry: a voxel (x | y << 16, and z: no integer division to find them), its s
+// (coverage times height profile) and the stage's value so far (the fBm base in list B, the
+// thresholded density in list C).
+struct Entry {
+    xy: u32,
+    z: u32,
+    s: f32,
+    value: f32,
 }
 
 @group(0) @binding(0) var<uniform> u: DensityUniforms;
@@ -55,7 +91,18 @@ struct DensityUniforms {
 // (the rows padded for copy_buffer_to_texture), copied into the texture after the dispatch:
 // r16float is not a storage format in WebGPU, and samples twice as fast as rgba16float on
 // lavapipe at 128^3 (211 against 92 M/s).
-@group(0) @binding(4) var<storage, read_write> density_buffer: array<u32>;
+// Texels are or-ed in (each half of a word written once into the cleared buffer), as the
+// stages finish voxels in any order.
+@group(0) @binding(4) var<storage, read_write> density_buffer: array<atomic<u32>>;
+@group(0) @binding(6) var<uniform> chunk: ChunkUniforms;
+@group(0) @binding(7) var<storage, read_write> list_a: array<Entry>;
+@group(0) @binding(8) var<storage, read_write> list_b: array<Entry>;
+@group(0) @binding(9) var<storage, read_write> list_c: array<Entry>;
+// The entries appended to lists A, B and C (cleared before each chunk).
+@group(0) @binding(10) var<storage, read_write> control: array<atomic<u32>, 4>;
+// The indirect dispatch sizes of cs_base, cs_worley and cs_detail, from the counts (bound to
+// cs_args alone: a dispatch cannot read its own indirect buffer as storage).
+@group(0) @binding(11) var<storage, read_write> dispatch_args: array<u32, 12>;
 
 // Vertical layer of a cloud type, as fractions of the domain height:
 // (bottom, height of maximum density, top).
@@ -107,64 +154,152 @@ fn column_coverage(x: u32, z: u32) -> vec2<f32> {
     return vec2<f32>(saturate(remap(c, 1.0 - u.coverage, 1.0, 0.0, 1.0)), u.cloud_type);
 }
 
-fn voxel_density(id: vec3<u32>, column: vec2<f32>) -> f32 {
-    let uvw = (vec3<f32>(id) + 0.5) / vec3<f32>(u.size.xyz);
-    let q = noise_position(id);
-    let coverage = column.x;
-    let cloud_type = column.y;
-    let s = coverage * pow(height_factor(uvw.y, cloud_type), u.alpha);
-    var density = 0.0;
-    if s > 1.0e-4 {
-        var base = 0.0;
-        let worley_mix = u_cf.worley_mix;
-        if worley_mix < 1.0 {
-            base = fbm01(q * u.frequency, u_cf.octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
-        }
-        // Worley noise is at most 1: when even that cannot lift the base over the coverage
-        // threshold, the voxel is empty and the 81 Worley cells are not evaluated (exact).
-        if worley_mix > 0.0 && mix(base, 1.0, u.worley_mix) > 1.0 - s {
-            base = mix(base, worley_fbm01(q * u.worley_frequency, u.seed), u.worley_mix);
-        } else if worley_mix > 0.0 {
-            base = 0.0;
-        }
-        // Coverage threshold: the base noise shows through where it exceeds 1 - s.
-        var d = saturate(remap(base, 1.0 - s, 1.0, 0.0, 1.0));
-        if d > 0.0 && u_cf.detail_strength > 0.0 {
-            var dq = q * u.detail_frequency;
-            if u_cf.curl_strength > 0.0 {
-                dq += curl3(q * u.curl_frequency) * u.curl_strength;
-            }
-            let detail = fbm01(dq, u_cf.detail_octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
-            d = max(d - u.detail_strength * detail, 0.0);
-        }
-        density = d * u.density_max;
-    }
-    return density;
+// Voxel coordinates of a list entry.
+fn voxel_id(e: Entry) -> vec3<u32> {
+    return vec3<u32>(e.xy & 0xffffu, e.xy >> 16u, e.z);
 }
 
-// One invocation per pair of columns (2x, z) and (2x + 1, z) of the slab [z_begin, z_end),
-// looping up through them: the coverage is computed once per column, and each iteration
-// writes the two columns' voxels as one u32. The slab of the buffer is cleared before this
-// pass, so a pair without coverage returns at once (when all the lanes of a SIMD group do,
-// its loop is not issued).
+// s of voxel `id` in a column of coverage and cloud type `column`: the coverage times the
+// height profile (the threshold below which the base noise leaves the voxel empty is 1 - s).
+fn voxel_s(id: vec3<u32>, column: vec2<f32>) -> f32 {
+    let v = (f32(id.y) + 0.5) / f32(u.size.y);
+    return column.x * pow(height_factor(v, column.y), u.alpha);
+}
+
+// Writes the finished density `d` (before density_max) of voxel `id` into the cleared buffer.
+fn store(id: vec3<u32>, d: f32) {
+    let word = (id.z * u.size.y + id.y) * u.size.w + id.x / 2u;
+    atomicOr(&density_buffer[word], f16_bits(d * u.density_max) << (16u * (id.x & 1u)));
+}
+
+// The detail stage is issued at all: a detail strength and at least one octave.
+fn detail_on() -> bool {
+    return u_cf.detail_strength > 0.0 && u_cf.detail_octaves > 0u;
+}
+
+// A voxel past the coverage threshold with density `d`: empty, finished, or on to the detail.
+fn threshold_done(e: Entry, d: f32) {
+    if d > 0.0 {
+        if detail_on() {
+            let i = atomicAdd(&control[2], 1u);
+            list_c[min(i, chunk.capacity - 1u)] = Entry(e.xy, e.z, e.s, d);
+        } else {
+            store(voxel_id(e), d);
+        }
+    }
+}
+
+const LIST_WORKGROUP: u32 = 64u;
+// Entries per invocation of a stage: lavapipe pays a fixed cost per workgroup, which a
+// workgroup per 64 entries would make the larger part of a stage.
+const ENTRIES_PER_INVOCATION: u32 = 16u;
+// Workgroups along x of an indirect dispatch, the rest along y (under the 65535 limit).
+const MAX_GROUPS_X: u32 = 16384u;
+
+// The entries of this invocation of an indirect dispatch (see cs_args): `first`, then every
+// `stride`-th, up to the list's count.
+struct Entries {
+    first: u32,
+    stride: u32,
+    count: u32,
+}
+
+fn entries(wid: vec3<u32>, groups: vec3<u32>, lid: u32, list: u32) -> Entries {
+    let stride = groups.x * groups.y * LIST_WORKGROUP;
+    return Entries((wid.y * groups.x + wid.x) * LIST_WORKGROUP + lid, stride,
+        min(atomicLoad(&control[list]), chunk.capacity));
+}
+
+// One invocation per column (x, z) of the chunk: its coverage once, then every voxel of the
+// column with s > 1e-4 appended to list A, in one block (one atomic per column).
 @compute @workgroup_size(8, 8, 1)
-fn cs_main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let pair = vec2<u32>(gid.x, gid.y + u.z_begin);
-    let x0 = 2u * pair.x;
-    if x0 >= u.size.x || pair.y >= u.z_end {
+fn cs_select(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let x = gid.x;
+    let z = gid.y + chunk.z_begin;
+    if x >= u.size.x || z >= chunk.z_end {
         return;
     }
-    let x1 = min(x0 + 1u, u.size.x - 1u);
-    let has_second = x0 + 1u < u.size.x;
-    let c0 = column_coverage(x0, pair.y);
-    let c1 = column_coverage(x1, pair.y);
-    if c0.x <= 0.0 && (c1.x <= 0.0 || !has_second) {
-        return;
-    }
+    let column = column_coverage(x, z);
     let rows = u_cf.size.y;
+    var count = 0u;
     for (var y = 0u; y < rows; y++) {
-        let d0 = select(0.0, voxel_density(vec3<u32>(x0, y, pair.y), c0), c0.x > 0.0);
-        let d1 = select(0.0, voxel_density(vec3<u32>(x1, y, pair.y), c1), c1.x > 0.0 && has_second);
-        density_buffer[(pair.y * u.size.y + y) * u.size.w + pair.x] = f16_bits(d0) | (f16_bits(d1) << 16u);
+        count += select(0u, 1u, voxel_s(vec3<u32>(x, y, z), column) > 1.0e-4);
+    }
+    var at = atomicAdd(&control[0], count);
+    for (var y = 0u; y < rows; y++) {
+        let s = voxel_s(vec3<u32>(x, y, z), column);
+        if s > 1.0e-4 {
+            list_a[min(at, chunk.capacity - 1u)] = Entry(x | (y << 16u), z, s, 0.0);
+            at += 1u;
+        }
+    }
+}
+
+// One invocation: the appended counts as the next stages' dispatch sizes.
+@compute @workgroup_size(1, 1, 1)
+fn cs_args() {
+    for (var list = 0u; list < 3u; list++) {
+        let per_group = LIST_WORKGROUP * ENTRIES_PER_INVOCATION;
+        let groups = (min(atomicLoad(&control[list]), chunk.capacity) + per_group - 1u) / per_group;
+        dispatch_args[3u * list] = min(groups, MAX_GROUPS_X);
+        dispatch_args[3u * list + 1u] = (groups + MAX_GROUPS_X - 1u) / MAX_GROUPS_X;
+        dispatch_args[3u * list + 2u] = 1u;
+    }
+}
+
+// Over list A: the simplex fBm base shape. Where a Worley blend is asked for and could still
+// lift the base over the threshold 1 - s (Worley noise is at most 1), the voxel goes to
+// list B; where it could not, the voxel stays empty (the blend at 0 is under the threshold).
+@compute @workgroup_size(64, 1, 1)
+fn cs_base(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32) {
+    let n = entries(wid, groups, lid, 0u);
+    for (var i = n.first; i < n.count; i += n.stride) {
+        let e = list_a[i];
+        let q = noise_position(voxel_id(e));
+        var base = 0.0;
+        if u_cf.worley_mix < 1.0 {
+            base = fbm01(q * u.frequency, u_cf.octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
+        }
+        if u_cf.worley_mix > 0.0 {
+            if mix(base, 1.0, u.worley_mix) > 1.0 - e.s {
+                let j = atomicAdd(&control[1], 1u);
+                list_b[min(j, chunk.capacity - 1u)] = Entry(e.xy, e.z, e.s, base);
+            }
+        } else {
+            // Coverage threshold: the base noise shows through where it exceeds 1 - s.
+            threshold_done(e, saturate(remap(base, 1.0 - e.s, 1.0, 0.0, 1.0)));
+        }
+    }
+}
+
+// Over list B: the inverted Worley fBm blended into the base, then the threshold.
+@compute @workgroup_size(64, 1, 1)
+fn cs_worley(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32) {
+    let n = entries(wid, groups, lid, 1u);
+    for (var i = n.first; i < n.count; i += n.stride) {
+        let e = list_b[i];
+        let q = noise_position(voxel_id(e));
+        let base = mix(e.value, worley_fbm01(q * u.worley_frequency, u.seed), u.worley_mix);
+        threshold_done(e, saturate(remap(base, 1.0 - e.s, 1.0, 0.0, 1.0)));
+    }
+}
+
+// Over list C: the detail fBm at detail_frequency, its lookup displaced by curl noise,
+// subtracted.
+@compute @workgroup_size(64, 1, 1)
+fn cs_detail(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32) {
+    let n = entries(wid, groups, lid, 2u);
+    for (var i = n.first; i < n.count; i += n.stride) {
+        let e = list_c[i];
+        let q = noise_position(voxel_id(e));
+        var dq = q * u.detail_frequency;
+        if u_cf.curl_strength > 0.0 {
+            dq += curl3(q * u.curl_frequency) * u.curl_strength;
+        }
+        let detail = fbm01(dq, u_cf.detail_octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
+        store(voxel_id(e), max(e.value - u.detail_strength * detail, 0.0));
     }
 }

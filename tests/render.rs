@@ -452,3 +452,50 @@ fn cloud_bases_over_snow_are_brighter_than_over_forest_in_both_domains() {
         assert!(snow > bound * forest, "{name}: cloud bases over snow {snow}, over forest {forest}");
     }
 }
+
+/// The density volume of `p` (at `size` voxels), made whole or slab by slab.
+fn volume_of(p: &Preset, size: [u32; 3], in_slabs: bool) -> Vec<f32> {
+    let mut p = p.clone();
+    p.quality.volume_size = size;
+    let gpu = gpu();
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor::new(16, 16)).unwrap();
+    if in_slabs {
+        r.regenerate_density_with_progress(&gpu.device, &gpu.queue, &mut |_, _| {}).unwrap();
+    } else {
+        r.regenerate_density(&gpu.device, &gpu.queue).unwrap();
+    }
+    r.read_density_grid(&gpu.device, &gpu.queue).unwrap().data
+}
+
+#[test]
+fn the_staged_density_is_the_same_in_chunks_and_slabs_and_each_stage_acts() {
+    // 128 x 64 x 128 voxels: made whole, the stages run in two chunks of 64 slices; slab by
+    // slab (16 slices each), every slab lies in one chunk. A chunk given the wrong slices, or
+    // a list read past its count, makes the two differ.
+    let size = [128, 64, 128];
+    let p = test_preset();
+    let whole = volume_of(&p, size, false);
+    assert!(whole == volume_of(&p, size, true), "the volume made whole differs from the one made in slabs");
+    // Every quarter of the slices holds cloud (both ways of making it would leave the same
+    // slices empty if a chunk got another's slices).
+    let quarter = whole.len() / 4;
+    for (i, q) in whole.chunks(quarter).enumerate() {
+        let filled = q.iter().filter(|&&d| d > 0.05).count();
+        assert!(filled > 500, "slices {}..{} are nearly empty ({filled} voxels)", i * 32, i * 32 + 32);
+    }
+    // The detail stage acts: it only subtracts, and somewhere it does.
+    let mut no_detail = p.clone();
+    no_detail.density.detail_strength = 0.0;
+    let plain = volume_of(&no_detail, size, false);
+    assert!(whole.iter().zip(&plain).all(|(d, n)| d <= n), "the detail added density");
+    assert!(whole.iter().zip(&plain).filter(|(d, n)| d < n).count() > 1000, "the detail changed nothing");
+    // The Worley stage acts, and without it (or without the fBm) the other paths still fill
+    // the volume.
+    for worley_mix in [0.0, 1.0] {
+        let mut q = p.clone();
+        q.density.worley_mix = worley_mix;
+        let v = volume_of(&q, size, false);
+        assert!(v.iter().filter(|&&d| d > 0.05).count() > 1000, "worley_mix {worley_mix}: nearly empty");
+        assert!(v != whole, "worley_mix {worley_mix} gives the default volume");
+    }
+}

@@ -9,9 +9,15 @@
 //! The texture is `r16float`: filterable on every WebGPU device, and sampled twice as fast as
 //! `rgba16float` on lavapipe at 128^3 (211 against 92 M fetches/s; the march samples it several
 //! times a step). WebGPU cannot store to it from a shader, so the shader writes its texels
-//! into a buffer, two to a u32, and the pass copies the buffer into the texture. One invocation
-//! walks a pair of (x, z) columns: the coverage is computed once per column, and pairs without
-//! coverage return at once into the buffer's cleared slab.
+//! into a buffer, two to a u32, and the pass copies the buffer into the texture.
+//!
+//! The volume is made in stages, each dispatched indirectly over a list of the voxels that
+//! need it (stream compaction; lavapipe runs both sides of every branch, so a voxel that an
+//! early test leaves empty would otherwise pay for all of its noise): the coverage and height
+//! profile per column, the simplex base over the voxels they leave room for, the Worley blend
+//! over those it could still lift over the threshold, the detail over those with density left.
+//! The stages run per chunk of z slices so that the lists stay small. See
+//! `shaders/density.wgsl`.
 
 use crate::error::{Error, Result};
 use crate::gpu::{
@@ -26,6 +32,15 @@ use std::path::Path;
 pub const DENSITY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R16Float;
 /// Workgroup size of the column dispatch (x and z; each invocation loops over y).
 const WORKGROUP: u32 = 8;
+/// Voxels of one chunk of z slices at most (unless one slice is larger): the capacity of each
+/// stage's list, 16 bytes an entry (three lists of 8 MB).
+const CHUNK_VOXELS: u64 = 1 << 19;
+/// Bytes of the lists' counts (three and a spare).
+const CONTROL_BYTES: u64 = 4 * 4;
+/// Bytes of the stages' indirect dispatch sizes (three, of three u32).
+const ARGS_BYTES: u64 = 12 * 4;
+/// Bytes of one list entry (`Entry` in density.wgsl).
+const ENTRY_BYTES: u64 = 16;
 
 /// Creation options of a [`DensityPass`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -93,10 +108,111 @@ crate::gpu::uniforms! {
         pub curl_frequency: f32,
         /// See [`DensityParams::cloud_type`].
         pub cloud_type: f32,
-        /// First z slice this dispatch writes.
+        /// Padding.
+        pub _pad0: u32,
+        /// Padding.
+        pub _pad1: u32,
+    }
+}
+
+crate::gpu::uniforms! {
+    /// The z slices of one chunk. Twin of `ChunkUniforms` in `shaders/density.wgsl`.
+    #[repr(C)]
+    #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+    pub(crate) struct ChunkUniforms {
+        /// First z slice the chunk writes.
         pub z_begin: u32,
-        /// One past the last z slice this dispatch writes.
+        /// One past the last z slice the chunk writes.
         pub z_end: u32,
+        /// Entries each list holds.
+        pub capacity: u32,
+        /// Padding.
+        pub _pad: u32,
+    }
+}
+
+/// The chunks of z slices a volume of `size` is made in: (slices per chunk, voxels per chunk).
+fn chunking(size: [u32; 3]) -> (u32, u64) {
+    let slice = size[0] as u64 * size[1] as u64;
+    let slices = (CHUNK_VOXELS / slice).clamp(1, size[2] as u64);
+    (slices as u32, slices * slice)
+}
+
+/// The chunks of `slices` z slices that the slab [z_begin, z_end) meets: (chunk index, first
+/// slice, end slice), the slab's part of each.
+fn of_slab(slices: u32, z_begin: u32, z_end: u32) -> impl Iterator<Item = (u32, u32, u32)> {
+    let first = z_begin / slices;
+    let last = z_end.div_ceil(slices);
+    (first..last).map(move |c| (c, (c * slices).max(z_begin), ((c + 1) * slices).min(z_end)))
+}
+
+/// The buffers of the staged generation, sized for a volume.
+struct Stages {
+    /// Lists A, B and C (see density.wgsl).
+    lists: [wgpu::Buffer; 3],
+    /// The lists' counts.
+    control: wgpu::Buffer,
+    /// The indirect dispatch sizes of the stages over lists A, B, C.
+    args: wgpu::Buffer,
+    /// cs_args's bindings: the chunk, the counts, the dispatch sizes.
+    args_bind_group: wgpu::BindGroup,
+    /// One `ChunkUniforms` per chunk, `stride` bytes apart (dynamic offsets).
+    chunks: wgpu::Buffer,
+    stride: u64,
+    /// Slices per chunk and entries per list.
+    slices: u32,
+    capacity: u32,
+}
+
+impl Stages {
+    fn new(device: &wgpu::Device, size: [u32; 3], args_layout: &wgpu::BindGroupLayout) -> Self {
+        let (slices, capacity) = chunking(size);
+        let list = |name: &str| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(name),
+                size: capacity * ENTRY_BYTES,
+                usage: wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            })
+        };
+        let lists =
+            [list("cloudscape density list A"), list("cloudscape density list B"), list("cloudscape density list C")];
+        let control = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cloudscape density list control"),
+            size: CONTROL_BYTES,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let args = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cloudscape density stage dispatches"),
+            size: ARGS_BYTES,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
+            mapped_at_creation: false,
+        });
+        let align = device.limits().min_uniform_buffer_offset_alignment as u64;
+        let stride = (std::mem::size_of::<ChunkUniforms>() as u64).div_ceil(align) * align;
+        let count = size[2].div_ceil(slices) as u64;
+        let chunks = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cloudscape density chunks"),
+            size: count * stride,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let args_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("cloudscape density dispatch sizes"),
+            layout: args_layout,
+            entries: &[
+                chunk_entry(&chunks),
+                wgpu::BindGroupEntry { binding: 10, resource: control.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 11, resource: args.as_entire_binding() },
+            ],
+        });
+        Self { lists, control, args, args_bind_group, chunks, stride, slices, capacity: capacity as u32 }
+    }
+
+    /// The chunks of the slab [z_begin, z_end): (index into `chunks`, first slice, end slice).
+    fn of_slab(&self, z_begin: u32, z_end: u32) -> impl Iterator<Item = (u32, u32, u32)> {
+        of_slab(self.slices, z_begin, z_end)
     }
 }
 
@@ -138,8 +254,8 @@ impl DensityUniforms {
             curl_strength: params.curl_strength,
             curl_frequency: params.curl_frequency,
             cloud_type: params.cloud_type,
-            z_begin: 0,
-            z_end: size[2],
+            _pad0: 0,
+            _pad1: 0,
         }
     }
 }
@@ -159,8 +275,10 @@ impl DensityUniforms {
 /// # Ok(()) }
 /// ```
 pub struct DensityPass {
-    pipeline: wgpu::ComputePipeline,
+    /// cs_select, cs_args, cs_base, cs_worley, cs_detail.
+    pipelines: [wgpu::ComputePipeline; 5],
     layout: wgpu::BindGroupLayout,
+    args_layout: wgpu::BindGroupLayout,
     uniforms: wgpu::Buffer,
     sampler: wgpu::Sampler,
     default_weather: wgpu::TextureView,
@@ -169,6 +287,7 @@ pub struct DensityPass {
     view: wgpu::TextureView,
     /// The buffer the shader writes, copied into `texture` (see density.wgsl).
     staging: wgpu::Buffer,
+    stages: Stages,
     bind_group: wgpu::BindGroup,
     size: [u32; 3],
     /// The z slices the next `record` writes (set by `prepare` / `prepare_slab`).
@@ -200,22 +319,37 @@ impl DensityPass {
                     bgl_uniform_values(0, std::mem::size_of::<DensityUniforms>()),
                     bgl_uniform_cf(device, 5, std::mem::size_of::<DensityUniforms>()),
                     bgl_storage_buffer(4),
+                    bgl_chunk(),
+                    bgl_storage_buffer(7),
+                    bgl_storage_buffer(8),
+                    bgl_storage_buffer(9),
+                    bgl_storage_buffer(10),
                     bgl_texture(2, wgpu::TextureSampleType::Float { filterable: true }, wgpu::TextureViewDimension::D2),
                     bgl_sampler(3, wgpu::SamplerBindingType::Filtering),
                 ],
             });
-            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("cloudscape density pipeline layout"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
+            // cs_args alone writes the stages' indirect dispatch sizes.
+            let args_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("cloudscape density dispatch sizes layout"),
+                entries: &[bgl_chunk(), bgl_storage_buffer(10), bgl_storage_buffer(11)],
             });
-            let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("cloudscape density pipeline"),
-                layout: Some(&pipeline_layout),
-                module: &module,
-                entry_point: Some("cs_main"),
-                compilation_options: Default::default(),
-                cache: None,
+            let pipeline_layout = |layout: &wgpu::BindGroupLayout| {
+                device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some("cloudscape density pipeline layout"),
+                    bind_group_layouts: &[Some(layout)],
+                    immediate_size: 0,
+                })
+            };
+            let (stage_layout, args_pipeline_layout) = (pipeline_layout(&layout), pipeline_layout(&args_layout));
+            let pipelines = ["cs_select", "cs_args", "cs_base", "cs_worley", "cs_detail"].map(|entry| {
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(entry),
+                    layout: Some(if entry == "cs_args" { &args_pipeline_layout } else { &stage_layout }),
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
             });
             let uniforms =
                 uniform_buffer(device, "cloudscape density uniforms", std::mem::size_of::<DensityUniforms>());
@@ -223,10 +357,13 @@ impl DensityPass {
             let default_weather = placeholder_view(device, "cloudscape default weather map");
             let (texture, view) = create_volume(device, desc.size);
             let staging = create_staging(device, desc.size);
-            let bind_group = create_bind_group(device, &layout, &uniforms, &staging, &default_weather, &sampler);
+            let stages = Stages::new(device, desc.size, &args_layout);
+            let bind_group =
+                create_bind_group(device, &layout, &uniforms, &staging, &stages, &default_weather, &sampler);
             Self {
-                pipeline,
+                pipelines,
                 layout,
+                args_layout,
                 uniforms,
                 sampler,
                 default_weather,
@@ -234,6 +371,7 @@ impl DensityPass {
                 texture,
                 view,
                 staging,
+                stages,
                 bind_group,
                 size: desc.size,
                 slab: std::cell::Cell::new((0, desc.size[2])),
@@ -285,13 +423,14 @@ impl DensityPass {
         if size == self.size {
             return Ok(());
         }
-        let (texture, view, staging) = catch(device, "resizing the density volume", || {
+        let (texture, view, staging, stages) = catch(device, "resizing the density volume", || {
             let (texture, view) = create_volume(device, size);
-            (texture, view, create_staging(device, size))
+            (texture, view, create_staging(device, size), Stages::new(device, size, &self.args_layout))
         })?;
         self.texture = texture;
         self.view = view;
         self.staging = staging;
+        self.stages = stages;
         self.size = size;
         self.slab.set((0, size[2]));
         self.rebind(device);
@@ -343,8 +482,15 @@ impl DensityPass {
 
     fn rebind(&mut self, device: &wgpu::Device) {
         let weather = self.weather.as_ref().unwrap_or(&self.default_weather);
-        self.bind_group =
-            create_bind_group(device, &self.layout, &self.uniforms, &self.staging, weather, &self.sampler);
+        self.bind_group = create_bind_group(
+            device,
+            &self.layout,
+            &self.uniforms,
+            &self.staging,
+            &self.stages,
+            weather,
+            &self.sampler,
+        );
     }
 
     /// Validates the parameters and uploads them for the next [`record`](Self::record).
@@ -375,10 +521,12 @@ impl DensityPass {
         let depth = self.size[2] as u64;
         let z_begin = (index as u64 * depth / count as u64) as u32;
         let z_end = ((index as u64 + 1) * depth / count as u64) as u32;
-        let mut uniforms = DensityUniforms::new(params, domain, self.size, self.weather.is_some());
-        uniforms.z_begin = z_begin;
-        uniforms.z_end = z_end;
+        let uniforms = DensityUniforms::new(params, domain, self.size, self.weather.is_some());
         queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&uniforms));
+        for (c, begin, end) in self.stages.of_slab(z_begin, z_end) {
+            let chunk = ChunkUniforms { z_begin: begin, z_end: end, capacity: self.stages.capacity, _pad: 0 };
+            queue.write_buffer(&self.stages.chunks, c as u64 * self.stages.stride, bytemuck::bytes_of(&chunk));
+        }
         self.slab.set((z_begin, z_end));
         Ok(())
     }
@@ -401,18 +549,34 @@ impl DensityPass {
         let (z_begin, z_end) = self.slab.get();
         let row = padded_row_bytes(self.size[0]) as u64;
         let slab_offset = z_begin as u64 * self.size[1] as u64 * row;
-        // The shader writes only the columns with coverage.
+        // The stages write only the voxels with density.
         encoder.clear_buffer(&self.staging, slab_offset, Some((z_end - z_begin) as u64 * self.size[1] as u64 * row));
-        {
+        let chunks: Vec<_> = self.stages.of_slab(z_begin, z_end).collect();
+        let [select, args, base, worley, detail] = &self.pipelines;
+        for (n, &(c, begin, end)) in chunks.iter().enumerate() {
+            encoder.clear_buffer(&self.stages.control, 0, Some(16));
+            let timestamp_writes = timestamps.as_ref().map(|t| wgpu::ComputePassTimestampWrites {
+                query_set: t.query_set,
+                beginning_of_pass_write_index: t.beginning_of_pass_write_index.filter(|_| n == 0),
+                end_of_pass_write_index: t.end_of_pass_write_index.filter(|_| n + 1 == chunks.len()),
+            });
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("cloudscape density pass"),
-                timestamp_writes: timestamps,
+                timestamp_writes,
             });
-            pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &self.bind_group, &[]);
-            // One invocation per pair of columns.
-            let pairs = self.size[0].div_ceil(2);
-            pass.dispatch_workgroups(pairs.div_ceil(WORKGROUP), (z_end - z_begin).max(1).div_ceil(WORKGROUP), 1);
+            let offset = [(c as u64 * self.stages.stride) as u32];
+            // One invocation per column of the chunk, then each stage over its list.
+            pass.set_pipeline(select);
+            pass.set_bind_group(0, &self.bind_group, &offset);
+            pass.dispatch_workgroups(self.size[0].div_ceil(WORKGROUP), (end - begin).div_ceil(WORKGROUP), 1);
+            for (k, stage) in [base, worley, detail].into_iter().enumerate() {
+                pass.set_pipeline(args);
+                pass.set_bind_group(0, &self.stages.args_bind_group, &offset);
+                pass.dispatch_workgroups(1, 1, 1);
+                pass.set_pipeline(stage);
+                pass.set_bind_group(0, &self.bind_group, &offset);
+                pass.dispatch_workgroups_indirect(&self.stages.args, 12 * k as u64);
+            }
         }
         {
             encoder.copy_buffer_to_texture(
@@ -493,11 +657,38 @@ fn create_staging(device: &wgpu::Device, size: [u32; 3]) -> wgpu::Buffer {
     })
 }
 
+/// The layout entry of the chunk's uniforms (binding 6, at a dynamic offset).
+fn bgl_chunk() -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding: 6,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: true,
+            min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<ChunkUniforms>() as u64),
+        },
+        count: None,
+    }
+}
+
+/// The chunk's uniforms: one block of `chunks`, chosen by the dynamic offset.
+fn chunk_entry(chunks: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
+    wgpu::BindGroupEntry {
+        binding: 6,
+        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+            buffer: chunks,
+            offset: 0,
+            size: wgpu::BufferSize::new(std::mem::size_of::<ChunkUniforms>() as u64),
+        }),
+    }
+}
+
 fn create_bind_group(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
     uniforms: &wgpu::Buffer,
     staging: &wgpu::Buffer,
+    stages: &Stages,
     weather: &wgpu::TextureView,
     sampler: &wgpu::Sampler,
 ) -> wgpu::BindGroup {
@@ -508,6 +699,11 @@ fn create_bind_group(
             wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() },
             wgpu::BindGroupEntry { binding: 5, resource: uniforms.as_entire_binding() },
             wgpu::BindGroupEntry { binding: 4, resource: staging.as_entire_binding() },
+            chunk_entry(&stages.chunks),
+            wgpu::BindGroupEntry { binding: 7, resource: stages.lists[0].as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 8, resource: stages.lists[1].as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 9, resource: stages.lists[2].as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 10, resource: stages.control.as_entire_binding() },
             texture_entry(2, weather),
             wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::Sampler(sampler) },
         ],
@@ -558,4 +754,31 @@ pub fn weather_map_from_rgba8(
         );
         texture
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chunks_cover_each_slab_once_within_their_capacity() {
+        for size in [[128, 128, 128], [16, 16, 16], [2048, 2048, 4], [100, 37, 61], [128, 64, 128]] {
+            let (slices, capacity) = chunking(size);
+            assert!(slices >= 1 && slices <= size[2]);
+            assert_eq!(capacity, slices as u64 * size[0] as u64 * size[1] as u64);
+            assert!(capacity <= CHUNK_VOXELS.max(size[0] as u64 * size[1] as u64));
+            let count = size[2].div_ceil(slices);
+            for (begin, end) in [(0, size[2]), (0, 1), (size[2] / 3, size[2] / 2 + 1), (size[2] - 1, size[2])] {
+                let mut next = begin;
+                for (c, b, e) in of_slab(slices, begin, end) {
+                    assert!(c < count, "{size:?}: chunk {c} of {count}");
+                    assert_eq!(b, next, "{size:?}: slab {begin}..{end}");
+                    assert!(e > b && e - b <= slices && b >= c * slices && e <= (c + 1) * slices);
+                    next = e;
+                }
+                assert_eq!(next, end, "{size:?}: slab {begin}..{end}");
+            }
+        }
+        assert_eq!(chunking([128, 128, 128]), (32, 1 << 19));
+    }
 }

@@ -200,12 +200,12 @@ mod tests {
     #[test]
     fn uniform_structs_match_their_wgsl_twins() {
         use crate::cloud::{CloudUniforms, DiffusionUniforms, GpuLayer, GpuLight, LayerUniforms, VolumeUniforms};
-        use crate::density::DensityUniforms;
+        use crate::density::{ChunkUniforms, DensityUniforms};
         use crate::gbuffer::{CameraUniforms, InstanceUniforms, MaterialUniforms};
         use crate::layer_noise::NoiseUniforms;
         use crate::terrain::TerrainUniforms;
         use crate::tonemap::TonemapUniforms;
-        layout!(validate("density", &density_module()), DensityUniforms);
+        layout!(validate("density", &density_module()), DensityUniforms, ChunkUniforms);
         layout!(validate("cloud", &cloud_module()), GpuLight, CloudUniforms, GpuLayer, LayerUniforms);
         layout!(validate("layer_shadow", &layer_shadow_module()), GpuLayer, LayerUniforms);
         layout!(validate("layer_noise", &layer_noise_module()), NoiseUniforms);
