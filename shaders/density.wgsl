@@ -17,8 +17,9 @@
 // made in stages instead, each dispatched (indirectly) over a list of the voxels that need it,
 // which the stage before appended (stream compaction):
 //   cs_select  one invocation per (x, z) column of the chunk: s from the coverage and the
-//              height profile; voxels with s > 1e-4 go to list A (of a 128^3 default volume:
-//              53%)
+//              height profile; the voxels with s > 1e-4 (of a 128^3 default volume: 53%), one
+//              run of rows per column (s rises to the layer's peak and falls after it), found
+//              by two binary searches, go to list A
 //   cs_base    over A: the simplex fBm base; voxels whose Worley blend could still pass the
 //              coverage threshold go to list B (14%), the others are finished or empty
 //   cs_worley  over B: the inverted Worley fBm blend and the threshold
@@ -26,7 +27,9 @@
 //              cs_base or cs_worley: curl-displaced detail fBm, subtracted
 //   cs_args    after each appending stage, one invocation turns the lists' counts into the
 //              next stage's indirect dispatch sizes.
-// Every voxel gets the same arithmetic as a single pass evaluating everything would give it.
+// Every voxel gets the same arithmetic as a single pass evaluating everything would give it
+// (the binary searches assume s's rounding keeps it monotone on each side of the peak; a voxel
+// misjudged there would have s within rounding of 1e-4, where the threshold leaves it empty).
 // The stages run per chunk of z slices (`chunk`, at most `capacity` voxels), so that the lists
 // stay small whatever the volume's size.
 // Requires common.wgsl and noise.wgsl.
@@ -71,16 +74,11 @@ struct ChunkUniforms {
     _pad: u32,
 }
 
-// One list entry: a voxel (x | y << 16, and z: no integer division to find them), its s
-// (coverage times height profile) and the stage's value so far (the fBm base in list B, the
-// thresholded density in list C).
-struct Entry {
-    xy: u32,
-    z: u32,
-    s: f32,
-    value: f32,
-}
-
+// List entries: a voxel packed as x | y << bits_x | (z - z_begin) << (bits_x + bits_y) (no
+// integer division to unpack it; `chunking` in density.rs keeps the chunk's slices within the
+// bits left), in list A alone; with the stage's value so far in lists B and C (the fBm base in
+// B, the thresholded density in C), as vec2(voxel, bitcast value). A stage finds s again from
+// its column's coverage (`columns`).
 @group(0) @binding(0) var<uniform> u: DensityUniforms;
 // The same block, read wherever a condition or a loop bound depends on parameters alone (see
 // `u_cf` in cloud.wgsl).
@@ -95,9 +93,11 @@ struct Entry {
 // stages finish voxels in any order.
 @group(0) @binding(4) var<storage, read_write> density_buffer: array<atomic<u32>>;
 @group(0) @binding(6) var<uniform> chunk: ChunkUniforms;
-@group(0) @binding(7) var<storage, read_write> list_a: array<Entry>;
-@group(0) @binding(8) var<storage, read_write> list_b: array<Entry>;
-@group(0) @binding(9) var<storage, read_write> list_c: array<Entry>;
+@group(0) @binding(7) var<storage, read_write> list_a: array<u32>;
+@group(0) @binding(8) var<storage, read_write> list_b: array<vec2<u32>>;
+@group(0) @binding(9) var<storage, read_write> list_c: array<vec2<u32>>;
+// The coverage and cloud type of each column of the chunk, at (z - z_begin) * size.x + x.
+@group(0) @binding(12) var<storage, read_write> columns: array<vec2<f32>>;
 // The entries appended to lists A, B and C (cleared before each chunk).
 @group(0) @binding(10) var<storage, read_write> control: array<atomic<u32>, 4>;
 // The indirect dispatch sizes of cs_base, cs_worley and cs_detail, from the counts (bound to
@@ -154,9 +154,27 @@ fn column_coverage(x: u32, z: u32) -> vec2<f32> {
     return vec2<f32>(saturate(remap(c, 1.0 - u.coverage, 1.0, 0.0, 1.0)), u.cloud_type);
 }
 
-// Voxel coordinates of a list entry.
-fn voxel_id(e: Entry) -> vec3<u32> {
-    return vec3<u32>(e.xy & 0xffffu, e.xy >> 16u, e.z);
+// Bits of a packed voxel's x and y fields (the same as `voxel_bits` in density.rs).
+fn voxel_bits(n: u32) -> u32 {
+    return firstLeadingBit(max(n - 1u, 1u)) + 1u;
+}
+
+fn pack_voxel(id: vec3<u32>) -> u32 {
+    let bx = voxel_bits(u.size.x);
+    return id.x | (id.y << bx) | ((id.z - chunk.z_begin) << (bx + voxel_bits(u.size.y)));
+}
+
+fn unpack_voxel(v: u32) -> vec3<u32> {
+    let bx = voxel_bits(u.size.x);
+    let by = voxel_bits(u.size.y);
+    // (A shift by 32 would be one by 0: x and y fill the 32 bits where z has none.)
+    let dz = select(v >> (bx + by), 0u, bx + by >= 32u);
+    return vec3<u32>(v & ((1u << bx) - 1u), (v >> bx) & ((1u << by) - 1u), dz + chunk.z_begin);
+}
+
+// The column of voxel `id`: its coverage and cloud type.
+fn column_of(id: vec3<u32>) -> vec2<f32> {
+    return columns[(id.z - chunk.z_begin) * u.size.x + id.x];
 }
 
 // s of voxel `id` in a column of coverage and cloud type `column`: the coverage times the
@@ -177,14 +195,15 @@ fn detail_on() -> bool {
     return u_cf.detail_strength > 0.0 && u_cf.detail_octaves > 0u;
 }
 
-// A voxel past the coverage threshold with density `d`: empty, finished, or on to the detail.
-fn threshold_done(e: Entry, d: f32) {
+// Voxel `v` (packed; `id` unpacked) past the coverage threshold with density `d`: empty,
+// finished, or on to the detail.
+fn threshold_done(v: u32, id: vec3<u32>, d: f32) {
     if d > 0.0 {
         if detail_on() {
             let i = atomicAdd(&control[2], 1u);
-            list_c[min(i, chunk.capacity - 1u)] = Entry(e.xy, e.z, e.s, d);
+            list_c[min(i, chunk.capacity - 1u)] = vec2<u32>(v, bitcast<u32>(d));
         } else {
-            store(voxel_id(e), d);
+            store(id, d);
         }
     }
 }
@@ -210,28 +229,65 @@ fn entries(wid: vec3<u32>, groups: vec3<u32>, lid: u32, list: u32) -> Entries {
         min(atomicLoad(&control[list]), chunk.capacity));
 }
 
-// One invocation per column (x, z) of the chunk: its coverage once, then every voxel of the
-// column with s > 1e-4 appended to list A, in one block (one atomic per column).
-@compute @workgroup_size(8, 8, 1)
+// The rows of a column whose s passes `S_MIN`: s rises up to the layer's peak and falls after
+// it (the height factor is a tent, the coverage a constant factor), so they are one run, found
+// by a binary search on each side of the peak: (first row, number of rows).
+const S_MIN: f32 = 1.0e-4;
+
+fn active_rows(x: u32, z: u32, column: vec2<f32>) -> vec2<u32> {
+    let rows = i32(u.size.y);
+    // The last row whose centre lies below the peak: s rises over 0..=p0, falls over p0+1...
+    let peak = cloud_layer(column.y).y;
+    let p0 = clamp(i32(floor(peak * f32(rows) - 0.5)), -1, rows - 1);
+    // First passing row of the rising side (p0 + 1 when none passes).
+    var lo = 0;
+    var hi = p0 + 1;
+    for (var k = 0u; k <= voxel_bits(u_cf.size.y); k++) {
+        if lo < hi {
+            let mid = (lo + hi) / 2;
+            if voxel_s(vec3<u32>(x, u32(mid), z), column) > S_MIN {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+    }
+    let first = lo;
+    // One past the last passing row of the falling side (p0 + 1 when none passes).
+    lo = p0 + 1;
+    hi = rows;
+    for (var k = 0u; k <= voxel_bits(u_cf.size.y); k++) {
+        if lo < hi {
+            let mid = (lo + hi) / 2;
+            if voxel_s(vec3<u32>(x, u32(mid), z), column) > S_MIN {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+    }
+    let end = lo;
+    // Rising rows first..=p0 pass, falling rows p0+1..end pass: one run, or none.
+    let begin = select(p0 + 1, first, first <= p0);
+    let stop = select(p0 + 1, end, end > p0 + 1);
+    return vec2<u32>(u32(begin), u32(max(stop - begin, 0)));
+}
+
+// One invocation per column (x, z) of the chunk: its coverage, then the run of its voxels with
+// s > S_MIN appended to list A, in one block (one atomic per column).
+@compute @workgroup_size(8, 1, 1)
 fn cs_select(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let x = gid.x;
-    let z = gid.y + chunk.z_begin;
-    if x >= u.size.x || z >= chunk.z_end {
+    let x = gid.x % u.size.x;
+    let z = gid.x / u.size.x + chunk.z_begin;
+    if z >= chunk.z_end {
         return;
     }
     let column = column_coverage(x, z);
-    let rows = u_cf.size.y;
-    var count = 0u;
-    for (var y = 0u; y < rows; y++) {
-        count += select(0u, 1u, voxel_s(vec3<u32>(x, y, z), column) > 1.0e-4);
-    }
-    var at = atomicAdd(&control[0], count);
-    for (var y = 0u; y < rows; y++) {
-        let s = voxel_s(vec3<u32>(x, y, z), column);
-        if s > 1.0e-4 {
-            list_a[min(at, chunk.capacity - 1u)] = Entry(x | (y << 16u), z, s, 0.0);
-            at += 1u;
-        }
+    columns[(z - chunk.z_begin) * u.size.x + x] = column;
+    let run = active_rows(x, z, column);
+    let at = atomicAdd(&control[0], run.y);
+    for (var k = 0u; k < run.y; k++) {
+        list_a[min(at + k, chunk.capacity - 1u)] = pack_voxel(vec3<u32>(x, run.x + k, z));
     }
 }
 
@@ -255,20 +311,22 @@ fn cs_base(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) group
     @builtin(local_invocation_index) lid: u32) {
     let n = entries(wid, groups, lid, 0u);
     for (var i = n.first; i < n.count; i += n.stride) {
-        let e = list_a[i];
-        let q = noise_position(voxel_id(e));
+        let v = list_a[i];
+        let id = unpack_voxel(v);
+        let s = voxel_s(id, column_of(id));
+        let q = noise_position(id);
         var base = 0.0;
         if u_cf.worley_mix < 1.0 {
             base = fbm01(q * u.frequency, u_cf.octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
         }
         if u_cf.worley_mix > 0.0 {
-            if mix(base, 1.0, u.worley_mix) > 1.0 - e.s {
+            if mix(base, 1.0, u.worley_mix) > 1.0 - s {
                 let j = atomicAdd(&control[1], 1u);
-                list_b[min(j, chunk.capacity - 1u)] = Entry(e.xy, e.z, e.s, base);
+                list_b[min(j, chunk.capacity - 1u)] = vec2<u32>(v, bitcast<u32>(base));
             }
         } else {
             // Coverage threshold: the base noise shows through where it exceeds 1 - s.
-            threshold_done(e, saturate(remap(base, 1.0 - e.s, 1.0, 0.0, 1.0)));
+            threshold_done(v, id, saturate(remap(base, 1.0 - s, 1.0, 0.0, 1.0)));
         }
     }
 }
@@ -280,9 +338,11 @@ fn cs_worley(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) gro
     let n = entries(wid, groups, lid, 1u);
     for (var i = n.first; i < n.count; i += n.stride) {
         let e = list_b[i];
-        let q = noise_position(voxel_id(e));
-        let base = mix(e.value, worley_fbm01(q * u.worley_frequency, u.seed), u.worley_mix);
-        threshold_done(e, saturate(remap(base, 1.0 - e.s, 1.0, 0.0, 1.0)));
+        let id = unpack_voxel(e.x);
+        let s = voxel_s(id, column_of(id));
+        let q = noise_position(id);
+        let base = mix(bitcast<f32>(e.y), worley_fbm01(q * u.worley_frequency, u.seed), u.worley_mix);
+        threshold_done(e.x, id, saturate(remap(base, 1.0 - s, 1.0, 0.0, 1.0)));
     }
 }
 
@@ -294,12 +354,13 @@ fn cs_detail(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) gro
     let n = entries(wid, groups, lid, 2u);
     for (var i = n.first; i < n.count; i += n.stride) {
         let e = list_c[i];
-        let q = noise_position(voxel_id(e));
+        let id = unpack_voxel(e.x);
+        let q = noise_position(id);
         var dq = q * u.detail_frequency;
         if u_cf.curl_strength > 0.0 {
             dq += curl3(q * u.curl_frequency) * u.curl_strength;
         }
         let detail = fbm01(dq, u_cf.detail_octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
-        store(voxel_id(e), max(e.value - u.detail_strength * detail, 0.0));
+        store(id, max(bitcast<f32>(e.y) - u.detail_strength * detail, 0.0));
     }
 }

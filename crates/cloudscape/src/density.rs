@@ -30,17 +30,17 @@ use std::path::Path;
 
 /// Texture format of the density volume.
 pub const DENSITY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R16Float;
-/// Workgroup size of the column dispatch (x and z; each invocation loops over y).
-const WORKGROUP: u32 = 8;
+/// Workgroup size of the column dispatch (one invocation per column of a chunk, looping over y).
+const SELECT_WORKGROUP: u32 = 8;
 /// Voxels of one chunk of z slices at most (unless one slice is larger): the capacity of each
-/// stage's list, 16 bytes an entry (three lists of 8 MB).
+/// stage's list (4 bytes an entry in list A, 8 in lists B and C: 10 MB in all).
 const CHUNK_VOXELS: u64 = 1 << 19;
 /// Bytes of the lists' counts (three and a spare).
 const CONTROL_BYTES: u64 = 4 * 4;
 /// Bytes of the stages' indirect dispatch sizes (three, of three u32).
 const ARGS_BYTES: u64 = 12 * 4;
-/// Bytes of one list entry (`Entry` in density.wgsl).
-const ENTRY_BYTES: u64 = 16;
+/// Bytes of one entry of lists A, B and C (see density.wgsl).
+const ENTRY_BYTES: [u64; 3] = [4, 8, 8];
 
 /// Creation options of a [`DensityPass`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -131,10 +131,17 @@ crate::gpu::uniforms! {
     }
 }
 
+/// Bits of a packed voxel's field for a side of `n` voxels (`voxel_bits` in density.wgsl).
+fn voxel_bits(n: u32) -> u32 {
+    32 - n.saturating_sub(1).max(1).leading_zeros()
+}
+
 /// The chunks of z slices a volume of `size` is made in: (slices per chunk, voxels per chunk).
+/// A chunk's slices fit the bits a packed voxel leaves to z.
 fn chunking(size: [u32; 3]) -> (u32, u64) {
     let slice = size[0] as u64 * size[1] as u64;
-    let slices = (CHUNK_VOXELS / slice).clamp(1, size[2] as u64);
+    let z_bits = 32 - (voxel_bits(size[0]) + voxel_bits(size[1])).min(32);
+    let slices = (CHUNK_VOXELS / slice).min(1 << z_bits).clamp(1, size[2] as u64);
     (slices as u32, slices * slice)
 }
 
@@ -150,6 +157,8 @@ fn of_slab(slices: u32, z_begin: u32, z_end: u32) -> impl Iterator<Item = (u32, 
 struct Stages {
     /// Lists A, B and C (see density.wgsl).
     lists: [wgpu::Buffer; 3],
+    /// The coverage and cloud type of each column of a chunk.
+    columns: wgpu::Buffer,
     /// The lists' counts.
     control: wgpu::Buffer,
     /// The indirect dispatch sizes of the stages over lists A, B, C.
@@ -167,16 +176,20 @@ struct Stages {
 impl Stages {
     fn new(device: &wgpu::Device, size: [u32; 3], args_layout: &wgpu::BindGroupLayout) -> Self {
         let (slices, capacity) = chunking(size);
-        let list = |name: &str| {
+        let buffer = |name: &str, size: u64| {
             device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(name),
-                size: capacity * ENTRY_BYTES,
+                size,
                 usage: wgpu::BufferUsages::STORAGE,
                 mapped_at_creation: false,
             })
         };
-        let lists =
-            [list("cloudscape density list A"), list("cloudscape density list B"), list("cloudscape density list C")];
+        let lists = [
+            buffer("cloudscape density list A", capacity * ENTRY_BYTES[0]),
+            buffer("cloudscape density list B", capacity * ENTRY_BYTES[1]),
+            buffer("cloudscape density list C", capacity * ENTRY_BYTES[2]),
+        ];
+        let columns = buffer("cloudscape density columns", slices as u64 * size[0] as u64 * 8);
         let control = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cloudscape density list control"),
             size: CONTROL_BYTES,
@@ -207,7 +220,7 @@ impl Stages {
                 wgpu::BindGroupEntry { binding: 11, resource: args.as_entire_binding() },
             ],
         });
-        Self { lists, control, args, args_bind_group, chunks, stride, slices, capacity: capacity as u32 }
+        Self { lists, columns, control, args, args_bind_group, chunks, stride, slices, capacity: capacity as u32 }
     }
 
     /// The chunks of the slab [z_begin, z_end): (index into `chunks`, first slice, end slice).
@@ -324,6 +337,7 @@ impl DensityPass {
                     bgl_storage_buffer(8),
                     bgl_storage_buffer(9),
                     bgl_storage_buffer(10),
+                    bgl_storage_buffer(12),
                     bgl_texture(2, wgpu::TextureSampleType::Float { filterable: true }, wgpu::TextureViewDimension::D2),
                     bgl_sampler(3, wgpu::SamplerBindingType::Filtering),
                 ],
@@ -568,7 +582,7 @@ impl DensityPass {
             // One invocation per column of the chunk, then each stage over its list.
             pass.set_pipeline(select);
             pass.set_bind_group(0, &self.bind_group, &offset);
-            pass.dispatch_workgroups(self.size[0].div_ceil(WORKGROUP), (end - begin).div_ceil(WORKGROUP), 1);
+            pass.dispatch_workgroups((self.size[0] * (end - begin)).div_ceil(SELECT_WORKGROUP), 1, 1);
             for (k, stage) in [base, worley, detail].into_iter().enumerate() {
                 pass.set_pipeline(args);
                 pass.set_bind_group(0, &self.stages.args_bind_group, &offset);
@@ -704,6 +718,7 @@ fn create_bind_group(
             wgpu::BindGroupEntry { binding: 8, resource: stages.lists[1].as_entire_binding() },
             wgpu::BindGroupEntry { binding: 9, resource: stages.lists[2].as_entire_binding() },
             wgpu::BindGroupEntry { binding: 10, resource: stages.control.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 12, resource: stages.columns.as_entire_binding() },
             texture_entry(2, weather),
             wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::Sampler(sampler) },
         ],
@@ -767,6 +782,9 @@ mod tests {
             assert!(slices >= 1 && slices <= size[2]);
             assert_eq!(capacity, slices as u64 * size[0] as u64 * size[1] as u64);
             assert!(capacity <= CHUNK_VOXELS.max(size[0] as u64 * size[1] as u64));
+            // A packed voxel's fields fit in 32 bits.
+            let z_bits = voxel_bits(slices);
+            assert!(voxel_bits(size[0]) + voxel_bits(size[1]) + z_bits <= 32 || slices == 1, "{size:?}");
             let count = size[2].div_ceil(slices);
             for (begin, end) in [(0, size[2]), (0, 1), (size[2] / 3, size[2] / 2 + 1), (size[2] - 1, size[2])] {
                 let mut next = begin;
@@ -780,5 +798,8 @@ mod tests {
             }
         }
         assert_eq!(chunking([128, 128, 128]), (32, 1 << 19));
+        assert_eq!((voxel_bits(1), voxel_bits(2), voxel_bits(3), voxel_bits(128), voxel_bits(129)), (1, 1, 2, 7, 8));
+        // 16 + 16 bits for x and y leave none for z: one slice a chunk.
+        assert_eq!(chunking([40000, 40000, 3]).0, 1);
     }
 }
