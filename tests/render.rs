@@ -468,6 +468,26 @@ fn volume_of(p: &Preset, size: [u32; 3], in_slabs: bool) -> Vec<f32> {
 }
 
 #[test]
+fn a_density_of_several_chunks_regenerates_inside_a_timed_frame() {
+    // 128 x 64 x 128 voxels: two chunks, each its own compute pass; the frame's timestamps go
+    // on the first's start and the last's end (a middle pass given none is a wgpu error).
+    let mut p = test_preset();
+    p.quality.volume_size = [128, 64, 192];
+    let mut seeded = p.clone();
+    seeded.density.seed += 1;
+    // Made on its own, outside a frame.
+    let expected = volume_of(&seeded, p.quality.volume_size, false);
+    let gpu = gpu();
+    let mut r = Renderer::new(&gpu.device, &gpu.queue, &p, &RendererDescriptor::new(32, 18)).unwrap();
+    r.render(&gpu.device, &gpu.queue).unwrap();
+    r.set_preset(&gpu.device, &gpu.queue, &seeded).unwrap();
+    // The new seed's volume is made inside this frame.
+    r.render(&gpu.device, &gpu.queue).unwrap();
+    assert!(r.read_density_grid(&gpu.device, &gpu.queue).unwrap().data == expected, "the in-frame volume differs");
+    assert!(gpu.uncaptured.lock().unwrap().is_empty());
+}
+
+#[test]
 fn the_staged_density_is_the_same_in_chunks_and_slabs_and_each_stage_acts() {
     // 128 x 64 x 128 voxels: made whole, the stages run in two chunks of 64 slices; slab by
     // slab (16 slices each), every slab lies in one chunk. A chunk given the wrong slices, or

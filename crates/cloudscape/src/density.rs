@@ -569,11 +569,16 @@ impl DensityPass {
         let [select, args, base, worley, detail] = &self.pipelines;
         for (n, &(c, begin, end)) in chunks.iter().enumerate() {
             encoder.clear_buffer(&self.stages.control, 0, Some(16));
-            let timestamp_writes = timestamps.as_ref().map(|t| wgpu::ComputePassTimestampWrites {
-                query_set: t.query_set,
-                beginning_of_pass_write_index: t.beginning_of_pass_write_index.filter(|_| n == 0),
-                end_of_pass_write_index: t.end_of_pass_write_index.filter(|_| n + 1 == chunks.len()),
-            });
+            // The start on the first chunk's pass, the end on the last's; none between (a pass
+            // given neither index is an error).
+            let timestamp_writes = timestamps
+                .as_ref()
+                .map(|t| wgpu::ComputePassTimestampWrites {
+                    query_set: t.query_set,
+                    beginning_of_pass_write_index: t.beginning_of_pass_write_index.filter(|_| n == 0),
+                    end_of_pass_write_index: t.end_of_pass_write_index.filter(|_| n + 1 == chunks.len()),
+                })
+                .filter(|t| t.beginning_of_pass_write_index.is_some() || t.end_of_pass_write_index.is_some());
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("cloudscape density pass"),
                 timestamp_writes,
