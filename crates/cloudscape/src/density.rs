@@ -16,8 +16,9 @@
 //! early test leaves empty would otherwise pay for all of its noise): the coverage and height
 //! profile per column, the simplex base over the voxels they leave room for, the Worley blend
 //! over those it could still lift over the threshold, the detail over those with density left.
-//! The stages run per chunk of z slices so that the lists stay small. See
-//! `shaders/density.wgsl`.
+//! The stages run per chunk of z slices so that the lists stay small (about 10 MB of lists and
+//! columns at most). The pass binds seven storage buffers to one stage (WebGPU's default limit
+//! is eight) and dispatches indirectly. See `shaders/density.wgsl`.
 
 use crate::error::{Error, Result};
 use crate::gpu::{
