@@ -519,3 +519,12 @@ fn the_staged_density_is_the_same_in_chunks_and_slabs_and_each_stage_acts() {
         assert!(v != whole, "worley_mix {worley_mix} gives the default volume");
     }
 }
+
+#[test]
+fn a_flat_wide_volume_regenerates() {
+    // 2048 x 1 x 300: a chunk of 255 slices holds 522240 columns, the most the column
+    // dispatch's 65535 workgroups of 8 can take (256 slices would be one workgroup too many).
+    let v = volume_of(&test_preset(), [2048, 1, 300], false);
+    assert_eq!(v.len(), 2048 * 300);
+    assert!(v.iter().all(|d| d.is_finite()));
+}

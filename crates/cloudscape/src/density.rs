@@ -142,7 +142,9 @@ fn voxel_bits(n: u32) -> u32 {
 fn chunking(size: [u32; 3]) -> (u32, u64) {
     let slice = size[0] as u64 * size[1] as u64;
     let z_bits = 32 - (voxel_bits(size[0]) + voxel_bits(size[1])).min(32);
-    let slices = (CHUNK_VOXELS / slice).min(1 << z_bits).clamp(1, size[2] as u64);
+    // The column dispatch is one-dimensional: at most 65535 workgroups of a chunk's columns.
+    let columns = (65535 * SELECT_WORKGROUP as u64) / size[0] as u64;
+    let slices = (CHUNK_VOXELS / slice).min(1 << z_bits).min(columns).clamp(1, size[2] as u64);
     (slices as u32, slices * slice)
 }
 
@@ -807,5 +809,11 @@ mod tests {
         assert_eq!((voxel_bits(1), voxel_bits(2), voxel_bits(3), voxel_bits(128), voxel_bits(129)), (1, 1, 2, 7, 8));
         // 16 + 16 bits for x and y leave none for z: one slice a chunk.
         assert_eq!(chunking([40000, 40000, 3]).0, 1);
+        // A flat volume: its columns, not its voxels, bound the chunk (one workgroup of the
+        // column dispatch per 8 columns, at most 65535 of them).
+        for size in [[2048, 1, 2048], [600, 1, 5000], [8, 1, 1 << 20]] {
+            let (slices, _) = chunking(size);
+            assert!((size[0] as u64 * slices as u64).div_ceil(SELECT_WORKGROUP as u64) <= 65535, "{size:?}");
+        }
     }
 }
