@@ -528,3 +528,26 @@ fn a_flat_wide_volume_regenerates() {
     assert_eq!(v.len(), 2048 * 300);
     assert!(v.iter().all(|d| d.is_finite()));
 }
+
+#[test]
+fn each_density_stage_goes_over_fewer_voxels_than_the_one_before() {
+    // The compaction acts: the default volume (one chunk) issues the base fBm for the voxels
+    // the coverage leaves room for, the Worley blend for fewer, the detail for fewer still, and
+    // every voxel with density went through the detail.
+    let counts = |p: &Preset| {
+        let gpu = gpu();
+        let mut r = Renderer::new(&gpu.device, &gpu.queue, p, &RendererDescriptor::new(16, 16)).unwrap();
+        r.regenerate_density(&gpu.device, &gpu.queue).unwrap();
+        let filled = r.read_density_grid(&gpu.device, &gpu.queue).unwrap().data.iter().filter(|&&d| d > 0.0).count();
+        (r.density_pass().read_stage_counts(&gpu.device, &gpu.queue).unwrap(), filled)
+    };
+    let p = test_preset();
+    let voxels = p.quality.volume_size.iter().product::<u32>();
+    let ([base, worley, detail], filled) = counts(&p);
+    assert!(base < voxels * 3 / 4 && worley < base / 2 && detail < worley, "{base} {worley} {detail} of {voxels}");
+    assert!(detail as usize >= filled && filled > 100, "{filled} voxels with density, {detail} through the detail");
+    // No coverage: no stage is issued for any voxel.
+    let mut clear = p.clone();
+    clear.density.coverage = 0.0;
+    assert_eq!(counts(&clear).0, [0, 0, 0]);
+}

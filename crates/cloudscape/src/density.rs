@@ -196,7 +196,7 @@ impl Stages {
         let control = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cloudscape density list control"),
             size: CONTROL_BYTES,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         });
         let args = device.create_buffer(&wgpu::BufferDescriptor {
@@ -619,6 +619,29 @@ impl DensityPass {
                 wgpu::Extent3d { width: self.size[0], height: self.size[1], depth_or_array_layers: z_end - z_begin },
             );
         }
+    }
+
+    /// How many voxels each stage went over in the last chunk made (the whole volume when it
+    /// is one chunk, at most 2^19 voxels): the base fBm's (those the coverage and height profile
+    /// leave room for), the Worley blend's, the detail's. Waits for the GPU; for tests and
+    /// statistics.
+    pub fn read_stage_counts(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<[u32; 3]> {
+        let readback = catch(device, "reading the density stages' counts", || {
+            let readback = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("cloudscape density counts readback"),
+                size: CONTROL_BYTES,
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            });
+            let mut encoder = device.create_command_encoder(&Default::default());
+            encoder.copy_buffer_to_buffer(&self.stages.control, 0, &readback, 0, CONTROL_BYTES);
+            queue.submit([encoder.finish()]);
+            readback
+        })?;
+        let bytes = crate::gpu::map_read(device, &readback)?;
+        let counts: &[u32] = bytemuck::cast_slice(&bytes);
+        let capacity = self.stages.capacity;
+        Ok([counts[0].min(capacity), counts[1].min(capacity), counts[2].min(capacity)])
     }
 
     /// The density volume (`r16float`).
