@@ -177,6 +177,23 @@ fn column_of(id: vec3<u32>) -> vec2<f32> {
     return columns[(id.z - chunk.z_begin) * u.size.x + id.x];
 }
 
+// A voxel of list A or B: its coordinates, its s and its noise-space position.
+struct ListedVoxel {
+    id: vec3<u32>,
+    s: f32,
+    q: vec3<f32>,
+}
+
+fn listed_voxel(v: u32) -> ListedVoxel {
+    let id = unpack_voxel(v);
+    return ListedVoxel(id, voxel_s(id, column_of(id)), noise_position(id));
+}
+
+// Coverage threshold: the base noise shows through where it exceeds 1 - s.
+fn coverage_threshold(base: f32, s: f32) -> f32 {
+    return saturate(remap(base, 1.0 - s, 1.0, 0.0, 1.0));
+}
+
 // s of voxel `id` in a column of coverage and cloud type `column`: the coverage times the
 // height profile (the threshold below which the base noise leaves the voxel empty is 1 - s).
 fn voxel_s(id: vec3<u32>, column: vec2<f32>) -> f32 {
@@ -312,21 +329,18 @@ fn cs_base(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) group
     let n = entries(wid, groups, lid, 0u);
     for (var i = n.first; i < n.count; i += n.stride) {
         let v = list_a[i];
-        let id = unpack_voxel(v);
-        let s = voxel_s(id, column_of(id));
-        let q = noise_position(id);
+        let e = listed_voxel(v);
         var base = 0.0;
         if u_cf.worley_mix < 1.0 {
-            base = fbm01(q * u.frequency, u_cf.octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
+            base = fbm01(e.q * u.frequency, u_cf.octaves, u.gain, u.lacunarity, u.octave_offset.xyz);
         }
         if u_cf.worley_mix > 0.0 {
-            if mix(base, 1.0, u.worley_mix) > 1.0 - s {
+            if mix(base, 1.0, u.worley_mix) > 1.0 - e.s {
                 let j = atomicAdd(&control[1], 1u);
                 list_b[min(j, chunk.capacity - 1u)] = vec2<u32>(v, bitcast<u32>(base));
             }
         } else {
-            // Coverage threshold: the base noise shows through where it exceeds 1 - s.
-            threshold_done(v, id, saturate(remap(base, 1.0 - s, 1.0, 0.0, 1.0)));
+            threshold_done(v, e.id, coverage_threshold(base, e.s));
         }
     }
 }
@@ -337,12 +351,10 @@ fn cs_worley(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) gro
     @builtin(local_invocation_index) lid: u32) {
     let n = entries(wid, groups, lid, 1u);
     for (var i = n.first; i < n.count; i += n.stride) {
-        let e = list_b[i];
-        let id = unpack_voxel(e.x);
-        let s = voxel_s(id, column_of(id));
-        let q = noise_position(id);
-        let base = mix(bitcast<f32>(e.y), worley_fbm01(q * u.worley_frequency, u.seed), u.worley_mix);
-        threshold_done(e.x, id, saturate(remap(base, 1.0 - s, 1.0, 0.0, 1.0)));
+        let entry = list_b[i];
+        let e = listed_voxel(entry.x);
+        let base = mix(bitcast<f32>(entry.y), worley_fbm01(e.q * u.worley_frequency, u.seed), u.worley_mix);
+        threshold_done(entry.x, e.id, coverage_threshold(base, e.s));
     }
 }
 

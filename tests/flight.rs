@@ -191,18 +191,10 @@ fn generate(t: &cloudscape::TerrainParams) -> Vec<[f32; 3]> {
     let pass =
         cloudscape::TerrainPass::new(device, &cloudscape::TerrainDescriptor { resolution: t.resolution }).unwrap();
     pass.prepare(queue, t).unwrap();
-    let size = pass.vertex_buffer().size();
-    let readback = device.create_buffer(&wgpu::BufferDescriptor {
-        label: None,
-        size,
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
     let mut encoder = device.create_command_encoder(&Default::default());
     pass.record(&mut encoder);
-    encoder.copy_buffer_to_buffer(pass.vertex_buffer(), 0, &readback, 0, size);
     queue.submit([encoder.finish()]);
-    let bytes = cloudscape::map_read(device, &readback).unwrap();
+    let bytes = cloudscape::read_buffer(device, queue, pass.vertex_buffer()).unwrap();
     bytemuck::cast_slice::<u8, f32>(&bytes).chunks(8).map(|v| [v[0], v[1], v[2]]).collect()
 }
 

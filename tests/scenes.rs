@@ -145,17 +145,10 @@ fn the_terrain_mesh_has_the_requested_shape() {
     let params = cloudscape::TerrainParams { resolution: 33, ..Default::default() };
     let terrain = cloudscape::TerrainPass::new(&gpu.device, &cloudscape::TerrainDescriptor { resolution: 33 }).unwrap();
     terrain.prepare(&gpu.queue, &params).unwrap();
-    let readback = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("test terrain readback"),
-        size: terrain.vertex_buffer().size(),
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
     let mut encoder = gpu.device.create_command_encoder(&Default::default());
     terrain.record(&mut encoder);
-    encoder.copy_buffer_to_buffer(terrain.vertex_buffer(), 0, &readback, 0, readback.size());
     gpu.queue.submit([encoder.finish()]);
-    let bytes = cloudscape::map_read(&gpu.device, &readback).unwrap();
+    let bytes = cloudscape::read_buffer(&gpu.device, &gpu.queue, terrain.vertex_buffer()).unwrap();
     let v: &[f32] = bytemuck::cast_slice(&bytes);
     let b = params.bounds();
     let heights: Vec<f32> = v.chunks(8).map(|c| c[1]).collect();

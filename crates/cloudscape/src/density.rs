@@ -225,11 +225,6 @@ impl Stages {
         });
         Self { lists, columns, control, args, args_bind_group, chunks, stride, slices, capacity: capacity as u32 }
     }
-
-    /// The chunks of the slab [z_begin, z_end): (index into `chunks`, first slice, end slice).
-    fn of_slab(&self, z_begin: u32, z_end: u32) -> impl Iterator<Item = (u32, u32, u32)> {
-        of_slab(self.slices, z_begin, z_end)
-    }
 }
 
 /// Bytes per row of the GL fallback buffer: 8 bytes per texel, padded for buffer-to-texture copies.
@@ -540,7 +535,7 @@ impl DensityPass {
         let z_end = ((index as u64 + 1) * depth / count as u64) as u32;
         let uniforms = DensityUniforms::new(params, domain, self.size, self.weather.is_some());
         queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&uniforms));
-        for (c, begin, end) in self.stages.of_slab(z_begin, z_end) {
+        for (c, begin, end) in of_slab(self.stages.slices, z_begin, z_end) {
             let chunk = ChunkUniforms { z_begin: begin, z_end: end, capacity: self.stages.capacity, _pad: 0 };
             queue.write_buffer(&self.stages.chunks, c as u64 * self.stages.stride, bytemuck::bytes_of(&chunk));
         }
@@ -568,7 +563,7 @@ impl DensityPass {
         let slab_offset = z_begin as u64 * self.size[1] as u64 * row;
         // The stages write only the voxels with density.
         encoder.clear_buffer(&self.staging, slab_offset, Some((z_end - z_begin) as u64 * self.size[1] as u64 * row));
-        let chunks: Vec<_> = self.stages.of_slab(z_begin, z_end).collect();
+        let chunks: Vec<_> = of_slab(self.stages.slices, z_begin, z_end).collect();
         let [select, args, base, worley, detail] = &self.pipelines;
         for (n, &(c, begin, end)) in chunks.iter().enumerate() {
             encoder.clear_buffer(&self.stages.control, 0, Some(16));
@@ -626,19 +621,7 @@ impl DensityPass {
     /// leave room for), the Worley blend's, the detail's. Waits for the GPU; for tests and
     /// statistics.
     pub fn read_stage_counts(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<[u32; 3]> {
-        let readback = catch(device, "reading the density stages' counts", || {
-            let readback = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("cloudscape density counts readback"),
-                size: CONTROL_BYTES,
-                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                mapped_at_creation: false,
-            });
-            let mut encoder = device.create_command_encoder(&Default::default());
-            encoder.copy_buffer_to_buffer(&self.stages.control, 0, &readback, 0, CONTROL_BYTES);
-            queue.submit([encoder.finish()]);
-            readback
-        })?;
-        let bytes = crate::gpu::map_read(device, &readback)?;
+        let bytes = crate::gpu::read_buffer(device, queue, &self.stages.control)?;
         let counts: &[u32] = bytemuck::cast_slice(&bytes);
         let capacity = self.stages.capacity;
         Ok([counts[0].min(capacity), counts[1].min(capacity), counts[2].min(capacity)])

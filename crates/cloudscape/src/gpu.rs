@@ -218,6 +218,24 @@ pub fn read_texture(device: &wgpu::Device, queue: &wgpu::Queue, texture: &wgpu::
     Ok(out)
 }
 
+/// Copies a `COPY_SRC` buffer's contents into memory (after the work already submitted).
+pub fn read_buffer(device: &wgpu::Device, queue: &wgpu::Queue, buffer: &wgpu::Buffer) -> Result<Vec<u8>> {
+    let readback = catch(device, "reading a buffer back", || {
+        let readback = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cloudscape readback"),
+            size: buffer.size(),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut encoder =
+            device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("cloudscape readback") });
+        encoder.copy_buffer_to_buffer(buffer, 0, &readback, 0, buffer.size());
+        queue.submit([encoder.finish()]);
+        readback
+    })?;
+    map_read(device, &readback)
+}
+
 /// Maps a `MAP_READ` buffer, waits for the GPU, and copies its contents out.
 pub fn map_read(device: &wgpu::Device, buffer: &wgpu::Buffer) -> Result<Vec<u8>> {
     let (tx, rx) = std::sync::mpsc::channel();

@@ -109,7 +109,7 @@ pub use gbuffer::{
 pub use governor::{Governor, Rung, INTERACTIVE_LIGHT_VOLUME_TEXELS, LADDER as GOVERNOR_LADDER};
 #[cfg(feature = "fault-injection")]
 pub use gpu::fault;
-pub use gpu::{block_on, f16_to_f32, map_read, read_rgba16f, read_texture, HeadlessGpu};
+pub use gpu::{block_on, f16_to_f32, map_read, read_buffer, read_rgba16f, read_texture, HeadlessGpu};
 pub use grid::DensityGrid;
 pub use image_io::{write_png, LinearImage};
 pub use layer_noise::NoiseTextures;
