@@ -3,7 +3,9 @@
 // with empty-space skipping over the max grid and early termination; single scattering of every
 // light and the ambient light at each sample (the energy-conserving step integral of Hillaire
 // 2016), the higher octaves from `multiple_scattering` (cloud_light.wgsl); and fs_march, one
-// pixel of every n x n block of the cloud buffer.
+// pixel of every n x n block of the cloud buffer. Both marches split their loop in two (Aila and
+// Laine 2009's while-while): an inner loop that only finds the next sample with density, an
+// outer one that lights it, since this Mesa never skips the body of an `if`.
 // Requires common.wgsl, cloud.wgsl and cloud_light.wgsl.
 
 struct MarchResult {
@@ -234,33 +236,54 @@ fn march_clouds(ro_world: vec3<f32>, rd: vec3<f32>, t_max: f32, noise: f32) -> M
     var i = 0u;
     // End of the occupied grid cell the ray is in: no grid lookups until it leaves it.
     var occupied_until = -1.0;
+    // While-while (Aila and Laine 2009, "Understanding the efficiency of ray traversal on
+    // GPUs"): the inner loop finds the next sample with density, the outer one lights it.
+    // This Mesa runs the body of every `if` for the whole 8-wide vector, so a loop that lit
+    // its sample under `if density > 0` paid the lights (the light volume, its near field,
+    // the octaves) at every sample, empty or not; here a vector pays them once per sample
+    // that some lane of it lights (lavapipe, paired frames: the march 0.70x at full
+    // resolution, 0.77x at 1/2 res; the image is the same).
     loop {
-        if i >= steps {
-            break;
-        }
-        let t = t_enter + (f32(i) + offset) * dt;
-        let q = ro + rd * t;
-        if SKIPPING && t >= occupied_until {
-            let cell = grid_cell(q, ro, rd);
-            if cell.empty {
-                // The next sample of the lattice beyond the empty cell.
-                let next = ceil((cell.exit - t_enter) / dt - offset);
-                i = max(i + 1u, u32(max(next, 0.0)));
-                continue;
+        var found = false;
+        var t_hit = 0.0;
+        var q_hit = vec3<f32>(0.0);
+        var density_hit = 0.0;
+        loop {
+            if i >= steps {
+                break;
             }
-            occupied_until = cell.exit;
-        }
-        let density = sample_density(q);
-        s.steps += 1u;
-        if density > 1.0e-5 {
-            var at: SamplePoint;
-            at.q = q;
-            at.v = saturate((q.y - u.domain_min.y) / height);
-            if scatter_step(&s, at, rd, t, dt, density) {
+            let t = t_enter + (f32(i) + offset) * dt;
+            let q = ro + rd * t;
+            if SKIPPING && t >= occupied_until {
+                let cell = grid_cell(q, ro, rd);
+                if cell.empty {
+                    // The next sample of the lattice beyond the empty cell.
+                    let next = ceil((cell.exit - t_enter) / dt - offset);
+                    i = max(i + 1u, u32(max(next, 0.0)));
+                    continue;
+                }
+                occupied_until = cell.exit;
+            }
+            let density = sample_density(q);
+            s.steps += 1u;
+            i += 1u;
+            if density > 1.0e-5 {
+                found = true;
+                t_hit = t;
+                q_hit = q;
+                density_hit = density;
                 break;
             }
         }
-        i += 1u;
+        if !found {
+            break;
+        }
+        var at: SamplePoint;
+        at.q = q_hit;
+        at.v = saturate((q_hit.y - u.domain_min.y) / height);
+        if scatter_step(&s, at, rd, t_hit, dt, density_hit) {
+            break;
+        }
     }
     return march_result(s);
 }
@@ -319,54 +342,79 @@ fn march_layers(rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
         var empty_run = 0u;
         var last_fine = -1;
         var i = 0u;
+        // While-while, as in march_clouds: the inner loop looks for the
+        // next sample whose shape (before erosion) has density, the outer one erodes and lights
+        // it. This Mesa runs the body of every `if` for the whole 8-wide vector, so a loop that
+        // eroded and lit under `if` paid both at every sample, coarse ones included. With the
+        // erosion in the inner loop too (the box's split) the march was 14% slower on lavapipe:
+        // the lanes' hits interleave, and the inner loop runs as long as the slowest lane's gap.
+        // This form: 0.87x at full resolution, 0.92x at 1/2 res, 0.96-0.99x at 1/4 res.
         loop {
-            if i >= steps {
-                break;
-            }
-            let a = (f32(i) + offset) / f32(steps);
-            let t = t0 + span * pow(a, p);
-            let dt = span * p * pow(a, p - 1.0) / f32(steps);
-            let x = rd * t;
-            let h = layer_altitude(x);
-            let shape = layer_shape(l, x, h);
-            // Every iteration costs a shape lookup: the step count counts them all.
-            s.steps += 1u;
-            if SKIPPING && coarse {
-                if shape.c <= 0.0 {
-                    i += stride;
-                    continue;
+            var found = false;
+            var a_hit = 0.0;
+            var t_hit = 0.0;
+            var x_hit = vec3<f32>(0.0);
+            var h_hit = 0.0;
+            var shape_hit: LayerShape;
+            loop {
+                if i >= steps {
+                    break;
                 }
-                // A hit: back to the first sample after the last fine one or the last empty
-                // coarse one.
-                coarse = false;
-                empty_run = 0u;
-                let back = u32(max(i32(i) - i32(stride) + 1, last_fine + 1));
-                if back < i {
-                    i = back;
-                    continue;
+                let a = (f32(i) + offset) / f32(steps);
+                let t = t0 + span * pow(a, p);
+                let x = rd * t;
+                let h = layer_altitude(x);
+                let shape = layer_shape(l, x, h);
+                s.steps += 1u;
+                if SKIPPING && coarse {
+                    if shape.c <= 0.0 {
+                        i += stride;
+                        continue;
+                    }
+                    coarse = false;
+                    empty_run = 0u;
+                    let back = u32(max(i32(i) - i32(stride) + 1, last_fine + 1));
+                    if back < i {
+                        i = back;
+                        continue;
+                    }
                 }
-            }
-            let fade = 1.0 - smoothstep(0.8 * max_distance, max_distance, t);
-            let detail = 1.0 - smoothstep(DETAIL_NEAR, DETAIL_FAR, t);
-            let density = layer_erode(l, shape, detail) * fade;
-            last_fine = i32(i);
-            if SKIPPING {
-                empty_run = select(0u, empty_run + 1u, shape.c <= 0.0);
-                coarse = stride > 1u && empty_run >= stride;
-            }
-            if density > 1.0e-5 {
-                var at: SamplePoint;
-                at.q = u.camera_pos.xyz + x;
-                at.v = saturate((h - lay.altitude.x) * lay.altitude.z);
-                at.layer = l;
-                at.x = x;
-                at.h = h;
-                if scatter_step(&s, at, rd, t, dt, density) {
-                    done = true;
+                last_fine = i32(i);
+                if SKIPPING {
+                    empty_run = select(0u, empty_run + 1u, shape.c <= 0.0);
+                    coarse = stride > 1u && empty_run >= stride;
+                }
+                i += 1u;
+                if shape.c > 0.0 {
+                    found = true;
+                    a_hit = a;
+                    t_hit = t;
+                    x_hit = x;
+                    h_hit = h;
+                    shape_hit = shape;
                     break;
                 }
             }
-            i += 1u;
+            if !found {
+                break;
+            }
+            let fade = 1.0 - smoothstep(0.8 * max_distance, max_distance, t_hit);
+            let detail = 1.0 - smoothstep(DETAIL_NEAR, DETAIL_FAR, t_hit);
+            let density_hit = layer_erode(l, shape_hit, detail) * fade;
+            if density_hit <= 1.0e-5 {
+                continue;
+            }
+            var at: SamplePoint;
+            at.q = u.camera_pos.xyz + x_hit;
+            at.v = saturate((h_hit - lay.altitude.x) * lay.altitude.z);
+            at.layer = l;
+            at.x = x_hit;
+            at.h = h_hit;
+            let dt_hit = span * p * pow(a_hit, p - 1.0) / f32(steps);
+            if scatter_step(&s, at, rd, t_hit, dt_hit, density_hit) {
+                done = true;
+                break;
+            }
         }
     }
     return march_result(s);
