@@ -20,13 +20,22 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// scenes (its worst scene, the octave model's 0.52x inside the albedo-0.99 slab, would hide
 /// any loss elsewhere);
 /// each about 10% above the measured figure (lavapipe, `target/validation/quality_errors.txt`):
-/// - Low: in-sample 2.9% / 18.1%, hold-out worst single 5.2% (field_low_sun), mean multi 23.9%;
-/// - Medium: 3.0% / 18.1%, 3.1% (stratus_overhead_below), 23.8%;
-/// - High: 3.0% / 18.1%, 3.2% (stratus_overhead_below), 23.8%;
-/// - Ultra: 3.1% / 18.1%, 3.3% (stratus_overhead_below), 23.8%.
+/// - Low: in-sample 2.9% / 18.1%, hold-out worst single 4.8% (field_low_sun), mean multi 23.9%;
+/// - Medium: 3.0% / 18.1%, 2.6% (stratus_overhead_below), 23.8%;
+/// - High: 2.4% / 18.1%, 2.0% (tower_backlit), 23.8%;
+/// - Ultra: 2.4% / 18.1%, 2.0% (tower_backlit), 23.8%.
 ///
-/// Hold-out means, single scattering: Low 3.2%, Medium 2.5%, High 2.3%, Ultra 2.2%, against
-/// the references' own noise of 1.4-2.1% (1.8% mean).
+/// Hold-out means, single scattering: Low 2.7%, Medium 2.0%, High 1.4%, Ultra 1.3%, against
+/// the references' own noise of 0.7-1.2% (1.0% mean). Issue 18's targets on every hold-out
+/// scene, single scattering: Low 5%, Medium 3%, High 2%; all three are met.
+///
+/// (Before the hold-out's single-scattering references were merged with a second render of
+/// 8192 spp (tools/reference/README.md: their noise 1.4-2.1% -> 0.7-1.2%) and before High and
+/// Ultra stopped their rays at a transmittance of 0.1% instead of 1%, the hold-out's worst
+/// single scattering measured 5.2%, 3.1%, 3.2% and 3.3%, the means 3.2%, 2.5%, 2.3% and 2.2%.
+/// On the merged references with the 1% cutoff, High measured 1.7% mean and 2.7% worst, the
+/// stratus from below under an overhead sun; the cutoff at 0.1% takes that scene to 1.3%, and
+/// the bound below fails with the old cutoff.)
 ///
 /// (Before the light volume held the square root of the optical depth (its trilinear lookup
 /// across a sunlit rim had averaged the optical depths, too dark: the backlit tower 3.8% at
@@ -60,18 +69,18 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// for each output pixel, as a full-resolution still averages): Low's hold-out worst 6.9% ->
 /// 5.6%, mean 4.7% -> 3.9%; Medium's 6.5% -> 5.3%, 4.2% -> 3.4%.
 const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
-    (QualityLevel::Low, 0.033, 0.2, 0.057, 0.263),
-    (QualityLevel::Medium, 0.033, 0.2, 0.034, 0.263),
-    (QualityLevel::High, 0.034, 0.2, 0.035, 0.263),
-    (QualityLevel::Ultra, 0.034, 0.2, 0.036, 0.263),
+    (QualityLevel::Low, 0.033, 0.2, 0.053, 0.263),
+    (QualityLevel::Medium, 0.033, 0.2, 0.029, 0.263),
+    (QualityLevel::High, 0.027, 0.2, 0.022, 0.263),
+    (QualityLevel::Ultra, 0.027, 0.2, 0.022, 0.263),
 ];
 
 /// Single-scattering bounds of one scene at one level, where a defect would hide under the
-/// level's worst scene: High's field under a 10-degree sun measures 2.3% with a full-size
-/// light volume's 32 samples a ray (`LIGHT_VOLUME_FULL_STEPS`), 3.2% with 16 (checked), under
-/// High's worst scene (3.2%, the stratus from below). (Before the still's samples averaged
-/// each pixel: 3.3% and 4.1%.)
-const SCENE_BOUNDS: [(QualityLevel, &str, f32); 1] = [(QualityLevel::High, "field_low_sun", 0.025)];
+/// level's worst scene: High's field under a 10-degree sun measures 1.6% with a full-size
+/// light volume's 32 samples a ray (`LIGHT_VOLUME_FULL_STEPS`). (On the references before
+/// their second render: 2.3% with 32 samples, 3.2% with 16, checked; before the still's
+/// samples averaged each pixel, 3.3% and 4.1%.)
+const SCENE_BOUNDS: [(QualityLevel, &str, f32); 1] = [(QualityLevel::High, "field_low_sun", 0.018)];
 
 /// [worst single, worst multiple, mean multiple] over a set's scenes at a level; a scene over
 /// its `SCENE_BOUNDS` bound adds a failure.

@@ -105,13 +105,15 @@ fn single_and_multiple_scattering_match_the_path_tracer() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// Hold-out bound (issue 15), single scattering, each scene: the worst measured, 3.3%
-/// (tower_backlit: the sharp rim of a g = 0.85 cloud against the sun; 2.3% at 4x4 rays per
-/// pixel), plus 10%. The others measure 1.7-3.0%, against reference noises of 1.4-2.1%.
+/// Hold-out bound (issue 15), single scattering, each scene: the worst measured, 2.9%
+/// (tower_backlit: the sharp rim of a g = 0.85 cloud against the sun, at 2x2 rays per pixel),
+/// plus 10%. The others measure 1.0-2.5%, against reference noises of 0.7-1.2% (the
+/// references merged with a second render, tools/reference/README.md; before, with noises of
+/// 1.4-2.1%, the worst was 3.3% and the others 1.7-3.0%).
 /// Before the view rays came from a camera-relative unprojection (`view_ray`), the towers,
 /// seen from 9.5 km, measured 4.7% and 3.1%: the rounding of the f32 inverse view-projection
 /// shifted their silhouettes by 0.1 pixel. This bound fails that.
-const HOLDOUT_SINGLE: f32 = 0.037;
+const HOLDOUT_SINGLE: f32 = 0.032;
 /// Hold-out bounds, multiple scattering (the fitted octaves, today's default, each carrying
 /// the albedo of its scattering orders): the mean over the scenes, measured 23.8%, and the
 /// worst scene, 47.5% (stratus_inside: half the path tracer's light deep in an albedo-0.99

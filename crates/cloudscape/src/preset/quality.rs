@@ -25,8 +25,11 @@ crate::params! {
         pub light_march_distance: f32 = 800.0, range(1.0, 1.0e6).unit("m");
         /// Per-pixel jitter of the sample positions (0 = none, 1 = a full step); hides banding.
         pub jitter: f32 = 1.0, range(0.0, 1.0);
-        /// The view march stops once the transmittance falls below this.
-        pub transmittance_cutoff: f32 = 0.01, range(0.0, 1.0);
+        /// The view march stops once the transmittance falls below this. 0.1% by default (High
+        /// and Ultra): at 1% the light a ray drops beyond the cut showed against the path
+        /// tracer, where a slab seen from below forward-scatters a sun overhead (2.7% error at
+        /// High against 1.3%), for 0-9% more march time; Low and Medium stop at 1%.
+        pub transmittance_cutoff: f32 = 0.001, range(0.0, 1.0);
         /// Side of the sun's shadow map of the solids in texels (0 turns solid shadows off).
         pub shadow_map_resolution: u32 = 2048, range(0.0, 8192.0);
         /// Light volume: the optical depth toward each of the first four directional lights is
@@ -242,6 +245,7 @@ impl QualityLevel {
                 light_steps: 4,
                 resolution_scale: 0.5,
                 temporal_subset: 4,
+                transmittance_cutoff: 0.01,
                 ..base
             },
             QualityLevel::Medium => QualityParams {
@@ -249,6 +253,7 @@ impl QualityLevel {
                 resolution_scale: 0.5,
                 temporal_subset: 2,
                 light_volume_texels: 64,
+                transmittance_cutoff: 0.01,
                 ..base
             },
             QualityLevel::High => base,
