@@ -20,19 +20,21 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// scenes (its worst scene, the octave model's 0.52x inside the albedo-0.99 slab, would hide
 /// any loss elsewhere);
 /// each about 10% above the measured figure (lavapipe, `target/validation/quality_errors.txt`):
-/// - Low: in-sample 2.9% / 18.1%, hold-out worst single 4.8% (field_low_sun), mean multi 23.9%;
-/// - Medium: 3.0% / 18.1%, 2.6% (stratus_overhead_below), 23.8%;
-/// - High: 2.4% / 18.1%, 2.0% (tower_backlit), 23.8%;
-/// - Ultra: 2.4% / 18.1%, 2.0% (tower_backlit), 23.8%.
+/// - Low: in-sample 2.1% / 18.1%, hold-out worst single 4.8% (field_low_sun), mean multi 23.9%;
+/// - Medium: 2.2% / 18.1%, 2.6% (stratus_overhead_below), 23.8%;
+/// - High: 1.5% / 18.1%, 2.0% (tower_backlit), 23.8%;
+/// - Ultra: 1.5% / 18.1%, 2.0% (tower_backlit), 23.8%.
 ///
 /// Hold-out means, single scattering: Low 2.7%, Medium 2.0%, High 1.4%, Ultra 1.3%, against
 /// the references' own noise of 0.7-1.2% (1.0% mean). Issue 18's targets on every hold-out
 /// scene, single scattering: Low 5%, Medium 3%, High 2%; all three are met.
 ///
-/// (Before the hold-out's single-scattering references were merged with a second render of
-/// 8192 spp (tools/reference/README.md: their noise 1.4-2.1% -> 0.7-1.2%) and before High and
+/// (Before the single-scattering references were merged with a second render of 8192 spp
+/// (tools/reference/README.md: the hold-out's noise 1.4-2.1% -> 0.7-1.2%, the in-sample blob's
+/// 1.3-2.4% -> 0.8-1.4%) and before High and
 /// Ultra stopped their rays at a transmittance of 0.1% instead of 1%, the hold-out's worst
-/// single scattering measured 5.2%, 3.1%, 3.2% and 3.3%, the means 3.2%, 2.5%, 2.3% and 2.2%.
+/// single scattering measured 5.2%, 3.1%, 3.2% and 3.3%, the means 3.2%, 2.5%, 2.3% and 2.2%;
+/// the in-sample worst 2.9%, 3.0%, 2.4% and 2.4%.
 /// On the merged references with the 1% cutoff, High measured 1.7% mean and 2.7% worst, the
 /// stratus from below under an overhead sun; the cutoff at 0.1% takes that scene to 1.3%, and
 /// the bound below fails with the old cutoff.)
@@ -69,10 +71,10 @@ use cloudscape_suite::validation::{load_holdout, load_scenes, Scenes, Yardstick}
 /// for each output pixel, as a full-resolution still averages): Low's hold-out worst 6.9% ->
 /// 5.6%, mean 4.7% -> 3.9%; Medium's 6.5% -> 5.3%, 4.2% -> 3.4%.
 const BOUNDS: [(QualityLevel, f32, f32, f32, f32); 4] = [
-    (QualityLevel::Low, 0.033, 0.2, 0.053, 0.263),
-    (QualityLevel::Medium, 0.033, 0.2, 0.029, 0.263),
-    (QualityLevel::High, 0.027, 0.2, 0.022, 0.263),
-    (QualityLevel::Ultra, 0.027, 0.2, 0.022, 0.263),
+    (QualityLevel::Low, 0.023, 0.2, 0.053, 0.263),
+    (QualityLevel::Medium, 0.024, 0.2, 0.029, 0.263),
+    (QualityLevel::High, 0.016, 0.2, 0.022, 0.263),
+    (QualityLevel::Ultra, 0.016, 0.2, 0.022, 0.263),
 ];
 
 /// Single-scattering bounds of one scene at one level, where a defect would hide under the

@@ -11,8 +11,11 @@
 //!   same integral computed two ways, so what is left is the march's discretization (384 view
 //!   and 96 light steps, trilinear density stored as half floats), Mitsuba's pixel box filter
 //!   against our pixel-center rays at the blob's silhouette, and the reference's Monte Carlo
-//!   noise. Bound: 5%. A wrong convention is far outside it: the phase function's sign flipped
-//!   gives 98% (toward the sun), the sun mirrored to the other side 168% (side-lit).
+//!   noise. Bound: 1.6%, about 10% above the worst scene (1.4%, toward the sun; the scenes
+//!   measure 0.8-1.4%, each at its reference's own noise since the references were merged with
+//!   a second render; before, 1.4-2.4% against a bound of 5%). A wrong convention is far
+//!   outside it: the phase function's sign flipped gives 98% (toward the sun), the sun
+//!   mirrored to the other side 168% (side-lit).
 //! - Multiple scattering (ours with the Wrenninge octaves, Mitsuba unbounded depth): an
 //!   approximation; bound: well below the single-scattering-only error, at most 0.35 of it,
 //!   and under a fixed ceiling (25%).
@@ -23,7 +26,7 @@ use cloudscape_suite::validation::{
 };
 use cloudscape_suite::{render_sized, write_preview};
 
-const SINGLE_TOLERANCE: f32 = 0.05;
+const SINGLE_TOLERANCE: f32 = 0.016;
 /// Ceiling of the multiple-scattering error, whatever the single-only error.
 const MULTI_CEILING: f32 = 0.25;
 /// The multiple-scattering error must be at most this fraction of the single-only error.
