@@ -342,9 +342,8 @@ fn march_layers(rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
         var empty_run = 0u;
         var last_fine = -1;
         var i = 0u;
-        // While-while, as in march_clouds: the inner loop looks for the
-        // next sample whose shape (before erosion) has density, the outer one erodes and lights
-        // it. This Mesa runs the body of every `if` for the whole 8-wide vector, so a loop that
+        // While-while, as in march_clouds: the inner loop looks for the next sample whose
+        // shape (before erosion) has density, the outer one erodes and lights it. This Mesa runs the body of every `if` for the whole 8-wide vector, so a loop that
         // eroded and lit under `if` paid both at every sample, coarse ones included. With the
         // erosion in the inner loop too (the box's split) the march was 14% slower on lavapipe:
         // the lanes' hits interleave, and the inner loop runs as long as the slowest lane's gap.
@@ -365,12 +364,15 @@ fn march_layers(rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
                 let x = rd * t;
                 let h = layer_altitude(x);
                 let shape = layer_shape(l, x, h);
+                // Every iteration costs a shape lookup: the step count counts them all.
                 s.steps += 1u;
                 if SKIPPING && coarse {
                     if shape.c <= 0.0 {
                         i += stride;
                         continue;
                     }
+                    // A hit: back to the first sample after the last fine one or the last
+                    // empty coarse one.
                     coarse = false;
                     empty_run = 0u;
                     let back = u32(max(i32(i) - i32(stride) + 1, last_fine + 1));

@@ -15,7 +15,8 @@ independent, so each pixel's standard deviation is
 `sqrt((w_a s_a)^2 + (w_b s_b)^2)` with `w = spp / (spp_a + spp_b)`, and the noise metric
 (`sum |A - B| / sum (A + B)`, proportional to it) combines the same way from the two
 renders' measured noise. The seeds must differ (make_references.py's passes use
-`seed + k`; with 512 spp a pass, a first render of 4096 spp uses seeds 1000-1007).
+`seed + k`; with 512 spp a pass, a first render of 4096 spp uses seeds 1000-1007): two
+renders closer than half of what their noise allows are refused.
 """
 
 import argparse
@@ -59,8 +60,6 @@ def main():
             b_path = os.path.join(args.extra, f"{s['name']}_{kind}.exr")
             if not os.path.exists(b_path):
                 continue
-            if e.get(f"seed_{kind}") is not None and e.get(f"seed_{kind}") == s.get(f"seed_{kind}"):
-                sys.exit(f"{s['name']} {kind}: both renders used the same seed")
             spp_a, spp_b = s[f"spp_{kind}"], e[f"spp_{kind}"]
             wa, wb = spp_a / (spp_a + spp_b), spp_b / (spp_a + spp_b)
             a, b = load(a_path), load(b_path)
@@ -73,6 +72,10 @@ def main():
             # independent renders of one scene, sum|a - b| / sum(a + b) is about
             # hypot(na, nb) / 2 (each render's relative L1 error is its noise).
             diff = float(np.abs(a - b).sum() / (a + b).sum())
+            if diff < 0.5 * math.hypot(na, nb) / 2:
+                # Far closer than two independent renders can be: the same seed, or the same file.
+                sys.exit(f"{s['name']} {kind}: the two renders differ by {diff:.4f}, under half of what "
+                         f"independent renders would ({math.hypot(na, nb) / 2:.4f}); the same seed?")
             save(a_path, img, a_path)
             print(f"{s['name']} {kind}: {spp_a} + {spp_b} spp, noise {na:.4f} and {nb:.4f} -> {noise:.4f}; "
                   f"the two renders differ by {diff:.4f} (noise alone: about {math.hypot(na, nb) / 2:.4f})")
