@@ -286,6 +286,21 @@ fn diffusion_lobe(mean_cosine: f32, mu: f32) -> f32 {
     return select(2.0 * kappa * exp(kappa * (mu - 1.0)) / (1.0 - exp(-2.0 * kappa)), 1.0, kappa < 1.0e-3);
 }
 
+// The in-scattering of once-scattered light toward a view ray at cosine mu to the light,
+// relative to isotropic: the phase function convolved with itself (the once-scattered
+// radiance is distributed as the phase function about the light, and scatters by it again).
+// Henyey-Greenstein lobes convolve to nearly a lobe of the product of their eccentricities
+// (exact in the first moment; at g = 0.85 both give 1.78 / sr toward the light), so the
+// dual lobe's square expands into three.
+fn fresh_lobe(mu: f32) -> f32 {
+    let gf = u.forward_scattering;
+    let gb = u.back_scattering;
+    let b = u_cf.lobe_blend;
+    let a = 1.0 - b;
+    return 4.0 * PI * (a * a * henyey_greenstein(mu, gf * gf) + 2.0 * a * b * henyey_greenstein(mu, gf * gb)
+        + b * b * henyey_greenstein(mu, gb * gb));
+}
+
 
 @vertex
 fn vs_main(@builtin(vertex_index) vi: u32) -> @builtin(position) vec4<f32> {

@@ -28,7 +28,16 @@
 // march weighs phi by that lobe, normalized over the sphere (energy is only redistributed):
 //     lobe(mu) = 2 kappa exp(kappa (mu - 1)) / (1 - exp(-2 kappa)),  kappa = A (3 - A^2) / (1 - A^2)
 // (Banerjee et al. 2005's inverse of the mean cosine), mu the cosine between the view ray and
-// the light. cs_store writes A per light. The whole flux F = D (3 S1 - grad phi) as the lobe's
+// the light. cs_store writes A per light. Except for phi's freshest part: the light that has
+// scattered only once is distributed as the phase function about the light, exactly, and its
+// in-scattering toward the camera is the phase function convolved with itself, nearly a
+// Henyey-Greenstein lobe of eccentricity g^2, whose peak toward the light is about three times
+// the von Mises-Fisher lobe's of the same mean cosine (views into the sun through thin or
+// backlit clouds). Its share of phi, where the cloud around the sample is thick, is the
+// collision balance Q / (sigma_t phi) (once-scattered light travels a mean free path before
+// its next event), at most 1; the march computes it from its own light transmittance at the
+// sample and mixes the two lobes by it (cloud_march.wgsl, fresh_lobe in cloud.wgsl).
+// The whole flux F = D (3 S1 - grad phi) as the lobe's
 // axis, or the P1 term 3 g F.w, overshoot at the clouds' edges and under a slab lit from above
 // (tools/reference/diffusion_prototype.py, README "Validation").
 // No constant is fitted: measured against the path tracer in tools/reference/ (README,

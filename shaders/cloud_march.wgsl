@@ -176,7 +176,14 @@ fn scatter_step(s: ptr<function, MarchState>, at: SamplePoint, rd: vec3<f32>, t:
         source += lit * light_response(depth, cos_k, 1.0, 1.0);
         if MS_DIFFUSION {
             let c = clamp(l.channel, 0, 3);
-            source += lit * select(0.0, fluence[c] * diffusion_lobe(lobe[c], cos_k), l.channel >= 0);
+            // The part of the fluence that has scattered once: light scattered once per volume
+            // (Q = albedo sigma_t T) travels a mean free path before its next event, so
+            // where the cloud is thick around the sample its fluence is Q / sigma_t = albedo T
+            // (less where it escapes: then all of phi is fresh). Its in-scattering is the phase
+            // function convolved with itself (fresh_lobe), the rest's the diffusion lobe.
+            let fresh = saturate(u.albedo * exp(-depth * u.light_absorption) / max(4.0 * PI * fluence[c], 1.0e-30));
+            let spread = mix(diffusion_lobe(lobe[c], cos_k), fresh_lobe(cos_k), fresh);
+            source += lit * select(0.0, fluence[c] * spread, l.channel >= 0);
         }
         if MULTIPLE_SCATTERING {
             seen.od[k] = depth;

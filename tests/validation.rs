@@ -154,19 +154,21 @@ fn holdout_scenes_match_the_path_tracer() {
 }
 
 /// Hold-out bounds of the diffusion model (`MultipleScatteringModel::Diffusion`, no fitted
-/// constant): the mean, measured 19.8%, and the worst scene, 27.6% (tower_backlit: 0.8 of the
-/// path tracer's light through a dense g = 0.85 tower toward the sun), each plus about 10%.
-/// Without the forward lobe of the diffusing light (isotropic in-scattering of the fluence) it
-/// measures 22.1% and 33.6% and fails both; without the first moment of the once-scattered
-/// light in the solve (an isotropic source, with the Jacobi solver before) 27.1% and 44.2%.
-/// The octaves measure 23.8% and 47.5% on the same scenes.
-const DIFFUSION_MULTI_MEAN: f32 = 0.218;
-const DIFFUSION_MULTI_WORST: f32 = 0.304;
+/// constant): the mean, measured 17.9%, and the worst scene, 22.5% (stratus_grazing: 0.65 of
+/// the path tracer's multiply scattered light in an absorbing slab under a 5 degree sun), each
+/// plus about 10%. With the von Mises-Fisher lobe alone for the whole fluence (no
+/// once-scattered part in the phase function's own lobe) it measures 19.8% and 27.5% (the
+/// backlit tower) and fails both; without the forward lobe (isotropic in-scattering of the
+/// fluence) 22.1% and 33.6%; without the first moment of the once-scattered light in the solve
+/// (an isotropic source, with the Jacobi solver before) 27.1% and 44.2%. The octaves measure
+/// 23.8% and 47.5% on the same scenes.
+const DIFFUSION_MULTI_MEAN: f32 = 0.197;
+const DIFFUSION_MULTI_WORST: f32 = 0.248;
 
-/// In-sample bound of the diffusion model on its worst scene, measured 17.7% (side-lit; 15.3%
-/// toward the sun, 12.4% from below), plus about 10%. Without the forward lobe: 17.8%, 22.2%
+/// In-sample bound of the diffusion model on its worst scene, measured 19.7% (side-lit; 14.9%
+/// toward the sun, 11.8% from below), plus about 10%. Without the forward lobe: 17.8%, 22.2%
 /// and 22.9%, which fails.
-const DIFFUSION_IN_SAMPLE_WORST: f32 = 0.195;
+const DIFFUSION_IN_SAMPLE_WORST: f32 = 0.217;
 
 /// The diffusion model on the in-sample blob (nothing of it is fitted there either): the
 /// forward lobe brings the views toward the sun and from below within the bound.
