@@ -18,8 +18,9 @@
 use crate::gpu::{bgl_sampler, bgl_storage_buffer, bgl_texture, bgl_uniform_cf, bgl_uniform_values, storage_3d};
 
 /// The finest grid's cells per axis at most (one per density voxel, up to this). At 64 the
-/// hold-out's mean error is 1-2 points lower, and the solve of a 128^3 density takes 13 s on
-/// lavapipe instead of 0.2 s.
+/// hold-out's mean error is 1-2 points lower (2026-12-25, with the fresh lobe: 16.9% mean and
+/// 20.6% worst against 17.9% and 22.5%; in-sample 14.1% against 15.5%), and the solve of a
+/// 128^3 density takes about 13 s on lavapipe instead of 1.4 s.
 pub(crate) const MAX_CELLS: u32 = 32;
 /// Levels of the cascade at most (each halves the grid; the coarsest has at least
 /// [`MIN_COARSE_CELLS`] cells on its shortest axis).
@@ -28,8 +29,8 @@ const MIN_COARSE_CELLS: u32 = 4;
 /// Red-black Gauss-Seidel sweeps on each level; the coarsest, started from zero, takes twice
 /// as many, half of them without the limiter. Too few and the cascade does not wash out the
 /// coarse levels' error: at 50 the hold-out's cumulus field from above came out at 2.4 times the
-/// path tracer's light (141% error). At 100 the hold-out measures 19.8% mean and 27.6% worst, at
-/// 150 20.8% and 27.7% (the field from above 16.5% and 21.6%, the others within 2 points). The
+/// path tracer's light (141% error). At 100 the hold-out measured 19.8% mean and 27.6% worst, at
+/// 150 20.8% and 27.7% (before the fresh lobe of cloud_diffusion.wgsl; 17.9% and 22.5% now at 100) (the field from above 16.5% and 21.6%, the others within 2 points). The
 /// Jacobi sweeps before (the same work per sweep) measured 22.6% and 27.9% at 100: they had not
 /// converged as far. The finest level's sweeps are most of the solve's time.
 pub(crate) const SWEEPS: u32 = 100;
