@@ -165,10 +165,10 @@ struct CloudUniforms {
     light_volume_x: f32,
     light_volume_y: f32,
     light_volume_z: f32,
-    // The composite's display output (fs_composite_display): the exposure, and 1 when the
-    // shader applies the sRGB curve (a target that is not *-srgb).
+    // The composite's display output's exposure (fs_composite_display; whether it applies the
+    // sRGB curve is ENCODE_SRGB).
     exposure: f32,
-    encode_srgb: u32,
+    _pad_display: u32,
     // Octave o's extinction is ms_extinction^o times ms_extinction_scale[o / 4][o % 4], its
     // scattering ms_contribution^o times ms_contribution_scale (the medium's similarity
     // scaling, `MultipleScattering::octave_scales`).
@@ -221,6 +221,10 @@ override BACKGROUND_ONLY: bool = false;
 override SOLIDS_ONLY: bool = false;
 override SKY_ONLY: bool = false;
 override GROUND_ONLY: bool = false;
+// The display output's target does not encode sRGB itself (not *-srgb): fs_composite_display
+// applies the curve (its three pow cost 4-6% of a frame on lavapipe as a runtime branch,
+// whose body ran on every pixel even for an sRGB target).
+override ENCODE_SRGB: bool = false;
 
 const NO_SHADOW: u32 = 0xffffffffu;
 

@@ -176,7 +176,7 @@ struct DisplayOut {
 fn fs_composite_display(@builtin(position) frag: vec4<f32>) -> DisplayOut {
     var out: DisplayOut;
     out.hdr = composite(frag);
-    out.display = display_color(out.hdr.rgb, u.exposure, u.encode_srgb != 0u);
+    out.display = display_color(out.hdr.rgb, u.exposure, ENCODE_SRGB);
     return out;
 }
 

@@ -9,10 +9,14 @@
 // Twin of `TonemapUniforms` in crates/cloudscape/src/tonemap.rs.
 struct TonemapUniforms {
     exposure: f32,
-    encode_srgb: u32,
     _pad0: u32,
     _pad1: u32,
+    _pad2: u32,
 }
+
+// The target does not encode sRGB itself (not *-srgb): the shader applies the curve. A
+// pipeline constant, not a uniform: this Mesa runs a branch's body whichever way it goes.
+override ENCODE_SRGB: bool = false;
 
 @group(0) @binding(0) var<uniform> u: TonemapUniforms;
 @group(0) @binding(1) var hdr_tex: texture_2d<f32>;
@@ -25,5 +29,5 @@ fn vs_main(@builtin(vertex_index) vi: u32) -> @builtin(position) vec4<f32> {
 @fragment
 fn fs_main(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
     let hdr = textureLoad(hdr_tex, vec2<i32>(frag.xy), 0).rgb;
-    return display_color(hdr, u.exposure, u.encode_srgb != 0u);
+    return display_color(hdr, u.exposure, ENCODE_SRGB);
 }

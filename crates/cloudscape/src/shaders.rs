@@ -219,11 +219,12 @@ mod tests {
     #[test]
     fn a_layout_mismatch_is_caught() {
         // The comparison can fail: a member missing from the Rust list, or moved.
-        let module = validate("tonemap", &tonemap_module());
-        let missing = std::panic::catch_unwind(|| check_layout(&module, "TonemapUniforms", 16, &[("exposure", 0)]));
+        let module = validate("density", &density_module());
+        let missing =
+            std::panic::catch_unwind(|| check_layout(&module, "ChunkUniforms", 16, &[("z_begin", 0), ("z_end", 4)]));
         assert!(missing.is_err());
         let moved = std::panic::catch_unwind(|| {
-            check_layout(&module, "TonemapUniforms", 16, &[("encode_srgb", 0), ("exposure", 4)])
+            check_layout(&module, "ChunkUniforms", 16, &[("z_begin", 0), ("capacity", 4), ("z_end", 8)])
         });
         assert!(moved.is_err());
     }

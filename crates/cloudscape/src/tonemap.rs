@@ -7,7 +7,7 @@
 //! `shaders/tonemap.wgsl`.
 
 use crate::error::{check_f32, Result};
-use crate::gpu::{catch, draw_fullscreen, fullscreen_pipeline, uniform_buffer};
+use crate::gpu::{catch, draw_fullscreen, fullscreen_pipeline_with, uniform_buffer};
 
 /// Creation options of a [`TonemapPass`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -23,10 +23,8 @@ crate::gpu::uniforms! {
     pub(crate) struct TonemapUniforms {
         /// Linear exposure multiplier.
         pub exposure: f32,
-        /// 1 when the shader must apply the sRGB curve itself (non-sRGB target).
-        pub encode_srgb: u32,
         /// Padding.
-        pub _pad: [u32; 2],
+        pub _pad: [u32; 3],
     }
 }
 
@@ -36,7 +34,6 @@ pub struct TonemapPass {
     layout: wgpu::BindGroupLayout,
     uniforms: wgpu::Buffer,
     bind_group: Option<wgpu::BindGroup>,
-    encode_srgb: bool,
 }
 
 impl TonemapPass {
@@ -72,11 +69,26 @@ impl TonemapPass {
                     },
                 ],
             });
-            let pipeline =
-                fullscreen_pipeline(device, "cloudscape tonemap pipeline", &module, &layout, desc.target_format);
+            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("cloudscape tonemap pipeline layout"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            // The sRGB curve is compiled in only for a target that does not encode it: this
+            // Mesa runs the body of a runtime branch on every pixel whichever way it goes.
+            let encode = if desc.target_format.is_srgb() { 0.0 } else { 1.0 };
+            let pipeline = fullscreen_pipeline_with(
+                device,
+                "cloudscape tonemap pipeline",
+                &module,
+                &pipeline_layout,
+                "fs_main",
+                &[desc.target_format],
+                &[("ENCODE_SRGB", encode)],
+            );
             let uniforms =
                 uniform_buffer(device, "cloudscape tonemap uniforms", std::mem::size_of::<TonemapUniforms>());
-            Self { pipeline, layout, uniforms, bind_group: None, encode_srgb: !desc.target_format.is_srgb() }
+            Self { pipeline, layout, uniforms, bind_group: None }
         })
     }
 
@@ -100,7 +112,7 @@ impl TonemapPass {
     /// Uploads the exposure.
     pub fn prepare(&self, queue: &wgpu::Queue, exposure: f32) -> Result<()> {
         check_f32("output.exposure", exposure, 0.0, 1.0e4)?;
-        let u = TonemapUniforms { exposure, encode_srgb: self.encode_srgb as u32, _pad: [0; 2] };
+        let u = TonemapUniforms { exposure, _pad: [0; 3] };
         queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
         Ok(())
     }

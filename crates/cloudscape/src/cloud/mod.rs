@@ -1209,6 +1209,7 @@ impl CloudPass {
             self.surface_mode == 1,
             matches!(params.debug_view, DebugView::DensitySlice(_)),
             upsample && accumulate.is_none(),
+            self.display_format.is_some_and(|f| !f.is_srgb()),
         );
         // Over the G-buffer, the final image's composite in two depth-tested draws (not on
         // wgpu's GL backend, where a depth texture attached and sampled at once is a feedback
@@ -1227,7 +1228,6 @@ impl CloudPass {
             features,
             temporal,
             light_volume,
-            encode_srgb: self.display_format.is_some_and(|f| !f.is_srgb()),
             march_strips,
         };
         let u = uniforms::pack(params, &frame);

@@ -75,6 +75,8 @@ pub(super) struct PipelineKey {
     pub(super) diffusion: bool,
     pub(super) atmosphere: bool,
     pub(super) layer: bool,
+    /// The composite's display output applies the sRGB curve (its target is not `*-srgb`).
+    pub(super) encode_srgb: bool,
     /// Which pixels a composite pipeline shades (see [`CompositePart`]).
     pub(super) part: CompositePart,
 }
@@ -136,9 +138,17 @@ impl PipelineKey {
     }
 
     /// The composite pipeline of a frame: over the host's surface or the G-buffer, with the
-    /// density-slice view, upsampling when the clouds were marched below the output size.
-    pub(super) fn composite(f: &Features, host_surface: bool, slice_view: bool, upsample: bool) -> Self {
+    /// density-slice view, upsampling when the clouds were marched below the output size,
+    /// sRGB-encoding its display output where the target does not.
+    pub(super) fn composite(
+        f: &Features,
+        host_surface: bool,
+        slice_view: bool,
+        upsample: bool,
+        encode_srgb: bool,
+    ) -> Self {
         Self {
+            encode_srgb,
             light_volume: f.light_volume,
             shadow_map: f.shadow_light.is_some(),
             marched_lights: f.marched_lights,
@@ -152,7 +162,7 @@ impl PipelineKey {
     }
 
     /// The WGSL override constants.
-    pub(super) fn constants(&self) -> [(&'static str, f64); 15] {
+    pub(super) fn constants(&self) -> [(&'static str, f64); 16] {
         let f = |b: bool| if b { 1.0 } else { 0.0 };
         [
             ("LIGHT_VOLUME", f(self.light_volume)),
@@ -170,6 +180,7 @@ impl PipelineKey {
             ("SOLIDS_ONLY", f(self.part == CompositePart::Solids)),
             ("SKY_ONLY", f(self.part == CompositePart::Sky)),
             ("GROUND_ONLY", f(self.part == CompositePart::Ground)),
+            ("ENCODE_SRGB", f(self.encode_srgb)),
         ]
     }
 }

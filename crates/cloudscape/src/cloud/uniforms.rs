@@ -149,11 +149,11 @@ crate::gpu::uniforms! {
         pub light_volume_y: f32,
         /// See `light_volume_x`.
         pub light_volume_z: f32,
-        /// Exposure of the composite's display output ([`CloudParams::exposure`]).
+        /// Exposure of the composite's display output ([`CloudParams::exposure`]; whether it
+        /// applies the sRGB curve is the pipelines' `ENCODE_SRGB`).
         pub exposure: f32,
-        /// 1 when the display output's shader applies the sRGB curve (a target format that
-        /// is not `*-srgb`).
-        pub encode_srgb: u32,
+        /// Padding.
+        pub _pad_display: u32,
         /// Octave o's extinction is `ms_extinction^o` times `ms_extinction_scale[o / 4][o % 4]`
         /// (the medium's similarity scaling, `MultipleScattering::octave_scales`).
         pub ms_extinction_scale: [[f32; 4]; 2],
@@ -215,8 +215,6 @@ pub(super) struct Frame<'a> {
     pub(super) temporal: TemporalFrame,
     /// Texels of the light volume in use per side (the texture is allocated larger).
     pub(super) light_volume: [u32; 3],
-    /// The display output's format is not `*-srgb` (the shader encodes).
-    pub(super) encode_srgb: bool,
     /// The march target's layout.
     pub(super) march_strips: MarchStrips,
 }
@@ -439,7 +437,7 @@ pub(super) fn pack(params: &CloudParams, frame: &Frame) -> CloudUniforms {
         light_volume_y: frame.light_volume[1] as f32,
         light_volume_z: frame.light_volume[2] as f32,
         exposure: params.exposure,
-        encode_srgb: frame.encode_srgb as u32,
+        _pad_display: 0,
         ms_extinction_scale: pack8(scales.extinction),
         ms_contribution_scale: pack8(scales.contribution),
         accumulation: frame.temporal.accumulation,
