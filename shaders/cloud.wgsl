@@ -225,6 +225,11 @@ override GROUND_ONLY: bool = false;
 // applies the curve (its three pow cost 4-6% of a frame on lavapipe as a runtime branch,
 // whose body ran on every pixel even for an sRGB target).
 override ENCODE_SRGB: bool = false;
+// The lights in use (at most MAX_LIGHTS): the loops over them (the march's samples, the solids'
+// shading, the sun disks) get a trip count the compiler knows. With the count a uniform, this
+// Mesa's loop control and the lights' loads through a dynamic index cost 7% of a 640x360
+// interactive frame in the composite and 2-5% in the march (one light, paired frames).
+override LIGHT_COUNT: u32 = 0u;
 
 const NO_SHADOW: u32 = 0xffffffffu;
 

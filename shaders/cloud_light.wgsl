@@ -174,10 +174,23 @@ fn air_transmittance(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
     return exp(-sigma * distance(a, b));
 }
 
+// The lights the composite loops over: LIGHT_COUNT, a constant, in its split draws (the
+// G-buffer's solids and background, Final view). The draw over every pixel (the host's surface,
+// the debug views) keeps the count from u_cf: with its loops unrolled there, Mesa 22.3 inlined
+// uniforms into the debug views' composite and recompiled it at every draw
+// (tests/soak.rs, no_pipeline_variant_recompiles_per_frame: 36-56 MB over 40 frames).
+fn composite_light_count() -> u32 {
+    var count = min(u_cf.light_count, MAX_LIGHTS);
+    if SOLIDS_ONLY || BACKGROUND_ONLY {
+        count = min(LIGHT_COUNT, MAX_LIGHTS);
+    }
+    return count;
+}
+
 // The background: the sky and the sun disks.
 fn sky_radiance(rd: vec3<f32>) -> vec3<f32> {
     var c = sky_light(rd);
-    let count = min(u_cf.light_count, MAX_LIGHTS);
+    let count = composite_light_count();
     for (var i = 0u; i < count; i++) {
         let light = u.lights[i];
         let disk = light.vector.w < 0.5 && dot(rd, light.vector.xyz) > u.sun_disk_cos;
@@ -191,7 +204,7 @@ fn sky_radiance(rd: vec3<f32>) -> vec3<f32> {
 fn shade_surface(p: vec3<f32>, n: vec3<f32>, albedo: vec3<f32>) -> vec3<f32> {
     var c = albedo * u.ambient.rgb;
     let q = p - u.volume_offset.xyz;
-    let count = min(u_cf.light_count, MAX_LIGHTS);
+    let count = composite_light_count();
     for (var i = 0u; i < count; i++) {
         let l = light_at(i, q);
         let ndl = dot(n, l.dir);

@@ -152,7 +152,7 @@ fn scatter_step(s: ptr<function, MarchState>, at: SamplePoint, rd: vec3<f32>, t:
     // optical depth, radiance (cut by solids) and phase angle are kept for the
     // multiple-scattering octaves.
     var seen: SampleLights;
-    seen.count = min(u_cf.light_count, MAX_LIGHTS);
+    seen.count = min(LIGHT_COUNT, MAX_LIGHTS);
     var source = ambient;
     // Multiple scattering by diffusion: the fluence of each light in the light volume's
     // channels, which the same step integral scatters toward the camera.

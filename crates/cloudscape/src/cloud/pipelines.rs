@@ -28,6 +28,8 @@ pub(super) struct Features {
     pub(super) atmosphere: bool,
     /// The clouds are the sky-wide layers (no light volume, no box grid).
     pub(super) layer: bool,
+    /// The lights in use (at most [`MAX_LIGHTS`]).
+    pub(super) light_count: u32,
 }
 
 impl Features {
@@ -57,6 +59,7 @@ impl Features {
             diffusion,
             atmosphere: params.sky.model == SkyModel::Atmosphere && sky,
             layer,
+            light_count: params.lights.len().min(MAX_LIGHTS) as u32,
         }
     }
 }
@@ -77,6 +80,8 @@ pub(super) struct PipelineKey {
     pub(super) layer: bool,
     /// The composite's display output applies the sRGB curve (its target is not `*-srgb`).
     pub(super) encode_srgb: bool,
+    /// The lights in use.
+    pub(super) light_count: u32,
     /// Which pixels a composite pipeline shades (see [`CompositePart`]).
     pub(super) part: CompositePart,
 }
@@ -133,6 +138,7 @@ impl PipelineKey {
             diffusion: f.diffusion,
             atmosphere: f.atmosphere,
             layer: f.layer,
+            light_count: f.light_count,
             ..Self::default()
         }
     }
@@ -157,12 +163,13 @@ impl PipelineKey {
             upsample,
             atmosphere: f.atmosphere,
             layer: f.layer,
+            light_count: f.light_count,
             ..Self::default()
         }
     }
 
     /// The WGSL override constants.
-    pub(super) fn constants(&self) -> [(&'static str, f64); 16] {
+    pub(super) fn constants(&self) -> [(&'static str, f64); 17] {
         let f = |b: bool| if b { 1.0 } else { 0.0 };
         [
             ("LIGHT_VOLUME", f(self.light_volume)),
@@ -181,6 +188,7 @@ impl PipelineKey {
             ("SKY_ONLY", f(self.part == CompositePart::Sky)),
             ("GROUND_ONLY", f(self.part == CompositePart::Ground)),
             ("ENCODE_SRGB", f(self.encode_srgb)),
+            ("LIGHT_COUNT", self.light_count as f64),
         ]
     }
 }
