@@ -304,7 +304,7 @@ fn diffusion_lobe(mean_cosine: f32, mu: f32) -> f32 {
 fn fresh_lobe(mu: f32) -> f32 {
     let gf = u.forward_scattering;
     let gb = u.back_scattering;
-    let b = u_cf.lobe_blend;
+    let b = u.lobe_blend;
     let a = 1.0 - b;
     return 4.0 * PI * (a * a * henyey_greenstein(mu, gf * gf) + 2.0 * a * b * henyey_greenstein(mu, gf * gb)
         + b * b * henyey_greenstein(mu, gb * gb));

@@ -350,7 +350,8 @@ fn march_layers(rd: vec3<f32>, t_max: f32, noise: f32) -> MarchResult {
         var last_fine = -1;
         var i = 0u;
         // While-while, as in march_clouds: the inner loop looks for the next sample whose
-        // shape (before erosion) has density, the outer one erodes and lights it. This Mesa runs the body of every `if` for the whole 8-wide vector, so a loop that
+        // shape (before erosion) has density, the outer one erodes and lights it. This Mesa
+        // runs the body of every `if` for the whole 8-wide vector, so a loop that
         // eroded and lit under `if` paid both at every sample, coarse ones included. With the
         // erosion in the inner loop too (the box's split) the march was 14% slower on lavapipe:
         // the lanes' hits interleave, and the inner loop runs as long as the slowest lane's gap.

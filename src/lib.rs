@@ -53,14 +53,24 @@ pub fn gpu() -> std::sync::MutexGuard<'static, HeadlessGpu> {
 /// An `rgba8unorm` render target of `width` x `height` (a display target for the tests'
 /// tonemaps), and its view.
 pub fn display_target(device: &wgpu::Device, width: u32, height: u32) -> (wgpu::Texture, wgpu::TextureView) {
+    display_target_of(device, width, height, wgpu::TextureFormat::Rgba8Unorm)
+}
+
+/// [`display_target`] in `format`, readable back (`cloudscape::read_texture`).
+pub fn display_target_of(
+    device: &wgpu::Device,
+    width: u32,
+    height: u32,
+    format: wgpu::TextureFormat,
+) -> (wgpu::Texture, wgpu::TextureView) {
     let texture = device.create_texture(&wgpu::TextureDescriptor {
         label: Some("test display target"),
         size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
         mip_level_count: 1,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba8Unorm,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+        format,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
         view_formats: &[],
     });
     let view = texture.create_view(&Default::default());

@@ -280,18 +280,9 @@ fn the_display_output_is_the_tonemap_of_the_hdr_output() {
             cloudscape::TonemapPass::new(device, &cloudscape::TonemapDescriptor { target_format: format }).unwrap();
         tonemap.bind(device, r.cloud_pass().output_view()).unwrap();
         tonemap.prepare(queue, preset.output.exposure).unwrap();
-        let target = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("tonemap target"),
-            size: wgpu::Extent3d { width: 64, height: 36, depth_or_array_layers: 1 },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let (target, view) = cloudscape_suite::display_target_of(device, 64, 36, format);
         let mut encoder = device.create_command_encoder(&Default::default());
-        tonemap.record(&mut encoder, &target.create_view(&Default::default()));
+        tonemap.record(&mut encoder, &view);
         queue.submit([encoder.finish()]);
         let mapped = cloudscape::read_texture(device, queue, &target).unwrap();
         let worst = mapped.iter().zip(&expected).map(|(a, b)| a.abs_diff(*b)).max().unwrap();

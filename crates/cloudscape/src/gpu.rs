@@ -380,6 +380,24 @@ pub(crate) fn render_target(
     texture_with_view(device, label, size, wgpu::TextureDimension::D2, format, usage)
 }
 
+/// A pipeline that draws the fullscreen triangle of `vs_main` with `fs_main` into one target,
+/// from one bind group, with values for the shader's override constants.
+pub(crate) fn fullscreen_pipeline(
+    device: &wgpu::Device,
+    label: &str,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::BindGroupLayout,
+    format: wgpu::TextureFormat,
+    constants: &[(&str, f64)],
+) -> wgpu::RenderPipeline {
+    let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(label),
+        bind_group_layouts: &[Some(layout)],
+        immediate_size: 0,
+    });
+    fullscreen_pipeline_with(device, label, module, &pipeline_layout, "fs_main", &[format], constants)
+}
+
 /// A pipeline that draws the fullscreen triangle of `vs_main` with fragment entry `entry` into
 /// `formats`, with values for the shader's override constants.
 pub(crate) fn fullscreen_pipeline_with(

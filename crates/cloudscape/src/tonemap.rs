@@ -7,7 +7,7 @@
 //! `shaders/tonemap.wgsl`.
 
 use crate::error::{check_f32, Result};
-use crate::gpu::{catch, draw_fullscreen, fullscreen_pipeline_with, uniform_buffer};
+use crate::gpu::{catch, draw_fullscreen, fullscreen_pipeline, uniform_buffer};
 
 /// Creation options of a [`TonemapPass`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -69,21 +69,15 @@ impl TonemapPass {
                     },
                 ],
             });
-            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("cloudscape tonemap pipeline layout"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
             // The sRGB curve is compiled in only for a target that does not encode it: this
             // Mesa runs the body of a runtime branch on every pixel whichever way it goes.
             let encode = if desc.target_format.is_srgb() { 0.0 } else { 1.0 };
-            let pipeline = fullscreen_pipeline_with(
+            let pipeline = fullscreen_pipeline(
                 device,
                 "cloudscape tonemap pipeline",
                 &module,
-                &pipeline_layout,
-                "fs_main",
-                &[desc.target_format],
+                &layout,
+                desc.target_format,
                 &[("ENCODE_SRGB", encode)],
             );
             let uniforms =

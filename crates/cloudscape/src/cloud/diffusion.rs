@@ -29,8 +29,9 @@ const MIN_COARSE_CELLS: u32 = 4;
 /// Red-black Gauss-Seidel sweeps on each level; the coarsest, started from zero, takes twice
 /// as many, half of them without the limiter. Too few and the cascade does not wash out the
 /// coarse levels' error: at 50 the hold-out's cumulus field from above came out at 2.4 times the
-/// path tracer's light (141% error). At 100 the hold-out measured 19.8% mean and 27.6% worst, at
-/// 150 20.8% and 27.7% (before the fresh lobe of cloud_diffusion.wgsl; 17.9% and 22.5% now at 100) (the field from above 16.5% and 21.6%, the others within 2 points). The
+/// path tracer's light (141% error). Before the fresh lobe of cloud_diffusion.wgsl the hold-out
+/// measured 19.8% mean and 27.6% worst at 100, 20.8% and 27.7% at 150 (the field from above
+/// 16.5% and 21.6%, the others within 2 points); 17.9% and 22.5% now at 100. The
 /// Jacobi sweeps before (the same work per sweep) measured 22.6% and 27.9% at 100: they had not
 /// converged as far. The finest level's sweeps are most of the solve's time.
 pub(crate) const SWEEPS: u32 = 100;
